@@ -1,0 +1,41 @@
+# nsctrl: the README's two commands are `make sim` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+VPY    := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+OUT    ?= results
+
+.PHONY: all sim test derive check-generated build bench example clean
+
+all: test
+
+$(STAMP): pyproject.toml
+	@test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test]'
+	@touch $(STAMP)
+
+sim: $(STAMP)  ## run the chapter's scenario, both controllers, figures in $(OUT)/
+	$(VPY) -m nsctrl.sim paper --out $(OUT)
+
+test: $(STAMP)  ## the whole test suite (slow tests included)
+	$(VPY) -m pytest -q
+
+derive: $(STAMP)  ## regenerate generated/ from derive/ (SymPy -> CasADi C)
+	PYTHONHASHSEED=0 $(VPY) -m derive --out generated
+
+check-generated: $(STAMP)  ## regenerate into a temporary directory; fail on any difference
+	@tmp=$$(mktemp -d) && PYTHONHASHSEED=0 $(VPY) -m derive --out $$tmp >/dev/null && \
+	  diff -r -x __pycache__ generated $$tmp && rm -rf $$tmp && echo "generated/ is up to date"
+
+build: $(STAMP)  ## compile the generated libraries of every n into the cache
+	$(VPY) -m nsctrl.build
+
+bench: $(STAMP)  ## benchmarks (installs the bench extra: mujoco)
+	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test,bench]'
+	$(VPY) -m benchmarks
+
+example: $(STAMP)  ## the generated controller in a plain C control loop
+	$(MAKE) -C examples run
+
+clean:
+	rm -rf $(OUT) build dist *.egg-info examples/bin .pytest_cache

@@ -1,0 +1,378 @@
+"""CasADi code generation of the model and the controllers (C, deterministic).
+
+The SymPy model of :mod:`derive.lagrangian` is translated node by node into
+CasADi SX (shared subtrees stay shared), wrapped into named functions that take
+the physical parameter vector ``p`` as their last input, and written with
+``casadi.CodeGenerator`` to ``generated/nsctrl_n<n>.c`` and ``.h``. A registry
+``generated/nsctrl_n<n>_registry.c`` lists the functions for the Python
+loader, and ``generated/nsctrl_n<n>.json`` records the layouts and the hashes
+of what the files were generated from.
+
+The controllers implement ``docs/controller.md`` (method.md section 3).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from .chain import PlanarChain
+from .lagrangian import SymbolicModel
+
+ROOT = Path(__file__).resolve().parent.parent
+DERIVE_SOURCES = ("chain.py", "lagrangian.py", "identities.py", "codegen.py", "__main__.py")
+
+
+# -- SymPy -> CasADi ------------------------------------------------------------
+class SympyToSX:
+    """Translate SymPy expressions to CasADi SX, memoising shared subtrees."""
+
+    def __init__(self, table: dict):
+        self.memo = dict(table)
+
+    def __call__(self, e):
+        if isinstance(e, sp.MatrixBase):
+            return ca.vertcat(*[ca.horzcat(*[self(e[i, j]) for j in range(e.cols)])
+                                for i in range(e.rows)])
+        hit = self.memo.get(e)
+        if hit is not None:
+            return hit
+        out = self._convert(e)
+        self.memo[e] = out
+        return out
+
+    def _convert(self, e):
+        if e.is_Number:
+            return ca.SX(float(e))
+        if isinstance(e, sp.Add):
+            args = [self(a) for a in e.args]
+            out = args[0]
+            for a in args[1:]:
+                out = out + a
+            return out
+        if isinstance(e, sp.Mul):
+            args = [self(a) for a in e.args]
+            out = args[0]
+            for a in args[1:]:
+                out = out * a
+            return out
+        if isinstance(e, sp.Pow):
+            base, ex = self(e.base), e.exp
+            if ex == 2:
+                return base * base
+            if ex == -1:
+                return 1 / base
+            if ex.is_Integer:
+                return ca.constpow(base, float(ex))
+            if ex == sp.Rational(1, 2):
+                return ca.sqrt(base)
+            return ca.power(base, self(ex))
+        if isinstance(e, sp.sin):
+            return ca.sin(self(e.args[0]))
+        if isinstance(e, sp.cos):
+            return ca.cos(self(e.args[0]))
+        raise TypeError(f"cannot translate {type(e).__name__}: {e}")
+
+
+# -- numerical linear algebra on SX ----------------------------------------------
+def chol_solve(A, b):
+    """Solve A x = b for symmetric positive definite A by a symbolic Cholesky factorisation."""
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        d = A[j, j] - sum((L[j][k] * L[j][k] for k in range(j)), ca.SX(0))
+        L[j][j] = ca.sqrt(d)
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))) / L[j][j]
+    y = [None] * n
+    for i in range(n):
+        y[i] = (b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))) / L[i][i]
+    x = [None] * n
+    for i in reversed(range(n)):
+        x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))) / L[i][i]
+    return ca.vertcat(*x)
+
+
+def inv2(A):
+    """Inverse of a 2 x 2 SX matrix (J J^T of a planar arm), by the adjugate."""
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])) / det
+
+
+# -- layouts ---------------------------------------------------------------------
+def common_layout(n: int) -> list[tuple[str, int]]:
+    """Controller parameter vector c, common part (docs/controller.md, Layouts)."""
+    return [("x_cmd", 2), ("xd_cmd", 2), ("K_Pw", 2), ("K_Dw", 2), ("g_W", 1), ("wso_on", 1),
+            ("g_dis", 1), ("J_n", n), ("q_start", n), ("q_final", n), ("T_blend", 1),
+            ("vel_mode", 1), ("g_v", 1), ("tau_max", n), ("Ts", 1)]
+
+
+CONTROLLER_LAYOUTS = {
+    "pid": lambda n: common_layout(n) + [("K_P", n), ("K_I", n), ("K_D", n)],
+    "nso": lambda n: common_layout(n) + [("K_P", n), ("K_D", n), ("g_N", 1)],
+}
+STATE_LAYOUTS = {
+    "pid": lambda n: [("w", n), ("eta_W", 2), ("xi_d", n), ("z", n)],
+    "nso": lambda n: [("w", n), ("eta_W", 2), ("xi_d", n), ("xi_N", n)],
+}
+DIAG_LAYOUT = lambda n: [("x", 2), ("xd", 2), ("q_cmd", n), ("xdd_dis_hat", 2),  # noqa: E731
+                         ("tau_dis_hat", n), ("qdd_ref_work", n), ("qdd_ref_null", n),
+                         ("qdd_dis_hat", n), ("cond_JJT", 1)]
+
+
+def split(v, layout):
+    """Split an SX vector into named blocks by a layout."""
+    out, k = {}, 0
+    for name, size in layout:
+        out[name] = v[k:k + size]
+        k += size
+    return out
+
+
+def layout_size(layout) -> int:
+    return sum(size for _, size in layout)
+
+
+# -- functions -------------------------------------------------------------------
+class Generator:
+    """All generated functions of one n-link planar arm."""
+
+    def __init__(self, model: SymbolicModel):
+        self.model = model
+        chain = model.chain
+        self.chain = chain
+        n = self.n = chain.n
+        self.prefix = f"nsctrl_n{n}"
+        self.q = ca.SX.sym("q", n)
+        self.dq = ca.SX.sym("dq", n)
+        self.tau = ca.SX.sym("tau", n)
+        self.p = ca.SX.sym("p", len(chain.params))
+        table = {s: self.q[i] for i, s in enumerate(chain.q)}
+        table.update({s: self.dq[i] for i, s in enumerate(chain.dq)})
+        table.update({s: self.p[i] for i, s in enumerate(chain.params)})
+        self.sx = SympyToSX(table)
+        self.functions: list[ca.Function] = []
+        self.docs: dict[str, str] = {}
+
+    def add(self, name, inputs, outputs, doc):
+        """Add a function; inputs/outputs are lists of (name, SX); outputs are made dense."""
+        f = ca.Function(f"{self.prefix}_{name}", [v for _, v in inputs],
+                        [ca.cse(ca.densify(v)) for _, v in outputs],
+                        [k for k, _ in inputs], [k for k, _ in outputs])
+        self.functions.append(f)
+        self.docs[name] = doc
+        return f
+
+    # model --------------------------------------------------------------------
+    def model_functions(self):
+        M, sx, q, dq, tau, p = self.model, self.sx, self.q, self.dq, self.tau, self.p
+        self.R, self.g, self.f, self.J = sx(M.R), sx(M.g), sx(M.f), sx(M.J)
+        h = sx(M.h)
+        self.add("R", [("q", q), ("p", p)], [("R", self.R)], "inertia matrix R(q) of (1), kg m^2")
+        self.add("S", [("q", q), ("dq", dq), ("p", p)], [("S", sx(M.S))],
+                 "skew-symmetric S(q, dq) of (1)-(3), kg m^2/s")
+        self.add("Rdot", [("q", q), ("dq", dq), ("p", p)], [("Rdot", sx(M.Rdot))],
+                 "dR/dt, kg m^2/s")
+        self.add("g", [("q", q), ("p", p)], [("g", self.g)], "gravity torque g(q) = dU/dq, N m")
+        self.add("U", [("q", q), ("p", p)], [("U", sx(M.U))], "potential energy U(q), J")
+        self.add("h", [("q", q), ("dq", dq), ("p", p)], [("h", h)],
+                 "C(q, dq) dq + g(q) = 1/2 Rdot dq + S dq + g, N m")
+        self.add("fk", [("q", q), ("p", p)], [("x", self.f)], "end-effector position f(q), m")
+        self.add("J", [("q", q), ("p", p)], [("J", self.J)], "Jacobian J = df/dq (6), m/rad")
+        self.add("Jdot", [("q", q), ("dq", dq), ("p", p)], [("Jdot", sx(M.Jdot))],
+                 "dJ/dt, m/(rad s)")
+        pts = ca.vertcat(*[ca.horzcat(*[sx(c) for c in pt]) for pt in self.chain.joint_positions()])
+        self.add("points", [("q", q), ("p", p)], [("points", pts)],
+                 "positions of the joints and the tip, (n+1) x 2, m")
+        qdd = chol_solve(self.R, tau - h)
+        self.qdd_fn = self.add("qdd", [("q", q), ("dq", dq), ("tau", tau), ("p", p)], [("qdd", qdd)],
+                               "forward dynamics qdd = R^-1 (tau - C dq - g) from (1), rad/s^2")
+        self.add_rk4()
+
+    def add_rk4(self):
+        """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt."""
+        n = self.n
+        Q, DQ, TAU = (ca.MX.sym(k, n) for k in ("q", "dq", "tau"))
+        P = ca.MX.sym("p", self.p.shape[0])
+        dt = ca.MX.sym("dt")
+
+        def rhs(qq, vv):
+            return vv, self.qdd_fn(qq, vv, TAU, P)
+
+        k1q, k1v = rhs(Q, DQ)
+        k2q, k2v = rhs(Q + dt / 2 * k1q, DQ + dt / 2 * k1v)
+        k3q, k3v = rhs(Q + dt / 2 * k2q, DQ + dt / 2 * k2v)
+        k4q, k4v = rhs(Q + dt * k3q, DQ + dt * k3v)
+        q1 = Q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        dq1 = DQ + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], [q1, dq1],
+                        ["q", "dq", "tau", "dt", "p"], ["q_next", "dq_next"])
+        self.functions.append(f)
+        self.docs["rk4"] = "one RK4 step of (1), tau held (zero-order hold), s"
+
+    # controllers ---------------------------------------------------------------
+    def controller_functions(self):
+        for kind in ("pid", "nso"):
+            self.add_controller(kind)
+
+    def add_controller(self, kind: str):
+        """The sampled controller of docs/controller.md, steps 1-9."""
+        n, q, dq, p = self.n, self.q, self.dq, self.p
+        fk_f = ca.Function("fk", [q, p], [self.f])
+        J_f = ca.Function("J", [q, p], [self.J])
+        g_f = ca.Function("g", [q, p], [self.g])
+        clayout, slayout = CONTROLLER_LAYOUTS[kind](n), STATE_LAYOUTS[kind](n)
+        c = ca.SX.sym("c", layout_size(clayout))
+        s = ca.SX.sym("s", layout_size(slayout))
+        t = ca.SX.sym("t")
+        C, X = split(c, clayout), split(s, slayout)
+        Ts, I = C["Ts"], ca.SX.eye(n)
+
+        # 1. velocity
+        dq_u = ca.if_else(C["vel_mode"] > 0.5, C["g_v"] * (q - X["w"]), dq)
+        w_next = X["w"] + Ts * C["g_v"] * (q - X["w"])
+        # 2. kinematics (6)
+        x, J = fk_f(q, p), J_f(q, p)
+        xd = ca.mtimes(J, dq_u)
+        # 3. joint command (quintic blend)
+        u = ca.if_else(C["T_blend"] > 0, t / ca.fmax(C["T_blend"], 1e-300), 1)
+        u = ca.fmin(ca.fmax(u, 0), 1)
+        sigma = 10 * u**3 - 15 * u**4 + 6 * u**5
+        q_cmd = C["q_start"] + (C["q_final"] - C["q_start"]) * sigma
+        # 4. work-space PD (15)
+        xdd_ref = C["K_Pw"] * (C["x_cmd"] - x) + C["K_Dw"] * (C["xd_cmd"] - xd)
+        # 5. work-space observer (12)
+        xdd_dis_hat = C["wso_on"] * (X["eta_W"] - C["g_W"] * xd)
+        u_x = xdd_ref + xdd_dis_hat
+        eta_next = X["eta_W"] + Ts * C["g_W"] * (u_x + C["g_W"] * xd - X["eta_W"])
+        # 6. resolution (8), (12)
+        JJT = ca.mtimes(J, J.T)
+        Jp = ca.mtimes(J.T, inv2(JJT))
+        qdd_ref_work = ca.mtimes(Jp, u_x)
+        tr, det = JJT[0, 0] + JJT[1, 1], JJT[0, 0] * JJT[1, 1] - JJT[0, 1] ** 2
+        disc = ca.sqrt(ca.fmax(tr**2 / 4 - det, 0))
+        cond = (tr / 2 + disc) / (tr / 2 - disc)
+        # 7. null space
+        e = q_cmd - q
+        if kind == "pid":  # (31), J_vn = I
+            qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] - C["K_D"] * dq_u
+            null_next = X["z"] + Ts * e
+            qdd_dis_hat = ca.SX.zeros(n)
+        else:  # (32) with the null-space observer
+            N = I - ca.mtimes(Jp, J)
+            Ndq = ca.mtimes(N, dq_u)
+            qdd_dis_hat = X["xi_N"] - C["g_N"] * Ndq
+            qdd_ref_null = C["K_P"] * e - C["K_D"] * dq_u + qdd_dis_hat
+            null_next = X["xi_N"] + Ts * C["g_N"] * (
+                ca.mtimes(N, qdd_ref_null) + C["g_N"] * Ndq - X["xi_N"])
+        # 8. (14)
+        qdd_ref = qdd_ref_work + qdd_ref_null
+        # 9. joint disturbance observer
+        Jn_dq = C["J_n"] * dq_u
+        tau_dis_hat = X["xi_d"] - C["g_dis"] * Jn_dq
+        tau = ca.fmin(ca.fmax(C["J_n"] * qdd_ref + tau_dis_hat, -C["tau_max"]), C["tau_max"])
+        xi_d_next = X["xi_d"] + Ts * C["g_dis"] * (tau + C["g_dis"] * Jn_dq - X["xi_d"])
+
+        s_next = ca.vertcat(w_next, eta_next, xi_d_next, null_next)
+        diag = ca.vertcat(x, xd, q_cmd, xdd_dis_hat, tau_dis_hat, qdd_ref_work, qdd_ref_null,
+                          qdd_dis_hat, cond)
+        name = {"pid": "null-space PID (31)", "nso": "null-space observer (32)"}[kind]
+        self.add(f"{kind}_step", [("t", t), ("q", q), ("dq", dq), ("s", s), ("p", p), ("c", c)],
+                 [("tau", tau), ("s_next", s_next), ("y", diag)],
+                 f"one sampling period of the {name} controller (docs/controller.md)")
+        # rest-consistent initial state
+        J0 = J_f(q, p)
+        if kind == "pid":
+            null0 = ca.SX.zeros(n)
+        else:
+            N0 = I - ca.mtimes(ca.mtimes(J0.T, inv2(ca.mtimes(J0, J0.T))), J0)
+            null0 = C["g_N"] * ca.mtimes(N0, dq)
+        s0 = ca.vertcat(q, C["g_W"] * ca.mtimes(J0, dq), C["g_dis"] * C["J_n"] * dq + g_f(q, p), null0)
+        self.add(f"{kind}_init", [("q", q), ("dq", dq), ("p", p), ("c", c)], [("s", s0)],
+                 f"rest-consistent initial state of the {name} controller")
+        self.layouts = getattr(self, "layouts", {})
+        self.layouts[kind] = {"c": clayout, "s": slayout, "y": DIAG_LAYOUT(n)}
+
+
+# -- files -------------------------------------------------------------------------
+def source_hash() -> str:
+    """SHA-256 of the derive sources (what generated/ is a function of)."""
+    h = hashlib.sha256()
+    for name in DERIVE_SOURCES:
+        h.update(name.encode())
+        h.update((ROOT / "derive" / name).read_bytes())
+    return h.hexdigest()
+
+
+def banner(n: int) -> str:
+    return (f"/* GENERATED FILE - DO NOT EDIT.\n"
+            f" * nsctrl model and controllers of the {n}-link planar arm, generated by\n"
+            f" * derive/ (SymPy {sp.__version__} -> CasADi {ca.__version__}) from the Lagrangian\n"
+            f" * of the chain (chapter eqs. (1)-(15), (19), (31), (32); docs/controller.md).\n"
+            f" * Regenerate with `make derive`; check with `make check-generated`.\n"
+            f" * derive sources sha256: {source_hash()}\n */\n")
+
+
+def write_text(path: Path, text: str) -> None:
+    path.write_text(text)
+
+
+def generate(gen: Generator, outdir: Path) -> dict:
+    """Write the C, header, registry and manifest of one n; return the manifest."""
+    outdir.mkdir(parents=True, exist_ok=True)
+    prefix = gen.prefix
+    cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "verbose": False})
+    for f in gen.functions:
+        cg.add(f)
+    code = cg.dump()
+    header = ""
+    tmp = outdir / f".{prefix}_tmp"
+    tmp.mkdir(exist_ok=True)
+    cg.generate(str(tmp) + "/")
+    header = (tmp / f"{prefix}.h").read_text()
+    for f in tmp.iterdir():
+        f.unlink()
+    tmp.rmdir()
+    write_text(outdir / f"{prefix}.c", banner(gen.n) + code)
+    write_text(outdir / f"{prefix}.h", banner(gen.n) + header)
+    names = [f.name() for f in gen.functions]
+    reg = [banner(gen.n), f'#include "{prefix}.h"\n', '#include "nsctrl_registry.h"\n\n',
+           f"const nsctrl_entry {prefix}_registry[] = {{\n"]
+    for nm in names:
+        short = nm[len(prefix) + 1:]
+        reg.append(f'  {{"{short}", {nm}, {nm}_work, {nm}_n_in, {nm}_n_out, {nm}_name_in, '
+                   f'{nm}_name_out, {nm}_sparsity_in, {nm}_sparsity_out}},\n')
+    reg.append("  {0, 0, 0, 0, 0, 0, 0, 0, 0}\n};\n")
+    write_text(outdir / f"{prefix}_registry.c", "".join(reg))
+    manifest = {
+        "n": gen.n,
+        "prefix": prefix,
+        "generated_by": "make derive (python -m derive)",
+        "tools": {"sympy": sp.__version__, "casadi": ca.__version__},
+        "derive_sha256": source_hash(),
+        "params": {"robot": gen.chain.param_layout,
+                   **{k: v for k, v in gen.layouts.items()}},
+        "functions": {f.name()[len(prefix) + 1:]: {
+            "doc": gen.docs[f.name()[len(prefix) + 1:]],
+            "inputs": [[f.name_in(i), list(f.size_in(i))] for i in range(f.n_in())],
+            "outputs": [[f.name_out(i), list(f.size_out(i))] for i in range(f.n_out())],
+        } for f in gen.functions},
+        "files_sha256": {p: hashlib.sha256((outdir / p).read_bytes()).hexdigest()
+                         for p in (f"{prefix}.c", f"{prefix}.h", f"{prefix}_registry.c")},
+    }
+    write_text(outdir / f"{prefix}.json", json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    return manifest
+
+
+def build(model: SymbolicModel, outdir: Path) -> dict:
+    gen = Generator(model)
+    gen.model_functions()
+    gen.controller_functions()
+    return generate(gen, outdir)
+
+
+__all__ = ["build", "Generator", "SympyToSX", "chol_solve", "PlanarChain"]

@@ -1,0 +1,1 @@
+"""Generated C of nsctrl (package data). Regenerate with `make derive`; never edit."""

@@ -1,0 +1,367 @@
+/* nsctrl's CPython extension: thin, allocation-free calls into the CasADi-generated
+ * functions, and the closed-loop simulation loop (controller + RK4 plant) in C.
+ *
+ * Hand-written, generic over n: compiled once per generated library with
+ *   -DNSCTRL_REGISTRY=nsctrl_n<n>_registry -DNSCTRL_MODINIT=PyInit__nsctrl_n<n>
+ *   -DNSCTRL_MODNAME=\"_nsctrl_n<n>\"
+ * together with generated/nsctrl_n<n>.c and generated/nsctrl_n<n>_registry.c.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+#include <math.h>
+#include <string.h>
+#include "nsctrl_registry.h"
+
+extern const nsctrl_entry NSCTRL_REGISTRY[];
+
+#define MAXIO 8
+
+static const nsctrl_entry *find_entry(const char *name) {
+  for (const nsctrl_entry *e = NSCTRL_REGISTRY; e->name; ++e)
+    if (strcmp(e->name, name) == 0) return e;
+  return NULL;
+}
+
+/* ---- Func: a generated function with its trailing inputs bound --------------------- */
+typedef struct {
+  PyObject_HEAD
+  const nsctrl_entry *e;
+  int n_in, n_out, n_free;
+  casadi_int rows_in[MAXIO], cols_in[MAXIO], rows_out[MAXIO], cols_out[MAXIO];
+  const casadi_real *arg[MAXIO * 4];
+  casadi_real *res[MAXIO * 4];
+  casadi_int *iw;
+  casadi_real *w;
+  PyObject *bound[MAXIO]; /* owned float64 arrays for the bound inputs */
+} FuncObject;
+
+static void Func_dealloc(FuncObject *self) {
+  for (int i = 0; i < MAXIO; ++i) Py_XDECREF(self->bound[i]);
+  PyMem_Free(self->iw);
+  PyMem_Free(self->w);
+  Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static void shape_of(const casadi_int *sp, casadi_int *rows, casadi_int *cols) {
+  *rows = sp[0];
+  *cols = sp[1];
+}
+
+/* CasADi compact sparsity: {nrow, ncol, 1} means dense; else {nrow, ncol, colind..., row...} */
+static int dense(const casadi_int *sp) { return sp[2] == 1 || sp[2 + sp[1]] == sp[0] * sp[1]; }
+
+/* Convert obj to a contiguous float64 array of `size` finite entries; NULL + ValueError otherwise. */
+static PyArrayObject *as_input(const FuncObject *f, int i, PyObject *obj) {
+  const char *fname = f->e->name, *aname = f->e->name_in(i);
+  casadi_int size = f->rows_in[i] * f->cols_in[i];
+  PyArrayObject *a = (PyArrayObject *)PyArray_FROMANY(obj, NPY_DOUBLE, 0, 2, NPY_ARRAY_IN_ARRAY);
+  if (!a) {
+    PyErr_Clear();
+    PyErr_Format(PyExc_ValueError, "%s(): %s must be an array of %lld floats, got %R", fname,
+                 aname, (long long)size, obj);
+    return NULL;
+  }
+  int ok = PyArray_SIZE(a) == size && (size == 1 ? PyArray_NDIM(a) <= 1 : PyArray_NDIM(a) == 1);
+  if (!ok) {
+    PyObject *shape = PyObject_GetAttrString((PyObject *)a, "shape");
+    if (size == 1)
+      PyErr_Format(PyExc_ValueError, "%s(): %s must be a scalar, got shape %R", fname, aname, shape);
+    else
+      PyErr_Format(PyExc_ValueError, "%s(): %s must have shape (%lld,), got shape %R", fname,
+                   aname, (long long)size, shape);
+    Py_XDECREF(shape);
+    Py_DECREF(a);
+    return NULL;
+  }
+  const double *d = (const double *)PyArray_DATA(a);
+  for (casadi_int k = 0; k < size; ++k) {
+    if (!isfinite(d[k])) {
+      PyObject *v = PyFloat_FromDouble(d[k]);
+      PyErr_Format(PyExc_ValueError, "%s(): %s[%lld] = %R is not finite", fname, aname,
+                   (long long)k, v);
+      Py_XDECREF(v);
+      Py_DECREF(a);
+      return NULL;
+    }
+  }
+  return a;
+}
+
+static PyObject *Func_call(FuncObject *self, PyObject *args, PyObject *kwargs) {
+  Py_ssize_t nargs = PyTuple_GET_SIZE(args);
+  if (kwargs && PyDict_Size(kwargs)) {
+    PyErr_Format(PyExc_TypeError, "%s(): takes positional arguments only", self->e->name);
+    return NULL;
+  }
+  if (nargs != self->n_free) {
+    PyErr_Format(PyExc_TypeError, "%s(): expected %d arguments, got %zd", self->e->name,
+                 self->n_free, nargs);
+    return NULL;
+  }
+  PyArrayObject *in[MAXIO] = {0};
+  PyObject *out[MAXIO] = {0};
+  PyObject *ret = NULL;
+  for (int i = 0; i < self->n_free; ++i) {
+    in[i] = as_input(self, i, PyTuple_GET_ITEM(args, i));
+    if (!in[i]) goto done;
+    self->arg[i] = (const casadi_real *)PyArray_DATA(in[i]);
+  }
+  double scalar[MAXIO];
+  for (int j = 0; j < self->n_out; ++j) {
+    casadi_int r = self->rows_out[j], c = self->cols_out[j];
+    if (r == 1 && c == 1) {
+      self->res[j] = &scalar[j];
+      continue;
+    }
+    npy_intp dims[2] = {r, c};
+    out[j] = c == 1 ? PyArray_SimpleNew(1, dims, NPY_DOUBLE)
+                    : PyArray_EMPTY(2, dims, NPY_DOUBLE, 1 /* column-major, as CasADi */);
+    if (!out[j]) goto done;
+    self->res[j] = (casadi_real *)PyArray_DATA((PyArrayObject *)out[j]);
+  }
+  if (self->e->eval(self->arg, self->res, self->iw, self->w, 0)) {
+    PyErr_Format(PyExc_RuntimeError, "%s(): evaluation failed", self->e->name);
+    goto done;
+  }
+  for (int j = 0; j < self->n_out; ++j)
+    if (!out[j]) out[j] = PyFloat_FromDouble(scalar[j]);
+  if (self->n_out == 1) {
+    ret = out[0];
+    out[0] = NULL;
+  } else {
+    ret = PyTuple_New(self->n_out);
+    for (int j = 0; j < self->n_out; ++j) {
+      PyTuple_SET_ITEM(ret, j, out[j]);
+      out[j] = NULL;
+    }
+  }
+done:
+  for (int i = 0; i < MAXIO; ++i) {
+    Py_XDECREF(in[i]);
+    Py_XDECREF(out[i]);
+  }
+  return ret;
+}
+
+static PyTypeObject FuncType = {
+    PyVarObject_HEAD_INIT(NULL, 0).tp_name = NSCTRL_MODNAME ".Func",
+    .tp_basicsize = sizeof(FuncObject),
+    .tp_dealloc = (destructor)Func_dealloc,
+    .tp_call = (ternaryfunc)Func_call,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "A generated function with its trailing inputs bound: f(*free_inputs).",
+};
+
+static int setup_work(const nsctrl_entry *e, casadi_int **iw, casadi_real **w) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  e->work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  if (sz_arg > MAXIO * 4 || sz_res > MAXIO * 4) {
+    PyErr_Format(PyExc_RuntimeError, "%s: too many work arguments", e->name);
+    return -1;
+  }
+  *iw = PyMem_Calloc(sz_iw + 1, sizeof(casadi_int));
+  *w = PyMem_Calloc(sz_w + 1, sizeof(casadi_real));
+  if (!*iw || !*w) {
+    PyErr_NoMemory();
+    return -1;
+  }
+  return 0;
+}
+
+/* function(name, *bound_trailing_inputs) -> Func */
+static PyObject *mod_function(PyObject *mod, PyObject *args) {
+  Py_ssize_t nargs = PyTuple_GET_SIZE(args);
+  if (nargs < 1 || !PyUnicode_Check(PyTuple_GET_ITEM(args, 0))) {
+    PyErr_SetString(PyExc_TypeError, "function(name, *bound)");
+    return NULL;
+  }
+  const char *name = PyUnicode_AsUTF8(PyTuple_GET_ITEM(args, 0));
+  const nsctrl_entry *e = find_entry(name);
+  if (!e) {
+    PyErr_Format(PyExc_KeyError, "no generated function %s", name);
+    return NULL;
+  }
+  FuncObject *f = PyObject_New(FuncObject, &FuncType);
+  if (!f) return NULL;
+  memset((char *)f + sizeof(PyObject), 0, sizeof(FuncObject) - sizeof(PyObject));
+  f->e = e;
+  f->n_in = (int)e->n_in();
+  f->n_out = (int)e->n_out();
+  int nb = (int)nargs - 1;
+  f->n_free = f->n_in - nb;
+  if (f->n_in > MAXIO || f->n_out > MAXIO || f->n_free < 0) {
+    PyErr_Format(PyExc_TypeError, "%s: cannot bind %d of %d inputs", name, nb, f->n_in);
+    Py_DECREF(f);
+    return NULL;
+  }
+  for (int i = 0; i < f->n_in; ++i) {
+    if (!dense(e->sparsity_in(i))) {
+      PyErr_Format(PyExc_RuntimeError, "%s: input %d is not dense", name, i);
+      Py_DECREF(f);
+      return NULL;
+    }
+    shape_of(e->sparsity_in(i), &f->rows_in[i], &f->cols_in[i]);
+  }
+  for (int j = 0; j < f->n_out; ++j) {
+    if (!dense(e->sparsity_out(j))) {
+      PyErr_Format(PyExc_RuntimeError, "%s: output %d is not dense", name, j);
+      Py_DECREF(f);
+      return NULL;
+    }
+    shape_of(e->sparsity_out(j), &f->rows_out[j], &f->cols_out[j]);
+  }
+  if (setup_work(e, &f->iw, &f->w)) {
+    Py_DECREF(f);
+    return NULL;
+  }
+  for (int b = 0; b < nb; ++b) {
+    int i = f->n_free + b;
+    PyArrayObject *a = as_input(f, i, PyTuple_GET_ITEM(args, 1 + b));
+    if (!a) {
+      Py_DECREF(f);
+      return NULL;
+    }
+    f->bound[b] = (PyObject *)a;
+    f->arg[i] = (const casadi_real *)PyArray_DATA(a);
+  }
+  return (PyObject *)f;
+}
+
+/* ---- the closed loop ------------------------------------------------------------- */
+static int check_vec(PyObject *o, npy_intp size, const char *what, double **data) {
+  if (!PyArray_Check(o) || PyArray_TYPE((PyArrayObject *)o) != NPY_DOUBLE ||
+      !PyArray_IS_C_CONTIGUOUS((PyArrayObject *)o) || !PyArray_ISWRITEABLE((PyArrayObject *)o) ||
+      PyArray_SIZE((PyArrayObject *)o) < size) {
+    PyErr_Format(PyExc_TypeError, "simulate: %s must be a writable C-contiguous float64 array "
+                 "of at least %zd entries", what, (Py_ssize_t)size);
+    return -1;
+  }
+  *data = (double *)PyArray_DATA((PyArrayObject *)o);
+  return 0;
+}
+
+/* simulate(ctrl_name, k0, k1, n_periods, substeps, Ts, record_every, dq_limit,
+ *          q, dq, s, p_plant, p_ctrl, c, quantum,
+ *          rec_t, rec_q, rec_dq, rec_tau, rec_s, rec_y) -> (status, k)
+ *
+ * Runs sampling instants k = k0 .. k1-1 (and k = n_periods itself when k1 > n_periods:
+ * controller evaluated and recorded, no integration). q, dq, s are updated in place.
+ * At instant k the controller maps (t_k, quantised q, dq, s) to tau; samples with
+ * k % record_every == 0 or k == n_periods are recorded at row r = ceil(k / record_every).
+ * status: 0 ok, 1 non-finite state, 2 |dq| above dq_limit; k: the instant reached. */
+static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
+  const char *cname;
+  long long k0, k1, n_periods, substeps, record_every;
+  double Ts, dq_limit;
+  PyObject *oq, *odq, *os, *opp, *opc, *oc, *oquant, *ot, *orq, *ordq, *ortau, *ors, *ory;
+  if (!PyArg_ParseTuple(args, "sLLLLdLdOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods, &substeps,
+                        &Ts, &record_every, &dq_limit, &oq, &odq, &os, &opp, &opc, &oc, &oquant,
+                        &ot, &orq, &ordq, &ortau, &ors, &ory))
+    return NULL;
+  char step_name[64], rk_name[] = "rk4";
+  snprintf(step_name, sizeof step_name, "%s_step", cname);
+  const nsctrl_entry *ctrl = find_entry(step_name), *rk4 = find_entry(rk_name);
+  if (!ctrl || !rk4) {
+    PyErr_Format(PyExc_KeyError, "no generated controller %s", step_name);
+    return NULL;
+  }
+  casadi_int n = rk4->sparsity_in(0)[0];
+  casadi_int ns = ctrl->sparsity_in(3)[0], ny = ctrl->sparsity_out(2)[0];
+  casadi_int np = rk4->sparsity_in(4)[0], nc = ctrl->sparsity_in(5)[0];
+  long long n_rec = n_periods / record_every + 1 + (n_periods % record_every != 0);
+  double *q, *dq, *s, *pp, *pc, *c, *quant, *rt, *rq, *rdq, *rtau, *rs, *ry;
+  if (check_vec(oq, n, "q", &q) || check_vec(odq, n, "dq", &dq) || check_vec(os, ns, "s", &s) ||
+      check_vec(opp, np, "p_plant", &pp) || check_vec(opc, np, "p_ctrl", &pc) ||
+      check_vec(oc, nc, "c", &c) || check_vec(oquant, n, "quantum", &quant) ||
+      check_vec(ot, n_rec, "rec_t", &rt) || check_vec(orq, n_rec * n, "rec_q", &rq) ||
+      check_vec(ordq, n_rec * n, "rec_dq", &rdq) || check_vec(ortau, n_rec * n, "rec_tau", &rtau) ||
+      check_vec(ors, n_rec * ns, "rec_s", &rs) || check_vec(ory, n_rec * ny, "rec_y", &ry))
+    return NULL;
+  casadi_int *iw_c, *iw_p;
+  casadi_real *w_c, *w_p;
+  if (setup_work(ctrl, &iw_c, &w_c)) return NULL;
+  if (setup_work(rk4, &iw_p, &w_p)) return NULL;
+  double qm[64], tau[64], s_next[256], y[256], q_next[64], dq_next[64], t, h = Ts / substeps;
+  if (n > 64 || ns > 256 || ny > 256) {
+    PyErr_SetString(PyExc_RuntimeError, "simulate: dimensions too large");
+    return NULL;
+  }
+  const casadi_real *carg[MAXIO * 4] = {&t, qm, dq, s, pc, c};
+  casadi_real *cres[MAXIO * 4] = {tau, s_next, y};
+  const casadi_real *parg[MAXIO * 4] = {q, dq, tau, &h, pp};
+  casadi_real *pres[MAXIO * 4] = {q_next, dq_next};
+  int status = 0;
+  long long k = k0;
+  Py_BEGIN_ALLOW_THREADS
+  long long k_last = k1 > n_periods ? n_periods : k1 - 1;
+  for (k = k0; k <= k_last; ++k) {
+    t = (double)k * Ts;
+    for (casadi_int i = 0; i < n; ++i)
+      qm[i] = quant[i] > 0 ? quant[i] * nearbyint(q[i] / quant[i]) : q[i];
+    ctrl->eval(carg, cres, iw_c, w_c, 0);
+    if (k % record_every == 0 || k == n_periods) {
+      long long r = k / record_every + (k % record_every != 0);
+      rt[r] = t;
+      memcpy(rq + r * n, q, n * sizeof(double));
+      memcpy(rdq + r * n, dq, n * sizeof(double));
+      memcpy(rtau + r * n, tau, n * sizeof(double));
+      memcpy(rs + r * ns, s, ns * sizeof(double));
+      memcpy(ry + r * ny, y, ny * sizeof(double));
+    }
+    if (k == n_periods) {
+      k = n_periods + 1;
+      break;
+    }
+    for (long long j = 0; j < substeps; ++j) {
+      rk4->eval(parg, pres, iw_p, w_p, 0);
+      memcpy(q, q_next, n * sizeof(double));
+      memcpy(dq, dq_next, n * sizeof(double));
+    }
+    memcpy(s, s_next, ns * sizeof(double));
+    for (casadi_int i = 0; i < n; ++i) {
+      if (!isfinite(q[i]) || !isfinite(dq[i])) status = 1;
+      else if (fabs(dq[i]) > dq_limit) status = 2;
+    }
+    if (status) {
+      ++k;
+      break;
+    }
+  }
+  Py_END_ALLOW_THREADS
+  PyMem_Free(iw_c);
+  PyMem_Free(w_c);
+  PyMem_Free(iw_p);
+  PyMem_Free(w_p);
+  return Py_BuildValue("iL", status, k);
+}
+
+static PyObject *mod_names(PyObject *mod, PyObject *noargs) {
+  PyObject *l = PyList_New(0);
+  for (const nsctrl_entry *e = NSCTRL_REGISTRY; e->name; ++e) {
+    PyObject *s = PyUnicode_FromString(e->name);
+    PyList_Append(l, s);
+    Py_DECREF(s);
+  }
+  return l;
+}
+
+static PyMethodDef methods[] = {
+    {"function", mod_function, METH_VARARGS, "function(name, *bound) -> Func"},
+    {"simulate", mod_simulate, METH_VARARGS, "closed-loop simulation in C (see module.c)"},
+    {"names", mod_names, METH_NOARGS, "names of the generated functions"},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef moddef = {PyModuleDef_HEAD_INIT, NSCTRL_MODNAME,
+                                    "nsctrl generated model and controllers", -1, methods};
+
+PyMODINIT_FUNC NSCTRL_MODINIT(void) {
+  import_array();
+  if (PyType_Ready(&FuncType) < 0) return NULL;
+  PyObject *m = PyModule_Create(&moddef);
+  if (!m) return NULL;
+  Py_INCREF(&FuncType);
+  PyModule_AddObject(m, "Func", (PyObject *)&FuncType);
+  return m;
+}

@@ -1,0 +1,148 @@
+"""The robot model: the chapter's R, S, g, U, f, J evaluated by the generated C.
+
+Every method takes and returns float64 NumPy arrays (a scalar for U) and calls
+straight into the CasADi-generated function of the n-link arm with the
+physical parameter vector bound, so one call costs well under a microsecond.
+Bad arguments raise ValueError naming the argument and the value.
+
+Units: q rad, dq rad/s, tau N m, R kg m^2, S kg m^2/s, g N m, U J, x m, J m/rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from . import build
+from .config import RobotSpec, load_robot, paper_robot, robot_from_dict
+
+
+def param_vector(spec: RobotSpec, layout) -> np.ndarray:
+    """Pack a robot into the generated parameter vector p (layout from the manifest)."""
+    fields = {"l": spec.lengths, "lc": spec.com, "m": spec.masses, "I": spec.inertias,
+              "g0": (spec.gravity,)}
+    return np.concatenate([np.asarray(fields[name], float).reshape(size) for name, size in layout])
+
+
+class Robot:
+    """A planar n-link revolute arm (method.md section 1), 2 <= n <= 7.
+
+    Build one with :meth:`planar`, :meth:`paper` or :meth:`from_toml`.
+
+    Attributes
+    ----------
+    n : int
+        Number of joints.
+    spec : RobotSpec
+        The physical data (lengths, masses, inertias, com, gravity, actuators).
+    p : ndarray
+        The parameter vector passed to the generated C.
+    """
+
+    def __init__(self, spec: RobotSpec):
+        self.spec = spec
+        self.n = spec.n
+        self.manifest = build.manifest(self.n)
+        self.lib = build.load(self.n)
+        self.p = param_vector(spec, self.manifest["params"]["robot"])
+        self.p.setflags(write=False)
+        f = self.lib.function
+        self._R, self._S, self._g, self._U = f("R", self.p), f("S", self.p), f("g", self.p), f("U", self.p)
+        self._fk, self._J, self._Jdot = f("fk", self.p), f("J", self.p), f("Jdot", self.p)
+        self._Rdot, self._h, self._qdd = f("Rdot", self.p), f("h", self.p), f("qdd", self.p)
+        self._points, self._rk4 = f("points", self.p), f("rk4", self.p)
+
+    # -- construction -----------------------------------------------------------
+    @classmethod
+    def planar(cls, lengths, masses, inertias, com=None, gravity=9.81) -> "Robot":
+        """Planar arm from link data: lengths l_i (m), masses m_i (kg), inertias I_i about
+        the centre of mass (kg m^2), com = lc_i (m, default lengths/2), gravity g0 (m/s^2)."""
+        d = {"lengths": _listed(lengths), "masses": _listed(masses), "inertias": _listed(inertias),
+             "gravity": gravity}
+        if com is not None:
+            d["com"] = _listed(com)
+        return cls(robot_from_dict(d, file="Robot.planar"))
+
+    @classmethod
+    def paper(cls) -> "Robot":
+        """Table 1's 4-link arm in a vertical plane (method.md section 1)."""
+        return cls(paper_robot())
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "Robot":
+        """A robot file (format: ``nsctrl/robots/paper.toml``)."""
+        return cls(load_robot(path))
+
+    def with_gravity(self, gravity: float) -> "Robot":
+        """The same arm with another g0 (0: horizontal plane)."""
+        d = {k: v for k, v in asdict(self.spec).items() if v is not None}
+        d["gravity"] = gravity
+        return Robot(type(self.spec)(**d))
+
+    def __repr__(self) -> str:
+        return f"Robot(n={self.n}, name={self.spec.name!r})"
+
+    # -- the model ----------------------------------------------------------------
+    def R(self, q) -> np.ndarray:
+        """Inertia matrix R(q) of (1), symmetric positive definite, kg m^2 (n x n)."""
+        return self._R(q)
+
+    def S(self, q, dq) -> np.ndarray:
+        """Skew-symmetric S(q, dq) of (1)-(3): S = C - Rdot/2, kg m^2/s (n x n)."""
+        return self._S(q, dq)
+
+    def Rdot(self, q, dq) -> np.ndarray:
+        """Time derivative of R along dq, kg m^2/s (n x n)."""
+        return self._Rdot(q, dq)
+
+    def g(self, q) -> np.ndarray:
+        """Gravity torque g(q) = dU/dq of (1), N m (n)."""
+        return self._g(q)
+
+    def U(self, q) -> float:
+        """Potential energy U(q), J."""
+        return self._U(q)
+
+    def h(self, q, dq) -> np.ndarray:
+        """Coriolis, centrifugal and gravity torques 1/2 Rdot dq + S dq + g of (1), N m (n)."""
+        return self._h(q, dq)
+
+    def fk(self, q) -> np.ndarray:
+        """End-effector position x = f(q), m (2)."""
+        return self._fk(q)
+
+    def J(self, q) -> np.ndarray:
+        """Jacobian J = df/dq of (6), m/rad (2 x n)."""
+        return self._J(q)
+
+    def Jdot(self, q, dq) -> np.ndarray:
+        """Time derivative of J, for (5), m/(rad s) (2 x n)."""
+        return self._Jdot(q, dq)
+
+    def forward_dynamics(self, q, dq, tau) -> np.ndarray:
+        """Joint acceleration qdd = R^-1 (tau - 1/2 Rdot dq - S dq - g) from (1), rad/s^2 (n)."""
+        return self._qdd(q, dq, tau)
+
+    def points(self, q) -> np.ndarray:
+        """Positions of joints 1..n and of the tip, m ((n+1) x 2), for drawing."""
+        return self._points(q)
+
+    def rk4_step(self, q, dq, tau, dt) -> tuple[np.ndarray, np.ndarray]:
+        """One RK4 step of (1) of length dt (s) with tau held: returns (q, dq)."""
+        return self._rk4(q, dq, tau, dt)
+
+    def energy(self, q, dq) -> float:
+        """Total energy 1/2 dq^T R dq + U, J: its rate is dq^T tau (passivity of (1))."""
+        dq = np.asarray(dq, float)
+        return 0.5 * dq @ self.R(q) @ dq + self.U(q)
+
+
+def _listed(v):
+    """Sequences become lists (for the validator); anything else is passed through to be rejected."""
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return list(v)
+    return v

@@ -230,12 +230,16 @@ static PyObject *mod_function(PyObject *mod, PyObject *args) {
 }
 
 /* ---- the closed loop ------------------------------------------------------------- */
+/* what: name of the argument; a name ending in '!' (not shown) marks an array written to */
 static int check_vec(PyObject *o, npy_intp size, const char *what, double **data) {
+  size_t len = strlen(what);
+  int out = len && what[len - 1] == '!';
   if (!PyArray_Check(o) || PyArray_TYPE((PyArrayObject *)o) != NPY_DOUBLE ||
-      !PyArray_IS_C_CONTIGUOUS((PyArrayObject *)o) || !PyArray_ISWRITEABLE((PyArrayObject *)o) ||
-      PyArray_SIZE((PyArrayObject *)o) < size) {
-    PyErr_Format(PyExc_TypeError, "simulate: %s must be a writable C-contiguous float64 array "
-                 "of at least %zd entries", what, (Py_ssize_t)size);
+      !PyArray_IS_C_CONTIGUOUS((PyArrayObject *)o) ||
+      (out && !PyArray_ISWRITEABLE((PyArrayObject *)o)) || PyArray_SIZE((PyArrayObject *)o) < size) {
+    PyErr_Format(PyExc_TypeError, "simulate: %.*s must be a %sC-contiguous float64 array "
+                 "of at least %zd entries", (int)(len - out), what, out ? "writable " : "",
+                 (Py_ssize_t)size);
     return -1;
   }
   *data = (double *)PyArray_DATA((PyArrayObject *)o);
@@ -272,12 +276,12 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   casadi_int np = rk4->sparsity_in(4)[0], nc = ctrl->sparsity_in(5)[0];
   long long n_rec = n_periods / record_every + 1 + (n_periods % record_every != 0);
   double *q, *dq, *s, *pp, *pc, *c, *quant, *rt, *rq, *rdq, *rtau, *rs, *ry;
-  if (check_vec(oq, n, "q", &q) || check_vec(odq, n, "dq", &dq) || check_vec(os, ns, "s", &s) ||
+  if (check_vec(oq, n, "q!", &q) || check_vec(odq, n, "dq!", &dq) || check_vec(os, ns, "s!", &s) ||
       check_vec(opp, np, "p_plant", &pp) || check_vec(opc, np, "p_ctrl", &pc) ||
       check_vec(oc, nc, "c", &c) || check_vec(oquant, n, "quantum", &quant) ||
-      check_vec(ot, n_rec, "rec_t", &rt) || check_vec(orq, n_rec * n, "rec_q", &rq) ||
-      check_vec(ordq, n_rec * n, "rec_dq", &rdq) || check_vec(ortau, n_rec * n, "rec_tau", &rtau) ||
-      check_vec(ors, n_rec * ns, "rec_s", &rs) || check_vec(ory, n_rec * ny, "rec_y", &ry))
+      check_vec(ot, n_rec, "rec_t!", &rt) || check_vec(orq, n_rec * n, "rec_q!", &rq) ||
+      check_vec(ordq, n_rec * n, "rec_dq!", &rdq) || check_vec(ortau, n_rec * n, "rec_tau!", &rtau) ||
+      check_vec(ors, n_rec * ns, "rec_s!", &rs) || check_vec(ory, n_rec * ny, "rec_y!", &ry))
     return NULL;
   casadi_int *iw_c, *iw_p;
   casadi_real *w_c, *w_p;

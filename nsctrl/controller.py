@@ -1,0 +1,137 @@
+"""The chapter's sampled controller (docs/controller.md), as generated C.
+
+:class:`Controller` runs one sampling period per :meth:`Controller.step`:
+measurements (q, dq) in, joint torque tau out, so it can drive any plant
+(another simulator, hardware). The law itself is the CasADi-generated
+``<prefix>_<kind>_step``: joint disturbance observer, work-space observer with
+PD (12), (15), and the null-space PID (31) or the null-space observer (32).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import Scenario
+from .model import Robot
+
+KINDS = ("pid", "nso")
+NO_LIMIT = 1e300  # tau_max when the scenario has no torque limit (inputs must be finite)
+
+
+def unpack(vector: np.ndarray, layout) -> dict[str, np.ndarray]:
+    """Split a generated vector (or the last axis of an array of them) into named blocks."""
+    out, k = {}, 0
+    for name, size in layout:
+        out[name] = vector[..., k:k + size]
+        k += size
+    return out
+
+
+def pack(values: dict, layout) -> np.ndarray:
+    """Inverse of :func:`unpack`: a float vector from named blocks (checks each size)."""
+    parts = []
+    for name, size in layout:
+        v = np.asarray(values[name], float).reshape(-1)
+        if v.size != size:
+            raise ValueError(f"{name}: expected {size} entries, got {v.size}")
+        parts.append(v)
+    return np.concatenate(parts)
+
+
+def nominal_inertia(scenario: Scenario, model: Robot) -> np.ndarray:
+    """J_n of the joint observer: dob.J_n, default diag(R(q(0))) (method.md section 3.5), kg m^2."""
+    if scenario.dob.J_n is not None:
+        return np.asarray(scenario.dob.J_n, float)
+    return np.diag(model.R(scenario.q0)).copy()
+
+
+def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
+    """The parameter vector c of the generated controller for a scenario (docs/controller.md)."""
+    kind = scenario.gains.kind
+    if kind not in KINDS:
+        raise ValueError(f"controller {scenario.controller!r} of kind {kind!r} is not a sampled "
+                         f"null-space controller (one of {', '.join(KINDS)})")
+    w, gains = scenario.work, scenario.gains
+    tau_max = (np.asarray(scenario.robot.tau_max(), float) if scenario.actuation.torque_limit
+               else np.full(scenario.n, NO_LIMIT))
+    values = {
+        "x_cmd": w.x_cmd, "xd_cmd": w.xd_cmd, "K_Pw": w.K_P, "K_Dw": w.K_D, "g_W": w.g_W,
+        "wso_on": float(w.observer), "g_dis": scenario.dob.g_dis,
+        "J_n": nominal_inertia(scenario, model), "q_start": scenario.q0,
+        "q_final": scenario.null.q_cmd, "T_blend": scenario.null.blend_time,
+        "vel_mode": float(scenario.sensing.velocity == "pseudo-diff"), "g_v": scenario.sensing.g_v,
+        "tau_max": tau_max, "Ts": scenario.Ts, "K_P": gains.K_P, "K_D": gains.K_D,
+    }
+    if kind == "pid":
+        values["K_I"] = gains.K_I
+    else:
+        values["g_N"] = gains.g_N
+    return pack(values, model.manifest["params"][kind]["c"])
+
+
+class Controller:
+    """The sampled controller of a scenario, one period per :meth:`step`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Gains, commands, observers and Ts; its selected controller (``pid`` or ``nso``).
+    model : Robot, optional
+        The controller's model of the robot (kinematics, g(q0) for the initial
+        observer state, diag R(q0) for J_n). Default: the scenario's robot.
+
+    Attributes
+    ----------
+    kind : str
+        ``"pid"`` or ``"nso"``.
+    c : ndarray
+        Parameter vector of the generated function.
+    k : int
+        Sampling instants taken since :meth:`reset`; the time is ``t = k Ts``.
+    s : ndarray
+        Controller state (layout ``layouts["s"]``).
+    y : ndarray or None
+        Diagnostics of the last step (x, xd, q_cmd, observer estimates, ...).
+    """
+
+    def __init__(self, scenario: Scenario, model: Robot | None = None):
+        self.scenario = scenario
+        self.model = model if model is not None else Robot(scenario.robot)
+        self.kind = scenario.gains.kind
+        self.c = controller_params(scenario, self.model)
+        self.c.setflags(write=False)
+        self.layouts = self.model.manifest["params"][self.kind]
+        lib = self.model.lib
+        self._step = lib.function(f"{self.kind}_step", self.model.p, self.c)
+        self._init = lib.function(f"{self.kind}_init", self.model.p, self.c)
+        self.Ts = scenario.Ts
+        self.reset()
+
+    def reset(self, q=None, dq=None) -> None:
+        """Start at t = 0 with the rest-consistent state for (q, dq), default the scenario's q(0), dq(0)."""
+        q = self.scenario.q0 if q is None else q
+        dq = self.scenario.dq0 if dq is None else dq
+        self.s = self._init(q, dq)
+        self.k = 0
+        self.y = None
+
+    @property
+    def t(self) -> float:
+        """Time of the next sampling instant, s."""
+        return self.k * self.Ts
+
+    def step(self, q, dq) -> np.ndarray:
+        """One sampling period: measurements q (rad), dq (rad/s) -> joint torque tau (N m)."""
+        tau, self.s, self.y = self._step(self.k * self.Ts, q, dq, self.s)
+        self.k += 1
+        return tau
+
+    @property
+    def state(self) -> dict[str, np.ndarray]:
+        """The state by name: w, eta_W, xi_d and z (PID) or xi_N (observer)."""
+        return unpack(self.s, self.layouts["s"])
+
+    @property
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        """The last step's diagnostics by name (empty before the first step)."""
+        return {} if self.y is None else unpack(self.y, self.layouts["y"])

@@ -1,0 +1,63 @@
+"""Atomic output files: every file is written to a temporary name in its
+directory and renamed into place, so an interrupted run never leaves a
+truncated .npz, .csv, .json or figure behind."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike):
+    """Yield a temporary path next to ``path``; rename it to ``path`` on success only."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part" + path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_npz(path, arrays: dict) -> None:
+    """NumPy archive of named arrays (and scalars)."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
+def write_csv(path, columns: dict[str, np.ndarray]) -> None:
+    """CSV with one column per scalar signal; a vector signal v of width k gives v1..vk."""
+    names, cols = [], []
+    for name, arr in columns.items():
+        arr = np.asarray(arr, float)
+        if arr.ndim == 1:
+            names.append(name)
+            cols.append(arr)
+        else:
+            for j in range(arr.shape[1]):
+                names.append(f"{name}{j + 1}")
+                cols.append(arr[:, j])
+    with atomic_path(path) as tmp:
+        np.savetxt(tmp, np.column_stack(cols), delimiter=",", header=",".join(names), comments="",
+                   fmt="%.17g")
+
+
+def write_json(path, obj) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(obj, indent=2, sort_keys=False) + "\n")
+
+
+def save_figure(fig, path) -> None:
+    """Save a matplotlib figure (format from the suffix: .png or .pdf)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=130, bbox_inches="tight")

@@ -1,0 +1,182 @@
+"""Closed-loop simulation: the generated controller against the robot's dynamics (1).
+
+The plant is continuous: (1) is integrated by RK4 (``substeps`` steps per
+sampling period) with tau held over each period (zero-order hold). The
+controller sees q (quantised when the scenario asks) and dq at the sampling
+instants. The loop runs in compiled code (``csrc/module.c``), in chunks so
+that a long run can report progress; Python never runs once per period.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import Scenario
+from .controller import Controller, unpack
+from .model import Robot
+
+CHUNK = 20_000  # sampling periods per call into C between progress reports
+
+
+class SimulationError(RuntimeError):
+    """The simulation could not run or diverged; ``result`` holds what was recorded."""
+
+    def __init__(self, message: str, result: "Result | None" = None):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class Result:
+    """Recorded signals of one run (N samples; every ``record_every``-th period and the last).
+
+    Attributes (units): t (s); q, q_cmd (rad); dq (rad/s); tau, tau_dis_hat (N m);
+    x, x_cmd (m); xd (m/s); xdd_dis_hat (m/s^2); qdd_ref_work, qdd_ref_null,
+    qdd_dis_hat (rad/s^2); z (rad s, PID integral, zero for the observer);
+    cond_JJT (condition number of J J^T); state (controller state); points
+    (joint and tip positions, m, N x (n+1) x 2); tracked (joints with a command).
+    """
+
+    scenario: Scenario
+    controller: str
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    x_cmd: np.ndarray
+    q_cmd: np.ndarray
+    xdd_dis_hat: np.ndarray
+    tau_dis_hat: np.ndarray
+    qdd_ref_work: np.ndarray
+    qdd_ref_null: np.ndarray
+    qdd_dis_hat: np.ndarray
+    z: np.ndarray
+    cond_JJT: np.ndarray
+    state: np.ndarray
+    points: np.ndarray
+    tracked: tuple
+    wall_time: float = 0.0
+    completed: bool = True
+    meta: dict = field(default_factory=dict)
+
+    SIGNALS = ("t", "q", "dq", "tau", "x", "xd", "x_cmd", "q_cmd", "xdd_dis_hat", "tau_dis_hat",
+               "qdd_ref_work", "qdd_ref_null", "qdd_dis_hat", "z", "cond_JJT")
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded signals by name (what the CLI saves)."""
+        return {k: getattr(self, k) for k in self.SIGNALS}
+
+
+def n_records(n_periods: int, record_every: int) -> int:
+    """Samples kept: instants k = 0, r, 2r, ... and the final one k = n_periods."""
+    return n_periods // record_every + 1 + (n_periods % record_every != 0)
+
+
+def dob_margin(model: Robot, J_n: np.ndarray, q, Ts: float, g_dis: float) -> float:
+    """Ts g_dis rho(J_n R(q)^-1), stable while below 2 (method.md section 3.5)."""
+    return Ts * g_dis * float(np.max(np.abs(np.linalg.eigvals(np.diag(J_n) @ np.linalg.inv(model.R(q))))))
+
+
+def _likely_cause(ctrl: Controller, q_last) -> str:
+    sc = ctrl.scenario
+    J_n = unpack(ctrl.c, ctrl.layouts["c"])["J_n"]
+    if np.all(np.isfinite(q_last)):
+        m = dob_margin(ctrl.model, J_n, q_last, sc.Ts, sc.dob.g_dis)
+        if m >= 1.5:
+            return (f"likely cause: the joint disturbance observer's sampling margin, "
+                    f"Ts*g_dis*rho(J_n R^-1) = {m:.2f} (stable below 2): lower dob.g_dis or Ts "
+                    "(python -m nsctrl.check shows the limit)")
+        x = ctrl.model.J(q_last)
+        if np.linalg.cond(x @ x.T) > 1e6:
+            return "likely cause: a singular configuration (J J^T ill-conditioned)"
+    return "likely cause: gains too high for Ts, or an unstable null-space loop; check the gains"
+
+
+def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | None = None,
+             progress: bool | None = None, dq_limit: float = 1e3) -> Result:
+    """Run a scenario's selected controller against the robot's dynamics.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to run (robot, gains, commands, Ts, duration, recording).
+    plant : Robot, optional
+        The simulated robot; default the scenario's. A different ``model``
+        (the controller's) gives a model-error study.
+    model : Robot, optional
+        The controller's model; default the plant.
+    progress : bool, optional
+        Print a progress line to stderr once the run has taken over a second
+        (default: when stderr is a terminal).
+    dq_limit : float
+        A joint speed above this (rad/s) counts as divergence.
+
+    Raises
+    ------
+    SimulationError
+        On divergence (non-finite state or |dq| > dq_limit), naming the time and
+        the likely cause; ``.result`` holds the samples up to then.
+    """
+    plant = plant if plant is not None else Robot(scenario.robot)
+    ctrl = Controller(scenario, model if model is not None else plant)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    N, every, n = scenario.n_periods, scenario.record_every, scenario.n
+    R = n_records(N, every)
+    ns = sum(s for _, s in ctrl.layouts["s"])
+    ny = sum(s for _, s in ctrl.layouts["y"])
+    rec = {"t": np.zeros(R), "q": np.zeros((R, n)), "dq": np.zeros((R, n)), "tau": np.zeros((R, n)),
+           "s": np.zeros((R, ns)), "y": np.zeros((R, ny))}
+    q = np.array(scenario.q0, float)
+    dq = np.array(scenario.dq0, float)
+    s = ctrl.s.copy()
+    quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
+               else np.zeros(n))
+    t0 = time.perf_counter()
+    k, status, shown = 0, 0, False
+    while k <= N and status == 0:
+        k1 = min(k + CHUNK, N + 1)
+        status, k = plant.lib.simulate(
+            ctrl.kind, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, q, dq, s,
+            plant.p, ctrl.model.p, ctrl.c, quantum,
+            rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"])
+        elapsed = time.perf_counter() - t0
+        if progress and elapsed > 1.0:
+            shown = True
+            print(f"\r  {scenario.name}/{ctrl.kind}: {min(k, N) / N:6.1%} "
+                  f"({min(k, N) * scenario.Ts:.2f} of {scenario.duration:g} s simulated, "
+                  f"{elapsed:.1f} s)", end="", file=sys.stderr, flush=True)
+    if shown:
+        print(file=sys.stderr)
+    wall = time.perf_counter() - t0
+    kept = R if status == 0 else min(R, (k - 1) // every + 1)
+    result = _make_result(scenario, ctrl, plant, rec, kept, wall, status == 0)
+    if status:
+        t_div = k * scenario.Ts
+        what = "a non-finite state" if status == 1 else f"a joint speed above {dq_limit:g} rad/s"
+        raise SimulationError(f"{scenario.name}/{ctrl.kind}: diverged at t = {t_div:.4f} s "
+                              f"({what}); {_likely_cause(ctrl, rec['q'][kept - 1])}", result)
+    return result
+
+
+def _make_result(scenario, ctrl, plant, rec, kept, wall, completed) -> Result:
+    y = unpack(rec["y"][:kept], ctrl.layouts["y"])
+    s = unpack(rec["s"][:kept], ctrl.layouts["s"])
+    q = rec["q"][:kept]
+    points = np.array([plant.points(qi) for qi in q]) if np.all(np.isfinite(q)) else \
+        np.full((kept, scenario.n + 1, 2), np.nan)
+    x_cmd = np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, 2)).copy()
+    z = s["z"] if "z" in s else np.zeros_like(q)
+    return Result(scenario=scenario, controller=ctrl.kind, t=rec["t"][:kept], q=q,
+                  dq=rec["dq"][:kept], tau=rec["tau"][:kept], x=y["x"], xd=y["xd"], x_cmd=x_cmd,
+                  q_cmd=y["q_cmd"], xdd_dis_hat=y["xdd_dis_hat"], tau_dis_hat=y["tau_dis_hat"],
+                  qdd_ref_work=y["qdd_ref_work"], qdd_ref_null=y["qdd_ref_null"],
+                  qdd_dis_hat=y["qdd_dis_hat"], z=z, cond_JJT=y["cond_JJT"][:, 0],
+                  state=rec["s"][:kept], points=points, tracked=scenario.tracked, wall_time=wall,
+                  completed=completed)

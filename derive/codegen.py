@@ -22,9 +22,10 @@ import sympy as sp
 
 from .chain import PlanarChain
 from .lagrangian import SymbolicModel
+from .rnea import bias_torque
 
 ROOT = Path(__file__).resolve().parent.parent
-DERIVE_SOURCES = ("chain.py", "lagrangian.py", "identities.py", "codegen.py", "__main__.py")
+DERIVE_SOURCES = ("chain.py", "lagrangian.py", "rnea.py", "identities.py", "codegen.py", "__main__.py")
 
 
 # -- SymPy -> CasADi ------------------------------------------------------------
@@ -43,6 +44,29 @@ class SympyToSX:
             return hit
         out = self._convert(e)
         self.memo[e] = out
+        return out
+
+    def sincos(self, arg):
+        """(sin, cos) of a sum of angles from the sin and cos of each joint angle alone.
+
+        sin(a + b) = sin a cos b + cos a sin b, cos(a + b) = cos a cos b - sin a sin b,
+        applied recursively (memoised), so each stage evaluates n sin/cos pairs only.
+        """
+        key = ("sincos", arg)
+        hit = self.memo.get(key)
+        if hit is not None:
+            return hit
+        if isinstance(arg, sp.Add):
+            sa, ca_ = self.sincos(arg.args[0])
+            sb, cb = self.sincos(sp.Add(*arg.args[1:]))
+            out = (sa * cb + ca_ * sb, ca_ * cb - sa * sb)
+        elif isinstance(arg, sp.Mul) and arg.args[0] == -1:
+            s, c = self.sincos(sp.Mul(*arg.args[1:]))
+            out = (-s, c)
+        else:
+            x = self(arg)
+            out = (ca.sin(x), ca.cos(x))
+        self.memo[key] = out
         return out
 
     def _convert(self, e):
@@ -71,29 +95,33 @@ class SympyToSX:
             if ex == sp.Rational(1, 2):
                 return ca.sqrt(base)
             return ca.power(base, self(ex))
-        if isinstance(e, sp.sin):
-            return ca.sin(self(e.args[0]))
-        if isinstance(e, sp.cos):
-            return ca.cos(self(e.args[0]))
+        if isinstance(e, (sp.sin, sp.cos)):
+            sin, cos = self.sincos(e.args[0])
+            return sin if isinstance(e, sp.sin) else cos
         raise TypeError(f"cannot translate {type(e).__name__}: {e}")
 
 
 # -- numerical linear algebra on SX ----------------------------------------------
-def chol_solve(A, b):
-    """Solve A x = b for symmetric positive definite A by a symbolic Cholesky factorisation."""
+def ldl_solve(A, b):
+    """Solve A x = b for symmetric positive definite A by a symbolic LDL^T factorisation.
+
+    No square roots and n divisions (the reciprocals of D), which are the slow
+    operations; the rest are multiply-adds.
+    """
     n = A.shape[0]
     L = [[None] * n for _ in range(n)]
+    d, inv_d = [None] * n, [None] * n
     for j in range(n):
-        d = A[j, j] - sum((L[j][k] * L[j][k] for k in range(j)), ca.SX(0))
-        L[j][j] = ca.sqrt(d)
+        d[j] = A[j, j] - sum((L[j][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))
+        inv_d[j] = 1 / d[j]
         for i in range(j + 1, n):
-            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))) / L[j][j]
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))) * inv_d[j]
     y = [None] * n
     for i in range(n):
-        y[i] = (b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))) / L[i][i]
+        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
     x = [None] * n
     for i in reversed(range(n)):
-        x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))) / L[i][i]
+        x[i] = y[i] * inv_d[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
     return ca.vertcat(*x)
 
 
@@ -108,7 +136,7 @@ def common_layout(n: int) -> list[tuple[str, int]]:
     """Controller parameter vector c, common part (docs/controller.md, Layouts)."""
     return [("x_cmd", 2), ("xd_cmd", 2), ("K_Pw", 2), ("K_Dw", 2), ("g_W", 1), ("wso_on", 1),
             ("g_dis", 1), ("J_n", n), ("q_start", n), ("q_final", n), ("T_blend", 1),
-            ("vel_mode", 1), ("g_v", 1), ("tau_max", n), ("Ts", 1)]
+            ("vel_mode", 1), ("g_v", 1), ("tau_max", n), ("Ts", 1), ("cond_max", 1), ("damping", 1)]
 
 
 CONTROLLER_LAYOUTS = {
@@ -157,6 +185,7 @@ class Generator:
         self.sx = SympyToSX(table)
         self.functions: list[ca.Function] = []
         self.docs: dict[str, str] = {}
+        self.layouts: dict[str, dict] = {}
 
     def add(self, name, inputs, outputs, doc):
         """Add a function; inputs/outputs are lists of (name, SX); outputs are made dense."""
@@ -179,6 +208,9 @@ class Generator:
                  "dR/dt, kg m^2/s")
         self.add("g", [("q", q), ("p", p)], [("g", self.g)], "gravity torque g(q) = dU/dq, N m")
         self.add("U", [("q", q), ("p", p)], [("U", sx(M.U))], "potential energy U(q), J")
+        E = (M.chain.dq.T * M.R * M.chain.dq)[0] / 2 + M.U
+        self.add("energy", [("q", q), ("dq", dq), ("p", p)], [("E", sx(E))],
+                 "total energy 1/2 dq^T R dq + U, J")
         self.add("h", [("q", q), ("dq", dq), ("p", p)], [("h", h)],
                  "C(q, dq) dq + g(q) = 1/2 Rdot dq + S dq + g, N m")
         self.add("fk", [("q", q), ("p", p)], [("x", self.f)], "end-effector position f(q), m")
@@ -188,9 +220,12 @@ class Generator:
         pts = ca.vertcat(*[ca.horzcat(*[sx(c) for c in pt]) for pt in self.chain.joint_positions()])
         self.add("points", [("q", q), ("p", p)], [("points", pts)],
                  "positions of the joints and the tip, (n+1) x 2, m")
-        qdd = chol_solve(self.R, tau - h)
+        h_rnea = sx(bias_torque(self.chain))  # O(n) recursion, proven equal to h
+        self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(M.g.jacobian(self.chain.q)))],
+                 "dg/dq (the Hessian of U), N m/rad")
+        qdd = ldl_solve(self.R, tau - h_rnea)
         self.qdd_fn = self.add("qdd", [("q", q), ("dq", dq), ("tau", tau), ("p", p)], [("qdd", qdd)],
-                               "forward dynamics qdd = R^-1 (tau - C dq - g) from (1), rad/s^2")
+                               "forward dynamics qdd = R^-1 (tau - h) from (1), h by recursive Newton-Euler, rad/s^2")
         self.add_rk4()
 
     def add_rk4(self):
@@ -218,6 +253,55 @@ class Generator:
     def controller_functions(self):
         for kind in ("pid", "nso"):
             self.add_controller(kind)
+        self.add_torque_pid()
+
+    def add_torque_pid(self):
+        """The closed loop (23): robot (1) under the torque-level PID (20), and (27)-(30).
+
+        State x = (z, q, dq) with zd = e = q_cmd - q (19). ``tpid_out`` gives tau (20),
+        the candidate S (27), its derivative along (23) by automatic differentiation,
+        the right-hand side of (28), the bounds (29) and (30) and the cross term
+        alpha e^T (-Rdot/2 + S) dq that (30) drops.
+        """
+        n, M, sx, p = self.n, self.model, self.sx, self.p
+        layout = [("q_cmd", n), ("K_P", n), ("K_I", n), ("K_D", n), ("alpha", 1)]
+        c = ca.SX.sym("c", layout_size(layout))
+        C = split(c, layout)
+        x = ca.SX.sym("x", 3 * n)
+        z, q, dq = x[:n], x[n:2 * n], x[2 * n:]
+        sub = lambda e: ca.substitute(e, ca.vertcat(self.q, self.dq), ca.vertcat(q, dq))  # noqa: E731
+        R, Rdot, S, g, U = (sub(sx(m)) for m in (M.R, M.Rdot, M.S, M.g, M.U))
+        e = C["q_cmd"] - q
+        KP, KI, KD = (ca.diag(C[k]) for k in ("K_P", "K_I", "K_D"))
+        alpha = C["alpha"]
+        tau = ca.mtimes(KP, e) + ca.mtimes(KI, z) - ca.mtimes(KD, dq)  # (20)
+        qdd = self.qdd_fn(q, dq, tau, p)
+        f = ca.vertcat(e, dq, qdd)  # (19), (23)
+        quad = lambda a, W, b: ca.mtimes([a.T, W, b])  # noqa: E731
+        S27 = (alpha * quad(z, KI, z) / 2 + alpha * quad(e, KD, e) / 2 + quad(z, KI, e)
+               + quad(dq, R, dq) / 2 + U + quad(e, KP, e) / 2 - alpha * quad(e, R, dq))
+        dS_ad = ca.jtimes(S27, x, f)
+        cross = alpha * quad(e, -Rdot / 2 + S, dq)
+        dS28 = (-quad(e, alpha * KP - KI, e) - quad(dq, KD - alpha * R, dq) + cross
+                + alpha * ca.mtimes(e.T, g))
+        bound30 = -alpha / 16 * quad(e, KP, e) - quad(dq, KD, dq) / 4
+        bound29 = bound30 + cross
+        dt = ca.SX.sym("dt")
+        k1 = f
+        F = ca.Function("f", [x, p, c], [f])
+        k2 = F(x + dt / 2 * k1, p, c)
+        k3 = F(x + dt / 2 * k2, p, c)
+        k4 = F(x + dt * k3, p, c)
+        self.add("tpid_f", [("x", x), ("p", p), ("c", c)], [("xdot", f)],
+                 "vector field of the closed loop (23) with (19), state (z, q, dq)")
+        self.add("tpid_rk4", [("x", x), ("dt", dt), ("p", p), ("c", c)],
+                 [("x_next", x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))], "one RK4 step of (23)")
+        out = ca.vertcat(tau, S27, dS_ad, dS28, bound29, bound30, cross)
+        self.add("tpid_out", [("x", x), ("p", p), ("c", c)], [("y", out)],
+                 "tau (20), S (27), dS/dt by AD, (28), (29), (30), cross term")
+        self.layouts["tpid"] = {"c": layout, "x": [("z", n), ("q", n), ("dq", n)],
+                                "y": [("tau", n), ("S27", 1), ("dS_ad", 1), ("dS28", 1),
+                                      ("bound29", 1), ("bound30", 1), ("cross", 1)]}
 
     def add_controller(self, kind: str):
         """The sampled controller of docs/controller.md, steps 1-9."""
@@ -251,11 +335,13 @@ class Generator:
         eta_next = X["eta_W"] + Ts * C["g_W"] * (u_x + C["g_W"] * xd - X["eta_W"])
         # 6. resolution (8), (12)
         JJT = ca.mtimes(J, J.T)
-        Jp = ca.mtimes(J.T, inv2(JJT))
-        qdd_ref_work = ca.mtimes(Jp, u_x)
         tr, det = JJT[0, 0] + JJT[1, 1], JJT[0, 0] * JJT[1, 1] - JJT[0, 1] ** 2
         disc = ca.sqrt(ca.fmax(tr**2 / 4 - det, 0))
-        cond = (tr / 2 + disc) / (tr / 2 - disc)
+        cond = (tr / 2 + disc) / ca.fmax(tr / 2 - disc, 1e-300)
+        # damped pseudo-inverse J^T (J J^T + lambda^2 I)^-1 once cond(J J^T) > cond_max
+        lam2 = ca.if_else(cond > C["cond_max"], C["damping"] ** 2, 0)
+        Jp = ca.mtimes(J.T, inv2(JJT + lam2 * ca.SX.eye(2)))
+        qdd_ref_work = ca.mtimes(Jp, u_x)
         # 7. null space
         e = q_cmd - q
         if kind == "pid":  # (31), J_vn = I
@@ -294,7 +380,6 @@ class Generator:
         s0 = ca.vertcat(q, C["g_W"] * ca.mtimes(J0, dq), C["g_dis"] * C["J_n"] * dq + g_f(q, p), null0)
         self.add(f"{kind}_init", [("q", q), ("dq", dq), ("p", p), ("c", c)], [("s", s0)],
                  f"rest-consistent initial state of the {name} controller")
-        self.layouts = getattr(self, "layouts", {})
         self.layouts[kind] = {"c": clayout, "s": slayout, "y": DIAG_LAYOUT(n)}
 
 
@@ -375,4 +460,4 @@ def build(model: SymbolicModel, outdir: Path) -> dict:
     return generate(gen, outdir)
 
 
-__all__ = ["build", "Generator", "SympyToSX", "chol_solve", "PlanarChain"]
+__all__ = ["build", "Generator", "SympyToSX", "ldl_solve", "PlanarChain"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .lagrangian import SymbolicModel
+from .rnea import inverse_dynamics
 
 
 class IdentityError(AssertionError):
@@ -128,12 +129,24 @@ def _is_zero(expr) -> bool:
     return sp.expand(expr) == 0
 
 
+def rnea_residual(M: SymbolicModel) -> sp.Matrix:
+    """(1) by recursive Newton-Euler (derive.rnea) minus (1) by the Lagrangian, for symbolic qdd.
+
+    The recursion works with absolute link angles, so the residual is reduced by
+    the chain (products of sin/cos to sums) before it is expanded.
+    """
+    chain = M.chain
+    qdd = sp.Matrix(sp.symbols(f"qdd1:{chain.n + 1}", real=True))
+    return (inverse_dynamics(chain, qdd) - M.R * qdd - M.h).applyfunc(chain.reduce)
+
+
 CHECKS = {
     "S + S^T = 0 (skew-symmetry)": skew_residual,
     "(1) equals the Euler-Lagrange equations": eq_lagrange_residual,
     "(2) S dq = 1/2 [Rdot dq - d/dq(dq^T R dq)^T]": eq2_residual,
     "(3) dq^T S dq = 0": eq3_residual,
     "(28) dS/dt along (23)": eq28_residual,
+    "(1) by recursive Newton-Euler equals (1) by the Lagrangian": rnea_residual,
 }
 
 

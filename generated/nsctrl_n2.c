@@ -3,7 +3,7 @@
  * derive/ (SymPy 1.14.0 -> CasADi 3.8.2) from the Lagrangian
  * of the chain (chapter eqs. (1)-(15), (19), (31), (32); docs/controller.md).
  * Regenerate with `make derive`; check with `make check-generated`.
- * derive sources sha256: f45faa1de9456a38697a8a335d4be0e39c2c7835d1ca1695f1a54c35dc4f28f1
+ * derive sources sha256: e3bb65b9cde1e02b4ac1074b7c677eda5196df28059b18b1e52756a1917409c4
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -34,7 +34,12 @@
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
 #define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
+#define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -53,6 +58,7 @@
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_sq CASADI_PREFIX(sq)
 #define casadi_zeros CASADI_PREFIX(zeros)
 
@@ -117,9 +123,10 @@ static const casadi_int casadi_s2[3] = {2, 2, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {3, 2, 1};
 static const casadi_int casadi_s5[3] = {8, 1, 1};
-static const casadi_int casadi_s6[3] = {29, 1, 1};
+static const casadi_int casadi_s6[3] = {31, 1, 1};
 static const casadi_int casadi_s7[3] = {17, 1, 1};
-static const casadi_int casadi_s8[3] = {28, 1, 1};
+static const casadi_int casadi_s8[3] = {30, 1, 1};
+static const casadi_int casadi_s9[3] = {6, 1, 1};
 
 static const casadi_real casadi_zeros[9] = 
   {0.};
@@ -471,9 +478,13 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a0=(a0*a5);
   a0=(a0*a2);
   a2=arg[0]? arg[0][1] : 0;
-  a3=(a3+a2);
-  a3=cos(a3);
-  a0=(a0*a3);
+  a5=cos(a2);
+  a4=(a4*a5);
+  a3=sin(a3);
+  a2=sin(a2);
+  a3=(a3*a2);
+  a4=(a4-a3);
+  a0=(a0*a4);
   a1=(a1+a0);
   if (res[0]!=0) res[0][0]=a1;
   if (res[0]!=0) res[0][1]=a0;
@@ -574,9 +585,13 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a0=(a0*a5);
   a0=(a0*a2);
   a2=arg[0]? arg[0][1] : 0;
-  a3=(a3+a2);
-  a3=sin(a3);
-  a0=(a0*a3);
+  a5=cos(a2);
+  a4=(a4*a5);
+  a3=cos(a3);
+  a2=sin(a2);
+  a3=(a3*a2);
+  a4=(a4+a3);
+  a0=(a0*a4);
   a1=(a1+a0);
   if (res[0]!=0) res[0][0]=a1;
   return 0;
@@ -655,8 +670,154 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_U_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* nsctrl_n2_h:(q[2],dq[2],p[9])->(h[2]) */
+/* nsctrl_n2_energy:(q[2],dq[2],p[9])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=5.0000000000000000e-01;
+  a01=arg[1]? arg[1][0] : 0;
+  a02=(a00*a01);
+  a03=arg[2]? arg[2][6] : 0;
+  a04=arg[2]? arg[2][7] : 0;
+  a03=(a03+a04);
+  a05=arg[2]? arg[2][4] : 0;
+  a06=arg[2]? arg[2][2] : 0;
+  a07=casadi_sq(a06);
+  a07=(a05*a07);
+  a03=(a03+a07);
+  a07=arg[2]? arg[2][5] : 0;
+  a08=arg[2]? arg[2][0] : 0;
+  a09=casadi_sq(a08);
+  a09=(a07*a09);
+  a03=(a03+a09);
+  a09=arg[2]? arg[2][3] : 0;
+  a10=casadi_sq(a09);
+  a10=(a07*a10);
+  a03=(a03+a10);
+  a11=(2.*a08);
+  a11=(a11*a09);
+  a11=(a11*a07);
+  a12=arg[0]? arg[0][1] : 0;
+  a13=cos(a12);
+  a11=(a11*a13);
+  a03=(a03+a11);
+  a03=(a01*a03);
+  a11=arg[1]? arg[1][1] : 0;
+  a04=(a04+a10);
+  a10=(a08*a09);
+  a10=(a10*a07);
+  a10=(a10*a13);
+  a10=(a04+a10);
+  a14=(a11*a10);
+  a03=(a03+a14);
+  a02=(a02*a03);
+  a00=(a00*a11);
+  a01=(a01*a10);
+  a11=(a11*a04);
+  a01=(a01+a11);
+  a00=(a00*a01);
+  a02=(a02+a00);
+  a00=arg[2]? arg[2][8] : 0;
+  a08=(a00*a08);
+  a08=(a08*a07);
+  a01=arg[0]? arg[0][0] : 0;
+  a11=sin(a01);
+  a08=(a08*a11);
+  a02=(a02+a08);
+  a06=(a00*a06);
+  a06=(a06*a05);
+  a06=(a06*a11);
+  a02=(a02+a06);
+  a00=(a00*a09);
+  a00=(a00*a07);
+  a11=(a11*a13);
+  a01=cos(a01);
+  a12=sin(a12);
+  a01=(a01*a12);
+  a11=(a11+a01);
+  a00=(a00*a11);
+  a02=(a02+a00);
+  if (res[0]!=0) res[0][0]=a02;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f5(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_energy_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_energy_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_energy_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_energy_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_energy_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_energy_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_n2_energy_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_energy_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "dq";
+    case 2: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_energy_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "E";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_energy_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_energy_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* nsctrl_n2_h:(q[2],dq[2],p[9])->(h[2]) */
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=arg[2]? arg[2][8] : 0;
   a1=arg[2]? arg[2][0] : 0;
@@ -675,39 +836,42 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a6=arg[2]? arg[2][3] : 0;
   a0=(a0*a6);
   a0=(a0*a3);
-  a5=arg[0]? arg[0][1] : 0;
-  a4=(a4+a5);
-  a4=cos(a4);
-  a0=(a0*a4);
+  a7=arg[0]? arg[0][1] : 0;
+  a8=cos(a7);
+  a5=(a5*a8);
+  a4=sin(a4);
+  a7=sin(a7);
+  a4=(a4*a7);
+  a5=(a5-a4);
+  a0=(a0*a5);
   a2=(a2+a0);
-  a4=(a1*a6);
-  a4=(a4*a3);
-  a7=arg[1]? arg[1][1] : 0;
-  a8=casadi_sq(a7);
-  a8=(a4*a8);
-  a5=sin(a5);
-  a8=(a8*a5);
+  a5=(a1*a6);
+  a5=(a5*a3);
+  a4=arg[1]? arg[1][1] : 0;
+  a8=casadi_sq(a4);
+  a8=(a5*a8);
+  a8=(a8*a7);
   a2=(a2-a8);
   a8=-2.;
   a9=arg[1]? arg[1][0] : 0;
   a8=(a8*a9);
-  a8=(a8*a7);
+  a8=(a8*a4);
   a8=(a8*a1);
   a8=(a8*a6);
   a8=(a8*a3);
-  a8=(a8*a5);
+  a8=(a8*a7);
   a2=(a2+a8);
   if (res[0]!=0) res[0][0]=a2;
   a9=casadi_sq(a9);
-  a4=(a4*a9);
-  a4=(a4*a5);
-  a0=(a0+a4);
+  a5=(a5*a9);
+  a5=(a5*a7);
+  a0=(a0+a5);
   if (res[0]!=0) res[0][1]=a0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_h(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f5(arg, res, iw, w, mem);
+  return casadi_f6(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_h_checkout(void) {
@@ -782,30 +946,35 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_h_work_bytes(casadi_int *sz_arg, casadi_int* 
 }
 
 /* nsctrl_n2_fk:(q[2],p[9])->(x[2]) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5;
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=arg[1]? arg[1][0] : 0;
   a1=arg[0]? arg[0][0] : 0;
   a2=cos(a1);
-  a2=(a0*a2);
-  a3=arg[1]? arg[1][1] : 0;
-  a4=arg[0]? arg[0][1] : 0;
-  a4=(a1+a4);
-  a5=cos(a4);
-  a5=(a3*a5);
-  a2=(a2+a5);
-  if (res[0]!=0) res[0][0]=a2;
+  a3=(a0*a2);
+  a4=arg[1]? arg[1][1] : 0;
+  a5=arg[0]? arg[0][1] : 0;
+  a6=cos(a5);
+  a7=(a2*a6);
   a1=sin(a1);
+  a5=sin(a5);
+  a8=(a1*a5);
+  a7=(a7-a8);
+  a7=(a4*a7);
+  a3=(a3+a7);
+  if (res[0]!=0) res[0][0]=a3;
   a0=(a0*a1);
-  a4=sin(a4);
-  a3=(a3*a4);
-  a0=(a0+a3);
+  a1=(a1*a6);
+  a2=(a2*a5);
+  a1=(a1+a2);
+  a4=(a4*a1);
+  a0=(a0+a4);
   if (res[0]!=0) res[0][1]=a0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f7(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_fk_checkout(void) {
@@ -878,34 +1047,39 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_fk_work_bytes(casadi_int *sz_arg, casadi_int*
 }
 
 /* nsctrl_n2_J:(q[2],p[9])->(J[2x2]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5;
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=arg[1]? arg[1][0] : 0;
   a1=arg[0]? arg[0][0] : 0;
   a2=sin(a1);
-  a2=(a0*a2);
-  a3=arg[1]? arg[1][1] : 0;
-  a4=arg[0]? arg[0][1] : 0;
-  a4=(a1+a4);
-  a5=sin(a4);
-  a5=(a3*a5);
-  a2=(a2+a5);
-  a2=(-a2);
-  if (res[0]!=0) res[0][0]=a2;
+  a3=(a0*a2);
+  a4=arg[1]? arg[1][1] : 0;
+  a5=arg[0]? arg[0][1] : 0;
+  a6=cos(a5);
+  a7=(a2*a6);
   a1=cos(a1);
+  a5=sin(a5);
+  a8=(a1*a5);
+  a7=(a7+a8);
+  a7=(a4*a7);
+  a3=(a3+a7);
+  a3=(-a3);
+  if (res[0]!=0) res[0][0]=a3;
   a0=(a0*a1);
-  a4=cos(a4);
-  a3=(a3*a4);
-  a0=(a0+a3);
+  a1=(a1*a6);
+  a2=(a2*a5);
+  a1=(a1-a2);
+  a4=(a4*a1);
+  a0=(a0+a4);
   if (res[0]!=0) res[0][1]=a0;
-  a5=(-a5);
-  if (res[0]!=0) res[0][2]=a5;
-  if (res[0]!=0) res[0][3]=a3;
+  a7=(-a7);
+  if (res[0]!=0) res[0][2]=a7;
+  if (res[0]!=0) res[0][3]=a4;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_J(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f8(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_J_checkout(void) {
@@ -978,47 +1152,52 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_J_work_bytes(casadi_int *sz_arg, casadi_int* 
 }
 
 /* nsctrl_n2_Jdot:(q[2],dq[2],p[9])->(Jdot[2x2]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=arg[1]? arg[1][0] : 0;
-  a1=arg[2]? arg[2][0] : 0;
-  a1=(a0*a1);
-  a2=arg[0]? arg[0][0] : 0;
-  a3=cos(a2);
-  a3=(a1*a3);
-  a4=arg[2]? arg[2][1] : 0;
-  a0=(a0*a4);
-  a5=arg[0]? arg[0][1] : 0;
-  a5=(a2+a5);
-  a6=cos(a5);
-  a7=(a0*a6);
-  a3=(a3+a7);
-  a8=arg[1]? arg[1][1] : 0;
-  a8=(a8*a4);
-  a6=(a8*a6);
-  a3=(a3+a6);
-  a3=(-a3);
-  if (res[0]!=0) res[0][0]=a3;
-  a2=sin(a2);
-  a1=(a1*a2);
-  a5=sin(a5);
-  a0=(a0*a5);
-  a1=(a1+a0);
-  a8=(a8*a5);
-  a1=(a1+a8);
-  a1=(-a1);
-  if (res[0]!=0) res[0][1]=a1;
-  a7=(a7+a6);
-  a7=(-a7);
-  if (res[0]!=0) res[0][2]=a7;
-  a0=(a0+a8);
-  a0=(-a0);
-  if (res[0]!=0) res[0][3]=a0;
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
+  a00=arg[1]? arg[1][0] : 0;
+  a01=arg[2]? arg[2][0] : 0;
+  a01=(a00*a01);
+  a02=arg[0]? arg[0][0] : 0;
+  a03=cos(a02);
+  a04=(a01*a03);
+  a05=arg[2]? arg[2][1] : 0;
+  a00=(a00*a05);
+  a06=arg[0]? arg[0][1] : 0;
+  a07=cos(a06);
+  a08=(a03*a07);
+  a02=sin(a02);
+  a06=sin(a06);
+  a09=(a02*a06);
+  a08=(a08-a09);
+  a09=(a00*a08);
+  a04=(a04+a09);
+  a10=arg[1]? arg[1][1] : 0;
+  a10=(a10*a05);
+  a08=(a10*a08);
+  a04=(a04+a08);
+  a04=(-a04);
+  if (res[0]!=0) res[0][0]=a04;
+  a01=(a01*a02);
+  a02=(a02*a07);
+  a03=(a03*a06);
+  a02=(a02+a03);
+  a00=(a00*a02);
+  a01=(a01+a00);
+  a10=(a10*a02);
+  a01=(a01+a10);
+  a01=(-a01);
+  if (res[0]!=0) res[0][1]=a01;
+  a09=(a09+a08);
+  a09=(-a09);
+  if (res[0]!=0) res[0][2]=a09;
+  a00=(a00+a10);
+  a00=(-a00);
+  if (res[0]!=0) res[0][3]=a00;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_Jdot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f8(arg, res, iw, w, mem);
+  return casadi_f9(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_Jdot_checkout(void) {
@@ -1093,35 +1272,40 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_Jdot_work_bytes(casadi_int *sz_arg, casadi_in
 }
 
 /* nsctrl_n2_points:(q[2],p[9])->(points[3x2]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6;
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
   a1=arg[1]? arg[1][0] : 0;
   a2=arg[0]? arg[0][0] : 0;
   a3=cos(a2);
-  a3=(a1*a3);
-  if (res[0]!=0) res[0][1]=a3;
-  a4=arg[1]? arg[1][1] : 0;
-  a5=arg[0]? arg[0][1] : 0;
-  a5=(a2+a5);
-  a6=cos(a5);
-  a6=(a4*a6);
-  a3=(a3+a6);
-  if (res[0]!=0) res[0][2]=a3;
-  if (res[0]!=0) res[0][3]=a0;
+  a4=(a1*a3);
+  if (res[0]!=0) res[0][1]=a4;
+  a5=arg[1]? arg[1][1] : 0;
+  a6=arg[0]? arg[0][1] : 0;
+  a7=cos(a6);
+  a8=(a3*a7);
   a2=sin(a2);
+  a6=sin(a6);
+  a9=(a2*a6);
+  a8=(a8-a9);
+  a8=(a5*a8);
+  a4=(a4+a8);
+  if (res[0]!=0) res[0][2]=a4;
+  if (res[0]!=0) res[0][3]=a0;
   a1=(a1*a2);
   if (res[0]!=0) res[0][4]=a1;
-  a5=sin(a5);
-  a4=(a4*a5);
-  a1=(a1+a4);
+  a2=(a2*a7);
+  a3=(a3*a6);
+  a2=(a2+a3);
+  a5=(a5*a2);
+  a1=(a1+a5);
   if (res[0]!=0) res[0][5]=a1;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_points(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_points_checkout(void) {
@@ -1193,98 +1377,222 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_points_work_bytes(casadi_int *sz_arg, casadi_
   return 0;
 }
 
+/* nsctrl_n2_dgdq:(q[2],p[9])->(dgdq[2x2]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6;
+  a0=arg[1]? arg[1][8] : 0;
+  a1=arg[1]? arg[1][0] : 0;
+  a1=(a0*a1);
+  a2=arg[1]? arg[1][5] : 0;
+  a1=(a1*a2);
+  a3=arg[0]? arg[0][0] : 0;
+  a4=sin(a3);
+  a1=(a1*a4);
+  a5=arg[1]? arg[1][2] : 0;
+  a5=(a0*a5);
+  a6=arg[1]? arg[1][4] : 0;
+  a5=(a5*a6);
+  a5=(a5*a4);
+  a1=(a1+a5);
+  a5=arg[1]? arg[1][3] : 0;
+  a0=(a0*a5);
+  a0=(a0*a2);
+  a2=arg[0]? arg[0][1] : 0;
+  a5=cos(a2);
+  a4=(a4*a5);
+  a3=cos(a3);
+  a2=sin(a2);
+  a3=(a3*a2);
+  a4=(a4+a3);
+  a0=(a0*a4);
+  a1=(a1+a0);
+  a1=(-a1);
+  if (res[0]!=0) res[0][0]=a1;
+  a0=(-a0);
+  if (res[0]!=0) res[0][1]=a0;
+  if (res[0]!=0) res[0][2]=a0;
+  if (res[0]!=0) res[0][3]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_dgdq(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f11(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_dgdq_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_dgdq_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_dgdq_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_dgdq_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_dgdq_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_dgdq_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_n2_dgdq_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_dgdq_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_dgdq_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "dgdq";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_dgdq_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_dgdq_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_dgdq_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_dgdq_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* nsctrl_n2_qdd:(q[2],dq[2],tau[2],p[9])->(qdd[2]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
   a00=arg[2]? arg[2][0] : 0;
-  a01=arg[3]? arg[3][8] : 0;
-  a02=arg[3]? arg[3][0] : 0;
+  a01=arg[3]? arg[3][0] : 0;
+  a02=arg[3]? arg[3][5] : 0;
   a03=(a01*a02);
-  a04=arg[3]? arg[3][5] : 0;
-  a03=(a03*a04);
-  a05=arg[0]? arg[0][0] : 0;
-  a06=cos(a05);
-  a03=(a03*a06);
-  a07=arg[3]? arg[3][2] : 0;
-  a08=(a01*a07);
-  a09=arg[3]? arg[3][4] : 0;
-  a08=(a08*a09);
-  a08=(a08*a06);
-  a03=(a03+a08);
-  a08=arg[3]? arg[3][3] : 0;
-  a01=(a01*a08);
-  a01=(a01*a04);
-  a06=arg[0]? arg[0][1] : 0;
-  a05=(a05+a06);
-  a05=cos(a05);
-  a01=(a01*a05);
-  a03=(a03+a01);
-  a05=(a02*a08);
+  a04=arg[3]? arg[3][8] : 0;
+  a05=arg[1]? arg[1][0] : 0;
+  a06=casadi_sq(a05);
+  a07=(a01*a06);
+  a08=arg[0]? arg[0][0] : 0;
+  a09=sin(a08);
+  a10=(a07*a09);
+  a10=(a04-a10);
+  a11=arg[3]? arg[3][3] : 0;
+  a12=arg[1]? arg[1][1] : 0;
+  a05=(a05+a12);
+  a05=casadi_sq(a05);
+  a05=(a11*a05);
+  a12=arg[0]? arg[0][1] : 0;
+  a13=cos(a12);
+  a14=(a09*a13);
+  a08=cos(a08);
+  a12=sin(a12);
+  a15=(a08*a12);
+  a14=(a14+a15);
+  a15=(a05*a14);
+  a10=(a10-a15);
+  a15=(a03*a10);
+  a15=(a15*a08);
+  a16=arg[3]? arg[3][2] : 0;
+  a17=arg[3]? arg[3][4] : 0;
+  a18=(a16*a17);
+  a19=(a16*a06);
+  a19=(a19*a09);
+  a04=(a04-a19);
+  a18=(a18*a04);
+  a18=(a18*a08);
+  a15=(a15+a18);
+  a18=(a11*a02);
+  a10=(a18*a10);
+  a04=(a08*a13);
+  a12=(a09*a12);
+  a04=(a04-a12);
+  a10=(a10*a04);
+  a15=(a15+a10);
+  a07=(a07*a08);
   a05=(a05*a04);
-  a10=arg[1]? arg[1][1] : 0;
-  a11=casadi_sq(a10);
-  a11=(a05*a11);
-  a12=sin(a06);
-  a11=(a11*a12);
-  a03=(a03-a11);
-  a11=-2.;
-  a13=arg[1]? arg[1][0] : 0;
-  a11=(a11*a13);
-  a11=(a11*a10);
-  a11=(a11*a02);
-  a11=(a11*a08);
-  a11=(a11*a04);
-  a11=(a11*a12);
-  a03=(a03+a11);
-  a00=(a00-a03);
-  a03=arg[3]? arg[3][6] : 0;
-  a11=arg[3]? arg[3][7] : 0;
-  a03=(a03+a11);
-  a07=casadi_sq(a07);
-  a09=(a09*a07);
-  a03=(a03+a09);
-  a09=casadi_sq(a02);
-  a09=(a04*a09);
-  a03=(a03+a09);
-  a09=casadi_sq(a08);
-  a09=(a04*a09);
-  a03=(a03+a09);
-  a02=(2.*a02);
-  a02=(a02*a08);
-  a02=(a02*a04);
-  a06=cos(a06);
-  a02=(a02*a06);
-  a03=(a03+a02);
-  a03=sqrt(a03);
-  a00=(a00/a03);
-  a11=(a11+a09);
-  a06=(a05*a06);
-  a06=(a11+a06);
-  a06=(a06/a03);
-  a09=arg[2]? arg[2][1] : 0;
-  a13=casadi_sq(a13);
-  a05=(a05*a13);
-  a05=(a05*a12);
-  a01=(a01+a05);
-  a09=(a09-a01);
-  a01=(a06*a00);
-  a09=(a09-a01);
-  a01=casadi_sq(a06);
-  a11=(a11-a01);
-  a11=sqrt(a11);
-  a09=(a09/a11);
-  a09=(a09/a11);
+  a07=(a07+a05);
+  a03=(a03*a07);
+  a03=(a03*a09);
+  a15=(a15+a03);
+  a18=(a18*a07);
+  a18=(a18*a14);
+  a15=(a15+a18);
+  a06=(a17*a06);
+  a16=casadi_sq(a16);
+  a06=(a06*a16);
+  a06=(a06*a08);
   a06=(a06*a09);
-  a00=(a00-a06);
-  a00=(a00/a03);
-  if (res[0]!=0) res[0][0]=a00;
-  if (res[0]!=0) res[0][1]=a09;
+  a15=(a15+a06);
+  a00=(a00-a15);
+  a15=arg[3]? arg[3][6] : 0;
+  a06=arg[3]? arg[3][7] : 0;
+  a15=(a15+a06);
+  a17=(a17*a16);
+  a15=(a15+a17);
+  a17=casadi_sq(a01);
+  a17=(a02*a17);
+  a15=(a15+a17);
+  a17=casadi_sq(a11);
+  a17=(a02*a17);
+  a15=(a15+a17);
+  a16=(2.*a01);
+  a16=(a16*a11);
+  a16=(a16*a02);
+  a16=(a16*a13);
+  a15=(a15+a16);
+  a16=(a00/a15);
+  a06=(a06+a17);
+  a01=(a01*a11);
+  a01=(a01*a02);
+  a01=(a01*a13);
+  a01=(a06+a01);
+  a01=(a01/a15);
+  a13=arg[2]? arg[2][1] : 0;
+  a10=(a10+a18);
+  a13=(a13-a10);
+  a00=(a01*a00);
+  a13=(a13-a00);
+  a00=casadi_sq(a01);
+  a00=(a00*a15);
+  a06=(a06-a00);
+  a13=(a13/a06);
+  a01=(a01*a13);
+  a16=(a16-a01);
+  if (res[0]!=0) res[0][0]=a16;
+  if (res[0]!=0) res[0][1]=a13;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_qdd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_qdd_checkout(void) {
@@ -1361,10 +1669,10 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_qdd_work_bytes(casadi_int *sz_arg, casadi_int
 }
 
 /* nsctrl_n2_rk4:(q[2],dq[2],tau[2],dt,p[9])->(q_next[2],dq_next[2]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w00=w+14, w01, w02, *w03=w+16, w04, *w05=w+18, *w07=w+20, *w08=w+22, *w09=w+24, w10;
-  casadi_real *w11=w+26, *w12=w+28, *w13=w+30;
+  casadi_real **res1=res+2, *rr, *w00=w+20, w01, w02, *w03=w+22, w04, *w05=w+24, *w07=w+26, *w08=w+28, *w09=w+30, w10;
+  casadi_real *w11=w+32, *w12=w+34, *w13=w+36;
   const casadi_real **arg1=arg+5, *cr, *cs, *wr06;
   casadi_copy(arg[0], 2, w00);
   w01 = arg[3] ? arg[3][0] : 0;
@@ -1380,7 +1688,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=w05;
   arg1[3]=wr06;
   res1[0]=w07;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w08, cs=w07; i<2; ++i) (*rr++)  = (w04*(*cs++));
   for (i=0, rr=w08, cr=w03, cs=w08; i<2; ++i) (*rr++)  = ((*cr++)+(*cs++));
   for (i=0, rr=w09, cs=w08; i<2; ++i) *rr++ = (2.* *cs++ );
@@ -1396,7 +1704,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=w05;
   arg1[3]=wr06;
   res1[0]=w12;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w11, cs=w12; i<2; ++i) (*rr++)  = (w04*(*cs++));
   for (i=0, rr=w11, cr=w03, cs=w11; i<2; ++i) (*rr++)  = ((*cr++)+(*cs++));
   for (i=0, rr=w13, cs=w11; i<2; ++i) *rr++ = (2.* *cs++ );
@@ -1410,7 +1718,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=w05;
   arg1[3]=wr06;
   res1[0]=w13;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w08, cs=w13; i<2; ++i) (*rr++)  = (w01*(*cs++));
   for (i=0, rr=w08, cr=w03, cs=w08; i<2; ++i) (*rr++)  = ((*cr++)+(*cs++));
   for (i=0, rr=w09, cs=w08; i<2; ++i) (*rr++) += (*cs++);
@@ -1430,7 +1738,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=w05;
   arg1[3]=wr06;
   res1[0]=w11;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w07, cs=w11; i<2; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w07, cs=w07; i<2; ++i) (*rr++)  = (w02*(*cs++));
   for (i=0, rr=w03, cs=w07; i<2; ++i) (*rr++) += (*cs++);
@@ -1439,7 +1747,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_rk4_checkout(void) {
@@ -1507,7 +1815,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_rk4_work(casadi_int *sz_arg, casadi_int* sz_r
   if (sz_arg) *sz_arg = 9;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 32;
+  if (sz_w) *sz_w = 38;
   return 0;
 }
 
@@ -1515,422 +1823,480 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_rk4_work_bytes(casadi_int *sz_arg, casadi_int
   if (sz_arg) *sz_arg = 9*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 32*sizeof(casadi_real);
+  if (sz_w) *sz_w = 38*sizeof(casadi_real);
   return 0;
 }
 
-/* nsctrl_n2_pid_step:(t,q[2],dq[2],s[8],p[9],c[29])->(tau[2],s_next[8],y[17]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* nsctrl_n2_pid_step:(t,q[2],dq[2],s[8],p[9],c[31])->(tau[2],s_next[8],y[17]) */
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
   a03=cos(a02);
-  a03=(a01*a03);
-  a04=arg[4]? arg[4][1] : 0;
-  a05=arg[1]? arg[1][1] : 0;
-  a06=(a02+a05);
+  a04=(a01*a03);
+  a05=arg[4]? arg[4][1] : 0;
+  a06=arg[1]? arg[1][1] : 0;
   a07=cos(a06);
-  a07=(a04*a07);
-  a03=(a03+a07);
-  a08=sin(a02);
-  a09=(a01*a08);
-  a06=sin(a06);
-  a10=(a04*a06);
-  a09=(a09+a10);
-  a11=(a03*a09);
-  a12=(a07*a10);
-  a11=(a11+a12);
-  a12=casadi_sq(a09);
-  a13=casadi_sq(a10);
-  a12=(a12+a13);
+  a08=(a03*a07);
+  a09=sin(a02);
+  a10=sin(a06);
+  a11=(a09*a10);
+  a08=(a08-a11);
+  a08=(a05*a08);
+  a04=(a04+a08);
+  a11=(a01*a09);
+  a07=(a09*a07);
+  a03=(a03*a10);
+  a07=(a07+a03);
+  a03=(a05*a07);
+  a11=(a11+a03);
+  a10=(a04*a11);
+  a12=(a08*a03);
+  a10=(a10+a12);
+  a12=casadi_sq(a11);
   a13=casadi_sq(a03);
-  a14=casadi_sq(a07);
-  a13=(a13+a14);
-  a14=(a12*a13);
-  a15=(a09*a03);
-  a16=(a10*a07);
-  a15=(a15+a16);
-  a16=(a15*a11);
-  a14=(a14-a16);
-  a11=(a11/a14);
-  a16=(a03*a11);
-  a17=(a13/a14);
-  a18=(a09*a17);
-  a16=(a16-a18);
-  a18=arg[5]? arg[5][4] : 0;
-  a19=arg[5]? arg[5][0] : 0;
-  a19=(a19-a03);
-  a18=(a18*a19);
-  a19=arg[5]? arg[5][6] : 0;
-  a20=arg[5]? arg[5][2] : 0;
-  a21=5.0000000000000000e-01;
-  a22=arg[5]? arg[5][18] : 0;
-  a21=(a21<a22);
-  a22=arg[5]? arg[5][19] : 0;
-  a23=arg[3]? arg[3][0] : 0;
-  a24=(a02-a23);
-  a24=(a22*a24);
-  a24=(a21?a24:0);
-  a25=(!a21);
-  a26=arg[2]? arg[2][0] : 0;
-  a26=(a25?a26:0);
-  a24=(a24+a26);
-  a27=(a09*a24);
-  a28=arg[3]? arg[3][1] : 0;
-  a29=(a05-a28);
-  a29=(a22*a29);
-  a29=(a21?a29:0);
-  a30=arg[2]? arg[2][1] : 0;
-  a25=(a25?a30:0);
-  a29=(a29+a25);
-  a30=(a10*a29);
-  a27=(a27+a30);
-  a30=(a20+a27);
-  a30=(a19*a30);
-  a30=(a18+a30);
-  a31=arg[5]? arg[5][9] : 0;
-  a32=arg[3]? arg[3][2] : 0;
-  a33=arg[5]? arg[5][8] : 0;
-  a27=(a33*a27);
-  a27=(a32+a27);
-  a27=(a31*a27);
-  a30=(a30+a27);
-  a27=(a16*a30);
-  a12=(a12/a14);
-  a34=(a03*a12);
-  a15=(a15/a14);
-  a14=(a09*a15);
-  a34=(a34-a14);
-  a14=arg[5]? arg[5][5] : 0;
-  a35=arg[5]? arg[5][1] : 0;
-  a36=(a35-a09);
-  a36=(a14*a36);
-  a37=arg[5]? arg[5][7] : 0;
-  a38=arg[5]? arg[5][3] : 0;
-  a39=(a03*a24);
-  a40=(a07*a29);
-  a39=(a39+a40);
-  a40=(a38-a39);
-  a40=(a37*a40);
-  a36=(a36+a40);
-  a41=arg[3]? arg[3][3] : 0;
-  a42=(a33*a39);
-  a42=(a41-a42);
+  a12=(a12+a13);
+  a13=arg[5]? arg[5][23] : 0;
+  a14=casadi_sq(a04);
+  a15=casadi_sq(a08);
+  a14=(a14+a15);
+  a15=(a12+a14);
+  a16=2.;
+  a17=(a15/a16);
+  a15=casadi_sq(a15);
+  a18=4.;
+  a15=(a15/a18);
+  a19=(a12*a14);
+  a20=(a11*a04);
+  a21=(a03*a08);
+  a20=(a20+a21);
+  a21=casadi_sq(a20);
+  a19=(a19-a21);
+  a15=(a15-a19);
+  a19=0.;
+  a15=casadi_fmax(a15,a19);
+  a15=sqrt(a15);
+  a21=(a17+a15);
+  a22=(a17-a15);
+  a23=1.0000000000000000e-300;
+  a22=casadi_fmax(a22,a23);
+  a22=(a21/a22);
+  a22=(a13<a22);
+  a24=arg[5]? arg[5][24] : 0;
+  a24=casadi_sq(a24);
+  a22=(a22?a24:0);
+  a25=(a12+a22);
+  a22=(a14+a22);
+  a26=(a25*a22);
+  a27=(a20*a10);
+  a26=(a26-a27);
+  a28=(a10/a26);
+  a29=(a04*a28);
+  a22=(a22/a26);
+  a30=(a11*a22);
+  a29=(a29-a30);
+  a30=arg[5]? arg[5][4] : 0;
+  a31=arg[5]? arg[5][0] : 0;
+  a31=(a31-a04);
+  a30=(a30*a31);
+  a31=arg[5]? arg[5][6] : 0;
+  a32=arg[5]? arg[5][2] : 0;
+  a33=5.0000000000000000e-01;
+  a34=arg[5]? arg[5][18] : 0;
+  a33=(a33<a34);
+  a34=arg[5]? arg[5][19] : 0;
+  a35=arg[3]? arg[3][0] : 0;
+  a36=(a02-a35);
+  a36=(a34*a36);
+  a36=(a33?a36:0);
+  a37=(!a33);
+  a38=arg[2]? arg[2][0] : 0;
+  a38=(a37?a38:0);
+  a36=(a36+a38);
+  a39=(a11*a36);
+  a40=arg[3]? arg[3][1] : 0;
+  a41=(a06-a40);
+  a41=(a34*a41);
+  a41=(a33?a41:0);
+  a42=arg[2]? arg[2][1] : 0;
+  a37=(a37?a42:0);
+  a41=(a41+a37);
+  a42=(a03*a41);
+  a39=(a39+a42);
+  a42=(a32+a39);
   a42=(a31*a42);
-  a36=(a36+a42);
-  a43=(a34*a36);
-  a27=(a27+a43);
-  a43=arg[5]? arg[5][23] : 0;
-  a44=arg[5]? arg[5][13] : 0;
-  a45=arg[5]? arg[5][15] : 0;
-  a45=(a45-a44);
-  a46=10.;
-  a47=0.;
-  a48=arg[5]? arg[5][17] : 0;
-  a49=(a47<a48);
-  a50=arg[0]? arg[0][0] : 0;
-  a51=1.0000000000000000e-300;
-  a48=casadi_fmax(a48,a51);
-  a50=(a50/a48);
-  a50=(a49?a50:0);
-  a49=(!a49);
-  a48=1.;
-  a49=(a49?a48:0);
-  a50=(a50+a49);
-  a50=casadi_fmax(a50,a47);
-  a50=casadi_fmin(a50,a48);
-  a48=casadi_sq(a50);
-  a49=(a50*a48);
-  a46=(a46*a49);
-  a49=15.;
-  a51=casadi_sq(a48);
-  a52=(a49*a51);
-  a52=(a46-a52);
-  a53=6.;
-  a51=(a50*a51);
-  a51=(a53*a51);
-  a52=(a52+a51);
-  a51=(a45*a52);
-  a51=(a44+a51);
-  a51=(a51-a02);
-  a51=(a43*a51);
-  a54=arg[5]? arg[5][25] : 0;
-  a55=arg[3]? arg[3][6] : 0;
-  a54=(a54*a55);
-  a51=(a51+a54);
-  a56=arg[5]? arg[5][27] : 0;
-  a57=(a56*a24);
-  a51=(a51-a57);
-  a27=(a27+a51);
-  a27=(a00*a27);
-  a51=arg[3]? arg[3][4] : 0;
-  a58=arg[5]? arg[5][10] : 0;
-  a59=(a00*a24);
-  a59=(a58*a59);
-  a59=(a51-a59);
-  a27=(a27+a59);
-  a60=arg[5]? arg[5][20] : 0;
-  a61=(-a60);
-  a27=casadi_fmax(a27,a61);
-  a27=casadi_fmin(a27,a60);
-  if (res[0]!=0) res[0][0]=a27;
-  a27=arg[5]? arg[5][12] : 0;
-  a11=(a07*a11);
-  a17=(a10*a17);
-  a11=(a11-a17);
-  a30=(a11*a30);
-  a12=(a07*a12);
-  a15=(a10*a15);
-  a12=(a12-a15);
-  a36=(a12*a36);
-  a30=(a30+a36);
-  a36=arg[5]? arg[5][24] : 0;
-  a15=arg[5]? arg[5][14] : 0;
-  a17=arg[5]? arg[5][16] : 0;
-  a17=(a17-a15);
-  a52=(a17*a52);
-  a52=(a15+a52);
-  a52=(a52-a05);
-  a52=(a36*a52);
-  a62=arg[5]? arg[5][26] : 0;
-  a63=arg[3]? arg[3][7] : 0;
-  a62=(a62*a63);
-  a52=(a52+a62);
-  a64=arg[5]? arg[5][28] : 0;
-  a65=(a64*a29);
-  a52=(a52-a65);
-  a30=(a30+a52);
-  a30=(a27*a30);
-  a52=arg[3]? arg[3][5] : 0;
-  a66=(a27*a29);
-  a66=(a58*a66);
-  a66=(a52-a66);
-  a30=(a30+a66);
-  a67=arg[5]? arg[5][21] : 0;
-  a68=(-a67);
-  a30=casadi_fmax(a30,a68);
-  a30=casadi_fmin(a30,a67);
-  if (res[0]!=0) res[0][1]=a30;
-  a30=arg[5]? arg[5][22] : 0;
-  a69=(a30*a22);
-  a70=(a02-a23);
-  a71=(a69*a70);
-  a23=(a23+a71);
-  if (res[1]!=0) res[1][0]=a23;
-  a23=(a05-a28);
-  a69=(a69*a23);
-  a28=(a28+a69);
-  if (res[1]!=0) res[1][1]=a28;
-  a28=(a30*a33);
-  a70=(a22*a70);
-  a70=(a21?a70:0);
-  a70=(a70+a26);
-  a26=(a09*a70);
-  a22=(a22*a23);
-  a21=(a21?a22:0);
-  a21=(a21+a25);
-  a10=(a10*a21);
-  a26=(a26+a10);
-  a10=(a20+a26);
-  a10=(a19*a10);
-  a10=(a18+a10);
-  a26=(a33*a26);
-  a25=(a32+a26);
-  a25=(a31*a25);
-  a10=(a10+a25);
-  a26=(a10-a26);
-  a26=(a26-a32);
-  a26=(a28*a26);
-  a26=(a32+a26);
-  if (res[1]!=0) res[1][2]=a26;
-  a09=(a35-a09);
-  a09=(a14*a09);
-  a26=(a03*a70);
-  a25=(a07*a21);
-  a26=(a26+a25);
-  a38=(a38-a26);
-  a37=(a37*a38);
-  a09=(a09+a37);
-  a26=(a33*a26);
-  a37=(a41-a26);
+  a42=(a30+a42);
+  a43=arg[5]? arg[5][9] : 0;
+  a44=arg[3]? arg[3][2] : 0;
+  a45=arg[5]? arg[5][8] : 0;
+  a39=(a45*a39);
+  a39=(a44+a39);
+  a39=(a43*a39);
+  a42=(a42+a39);
+  a29=(a29*a42);
+  a25=(a25/a26);
+  a39=(a04*a25);
+  a26=(a20/a26);
+  a46=(a11*a26);
+  a39=(a39-a46);
+  a46=arg[5]? arg[5][5] : 0;
+  a47=arg[5]? arg[5][1] : 0;
+  a48=(a47-a11);
+  a48=(a46*a48);
+  a49=arg[5]? arg[5][7] : 0;
+  a50=arg[5]? arg[5][3] : 0;
+  a51=(a04*a36);
+  a52=(a08*a41);
+  a51=(a51+a52);
+  a52=(a50-a51);
+  a52=(a49*a52);
+  a48=(a48+a52);
+  a53=arg[3]? arg[3][3] : 0;
+  a54=(a45*a51);
+  a54=(a53-a54);
+  a54=(a43*a54);
+  a48=(a48+a54);
+  a39=(a39*a48);
+  a29=(a29+a39);
+  a39=arg[5]? arg[5][25] : 0;
+  a55=arg[5]? arg[5][13] : 0;
+  a56=arg[5]? arg[5][15] : 0;
+  a56=(a56-a55);
+  a57=10.;
+  a58=arg[5]? arg[5][17] : 0;
+  a59=(a19<a58);
+  a60=arg[0]? arg[0][0] : 0;
+  a58=casadi_fmax(a58,a23);
+  a60=(a60/a58);
+  a60=(a59?a60:0);
+  a59=(!a59);
+  a58=1.;
+  a59=(a59?a58:0);
+  a60=(a60+a59);
+  a60=casadi_fmax(a60,a19);
+  a60=casadi_fmin(a60,a58);
+  a58=casadi_sq(a60);
+  a59=(a60*a58);
+  a57=(a57*a59);
+  a59=15.;
+  a61=casadi_sq(a58);
+  a62=(a59*a61);
+  a62=(a57-a62);
+  a63=6.;
+  a61=(a60*a61);
+  a61=(a63*a61);
+  a62=(a62+a61);
+  a61=(a56*a62);
+  a61=(a55+a61);
+  a61=(a61-a02);
+  a61=(a39*a61);
+  a64=arg[5]? arg[5][27] : 0;
+  a65=arg[3]? arg[3][6] : 0;
+  a64=(a64*a65);
+  a61=(a61+a64);
+  a66=arg[5]? arg[5][29] : 0;
+  a67=(a66*a36);
+  a61=(a61-a67);
+  a29=(a29+a61);
+  a29=(a00*a29);
+  a61=arg[3]? arg[3][4] : 0;
+  a68=arg[5]? arg[5][10] : 0;
+  a69=(a00*a36);
+  a69=(a68*a69);
+  a69=(a61-a69);
+  a29=(a29+a69);
+  a70=arg[5]? arg[5][20] : 0;
+  a71=(-a70);
+  a29=casadi_fmax(a29,a71);
+  a29=casadi_fmin(a29,a70);
+  if (res[0]!=0) res[0][0]=a29;
+  a29=arg[5]? arg[5][12] : 0;
+  a28=(a08*a28);
+  a22=(a03*a22);
+  a28=(a28-a22);
+  a28=(a28*a42);
+  a25=(a08*a25);
+  a26=(a03*a26);
+  a25=(a25-a26);
+  a25=(a25*a48);
+  a28=(a28+a25);
+  a25=arg[5]? arg[5][26] : 0;
+  a48=arg[5]? arg[5][14] : 0;
+  a26=arg[5]? arg[5][16] : 0;
+  a26=(a26-a48);
+  a62=(a26*a62);
+  a62=(a48+a62);
+  a62=(a62-a06);
+  a62=(a25*a62);
+  a42=arg[5]? arg[5][28] : 0;
+  a22=arg[3]? arg[3][7] : 0;
+  a42=(a42*a22);
+  a62=(a62+a42);
+  a72=arg[5]? arg[5][30] : 0;
+  a73=(a72*a41);
+  a62=(a62-a73);
+  a28=(a28+a62);
+  a28=(a29*a28);
+  a62=arg[3]? arg[3][5] : 0;
+  a74=(a29*a41);
+  a74=(a68*a74);
+  a74=(a62-a74);
+  a28=(a28+a74);
+  a75=arg[5]? arg[5][21] : 0;
+  a76=(-a75);
+  a28=casadi_fmax(a28,a76);
+  a28=casadi_fmin(a28,a75);
+  if (res[0]!=0) res[0][1]=a28;
+  a28=arg[5]? arg[5][22] : 0;
+  a77=(a28*a34);
+  a78=(a02-a35);
+  a79=(a77*a78);
+  a35=(a35+a79);
+  if (res[1]!=0) res[1][0]=a35;
+  a35=(a06-a40);
+  a77=(a77*a35);
+  a40=(a40+a77);
+  if (res[1]!=0) res[1][1]=a40;
+  a40=(a28*a45);
+  a78=(a34*a78);
+  a78=(a33?a78:0);
+  a78=(a78+a38);
+  a38=(a11*a78);
+  a34=(a34*a35);
+  a33=(a33?a34:0);
+  a33=(a33+a37);
+  a37=(a03*a33);
+  a38=(a38+a37);
+  a37=(a32+a38);
   a37=(a31*a37);
-  a09=(a09+a37);
-  a26=(a09+a26);
-  a26=(a26-a41);
-  a28=(a28*a26);
-  a41=(a41+a28);
-  if (res[1]!=0) res[1][3]=a41;
-  a41=(a30*a58);
-  a16=(a16*a10);
-  a34=(a34*a09);
-  a16=(a16+a34);
-  a34=casadi_sq(a48);
-  a28=(a49*a34);
-  a28=(a46-a28);
-  a34=(a50*a34);
-  a34=(a53*a34);
-  a28=(a28+a34);
-  a34=(a45*a28);
-  a34=(a44+a34);
-  a34=(a34-a02);
-  a26=(a43*a34);
-  a26=(a26+a54);
-  a56=(a56*a70);
-  a26=(a26-a56);
-  a16=(a16+a26);
-  a16=(a00*a16);
-  a00=(a00*a70);
-  a00=(a58*a00);
-  a70=(a51-a00);
-  a16=(a16+a70);
-  a16=casadi_fmax(a16,a61);
-  a16=casadi_fmin(a16,a60);
-  a16=(a16+a00);
-  a16=(a16-a51);
-  a16=(a41*a16);
-  a51=(a51+a16);
-  if (res[1]!=0) res[1][4]=a51;
-  a11=(a11*a10);
-  a12=(a12*a09);
-  a11=(a11+a12);
-  a28=(a17*a28);
-  a28=(a15+a28);
-  a28=(a28-a05);
-  a12=(a36*a28);
-  a12=(a12+a62);
-  a64=(a64*a21);
-  a12=(a12-a64);
-  a11=(a11+a12);
-  a11=(a27*a11);
-  a27=(a27*a21);
-  a58=(a58*a27);
-  a27=(a52-a58);
-  a11=(a11+a27);
-  a11=casadi_fmax(a11,a68);
-  a11=casadi_fmin(a11,a67);
-  a11=(a11+a58);
-  a11=(a11-a52);
-  a41=(a41*a11);
-  a52=(a52+a41);
-  if (res[1]!=0) res[1][5]=a52;
-  a34=(a30*a34);
-  a55=(a55+a34);
-  if (res[1]!=0) res[1][6]=a55;
-  a30=(a30*a28);
-  a63=(a63+a30);
-  if (res[1]!=0) res[1][7]=a63;
-  if (res[2]!=0) res[2][0]=a03;
-  a01=(a01*a08);
-  a04=(a04*a06);
-  a01=(a01+a04);
+  a37=(a30+a37);
+  a38=(a45*a38);
+  a34=(a44+a38);
+  a34=(a43*a34);
+  a37=(a37+a34);
+  a38=(a37-a38);
+  a38=(a38-a44);
+  a38=(a40*a38);
+  a38=(a44+a38);
+  if (res[1]!=0) res[1][2]=a38;
+  a38=(a47-a11);
+  a38=(a46*a38);
+  a34=(a04*a78);
+  a35=(a08*a33);
+  a34=(a34+a35);
+  a50=(a50-a34);
+  a49=(a49*a50);
+  a38=(a38+a49);
+  a34=(a45*a34);
+  a49=(a53-a34);
+  a49=(a43*a49);
+  a38=(a38+a49);
+  a34=(a38+a34);
+  a34=(a34-a53);
+  a40=(a40*a34);
+  a53=(a53+a40);
+  if (res[1]!=0) res[1][3]=a53;
+  a53=(a28*a68);
+  a17=(a17-a15);
+  a17=casadi_fmax(a17,a23);
+  a21=(a21/a17);
+  a21=(a13<a21);
+  a21=(a21?a24:0);
+  a12=(a12+a21);
+  a21=(a14+a21);
+  a17=(a12*a21);
+  a17=(a17-a27);
+  a10=(a10/a17);
+  a27=(a04*a10);
+  a21=(a21/a17);
+  a15=(a11*a21);
+  a27=(a27-a15);
+  a27=(a27*a37);
+  a12=(a12/a17);
+  a15=(a04*a12);
+  a20=(a20/a17);
+  a11=(a11*a20);
+  a15=(a15-a11);
+  a15=(a15*a38);
+  a27=(a27+a15);
+  a15=casadi_sq(a58);
+  a11=(a59*a15);
+  a11=(a57-a11);
+  a15=(a60*a15);
+  a15=(a63*a15);
+  a11=(a11+a15);
+  a15=(a56*a11);
+  a15=(a55+a15);
+  a15=(a15-a02);
+  a17=(a39*a15);
+  a17=(a17+a64);
+  a66=(a66*a78);
+  a17=(a17-a66);
+  a27=(a27+a17);
+  a27=(a00*a27);
+  a00=(a00*a78);
+  a00=(a68*a00);
+  a78=(a61-a00);
+  a27=(a27+a78);
+  a27=casadi_fmax(a27,a71);
+  a27=casadi_fmin(a27,a70);
+  a27=(a27+a00);
+  a27=(a27-a61);
+  a27=(a53*a27);
+  a61=(a61+a27);
+  if (res[1]!=0) res[1][4]=a61;
+  a10=(a08*a10);
+  a21=(a03*a21);
+  a10=(a10-a21);
+  a10=(a10*a37);
+  a12=(a08*a12);
+  a03=(a03*a20);
+  a12=(a12-a03);
+  a12=(a12*a38);
+  a10=(a10+a12);
+  a11=(a26*a11);
+  a11=(a48+a11);
+  a11=(a11-a06);
+  a12=(a25*a11);
+  a12=(a12+a42);
+  a72=(a72*a33);
+  a12=(a12-a72);
+  a10=(a10+a12);
+  a10=(a29*a10);
+  a29=(a29*a33);
+  a68=(a68*a29);
+  a29=(a62-a68);
+  a10=(a10+a29);
+  a10=casadi_fmax(a10,a76);
+  a10=casadi_fmin(a10,a75);
+  a10=(a10+a68);
+  a10=(a10-a62);
+  a53=(a53*a10);
+  a62=(a62+a53);
+  if (res[1]!=0) res[1][5]=a62;
+  a15=(a28*a15);
+  a65=(a65+a15);
+  if (res[1]!=0) res[1][6]=a65;
+  a28=(a28*a11);
+  a22=(a22+a28);
+  if (res[1]!=0) res[1][7]=a22;
+  if (res[2]!=0) res[2][0]=a04;
+  a01=(a01*a09);
+  a05=(a05*a07);
+  a01=(a01+a05);
   if (res[2]!=0) res[2][1]=a01;
-  a24=(a01*a24);
-  a29=(a04*a29);
-  a24=(a24+a29);
-  a29=(-a24);
-  if (res[2]!=0) res[2][2]=a29;
-  if (res[2]!=0) res[2][3]=a39;
-  a48=casadi_sq(a48);
-  a49=(a49*a48);
-  a46=(a46-a49);
-  a50=(a50*a48);
-  a53=(a53*a50);
-  a46=(a46+a53);
-  a45=(a45*a46);
+  a36=(a01*a36);
+  a41=(a05*a41);
+  a36=(a36+a41);
+  a41=(-a36);
+  if (res[2]!=0) res[2][2]=a41;
+  if (res[2]!=0) res[2][3]=a51;
+  a58=casadi_sq(a58);
+  a59=(a59*a58);
+  a57=(a57-a59);
+  a60=(a60*a58);
+  a63=(a63*a60);
+  a57=(a57+a63);
+  a56=(a56*a57);
+  a55=(a55+a56);
+  if (res[2]!=0) res[2][4]=a55;
+  a26=(a26*a57);
+  a48=(a48+a26);
+  if (res[2]!=0) res[2][5]=a48;
+  a45=(a45*a36);
   a44=(a44+a45);
-  if (res[2]!=0) res[2][4]=a44;
-  a17=(a17*a46);
-  a15=(a15+a17);
-  if (res[2]!=0) res[2][5]=a15;
-  a33=(a33*a24);
-  a32=(a32+a33);
-  a31=(a31*a32);
-  if (res[2]!=0) res[2][6]=a31;
-  if (res[2]!=0) res[2][7]=a42;
-  if (res[2]!=0) res[2][8]=a59;
-  if (res[2]!=0) res[2][9]=a66;
-  a66=(a03*a01);
-  a59=(a07*a04);
-  a66=(a66+a59);
-  a59=casadi_sq(a01);
-  a32=casadi_sq(a04);
-  a59=(a59+a32);
-  a32=(a59*a13);
-  a33=(a01*a03);
-  a17=(a04*a07);
-  a33=(a33+a17);
-  a17=(a33*a66);
-  a17=(a32-a17);
-  a66=(a66/a17);
-  a46=(a03*a66);
-  a45=(a13/a17);
-  a53=(a01*a45);
-  a46=(a46-a53);
-  a20=(a20+a24);
-  a19=(a19*a20);
-  a18=(a18+a19);
-  a18=(a18+a31);
-  a46=(a46*a18);
-  a31=(a59/a17);
-  a03=(a03*a31);
-  a17=(a33/a17);
-  a19=(a01*a17);
-  a03=(a03-a19);
-  a35=(a35-a01);
-  a14=(a14*a35);
-  a14=(a14+a40);
-  a14=(a14+a42);
-  a03=(a03*a14);
-  a46=(a46+a03);
-  if (res[2]!=0) res[2][10]=a46;
-  a66=(a07*a66);
-  a45=(a04*a45);
-  a66=(a66-a45);
-  a66=(a66*a18);
-  a07=(a07*a31);
-  a04=(a04*a17);
-  a07=(a07-a04);
-  a07=(a07*a14);
-  a66=(a66+a07);
-  if (res[2]!=0) res[2][11]=a66;
-  a44=(a44-a02);
   a43=(a43*a44);
-  a43=(a43+a54);
-  a43=(a43-a57);
-  if (res[2]!=0) res[2][12]=a43;
-  a15=(a15-a05);
-  a36=(a36*a15);
-  a36=(a36+a62);
-  a36=(a36-a65);
-  if (res[2]!=0) res[2][13]=a36;
-  if (res[2]!=0) res[2][14]=a47;
-  if (res[2]!=0) res[2][15]=a47;
-  a59=(a59+a13);
-  a13=2.;
-  a13=(a59/a13);
-  a59=casadi_sq(a59);
-  a36=4.;
-  a59=(a59/a36);
-  a33=casadi_sq(a33);
-  a32=(a32-a33);
-  a59=(a59-a32);
-  a59=casadi_fmax(a59,a47);
-  a59=sqrt(a59);
-  a47=(a13+a59);
-  a13=(a13-a59);
-  a47=(a47/a13);
-  if (res[2]!=0) res[2][16]=a47;
+  if (res[2]!=0) res[2][6]=a43;
+  if (res[2]!=0) res[2][7]=a54;
+  if (res[2]!=0) res[2][8]=a69;
+  if (res[2]!=0) res[2][9]=a74;
+  a74=(a04*a01);
+  a69=(a08*a05);
+  a74=(a74+a69);
+  a69=casadi_sq(a01);
+  a44=casadi_sq(a05);
+  a69=(a69+a44);
+  a44=(a69+a14);
+  a16=(a44/a16);
+  a44=casadi_sq(a44);
+  a44=(a44/a18);
+  a18=(a69*a14);
+  a45=(a01*a04);
+  a26=(a05*a08);
+  a45=(a45+a26);
+  a26=casadi_sq(a45);
+  a18=(a18-a26);
+  a44=(a44-a18);
+  a44=casadi_fmax(a44,a19);
+  a44=sqrt(a44);
+  a18=(a16+a44);
+  a16=(a16-a44);
+  a16=casadi_fmax(a16,a23);
+  a18=(a18/a16);
+  a13=(a13<a18);
+  a13=(a13?a24:0);
+  a69=(a69+a13);
+  a14=(a14+a13);
+  a13=(a69*a14);
+  a24=(a45*a74);
+  a13=(a13-a24);
+  a74=(a74/a13);
+  a24=(a04*a74);
+  a14=(a14/a13);
+  a16=(a01*a14);
+  a24=(a24-a16);
+  a32=(a32+a36);
+  a31=(a31*a32);
+  a30=(a30+a31);
+  a30=(a30+a43);
+  a24=(a24*a30);
+  a69=(a69/a13);
+  a04=(a04*a69);
+  a45=(a45/a13);
+  a13=(a01*a45);
+  a04=(a04-a13);
+  a47=(a47-a01);
+  a46=(a46*a47);
+  a46=(a46+a52);
+  a46=(a46+a54);
+  a04=(a04*a46);
+  a24=(a24+a04);
+  if (res[2]!=0) res[2][10]=a24;
+  a74=(a08*a74);
+  a14=(a05*a14);
+  a74=(a74-a14);
+  a74=(a74*a30);
+  a08=(a08*a69);
+  a05=(a05*a45);
+  a08=(a08-a05);
+  a08=(a08*a46);
+  a74=(a74+a08);
+  if (res[2]!=0) res[2][11]=a74;
+  a55=(a55-a02);
+  a39=(a39*a55);
+  a39=(a39+a64);
+  a39=(a39-a67);
+  if (res[2]!=0) res[2][12]=a39;
+  a48=(a48-a06);
+  a25=(a25*a48);
+  a25=(a25+a42);
+  a25=(a25-a73);
+  if (res[2]!=0) res[2][13]=a25;
+  if (res[2]!=0) res[2][14]=a19;
+  if (res[2]!=0) res[2][15]=a19;
+  if (res[2]!=0) res[2][16]=a18;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_pid_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_pid_step_checkout(void) {
@@ -2014,75 +2380,80 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_pid_step_work_bytes(casadi_int *sz_arg, casad
   return 0;
 }
 
-/* nsctrl_n2_pid_init:(q[2],dq[2],p[9],c[29])->(s[8]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
-  a0=arg[0]? arg[0][0] : 0;
-  if (res[0]!=0) res[0][0]=a0;
-  a1=arg[0]? arg[0][1] : 0;
-  if (res[0]!=0) res[0][1]=a1;
-  a2=arg[3]? arg[3][8] : 0;
-  a3=arg[2]? arg[2][0] : 0;
-  a4=sin(a0);
-  a4=(a3*a4);
-  a5=arg[2]? arg[2][1] : 0;
-  a1=(a0+a1);
-  a6=sin(a1);
-  a6=(a5*a6);
-  a4=(a4+a6);
-  a7=arg[1]? arg[1][0] : 0;
-  a4=(a4*a7);
-  a8=arg[1]? arg[1][1] : 0;
-  a6=(a6*a8);
-  a4=(a4+a6);
-  a4=(a2*a4);
-  a4=(-a4);
-  if (res[0]!=0) res[0][2]=a4;
-  a0=cos(a0);
-  a4=(a3*a0);
-  a1=cos(a1);
-  a5=(a5*a1);
-  a4=(a4+a5);
-  a4=(a4*a7);
-  a5=(a5*a8);
-  a4=(a4+a5);
-  a2=(a2*a4);
-  if (res[0]!=0) res[0][3]=a2;
-  a2=arg[3]? arg[3][10] : 0;
-  a4=arg[3]? arg[3][11] : 0;
-  a4=(a2*a4);
-  a4=(a4*a7);
-  a7=arg[2]? arg[2][8] : 0;
-  a3=(a7*a3);
-  a5=arg[2]? arg[2][5] : 0;
-  a3=(a3*a5);
-  a3=(a3*a0);
-  a6=arg[2]? arg[2][2] : 0;
-  a6=(a7*a6);
-  a9=arg[2]? arg[2][4] : 0;
-  a6=(a6*a9);
-  a6=(a6*a0);
-  a3=(a3+a6);
-  a6=arg[2]? arg[2][3] : 0;
-  a7=(a7*a6);
-  a7=(a7*a5);
-  a7=(a7*a1);
-  a3=(a3+a7);
-  a4=(a4+a3);
-  if (res[0]!=0) res[0][4]=a4;
-  a4=arg[3]? arg[3][12] : 0;
-  a2=(a2*a4);
-  a2=(a2*a8);
-  a2=(a2+a7);
-  if (res[0]!=0) res[0][5]=a2;
-  a2=0.;
-  if (res[0]!=0) res[0][6]=a2;
-  if (res[0]!=0) res[0][7]=a2;
+/* nsctrl_n2_pid_init:(q[2],dq[2],p[9],c[31])->(s[8]) */
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
+  a00=arg[0]? arg[0][0] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][1] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[3]? arg[3][8] : 0;
+  a03=arg[2]? arg[2][0] : 0;
+  a04=sin(a00);
+  a05=(a03*a04);
+  a06=arg[2]? arg[2][1] : 0;
+  a07=cos(a01);
+  a08=(a04*a07);
+  a00=cos(a00);
+  a01=sin(a01);
+  a09=(a00*a01);
+  a08=(a08+a09);
+  a08=(a06*a08);
+  a05=(a05+a08);
+  a09=arg[1]? arg[1][0] : 0;
+  a05=(a05*a09);
+  a10=arg[1]? arg[1][1] : 0;
+  a08=(a08*a10);
+  a05=(a05+a08);
+  a05=(a02*a05);
+  a05=(-a05);
+  if (res[0]!=0) res[0][2]=a05;
+  a05=(a03*a00);
+  a07=(a00*a07);
+  a04=(a04*a01);
+  a07=(a07-a04);
+  a06=(a06*a07);
+  a05=(a05+a06);
+  a05=(a05*a09);
+  a06=(a06*a10);
+  a05=(a05+a06);
+  a02=(a02*a05);
+  if (res[0]!=0) res[0][3]=a02;
+  a02=arg[3]? arg[3][10] : 0;
+  a05=arg[3]? arg[3][11] : 0;
+  a05=(a02*a05);
+  a05=(a05*a09);
+  a09=arg[2]? arg[2][8] : 0;
+  a03=(a09*a03);
+  a06=arg[2]? arg[2][5] : 0;
+  a03=(a03*a06);
+  a03=(a03*a00);
+  a04=arg[2]? arg[2][2] : 0;
+  a04=(a09*a04);
+  a01=arg[2]? arg[2][4] : 0;
+  a04=(a04*a01);
+  a04=(a04*a00);
+  a03=(a03+a04);
+  a04=arg[2]? arg[2][3] : 0;
+  a09=(a09*a04);
+  a09=(a09*a06);
+  a09=(a09*a07);
+  a03=(a03+a09);
+  a05=(a05+a03);
+  if (res[0]!=0) res[0][4]=a05;
+  a05=arg[3]? arg[3][12] : 0;
+  a02=(a02*a05);
+  a02=(a02*a10);
+  a02=(a02+a09);
+  if (res[0]!=0) res[0][5]=a02;
+  a02=0.;
+  if (res[0]!=0) res[0][6]=a02;
+  if (res[0]!=0) res[0][7]=a02;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_pid_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_pid_init_checkout(void) {
@@ -2158,485 +2529,556 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_pid_init_work_bytes(casadi_int *sz_arg, casad
   return 0;
 }
 
-/* nsctrl_n2_nso_step:(t,q[2],dq[2],s[8],p[9],c[28])->(tau[2],s_next[8],y[17]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* nsctrl_n2_nso_step:(t,q[2],dq[2],s[8],p[9],c[30])->(tau[2],s_next[8],y[17]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
-  casadi_real a72, a73, a74, a75;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
   a03=cos(a02);
-  a03=(a01*a03);
-  a04=arg[4]? arg[4][1] : 0;
-  a05=arg[1]? arg[1][1] : 0;
-  a06=(a02+a05);
+  a04=(a01*a03);
+  a05=arg[4]? arg[4][1] : 0;
+  a06=arg[1]? arg[1][1] : 0;
   a07=cos(a06);
-  a07=(a04*a07);
-  a03=(a03+a07);
-  a08=sin(a02);
-  a09=(a01*a08);
-  a06=sin(a06);
-  a10=(a04*a06);
-  a09=(a09+a10);
-  a11=(a03*a09);
-  a12=(a07*a10);
-  a11=(a11+a12);
-  a12=casadi_sq(a09);
-  a13=casadi_sq(a10);
-  a12=(a12+a13);
+  a08=(a03*a07);
+  a09=sin(a02);
+  a10=sin(a06);
+  a11=(a09*a10);
+  a08=(a08-a11);
+  a08=(a05*a08);
+  a04=(a04+a08);
+  a11=(a01*a09);
+  a07=(a09*a07);
+  a03=(a03*a10);
+  a07=(a07+a03);
+  a03=(a05*a07);
+  a11=(a11+a03);
+  a10=(a04*a11);
+  a12=(a08*a03);
+  a10=(a10+a12);
+  a12=casadi_sq(a11);
   a13=casadi_sq(a03);
-  a14=casadi_sq(a07);
-  a13=(a13+a14);
-  a14=(a12*a13);
-  a15=(a09*a03);
-  a16=(a10*a07);
-  a15=(a15+a16);
-  a16=(a15*a11);
-  a14=(a14-a16);
-  a11=(a11/a14);
-  a16=(a03*a11);
-  a17=(a13/a14);
-  a18=(a09*a17);
-  a16=(a16-a18);
-  a18=arg[5]? arg[5][4] : 0;
-  a19=arg[5]? arg[5][0] : 0;
-  a19=(a19-a03);
-  a18=(a18*a19);
-  a19=arg[5]? arg[5][6] : 0;
-  a20=arg[5]? arg[5][2] : 0;
-  a21=5.0000000000000000e-01;
-  a22=arg[5]? arg[5][18] : 0;
-  a21=(a21<a22);
-  a22=arg[5]? arg[5][19] : 0;
-  a23=arg[3]? arg[3][0] : 0;
-  a24=(a02-a23);
-  a24=(a22*a24);
-  a24=(a21?a24:0);
-  a25=(!a21);
-  a26=arg[2]? arg[2][0] : 0;
-  a26=(a25?a26:0);
-  a24=(a24+a26);
-  a27=(a09*a24);
-  a28=arg[3]? arg[3][1] : 0;
-  a29=(a05-a28);
-  a29=(a22*a29);
-  a29=(a21?a29:0);
-  a30=arg[2]? arg[2][1] : 0;
-  a25=(a25?a30:0);
-  a29=(a29+a25);
-  a30=(a10*a29);
-  a27=(a27+a30);
-  a30=(a20+a27);
-  a30=(a19*a30);
-  a30=(a18+a30);
-  a31=arg[5]? arg[5][9] : 0;
-  a32=arg[3]? arg[3][2] : 0;
-  a33=arg[5]? arg[5][8] : 0;
-  a27=(a33*a27);
-  a27=(a32+a27);
-  a27=(a31*a27);
-  a30=(a30+a27);
-  a27=(a16*a30);
-  a12=(a12/a14);
-  a34=(a03*a12);
-  a15=(a15/a14);
-  a14=(a09*a15);
-  a34=(a34-a14);
-  a14=arg[5]? arg[5][5] : 0;
-  a35=arg[5]? arg[5][1] : 0;
-  a36=(a35-a09);
-  a36=(a14*a36);
-  a37=arg[5]? arg[5][7] : 0;
-  a38=arg[5]? arg[5][3] : 0;
-  a39=(a03*a24);
-  a40=(a07*a29);
-  a39=(a39+a40);
-  a40=(a38-a39);
-  a40=(a37*a40);
-  a36=(a36+a40);
-  a41=arg[3]? arg[3][3] : 0;
-  a42=(a33*a39);
-  a42=(a41-a42);
+  a12=(a12+a13);
+  a13=arg[5]? arg[5][23] : 0;
+  a14=casadi_sq(a04);
+  a15=casadi_sq(a08);
+  a14=(a14+a15);
+  a15=(a12+a14);
+  a16=2.;
+  a17=(a15/a16);
+  a15=casadi_sq(a15);
+  a18=4.;
+  a15=(a15/a18);
+  a19=(a12*a14);
+  a20=(a11*a04);
+  a21=(a03*a08);
+  a20=(a20+a21);
+  a21=casadi_sq(a20);
+  a19=(a19-a21);
+  a15=(a15-a19);
+  a19=0.;
+  a15=casadi_fmax(a15,a19);
+  a15=sqrt(a15);
+  a21=(a17+a15);
+  a22=(a17-a15);
+  a23=1.0000000000000000e-300;
+  a22=casadi_fmax(a22,a23);
+  a22=(a21/a22);
+  a22=(a13<a22);
+  a24=arg[5]? arg[5][24] : 0;
+  a24=casadi_sq(a24);
+  a22=(a22?a24:0);
+  a25=(a12+a22);
+  a22=(a14+a22);
+  a26=(a25*a22);
+  a27=(a20*a10);
+  a26=(a26-a27);
+  a28=(a10/a26);
+  a29=(a04*a28);
+  a22=(a22/a26);
+  a30=(a11*a22);
+  a29=(a29-a30);
+  a30=arg[5]? arg[5][4] : 0;
+  a31=arg[5]? arg[5][0] : 0;
+  a31=(a31-a04);
+  a30=(a30*a31);
+  a31=arg[5]? arg[5][6] : 0;
+  a32=arg[5]? arg[5][2] : 0;
+  a33=5.0000000000000000e-01;
+  a34=arg[5]? arg[5][18] : 0;
+  a33=(a33<a34);
+  a34=arg[5]? arg[5][19] : 0;
+  a35=arg[3]? arg[3][0] : 0;
+  a36=(a02-a35);
+  a36=(a34*a36);
+  a36=(a33?a36:0);
+  a37=(!a33);
+  a38=arg[2]? arg[2][0] : 0;
+  a38=(a37?a38:0);
+  a36=(a36+a38);
+  a39=(a11*a36);
+  a40=arg[3]? arg[3][1] : 0;
+  a41=(a06-a40);
+  a41=(a34*a41);
+  a41=(a33?a41:0);
+  a42=arg[2]? arg[2][1] : 0;
+  a37=(a37?a42:0);
+  a41=(a41+a37);
+  a42=(a03*a41);
+  a39=(a39+a42);
+  a42=(a32+a39);
   a42=(a31*a42);
-  a36=(a36+a42);
-  a43=(a34*a36);
-  a27=(a27+a43);
-  a43=arg[5]? arg[5][23] : 0;
-  a44=arg[5]? arg[5][13] : 0;
-  a45=arg[5]? arg[5][15] : 0;
-  a45=(a45-a44);
-  a46=10.;
-  a47=0.;
-  a48=arg[5]? arg[5][17] : 0;
-  a49=(a47<a48);
-  a50=arg[0]? arg[0][0] : 0;
-  a51=1.0000000000000000e-300;
-  a48=casadi_fmax(a48,a51);
-  a50=(a50/a48);
-  a50=(a49?a50:0);
-  a49=(!a49);
-  a48=1.;
-  a49=(a49?a48:0);
-  a50=(a50+a49);
-  a50=casadi_fmax(a50,a47);
-  a50=casadi_fmin(a50,a48);
-  a49=casadi_sq(a50);
-  a51=(a50*a49);
-  a46=(a46*a51);
-  a51=15.;
-  a52=casadi_sq(a49);
-  a53=(a51*a52);
-  a53=(a46-a53);
-  a54=6.;
-  a52=(a50*a52);
-  a52=(a54*a52);
-  a53=(a53+a52);
-  a52=(a45*a53);
-  a52=(a44+a52);
-  a52=(a52-a02);
-  a52=(a43*a52);
-  a55=arg[5]? arg[5][25] : 0;
-  a56=(a55*a24);
-  a52=(a52-a56);
-  a57=arg[3]? arg[3][6] : 0;
-  a58=arg[5]? arg[5][27] : 0;
-  a59=(a34*a03);
-  a60=(a16*a09);
-  a59=(a59-a60);
-  a59=(a48-a59);
-  a60=(a59*a24);
-  a61=(a34*a07);
-  a62=(a16*a10);
-  a61=(a61-a62);
-  a62=(a61*a29);
-  a60=(a60-a62);
-  a60=(a58*a60);
-  a60=(a57-a60);
-  a52=(a52+a60);
-  a27=(a27+a52);
-  a27=(a00*a27);
-  a52=arg[3]? arg[3][4] : 0;
-  a60=arg[5]? arg[5][10] : 0;
-  a62=(a00*a24);
-  a62=(a60*a62);
-  a62=(a52-a62);
-  a27=(a27+a62);
-  a63=arg[5]? arg[5][20] : 0;
-  a64=(-a63);
-  a27=casadi_fmax(a27,a64);
-  a27=casadi_fmin(a27,a63);
-  if (res[0]!=0) res[0][0]=a27;
-  a27=arg[5]? arg[5][12] : 0;
-  a11=(a07*a11);
-  a17=(a10*a17);
-  a11=(a11-a17);
-  a30=(a11*a30);
-  a12=(a07*a12);
-  a15=(a10*a15);
-  a12=(a12-a15);
-  a36=(a12*a36);
-  a30=(a30+a36);
-  a36=arg[5]? arg[5][24] : 0;
-  a15=arg[5]? arg[5][14] : 0;
-  a17=arg[5]? arg[5][16] : 0;
-  a17=(a17-a15);
-  a53=(a17*a53);
-  a53=(a15+a53);
-  a53=(a53-a05);
-  a53=(a36*a53);
-  a65=arg[5]? arg[5][26] : 0;
-  a66=(a65*a29);
-  a53=(a53-a66);
-  a67=arg[3]? arg[3][7] : 0;
-  a68=(a12*a07);
-  a69=(a11*a10);
-  a68=(a68-a69);
-  a68=(a48-a68);
-  a69=(a68*a29);
-  a70=(a12*a03);
-  a71=(a11*a09);
-  a70=(a70-a71);
-  a71=(a70*a24);
-  a69=(a69-a71);
-  a69=(a58*a69);
-  a69=(a67-a69);
-  a53=(a53+a69);
-  a30=(a30+a53);
-  a30=(a27*a30);
-  a53=arg[3]? arg[3][5] : 0;
-  a69=(a27*a29);
-  a69=(a60*a69);
-  a69=(a53-a69);
-  a30=(a30+a69);
-  a71=arg[5]? arg[5][21] : 0;
-  a72=(-a71);
-  a30=casadi_fmax(a30,a72);
-  a30=casadi_fmin(a30,a71);
-  if (res[0]!=0) res[0][1]=a30;
-  a30=arg[5]? arg[5][22] : 0;
-  a73=(a30*a22);
-  a74=(a02-a23);
-  a75=(a73*a74);
-  a23=(a23+a75);
-  if (res[1]!=0) res[1][0]=a23;
-  a23=(a05-a28);
-  a73=(a73*a23);
-  a28=(a28+a73);
-  if (res[1]!=0) res[1][1]=a28;
-  a28=(a30*a33);
-  a74=(a22*a74);
-  a74=(a21?a74:0);
-  a74=(a74+a26);
-  a26=(a09*a74);
-  a22=(a22*a23);
-  a21=(a21?a22:0);
-  a21=(a21+a25);
-  a10=(a10*a21);
-  a26=(a26+a10);
-  a10=(a20+a26);
-  a10=(a19*a10);
-  a10=(a18+a10);
-  a26=(a33*a26);
-  a25=(a32+a26);
-  a25=(a31*a25);
-  a10=(a10+a25);
-  a26=(a10-a26);
-  a26=(a26-a32);
-  a26=(a28*a26);
-  a26=(a32+a26);
-  if (res[1]!=0) res[1][2]=a26;
-  a09=(a35-a09);
-  a09=(a14*a09);
-  a26=(a03*a74);
-  a25=(a07*a21);
-  a26=(a26+a25);
-  a38=(a38-a26);
-  a37=(a37*a38);
-  a09=(a09+a37);
-  a26=(a33*a26);
-  a37=(a41-a26);
-  a37=(a31*a37);
-  a09=(a09+a37);
-  a26=(a09+a26);
-  a26=(a26-a41);
-  a28=(a28*a26);
-  a41=(a41+a28);
-  if (res[1]!=0) res[1][3]=a41;
-  a41=(a30*a60);
-  a16=(a16*a10);
-  a34=(a34*a09);
-  a16=(a16+a34);
-  a34=casadi_sq(a49);
-  a28=(a51*a34);
-  a28=(a46-a28);
-  a34=(a50*a34);
-  a34=(a54*a34);
-  a28=(a28+a34);
-  a34=(a45*a28);
-  a34=(a44+a34);
-  a34=(a34-a02);
-  a34=(a43*a34);
-  a55=(a55*a74);
-  a34=(a34-a55);
-  a55=(a59*a74);
-  a26=(a61*a21);
-  a55=(a55-a26);
-  a55=(a58*a55);
-  a26=(a57-a55);
-  a34=(a34+a26);
-  a16=(a16+a34);
-  a16=(a00*a16);
-  a00=(a00*a74);
-  a00=(a60*a00);
-  a26=(a52-a00);
-  a16=(a16+a26);
-  a16=casadi_fmax(a16,a64);
-  a16=casadi_fmin(a16,a63);
-  a16=(a16+a00);
-  a16=(a16-a52);
-  a16=(a41*a16);
-  a52=(a52+a16);
-  if (res[1]!=0) res[1][4]=a52;
-  a11=(a11*a10);
-  a12=(a12*a09);
-  a11=(a11+a12);
-  a28=(a17*a28);
-  a28=(a15+a28);
-  a28=(a28-a05);
-  a28=(a36*a28);
-  a65=(a65*a21);
-  a28=(a28-a65);
-  a65=(a68*a21);
-  a74=(a70*a74);
+  a42=(a30+a42);
+  a43=arg[5]? arg[5][9] : 0;
+  a44=arg[3]? arg[3][2] : 0;
+  a45=arg[5]? arg[5][8] : 0;
+  a39=(a45*a39);
+  a39=(a44+a39);
+  a39=(a43*a39);
+  a42=(a42+a39);
+  a39=(a29*a42);
+  a25=(a25/a26);
+  a46=(a04*a25);
+  a26=(a20/a26);
+  a47=(a11*a26);
+  a46=(a46-a47);
+  a47=arg[5]? arg[5][5] : 0;
+  a48=arg[5]? arg[5][1] : 0;
+  a49=(a48-a11);
+  a49=(a47*a49);
+  a50=arg[5]? arg[5][7] : 0;
+  a51=arg[5]? arg[5][3] : 0;
+  a52=(a04*a36);
+  a53=(a08*a41);
+  a52=(a52+a53);
+  a53=(a51-a52);
+  a53=(a50*a53);
+  a49=(a49+a53);
+  a54=arg[3]? arg[3][3] : 0;
+  a55=(a45*a52);
+  a55=(a54-a55);
+  a55=(a43*a55);
+  a49=(a49+a55);
+  a56=(a46*a49);
+  a39=(a39+a56);
+  a56=arg[5]? arg[5][25] : 0;
+  a57=arg[5]? arg[5][13] : 0;
+  a58=arg[5]? arg[5][15] : 0;
+  a58=(a58-a57);
+  a59=10.;
+  a60=arg[5]? arg[5][17] : 0;
+  a61=(a19<a60);
+  a62=arg[0]? arg[0][0] : 0;
+  a60=casadi_fmax(a60,a23);
+  a62=(a62/a60);
+  a62=(a61?a62:0);
+  a61=(!a61);
+  a60=1.;
+  a61=(a61?a60:0);
+  a62=(a62+a61);
+  a62=casadi_fmax(a62,a19);
+  a62=casadi_fmin(a62,a60);
+  a61=casadi_sq(a62);
+  a63=(a62*a61);
+  a59=(a59*a63);
+  a63=15.;
+  a64=casadi_sq(a61);
+  a65=(a63*a64);
+  a65=(a59-a65);
+  a66=6.;
+  a64=(a62*a64);
+  a64=(a66*a64);
+  a65=(a65+a64);
+  a64=(a58*a65);
+  a64=(a57+a64);
+  a64=(a64-a02);
+  a64=(a56*a64);
+  a67=arg[5]? arg[5][27] : 0;
+  a68=(a67*a36);
+  a64=(a64-a68);
+  a69=arg[3]? arg[3][6] : 0;
+  a70=arg[5]? arg[5][29] : 0;
+  a71=(a46*a04);
+  a72=(a29*a11);
+  a71=(a71-a72);
+  a71=(a60-a71);
+  a71=(a71*a36);
+  a46=(a46*a08);
+  a29=(a29*a03);
+  a46=(a46-a29);
+  a46=(a46*a41);
+  a71=(a71-a46);
+  a71=(a70*a71);
+  a71=(a69-a71);
+  a64=(a64+a71);
+  a39=(a39+a64);
+  a39=(a00*a39);
+  a64=arg[3]? arg[3][4] : 0;
+  a71=arg[5]? arg[5][10] : 0;
+  a46=(a00*a36);
+  a46=(a71*a46);
+  a46=(a64-a46);
+  a39=(a39+a46);
+  a29=arg[5]? arg[5][20] : 0;
+  a72=(-a29);
+  a39=casadi_fmax(a39,a72);
+  a39=casadi_fmin(a39,a29);
+  if (res[0]!=0) res[0][0]=a39;
+  a39=arg[5]? arg[5][12] : 0;
+  a28=(a08*a28);
+  a22=(a03*a22);
+  a28=(a28-a22);
+  a42=(a28*a42);
+  a25=(a08*a25);
+  a26=(a03*a26);
+  a25=(a25-a26);
+  a49=(a25*a49);
+  a42=(a42+a49);
+  a49=arg[5]? arg[5][26] : 0;
+  a26=arg[5]? arg[5][14] : 0;
+  a22=arg[5]? arg[5][16] : 0;
+  a22=(a22-a26);
+  a65=(a22*a65);
+  a65=(a26+a65);
+  a65=(a65-a06);
+  a65=(a49*a65);
+  a73=arg[5]? arg[5][28] : 0;
+  a74=(a73*a41);
   a65=(a65-a74);
-  a65=(a58*a65);
-  a74=(a67-a65);
-  a28=(a28+a74);
-  a11=(a11+a28);
-  a11=(a27*a11);
-  a27=(a27*a21);
-  a60=(a60*a27);
-  a27=(a53-a60);
-  a11=(a11+a27);
-  a11=casadi_fmax(a11,a72);
-  a11=casadi_fmin(a11,a71);
-  a11=(a11+a60);
-  a11=(a11-a53);
-  a41=(a41*a11);
-  a53=(a53+a41);
-  if (res[1]!=0) res[1][5]=a53;
-  a30=(a30*a58);
-  a59=(a59*a34);
-  a61=(a61*a28);
-  a59=(a59-a61);
-  a59=(a59+a55);
-  a59=(a59-a57);
-  a59=(a30*a59);
-  a59=(a57+a59);
-  if (res[1]!=0) res[1][6]=a59;
-  a68=(a68*a28);
-  a70=(a70*a34);
-  a68=(a68-a70);
-  a68=(a68+a65);
-  a68=(a68-a67);
-  a30=(a30*a68);
-  a30=(a67+a30);
-  if (res[1]!=0) res[1][7]=a30;
-  if (res[2]!=0) res[2][0]=a03;
-  a01=(a01*a08);
-  a04=(a04*a06);
-  a01=(a01+a04);
-  if (res[2]!=0) res[2][1]=a01;
-  a06=(a01*a24);
-  a08=(a04*a29);
-  a06=(a06+a08);
-  a08=(-a06);
-  if (res[2]!=0) res[2][2]=a08;
-  if (res[2]!=0) res[2][3]=a39;
-  a49=casadi_sq(a49);
-  a51=(a51*a49);
-  a46=(a46-a51);
-  a50=(a50*a49);
-  a54=(a54*a50);
-  a46=(a46+a54);
-  a45=(a45*a46);
-  a44=(a44+a45);
-  if (res[2]!=0) res[2][4]=a44;
-  a17=(a17*a46);
+  a75=arg[3]? arg[3][7] : 0;
+  a76=(a25*a08);
+  a77=(a28*a03);
+  a76=(a76-a77);
+  a76=(a60-a76);
+  a76=(a76*a41);
+  a25=(a25*a04);
+  a28=(a28*a11);
+  a25=(a25-a28);
+  a25=(a25*a36);
+  a76=(a76-a25);
+  a76=(a70*a76);
+  a76=(a75-a76);
+  a65=(a65+a76);
+  a42=(a42+a65);
+  a42=(a39*a42);
+  a65=arg[3]? arg[3][5] : 0;
+  a76=(a39*a41);
+  a76=(a71*a76);
+  a76=(a65-a76);
+  a42=(a42+a76);
+  a25=arg[5]? arg[5][21] : 0;
+  a28=(-a25);
+  a42=casadi_fmax(a42,a28);
+  a42=casadi_fmin(a42,a25);
+  if (res[0]!=0) res[0][1]=a42;
+  a42=arg[5]? arg[5][22] : 0;
+  a77=(a42*a34);
+  a78=(a02-a35);
+  a79=(a77*a78);
+  a35=(a35+a79);
+  if (res[1]!=0) res[1][0]=a35;
+  a35=(a06-a40);
+  a77=(a77*a35);
+  a40=(a40+a77);
+  if (res[1]!=0) res[1][1]=a40;
+  a40=(a42*a45);
+  a78=(a34*a78);
+  a78=(a33?a78:0);
+  a78=(a78+a38);
+  a38=(a11*a78);
+  a34=(a34*a35);
+  a33=(a33?a34:0);
+  a33=(a33+a37);
+  a37=(a03*a33);
+  a38=(a38+a37);
+  a37=(a32+a38);
+  a37=(a31*a37);
+  a37=(a30+a37);
+  a38=(a45*a38);
+  a34=(a44+a38);
+  a34=(a43*a34);
+  a37=(a37+a34);
+  a38=(a37-a38);
+  a38=(a38-a44);
+  a38=(a40*a38);
+  a38=(a44+a38);
+  if (res[1]!=0) res[1][2]=a38;
+  a38=(a48-a11);
+  a38=(a47*a38);
+  a34=(a04*a78);
+  a35=(a08*a33);
+  a34=(a34+a35);
+  a51=(a51-a34);
+  a50=(a50*a51);
+  a38=(a38+a50);
+  a34=(a45*a34);
+  a50=(a54-a34);
+  a50=(a43*a50);
+  a38=(a38+a50);
+  a34=(a38+a34);
+  a34=(a34-a54);
+  a40=(a40*a34);
+  a54=(a54+a40);
+  if (res[1]!=0) res[1][3]=a54;
+  a54=(a42*a71);
+  a17=(a17-a15);
+  a17=casadi_fmax(a17,a23);
+  a21=(a21/a17);
+  a21=(a13<a21);
+  a21=(a21?a24:0);
+  a12=(a12+a21);
+  a21=(a14+a21);
+  a17=(a12*a21);
+  a17=(a17-a27);
+  a10=(a10/a17);
+  a27=(a04*a10);
+  a21=(a21/a17);
+  a15=(a11*a21);
+  a27=(a27-a15);
+  a15=(a27*a37);
+  a12=(a12/a17);
+  a40=(a04*a12);
+  a20=(a20/a17);
+  a17=(a11*a20);
+  a40=(a40-a17);
+  a17=(a40*a38);
   a15=(a15+a17);
-  if (res[2]!=0) res[2][5]=a15;
-  a33=(a33*a06);
-  a32=(a32+a33);
-  a31=(a31*a32);
-  if (res[2]!=0) res[2][6]=a31;
-  if (res[2]!=0) res[2][7]=a42;
-  if (res[2]!=0) res[2][8]=a62;
-  if (res[2]!=0) res[2][9]=a69;
-  a69=(a03*a01);
-  a62=(a07*a04);
-  a69=(a69+a62);
-  a62=casadi_sq(a01);
-  a32=casadi_sq(a04);
-  a62=(a62+a32);
-  a32=(a62*a13);
-  a33=(a01*a03);
-  a17=(a04*a07);
-  a33=(a33+a17);
-  a17=(a33*a69);
-  a17=(a32-a17);
-  a69=(a69/a17);
-  a46=(a03*a69);
-  a45=(a13/a17);
-  a54=(a01*a45);
-  a46=(a46-a54);
-  a20=(a20+a06);
-  a19=(a19*a20);
-  a18=(a18+a19);
-  a18=(a18+a31);
-  a31=(a46*a18);
-  a19=(a62/a17);
-  a20=(a03*a19);
-  a17=(a33/a17);
-  a06=(a01*a17);
-  a20=(a20-a06);
-  a35=(a35-a01);
-  a14=(a14*a35);
-  a14=(a14+a40);
-  a14=(a14+a42);
-  a42=(a20*a14);
-  a31=(a31+a42);
-  if (res[2]!=0) res[2][10]=a31;
-  a69=(a07*a69);
-  a45=(a04*a45);
-  a69=(a69-a45);
-  a18=(a69*a18);
-  a19=(a07*a19);
-  a17=(a04*a17);
-  a19=(a19-a17);
-  a14=(a19*a14);
-  a18=(a18+a14);
-  if (res[2]!=0) res[2][11]=a18;
-  a44=(a44-a02);
+  a17=casadi_sq(a61);
+  a34=(a63*a17);
+  a34=(a59-a34);
+  a17=(a62*a17);
+  a17=(a66*a17);
+  a34=(a34+a17);
+  a17=(a58*a34);
+  a17=(a57+a17);
+  a17=(a17-a02);
+  a17=(a56*a17);
+  a67=(a67*a78);
+  a17=(a17-a67);
+  a67=(a40*a04);
+  a50=(a27*a11);
+  a67=(a67-a50);
+  a67=(a60-a67);
+  a50=(a67*a78);
+  a40=(a40*a08);
+  a27=(a27*a03);
+  a40=(a40-a27);
+  a27=(a40*a33);
+  a50=(a50-a27);
+  a50=(a70*a50);
+  a27=(a69-a50);
+  a17=(a17+a27);
+  a15=(a15+a17);
+  a15=(a00*a15);
+  a00=(a00*a78);
+  a00=(a71*a00);
+  a27=(a64-a00);
+  a15=(a15+a27);
+  a15=casadi_fmax(a15,a72);
+  a15=casadi_fmin(a15,a29);
+  a15=(a15+a00);
+  a15=(a15-a64);
+  a15=(a54*a15);
+  a64=(a64+a15);
+  if (res[1]!=0) res[1][4]=a64;
+  a10=(a08*a10);
+  a21=(a03*a21);
+  a10=(a10-a21);
+  a37=(a10*a37);
+  a12=(a08*a12);
+  a20=(a03*a20);
+  a12=(a12-a20);
+  a38=(a12*a38);
+  a37=(a37+a38);
+  a34=(a22*a34);
+  a34=(a26+a34);
+  a34=(a34-a06);
+  a34=(a49*a34);
+  a73=(a73*a33);
+  a34=(a34-a73);
+  a73=(a12*a08);
+  a03=(a10*a03);
+  a73=(a73-a03);
+  a73=(a60-a73);
+  a03=(a73*a33);
+  a12=(a12*a04);
+  a10=(a10*a11);
+  a12=(a12-a10);
+  a78=(a12*a78);
+  a03=(a03-a78);
+  a03=(a70*a03);
+  a78=(a75-a03);
+  a34=(a34+a78);
+  a37=(a37+a34);
+  a37=(a39*a37);
+  a39=(a39*a33);
+  a71=(a71*a39);
+  a39=(a65-a71);
+  a37=(a37+a39);
+  a37=casadi_fmax(a37,a28);
+  a37=casadi_fmin(a37,a25);
+  a37=(a37+a71);
+  a37=(a37-a65);
+  a54=(a54*a37);
+  a65=(a65+a54);
+  if (res[1]!=0) res[1][5]=a65;
+  a42=(a42*a70);
+  a67=(a67*a17);
+  a40=(a40*a34);
+  a67=(a67-a40);
+  a67=(a67+a50);
+  a67=(a67-a69);
+  a67=(a42*a67);
+  a67=(a69+a67);
+  if (res[1]!=0) res[1][6]=a67;
+  a73=(a73*a34);
+  a12=(a12*a17);
+  a73=(a73-a12);
+  a73=(a73+a03);
+  a73=(a73-a75);
+  a42=(a42*a73);
+  a42=(a75+a42);
+  if (res[1]!=0) res[1][7]=a42;
+  if (res[2]!=0) res[2][0]=a04;
+  a01=(a01*a09);
+  a05=(a05*a07);
+  a01=(a01+a05);
+  if (res[2]!=0) res[2][1]=a01;
+  a07=(a01*a36);
+  a09=(a05*a41);
+  a07=(a07+a09);
+  a09=(-a07);
+  if (res[2]!=0) res[2][2]=a09;
+  if (res[2]!=0) res[2][3]=a52;
+  a61=casadi_sq(a61);
+  a63=(a63*a61);
+  a59=(a59-a63);
+  a62=(a62*a61);
+  a66=(a66*a62);
+  a59=(a59+a66);
+  a58=(a58*a59);
+  a57=(a57+a58);
+  if (res[2]!=0) res[2][4]=a57;
+  a22=(a22*a59);
+  a26=(a26+a22);
+  if (res[2]!=0) res[2][5]=a26;
+  a45=(a45*a07);
+  a44=(a44+a45);
   a43=(a43*a44);
-  a43=(a43-a56);
-  a56=(a20*a03);
-  a44=(a46*a01);
-  a56=(a56-a44);
-  a56=(a48-a56);
-  a56=(a56*a24);
-  a20=(a20*a07);
+  if (res[2]!=0) res[2][6]=a43;
+  if (res[2]!=0) res[2][7]=a55;
+  if (res[2]!=0) res[2][8]=a46;
+  if (res[2]!=0) res[2][9]=a76;
+  a76=(a04*a01);
+  a46=(a08*a05);
+  a76=(a76+a46);
+  a46=casadi_sq(a01);
+  a44=casadi_sq(a05);
+  a46=(a46+a44);
+  a44=(a46+a14);
+  a16=(a44/a16);
+  a44=casadi_sq(a44);
+  a44=(a44/a18);
+  a18=(a46*a14);
+  a45=(a01*a04);
+  a22=(a05*a08);
+  a45=(a45+a22);
+  a22=casadi_sq(a45);
+  a18=(a18-a22);
+  a44=(a44-a18);
+  a44=casadi_fmax(a44,a19);
+  a44=sqrt(a44);
+  a19=(a16+a44);
+  a16=(a16-a44);
+  a16=casadi_fmax(a16,a23);
+  a19=(a19/a16);
+  a13=(a13<a19);
+  a13=(a13?a24:0);
+  a46=(a46+a13);
+  a14=(a14+a13);
+  a13=(a46*a14);
+  a24=(a45*a76);
+  a13=(a13-a24);
+  a76=(a76/a13);
+  a24=(a04*a76);
+  a14=(a14/a13);
+  a16=(a01*a14);
+  a24=(a24-a16);
+  a32=(a32+a07);
+  a31=(a31*a32);
+  a30=(a30+a31);
+  a30=(a30+a43);
+  a43=(a24*a30);
+  a46=(a46/a13);
+  a31=(a04*a46);
+  a45=(a45/a13);
+  a13=(a01*a45);
+  a31=(a31-a13);
+  a48=(a48-a01);
+  a47=(a47*a48);
+  a47=(a47+a53);
+  a47=(a47+a55);
+  a55=(a31*a47);
+  a43=(a43+a55);
+  if (res[2]!=0) res[2][10]=a43;
+  a76=(a08*a76);
+  a14=(a05*a14);
+  a76=(a76-a14);
+  a30=(a76*a30);
+  a46=(a08*a46);
+  a45=(a05*a45);
+  a46=(a46-a45);
+  a47=(a46*a47);
+  a30=(a30+a47);
+  if (res[2]!=0) res[2][11]=a30;
+  a57=(a57-a02);
+  a56=(a56*a57);
+  a56=(a56-a68);
+  a68=(a31*a04);
+  a57=(a24*a01);
+  a68=(a68-a57);
+  a68=(a60-a68);
+  a68=(a68*a36);
+  a31=(a31*a08);
+  a24=(a24*a05);
+  a31=(a31-a24);
+  a31=(a31*a41);
+  a68=(a68-a31);
+  a68=(a70*a68);
+  a69=(a69-a68);
+  a56=(a56+a69);
+  if (res[2]!=0) res[2][12]=a56;
+  a26=(a26-a06);
+  a49=(a49*a26);
+  a49=(a49-a74);
+  a08=(a46*a08);
+  a05=(a76*a05);
+  a08=(a08-a05);
+  a60=(a60-a08);
+  a60=(a60*a41);
   a46=(a46*a04);
-  a20=(a20-a46);
-  a20=(a20*a29);
-  a56=(a56-a20);
-  a56=(a58*a56);
-  a57=(a57-a56);
-  a43=(a43+a57);
-  if (res[2]!=0) res[2][12]=a43;
-  a15=(a15-a05);
-  a36=(a36*a15);
-  a36=(a36-a66);
-  a07=(a19*a07);
-  a04=(a69*a04);
-  a07=(a07-a04);
-  a48=(a48-a07);
-  a48=(a48*a29);
-  a19=(a19*a03);
-  a69=(a69*a01);
-  a19=(a19-a69);
-  a19=(a19*a24);
-  a48=(a48-a19);
-  a58=(a58*a48);
-  a67=(a67-a58);
-  a36=(a36+a67);
-  if (res[2]!=0) res[2][13]=a36;
-  if (res[2]!=0) res[2][14]=a57;
-  if (res[2]!=0) res[2][15]=a67;
-  a62=(a62+a13);
-  a13=2.;
-  a13=(a62/a13);
-  a62=casadi_sq(a62);
-  a67=4.;
-  a62=(a62/a67);
-  a33=casadi_sq(a33);
-  a32=(a32-a33);
-  a62=(a62-a32);
-  a62=casadi_fmax(a62,a47);
-  a62=sqrt(a62);
-  a47=(a13+a62);
-  a13=(a13-a62);
-  a47=(a47/a13);
-  if (res[2]!=0) res[2][16]=a47;
+  a76=(a76*a01);
+  a46=(a46-a76);
+  a46=(a46*a36);
+  a60=(a60-a46);
+  a70=(a70*a60);
+  a75=(a75-a70);
+  a49=(a49+a75);
+  if (res[2]!=0) res[2][13]=a49;
+  if (res[2]!=0) res[2][14]=a69;
+  if (res[2]!=0) res[2][15]=a75;
+  if (res[2]!=0) res[2][16]=a19;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_nso_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_nso_step_checkout(void) {
@@ -2720,8 +3162,8 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_nso_step_work_bytes(casadi_int *sz_arg, casad
   return 0;
 }
 
-/* nsctrl_n2_nso_init:(q[2],dq[2],p[9],c[28])->(s[8]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* nsctrl_n2_nso_init:(q[2],dq[2],p[9],c[30])->(s[8]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15;
   a00=arg[0]? arg[0][0] : 0;
@@ -2731,119 +3173,124 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a02=arg[3]? arg[3][8] : 0;
   a03=arg[2]? arg[2][0] : 0;
   a04=sin(a00);
-  a04=(a03*a04);
-  a05=arg[2]? arg[2][1] : 0;
-  a01=(a00+a01);
-  a06=sin(a01);
-  a06=(a05*a06);
-  a04=(a04+a06);
-  a07=arg[1]? arg[1][0] : 0;
+  a05=(a03*a04);
+  a06=arg[2]? arg[2][1] : 0;
+  a07=cos(a01);
   a08=(a04*a07);
-  a09=arg[1]? arg[1][1] : 0;
-  a10=(a06*a09);
-  a08=(a08+a10);
-  a08=(a02*a08);
-  a08=(-a08);
-  if (res[0]!=0) res[0][2]=a08;
   a00=cos(a00);
-  a08=(a03*a00);
-  a01=cos(a01);
-  a05=(a05*a01);
-  a08=(a08+a05);
-  a10=(a08*a07);
-  a11=(a05*a09);
-  a10=(a10+a11);
-  a02=(a02*a10);
+  a01=sin(a01);
+  a09=(a00*a01);
+  a08=(a08+a09);
+  a08=(a06*a08);
+  a05=(a05+a08);
+  a09=arg[1]? arg[1][0] : 0;
+  a10=(a05*a09);
+  a11=arg[1]? arg[1][1] : 0;
+  a12=(a08*a11);
+  a10=(a10+a12);
+  a10=(a02*a10);
+  a10=(-a10);
+  if (res[0]!=0) res[0][2]=a10;
+  a10=(a03*a00);
+  a07=(a00*a07);
+  a04=(a04*a01);
+  a07=(a07-a04);
+  a06=(a06*a07);
+  a10=(a10+a06);
+  a04=(a10*a09);
+  a01=(a06*a11);
+  a04=(a04+a01);
+  a02=(a02*a04);
   if (res[0]!=0) res[0][3]=a02;
   a02=arg[3]? arg[3][10] : 0;
-  a10=arg[3]? arg[3][11] : 0;
-  a10=(a02*a10);
-  a10=(a10*a07);
-  a11=arg[2]? arg[2][8] : 0;
-  a03=(a11*a03);
+  a04=arg[3]? arg[3][11] : 0;
+  a04=(a02*a04);
+  a04=(a04*a09);
+  a01=arg[2]? arg[2][8] : 0;
+  a03=(a01*a03);
   a12=arg[2]? arg[2][5] : 0;
   a03=(a03*a12);
   a03=(a03*a00);
   a13=arg[2]? arg[2][2] : 0;
-  a13=(a11*a13);
+  a13=(a01*a13);
   a14=arg[2]? arg[2][4] : 0;
   a13=(a13*a14);
   a13=(a13*a00);
   a03=(a03+a13);
   a13=arg[2]? arg[2][3] : 0;
-  a11=(a11*a13);
-  a11=(a11*a12);
-  a11=(a11*a01);
-  a03=(a03+a11);
-  a10=(a10+a03);
-  if (res[0]!=0) res[0][4]=a10;
-  a10=arg[3]? arg[3][12] : 0;
-  a02=(a02*a10);
-  a02=(a02*a09);
-  a02=(a02+a11);
-  if (res[0]!=0) res[0][5]=a02;
-  a02=arg[3]? arg[3][27] : 0;
-  a11=1.;
-  a10=casadi_sq(a04);
-  a03=casadi_sq(a06);
-  a10=(a10+a03);
-  a03=casadi_sq(a08);
-  a01=casadi_sq(a05);
+  a01=(a01*a13);
+  a01=(a01*a12);
+  a01=(a01*a07);
   a03=(a03+a01);
-  a01=(a10*a03);
-  a12=(a04*a08);
-  a13=(a06*a05);
+  a04=(a04+a03);
+  if (res[0]!=0) res[0][4]=a04;
+  a04=arg[3]? arg[3][12] : 0;
+  a02=(a02*a04);
+  a02=(a02*a11);
+  a02=(a02+a01);
+  if (res[0]!=0) res[0][5]=a02;
+  a02=arg[3]? arg[3][29] : 0;
+  a01=1.;
+  a04=casadi_sq(a05);
+  a03=casadi_sq(a08);
+  a04=(a04+a03);
+  a03=casadi_sq(a10);
+  a07=casadi_sq(a06);
+  a03=(a03+a07);
+  a07=(a04*a03);
+  a12=(a05*a10);
+  a13=(a08*a06);
   a12=(a12+a13);
-  a13=(a08*a04);
-  a00=(a05*a06);
+  a13=(a10*a05);
+  a00=(a06*a08);
   a13=(a13+a00);
   a00=(a12*a13);
-  a01=(a01-a00);
-  a10=(a10/a01);
-  a00=(a08*a10);
-  a12=(a12/a01);
-  a14=(a04*a12);
+  a07=(a07-a00);
+  a04=(a04/a07);
+  a00=(a10*a04);
+  a12=(a12/a07);
+  a14=(a05*a12);
   a00=(a00-a14);
-  a14=(a00*a08);
-  a13=(a13/a01);
-  a15=(a08*a13);
-  a03=(a03/a01);
-  a01=(a04*a03);
-  a15=(a15-a01);
-  a01=(a15*a04);
-  a14=(a14-a01);
-  a14=(a11-a14);
-  a14=(a14*a07);
-  a00=(a00*a05);
-  a15=(a15*a06);
+  a14=(a00*a10);
+  a13=(a13/a07);
+  a15=(a10*a13);
+  a03=(a03/a07);
+  a07=(a05*a03);
+  a15=(a15-a07);
+  a07=(a15*a05);
+  a14=(a14-a07);
+  a14=(a01-a14);
+  a14=(a14*a09);
+  a00=(a00*a06);
+  a15=(a15*a08);
   a00=(a00-a15);
-  a00=(a00*a09);
+  a00=(a00*a11);
   a14=(a14-a00);
   a14=(a02*a14);
   if (res[0]!=0) res[0][6]=a14;
-  a10=(a05*a10);
-  a12=(a06*a12);
-  a10=(a10-a12);
-  a12=(a10*a05);
-  a05=(a05*a13);
-  a03=(a06*a03);
-  a05=(a05-a03);
-  a06=(a05*a06);
-  a12=(a12-a06);
-  a11=(a11-a12);
-  a11=(a11*a09);
-  a10=(a10*a08);
-  a05=(a05*a04);
-  a10=(a10-a05);
-  a10=(a10*a07);
-  a11=(a11-a10);
-  a02=(a02*a11);
+  a04=(a06*a04);
+  a12=(a08*a12);
+  a04=(a04-a12);
+  a12=(a04*a06);
+  a06=(a06*a13);
+  a03=(a08*a03);
+  a06=(a06-a03);
+  a08=(a06*a08);
+  a12=(a12-a08);
+  a01=(a01-a12);
+  a01=(a01*a11);
+  a04=(a04*a10);
+  a06=(a06*a05);
+  a04=(a04-a06);
+  a04=(a04*a09);
+  a01=(a01-a04);
+  a02=(a02*a01);
   if (res[0]!=0) res[0][7]=a02;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_nso_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_nso_init_checkout(void) {
@@ -2913,6 +3360,1173 @@ CASADI_SYMBOL_EXPORT int nsctrl_n2_nso_init_work(casadi_int *sz_arg, casadi_int*
 
 CASADI_SYMBOL_EXPORT int nsctrl_n2_nso_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* nsctrl_n2_tpid_f:(x[6],p[9],c[9])->(xdot[6]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[0]? arg[0][2] : 0;
+  a00=(a00-a01);
+  if (res[0]!=0) res[0][0]=a00;
+  a02=arg[2]? arg[2][1] : 0;
+  a03=arg[0]? arg[0][3] : 0;
+  a02=(a02-a03);
+  if (res[0]!=0) res[0][1]=a02;
+  a04=arg[0]? arg[0][4] : 0;
+  if (res[0]!=0) res[0][2]=a04;
+  a05=arg[0]? arg[0][5] : 0;
+  if (res[0]!=0) res[0][3]=a05;
+  a06=arg[2]? arg[2][2] : 0;
+  a06=(a06*a00);
+  a00=arg[2]? arg[2][4] : 0;
+  a07=arg[0]? arg[0][0] : 0;
+  a00=(a00*a07);
+  a06=(a06+a00);
+  a00=arg[2]? arg[2][6] : 0;
+  a00=(a00*a04);
+  a06=(a06-a00);
+  a00=arg[1]? arg[1][0] : 0;
+  a07=arg[1]? arg[1][5] : 0;
+  a08=(a00*a07);
+  a09=arg[1]? arg[1][8] : 0;
+  a10=casadi_sq(a04);
+  a11=(a00*a10);
+  a12=sin(a01);
+  a13=(a11*a12);
+  a13=(a09-a13);
+  a14=arg[1]? arg[1][3] : 0;
+  a04=(a04+a05);
+  a04=casadi_sq(a04);
+  a04=(a14*a04);
+  a15=cos(a03);
+  a16=(a12*a15);
+  a01=cos(a01);
+  a03=sin(a03);
+  a17=(a01*a03);
+  a16=(a16+a17);
+  a17=(a04*a16);
+  a13=(a13-a17);
+  a17=(a08*a13);
+  a17=(a17*a01);
+  a18=arg[1]? arg[1][2] : 0;
+  a19=arg[1]? arg[1][4] : 0;
+  a20=(a18*a19);
+  a21=(a18*a10);
+  a21=(a21*a12);
+  a09=(a09-a21);
+  a20=(a20*a09);
+  a20=(a20*a01);
+  a17=(a17+a20);
+  a20=(a14*a07);
+  a13=(a20*a13);
+  a09=(a01*a15);
+  a03=(a12*a03);
+  a09=(a09-a03);
+  a13=(a13*a09);
+  a17=(a17+a13);
+  a11=(a11*a01);
+  a04=(a04*a09);
+  a11=(a11+a04);
+  a08=(a08*a11);
+  a08=(a08*a12);
+  a17=(a17+a08);
+  a20=(a20*a11);
+  a20=(a20*a16);
+  a17=(a17+a20);
+  a10=(a19*a10);
+  a18=casadi_sq(a18);
+  a10=(a10*a18);
+  a10=(a10*a01);
+  a10=(a10*a12);
+  a17=(a17+a10);
+  a06=(a06-a17);
+  a17=arg[1]? arg[1][6] : 0;
+  a10=arg[1]? arg[1][7] : 0;
+  a17=(a17+a10);
+  a19=(a19*a18);
+  a17=(a17+a19);
+  a19=casadi_sq(a00);
+  a19=(a07*a19);
+  a17=(a17+a19);
+  a19=casadi_sq(a14);
+  a19=(a07*a19);
+  a17=(a17+a19);
+  a18=(2.*a00);
+  a18=(a18*a14);
+  a18=(a18*a07);
+  a18=(a18*a15);
+  a17=(a17+a18);
+  a18=(a06/a17);
+  a10=(a10+a19);
+  a00=(a00*a14);
+  a00=(a00*a07);
+  a00=(a00*a15);
+  a00=(a10+a00);
+  a00=(a00/a17);
+  a15=arg[2]? arg[2][3] : 0;
+  a15=(a15*a02);
+  a02=arg[2]? arg[2][5] : 0;
+  a07=arg[0]? arg[0][1] : 0;
+  a02=(a02*a07);
+  a15=(a15+a02);
+  a02=arg[2]? arg[2][7] : 0;
+  a02=(a02*a05);
+  a15=(a15-a02);
+  a13=(a13+a20);
+  a15=(a15-a13);
+  a06=(a00*a06);
+  a15=(a15-a06);
+  a06=casadi_sq(a00);
+  a06=(a06*a17);
+  a10=(a10-a06);
+  a15=(a15/a10);
+  a00=(a00*a15);
+  a18=(a18-a00);
+  if (res[0]!=0) res[0][4]=a18;
+  if (res[0]!=0) res[0][5]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_f_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_f_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_f_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_f_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_tpid_f_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_tpid_f_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_n2_tpid_f_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_tpid_f_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "p";
+    case 2: return "c";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_tpid_f_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_tpid_f_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_tpid_f_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_f_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_f_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* nsctrl_n2_tpid_rk4:(x[6],dt,p[9],c[9])->(x_next[6]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[1]? arg[1][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[3]? arg[3][0] : 0;
+  a04=arg[0]? arg[0][2] : 0;
+  a05=(a03-a04);
+  a06=2.;
+  a06=(a01/a06);
+  a07=arg[0]? arg[0][4] : 0;
+  a08=(a06*a07);
+  a08=(a04+a08);
+  a09=(a03-a08);
+  a10=(2.*a09);
+  a10=(a05+a10);
+  a11=arg[3]? arg[3][2] : 0;
+  a12=(a11*a05);
+  a13=arg[3]? arg[3][4] : 0;
+  a14=(a13*a00);
+  a12=(a12+a14);
+  a14=arg[3]? arg[3][6] : 0;
+  a15=(a14*a07);
+  a12=(a12-a15);
+  a15=arg[2]? arg[2][0] : 0;
+  a16=arg[2]? arg[2][5] : 0;
+  a17=(a15*a16);
+  a18=arg[2]? arg[2][8] : 0;
+  a19=casadi_sq(a07);
+  a20=(a15*a19);
+  a21=sin(a04);
+  a22=(a20*a21);
+  a22=(a18-a22);
+  a23=arg[2]? arg[2][3] : 0;
+  a24=arg[0]? arg[0][5] : 0;
+  a25=(a07+a24);
+  a25=casadi_sq(a25);
+  a25=(a23*a25);
+  a26=arg[0]? arg[0][3] : 0;
+  a27=cos(a26);
+  a28=(a21*a27);
+  a29=cos(a04);
+  a30=sin(a26);
+  a31=(a29*a30);
+  a28=(a28+a31);
+  a31=(a25*a28);
+  a22=(a22-a31);
+  a31=(a17*a22);
+  a31=(a31*a29);
+  a32=arg[2]? arg[2][2] : 0;
+  a33=arg[2]? arg[2][4] : 0;
+  a34=(a32*a33);
+  a35=(a32*a19);
+  a35=(a35*a21);
+  a35=(a18-a35);
+  a35=(a34*a35);
+  a35=(a35*a29);
+  a31=(a31+a35);
+  a35=(a23*a16);
+  a22=(a35*a22);
+  a36=(a29*a27);
+  a30=(a21*a30);
+  a36=(a36-a30);
+  a22=(a22*a36);
+  a31=(a31+a22);
+  a20=(a20*a29);
+  a25=(a25*a36);
+  a20=(a20+a25);
+  a25=(a17*a20);
+  a25=(a25*a21);
+  a31=(a31+a25);
+  a20=(a35*a20);
+  a20=(a20*a28);
+  a31=(a31+a20);
+  a19=(a33*a19);
+  a28=casadi_sq(a32);
+  a19=(a19*a28);
+  a19=(a19*a29);
+  a19=(a19*a21);
+  a31=(a31+a19);
+  a12=(a12-a31);
+  a31=arg[2]? arg[2][6] : 0;
+  a19=arg[2]? arg[2][7] : 0;
+  a31=(a31+a19);
+  a21=(a33*a28);
+  a31=(a31+a21);
+  a21=casadi_sq(a15);
+  a21=(a16*a21);
+  a31=(a31+a21);
+  a21=casadi_sq(a23);
+  a21=(a16*a21);
+  a31=(a31+a21);
+  a29=(2.*a15);
+  a29=(a29*a23);
+  a29=(a29*a16);
+  a25=(a29*a27);
+  a25=(a31+a25);
+  a36=(a12/a25);
+  a19=(a19+a21);
+  a21=(a15*a23);
+  a21=(a21*a16);
+  a27=(a21*a27);
+  a27=(a19+a27);
+  a27=(a27/a25);
+  a16=arg[3]? arg[3][3] : 0;
+  a30=arg[3]? arg[3][1] : 0;
+  a37=(a30-a26);
+  a38=(a16*a37);
+  a39=arg[3]? arg[3][5] : 0;
+  a40=arg[0]? arg[0][1] : 0;
+  a41=(a39*a40);
+  a38=(a38+a41);
+  a41=arg[3]? arg[3][7] : 0;
+  a42=(a41*a24);
+  a38=(a38-a42);
+  a22=(a22+a20);
+  a38=(a38-a22);
+  a12=(a27*a12);
+  a38=(a38-a12);
+  a12=casadi_sq(a27);
+  a12=(a12*a25);
+  a12=(a19-a12);
+  a38=(a38/a12);
+  a27=(a27*a38);
+  a36=(a36-a27);
+  a27=(a06*a36);
+  a27=(a07+a27);
+  a12=(a06*a27);
+  a12=(a04+a12);
+  a25=(a03-a12);
+  a22=(2.*a25);
+  a10=(a10+a22);
+  a22=(a11*a09);
+  a05=(a06*a05);
+  a05=(a00+a05);
+  a05=(a13*a05);
+  a22=(a22+a05);
+  a05=(a14*a27);
+  a22=(a22-a05);
+  a05=casadi_sq(a27);
+  a20=(a15*a05);
+  a42=sin(a08);
+  a43=(a20*a42);
+  a43=(a18-a43);
+  a44=(a06*a38);
+  a44=(a24+a44);
+  a45=(a27+a44);
+  a45=casadi_sq(a45);
+  a45=(a23*a45);
+  a46=(a06*a24);
+  a46=(a26+a46);
+  a47=cos(a46);
+  a48=(a42*a47);
+  a08=cos(a08);
+  a49=sin(a46);
+  a50=(a08*a49);
+  a48=(a48+a50);
+  a50=(a45*a48);
+  a43=(a43-a50);
+  a50=(a17*a43);
+  a50=(a50*a08);
+  a51=(a32*a05);
+  a51=(a51*a42);
+  a51=(a18-a51);
+  a51=(a34*a51);
+  a51=(a51*a08);
+  a50=(a50+a51);
+  a43=(a35*a43);
+  a51=(a08*a47);
+  a49=(a42*a49);
+  a51=(a51-a49);
+  a43=(a43*a51);
+  a50=(a50+a43);
+  a20=(a20*a08);
+  a45=(a45*a51);
+  a20=(a20+a45);
+  a45=(a17*a20);
+  a45=(a45*a42);
+  a50=(a50+a45);
+  a20=(a35*a20);
+  a20=(a20*a48);
+  a50=(a50+a20);
+  a05=(a33*a05);
+  a05=(a05*a28);
+  a05=(a05*a08);
+  a05=(a05*a42);
+  a50=(a50+a05);
+  a22=(a22-a50);
+  a50=(a29*a47);
+  a50=(a31+a50);
+  a05=(a22/a50);
+  a47=(a21*a47);
+  a47=(a19+a47);
+  a47=(a47/a50);
+  a46=(a30-a46);
+  a42=(a16*a46);
+  a08=(a06*a37);
+  a08=(a40+a08);
+  a08=(a39*a08);
+  a42=(a42+a08);
+  a08=(a41*a44);
+  a42=(a42-a08);
+  a43=(a43+a20);
+  a42=(a42-a43);
+  a22=(a47*a22);
+  a42=(a42-a22);
+  a22=casadi_sq(a47);
+  a22=(a22*a50);
+  a22=(a19-a22);
+  a42=(a42/a22);
+  a47=(a47*a42);
+  a05=(a05-a47);
+  a47=(a06*a05);
+  a47=(a07+a47);
+  a22=(a01*a47);
+  a22=(a04+a22);
+  a03=(a03-a22);
+  a10=(a10+a03);
+  a10=(a02*a10);
+  a10=(a00+a10);
+  if (res[0]!=0) res[0][0]=a10;
+  a10=(2.*a46);
+  a37=(a37+a10);
+  a10=(a06*a44);
+  a10=(a26+a10);
+  a50=(a30-a10);
+  a43=(2.*a50);
+  a37=(a37+a43);
+  a43=(a06*a42);
+  a43=(a24+a43);
+  a20=(a01*a43);
+  a20=(a26+a20);
+  a30=(a30-a20);
+  a37=(a37+a30);
+  a37=(a02*a37);
+  a37=(a40+a37);
+  if (res[0]!=0) res[0][1]=a37;
+  a27=(2.*a27);
+  a27=(a07+a27);
+  a37=(2.*a47);
+  a27=(a27+a37);
+  a37=(a11*a25);
+  a09=(a06*a09);
+  a09=(a00+a09);
+  a09=(a13*a09);
+  a37=(a37+a09);
+  a09=(a14*a47);
+  a37=(a37-a09);
+  a09=casadi_sq(a47);
+  a08=(a15*a09);
+  a48=sin(a12);
+  a45=(a08*a48);
+  a45=(a18-a45);
+  a47=(a47+a43);
+  a47=casadi_sq(a47);
+  a47=(a23*a47);
+  a51=cos(a10);
+  a49=(a48*a51);
+  a12=cos(a12);
+  a10=sin(a10);
+  a52=(a12*a10);
+  a49=(a49+a52);
+  a52=(a47*a49);
+  a45=(a45-a52);
+  a52=(a17*a45);
+  a52=(a52*a12);
+  a53=(a32*a09);
+  a53=(a53*a48);
+  a53=(a18-a53);
+  a53=(a34*a53);
+  a53=(a53*a12);
+  a52=(a52+a53);
+  a45=(a35*a45);
+  a53=(a12*a51);
+  a10=(a48*a10);
+  a53=(a53-a10);
+  a45=(a45*a53);
+  a52=(a52+a45);
+  a08=(a08*a12);
+  a47=(a47*a53);
+  a08=(a08+a47);
+  a47=(a17*a08);
+  a47=(a47*a48);
+  a52=(a52+a47);
+  a08=(a35*a08);
+  a08=(a08*a49);
+  a52=(a52+a08);
+  a09=(a33*a09);
+  a09=(a09*a28);
+  a09=(a09*a12);
+  a09=(a09*a48);
+  a52=(a52+a09);
+  a37=(a37-a52);
+  a52=(a29*a51);
+  a52=(a31+a52);
+  a09=(a37/a52);
+  a51=(a21*a51);
+  a51=(a19+a51);
+  a51=(a51/a52);
+  a48=(a16*a50);
+  a06=(a06*a46);
+  a06=(a40+a06);
+  a06=(a39*a06);
+  a48=(a48+a06);
+  a06=(a41*a43);
+  a48=(a48-a06);
+  a45=(a45+a08);
+  a48=(a48-a45);
+  a37=(a51*a37);
+  a48=(a48-a37);
+  a37=casadi_sq(a51);
+  a37=(a37*a52);
+  a37=(a19-a37);
+  a48=(a48/a37);
+  a51=(a51*a48);
+  a09=(a09-a51);
+  a51=(a01*a09);
+  a51=(a07+a51);
+  a27=(a27+a51);
+  a27=(a02*a27);
+  a04=(a04+a27);
+  if (res[0]!=0) res[0][2]=a04;
+  a44=(2.*a44);
+  a44=(a24+a44);
+  a43=(2.*a43);
+  a44=(a44+a43);
+  a43=(a01*a48);
+  a43=(a24+a43);
+  a44=(a44+a43);
+  a44=(a02*a44);
+  a26=(a26+a44);
+  if (res[0]!=0) res[0][3]=a26;
+  a05=(2.*a05);
+  a36=(a36+a05);
+  a09=(2.*a09);
+  a36=(a36+a09);
+  a11=(a11*a03);
+  a25=(a01*a25);
+  a00=(a00+a25);
+  a13=(a13*a00);
+  a11=(a11+a13);
+  a14=(a14*a51);
+  a11=(a11-a14);
+  a14=casadi_sq(a51);
+  a15=(a15*a14);
+  a13=sin(a22);
+  a00=(a15*a13);
+  a00=(a18-a00);
+  a51=(a51+a43);
+  a51=casadi_sq(a51);
+  a23=(a23*a51);
+  a51=cos(a20);
+  a25=(a13*a51);
+  a22=cos(a22);
+  a20=sin(a20);
+  a03=(a22*a20);
+  a25=(a25+a03);
+  a03=(a23*a25);
+  a00=(a00-a03);
+  a03=(a17*a00);
+  a03=(a03*a22);
+  a32=(a32*a14);
+  a32=(a32*a13);
+  a18=(a18-a32);
+  a34=(a34*a18);
+  a34=(a34*a22);
+  a03=(a03+a34);
+  a00=(a35*a00);
+  a34=(a22*a51);
+  a20=(a13*a20);
+  a34=(a34-a20);
+  a00=(a00*a34);
+  a03=(a03+a00);
+  a15=(a15*a22);
+  a23=(a23*a34);
+  a15=(a15+a23);
+  a17=(a17*a15);
+  a17=(a17*a13);
+  a03=(a03+a17);
+  a35=(a35*a15);
+  a35=(a35*a25);
+  a03=(a03+a35);
+  a33=(a33*a14);
+  a33=(a33*a28);
+  a33=(a33*a22);
+  a33=(a33*a13);
+  a03=(a03+a33);
+  a11=(a11-a03);
+  a29=(a29*a51);
+  a31=(a31+a29);
+  a29=(a11/a31);
+  a21=(a21*a51);
+  a21=(a19+a21);
+  a21=(a21/a31);
+  a16=(a16*a30);
+  a01=(a01*a50);
+  a40=(a40+a01);
+  a39=(a39*a40);
+  a16=(a16+a39);
+  a41=(a41*a43);
+  a16=(a16-a41);
+  a00=(a00+a35);
+  a16=(a16-a00);
+  a11=(a21*a11);
+  a16=(a16-a11);
+  a11=casadi_sq(a21);
+  a11=(a11*a31);
+  a19=(a19-a11);
+  a16=(a16/a19);
+  a21=(a21*a16);
+  a29=(a29-a21);
+  a36=(a36+a29);
+  a36=(a02*a36);
+  a07=(a07+a36);
+  if (res[0]!=0) res[0][4]=a07;
+  a42=(2.*a42);
+  a38=(a38+a42);
+  a48=(2.*a48);
+  a38=(a38+a48);
+  a38=(a38+a16);
+  a02=(a02*a38);
+  a24=(a24+a02);
+  if (res[0]!=0) res[0][5]=a24;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_rk4_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_rk4_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_rk4_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_rk4_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_tpid_rk4_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_tpid_rk4_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_n2_tpid_rk4_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_tpid_rk4_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "dt";
+    case 2: return "p";
+    case 3: return "c";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_tpid_rk4_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_tpid_rk4_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    case 1: return casadi_s3;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_tpid_rk4_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* nsctrl_n2_tpid_out:(x[6],p[9],c[9])->(y[8]) */
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53;
+  a00=arg[2]? arg[2][2] : 0;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=arg[0]? arg[0][2] : 0;
+  a01=(a01-a02);
+  a03=(a00*a01);
+  a04=arg[2]? arg[2][4] : 0;
+  a05=arg[0]? arg[0][0] : 0;
+  a06=(a04*a05);
+  a03=(a03+a06);
+  a06=arg[2]? arg[2][6] : 0;
+  a07=arg[0]? arg[0][4] : 0;
+  a08=(a06*a07);
+  a03=(a03-a08);
+  if (res[0]!=0) res[0][0]=a03;
+  a09=arg[2]? arg[2][3] : 0;
+  a10=arg[2]? arg[2][1] : 0;
+  a11=arg[0]? arg[0][3] : 0;
+  a10=(a10-a11);
+  a12=(a09*a10);
+  a13=arg[2]? arg[2][5] : 0;
+  a14=arg[0]? arg[0][1] : 0;
+  a15=(a13*a14);
+  a12=(a12+a15);
+  a15=arg[2]? arg[2][7] : 0;
+  a16=arg[0]? arg[0][5] : 0;
+  a17=(a15*a16);
+  a12=(a12-a17);
+  if (res[0]!=0) res[0][1]=a12;
+  a18=arg[2]? arg[2][8] : 0;
+  a19=(a05*a04);
+  a20=(a19*a05);
+  a21=(a14*a13);
+  a22=(a21*a14);
+  a20=(a20+a22);
+  a20=(a18*a20);
+  a22=2.;
+  a20=(a20/a22);
+  a23=(a01*a06);
+  a24=(a23*a01);
+  a25=(a10*a15);
+  a26=(a25*a10);
+  a24=(a24+a26);
+  a24=(a18*a24);
+  a24=(a24/a22);
+  a20=(a20+a24);
+  a24=(a19*a01);
+  a26=(a21*a10);
+  a27=(a24+a26);
+  a20=(a20+a27);
+  a27=arg[1]? arg[1][6] : 0;
+  a28=arg[1]? arg[1][7] : 0;
+  a27=(a27+a28);
+  a29=arg[1]? arg[1][4] : 0;
+  a30=arg[1]? arg[1][2] : 0;
+  a31=casadi_sq(a30);
+  a32=(a29*a31);
+  a27=(a27+a32);
+  a32=arg[1]? arg[1][5] : 0;
+  a33=arg[1]? arg[1][0] : 0;
+  a34=casadi_sq(a33);
+  a34=(a32*a34);
+  a27=(a27+a34);
+  a34=arg[1]? arg[1][3] : 0;
+  a35=casadi_sq(a34);
+  a35=(a32*a35);
+  a27=(a27+a35);
+  a36=(2.*a33);
+  a36=(a36*a34);
+  a36=(a36*a32);
+  a37=cos(a11);
+  a38=(a36*a37);
+  a27=(a27+a38);
+  a38=(a07*a27);
+  a28=(a28+a35);
+  a35=(a33*a34);
+  a35=(a35*a32);
+  a39=(a35*a37);
+  a39=(a28+a39);
+  a40=(a16*a39);
+  a38=(a38+a40);
+  a40=(a38*a07);
+  a41=(a07*a39);
+  a42=(a16*a28);
+  a41=(a41+a42);
+  a42=(a41*a16);
+  a40=(a40+a42);
+  a40=(a40/a22);
+  a20=(a20+a40);
+  a40=arg[1]? arg[1][8] : 0;
+  a42=(a40*a33);
+  a42=(a42*a32);
+  a43=sin(a02);
+  a44=(a42*a43);
+  a45=(a40*a30);
+  a45=(a45*a29);
+  a46=(a45*a43);
+  a44=(a44+a46);
+  a46=(a40*a34);
+  a46=(a46*a32);
+  a47=(a43*a37);
+  a02=cos(a02);
+  a11=sin(a11);
+  a48=(a02*a11);
+  a47=(a47+a48);
+  a48=(a46*a47);
+  a44=(a44+a48);
+  a20=(a20+a44);
+  a44=(a01*a00);
+  a48=(a44*a01);
+  a49=(a10*a09);
+  a50=(a49*a10);
+  a48=(a48+a50);
+  a50=(a48/a22);
+  a20=(a20+a50);
+  a50=(a01*a27);
+  a51=(a10*a39);
+  a50=(a50+a51);
+  a51=(a50*a07);
+  a52=(a01*a39);
+  a53=(a10*a28);
+  a52=(a52+a53);
+  a53=(a52*a16);
+  a51=(a51+a53);
+  a51=(a18*a51);
+  a20=(a20-a51);
+  if (res[0]!=0) res[0][2]=a20;
+  a20=5.0000000000000000e-01;
+  a51=(a04*a01);
+  a05=(a05*a51);
+  a05=(a05+a24);
+  a24=(a13*a10);
+  a14=(a14*a24);
+  a14=(a14+a26);
+  a05=(a05+a14);
+  a05=(a18*a05);
+  a05=(a20*a05);
+  a08=(a01*a08);
+  a23=(a23*a07);
+  a08=(a08+a23);
+  a17=(a10*a17);
+  a25=(a25*a16);
+  a17=(a17+a25);
+  a08=(a08+a17);
+  a08=(a18*a08);
+  a08=(a20*a08);
+  a05=(a05-a08);
+  a51=(a01*a51);
+  a19=(a19*a07);
+  a51=(a51-a19);
+  a24=(a10*a24);
+  a21=(a21*a16);
+  a24=(a24-a21);
+  a51=(a51+a24);
+  a05=(a05+a51);
+  a51=(a33*a32);
+  a24=casadi_sq(a07);
+  a21=(a33*a24);
+  a19=(a21*a43);
+  a19=(a40-a19);
+  a08=(a07+a16);
+  a08=casadi_sq(a08);
+  a08=(a34*a08);
+  a17=(a08*a47);
+  a19=(a19-a17);
+  a17=(a51*a19);
+  a17=(a17*a02);
+  a25=(a30*a29);
+  a30=(a30*a24);
+  a30=(a30*a43);
+  a40=(a40-a30);
+  a25=(a25*a40);
+  a25=(a25*a02);
+  a17=(a17+a25);
+  a25=(a34*a32);
+  a19=(a25*a19);
+  a40=(a02*a37);
+  a30=(a43*a11);
+  a40=(a40-a30);
+  a19=(a19*a40);
+  a17=(a17+a19);
+  a21=(a21*a02);
+  a08=(a08*a40);
+  a21=(a21+a08);
+  a51=(a51*a21);
+  a51=(a51*a43);
+  a17=(a17+a51);
+  a25=(a25*a21);
+  a25=(a25*a47);
+  a17=(a17+a25);
+  a29=(a29*a24);
+  a29=(a29*a31);
+  a29=(a29*a02);
+  a29=(a29*a43);
+  a17=(a17+a29);
+  a03=(a03-a17);
+  a17=(a03/a27);
+  a29=(a39/a27);
+  a19=(a19+a25);
+  a12=(a12-a19);
+  a03=(a29*a03);
+  a12=(a12-a03);
+  a03=casadi_sq(a29);
+  a03=(a03*a27);
+  a03=(a28-a03);
+  a12=(a12/a03);
+  a29=(a29*a12);
+  a17=(a17-a29);
+  a29=(a27*a17);
+  a03=(a11*a16);
+  a36=(a36*a03);
+  a19=(a07*a36);
+  a29=(a29-a19);
+  a19=(a39*a12);
+  a35=(a35*a03);
+  a25=(a16*a35);
+  a19=(a19-a25);
+  a29=(a29+a19);
+  a29=(a07*a29);
+  a38=(a38*a17);
+  a29=(a29+a38);
+  a38=(a39*a17);
+  a19=(a07*a35);
+  a38=(a38-a19);
+  a19=(a28*a12);
+  a38=(a38+a19);
+  a38=(a16*a38);
+  a41=(a41*a12);
+  a38=(a38+a41);
+  a29=(a29+a38);
+  a29=(a20*a29);
+  a05=(a05+a29);
+  a29=(a02*a07);
+  a38=(a42*a29);
+  a41=(a45*a29);
+  a38=(a38+a41);
+  a29=(a37*a29);
+  a03=(a43*a03);
+  a29=(a29-a03);
+  a37=(a37*a16);
+  a37=(a02*a37);
+  a43=(a43*a07);
+  a43=(a11*a43);
+  a37=(a37-a43);
+  a29=(a29+a37);
+  a29=(a46*a29);
+  a38=(a38+a29);
+  a05=(a05+a38);
+  a38=(a00*a07);
+  a38=(a01*a38);
+  a44=(a44*a07);
+  a38=(a38+a44);
+  a44=(a09*a16);
+  a44=(a10*a44);
+  a49=(a49*a16);
+  a44=(a44+a49);
+  a38=(a38+a44);
+  a38=(a20*a38);
+  a05=(a05-a38);
+  a50=(a50*a17);
+  a17=(a27*a07);
+  a36=(a01*a36);
+  a17=(a17+a36);
+  a36=(a39*a16);
+  a38=(a10*a35);
+  a36=(a36+a38);
+  a17=(a17+a36);
+  a17=(a07*a17);
+  a50=(a50-a17);
+  a52=(a52*a12);
+  a12=(a39*a07);
+  a35=(a01*a35);
+  a12=(a12+a35);
+  a35=(a28*a16);
+  a12=(a12+a35);
+  a12=(a16*a12);
+  a52=(a52-a12);
+  a50=(a50+a52);
+  a50=(a18*a50);
+  a05=(a05-a50);
+  if (res[0]!=0) res[0][3]=a05;
+  a05=(a16*a33);
+  a05=(a05*a34);
+  a05=(a05*a32);
+  a05=(a05*a11);
+  a05=(a05/a22);
+  a50=(a07*a33);
+  a50=(a50*a34);
+  a50=(a50*a32);
+  a50=(a50*a11);
+  a20=(a20*a16);
+  a20=(a20*a33);
+  a20=(a20*a34);
+  a20=(a20*a32);
+  a20=(a20*a11);
+  a20=(a50+a20);
+  a20=(a05+a20);
+  a20=(a10*a20);
+  a52=-2.;
+  a52=(a52*a16);
+  a52=(a52*a33);
+  a52=(a52*a34);
+  a52=(a52*a32);
+  a52=(a52*a11);
+  a52=(a52/a22);
+  a52=(a01*a52);
+  a20=(a20-a52);
+  a20=(a20*a07);
+  a52=-5.0000000000000000e-01;
+  a52=(a52*a16);
+  a52=(a52*a33);
+  a52=(a52*a34);
+  a52=(a52*a32);
+  a52=(a52*a11);
+  a52=(a52-a50);
+  a05=(a05+a52);
+  a05=(a01*a05);
+  a05=(a05*a16);
+  a20=(a20+a05);
+  a20=(a18*a20);
+  a00=(a18*a00);
+  a00=(a00-a04);
+  a00=(a01*a00);
+  a00=(a00*a01);
+  a09=(a18*a09);
+  a09=(a09-a13);
+  a09=(a10*a09);
+  a09=(a09*a10);
+  a00=(a00+a09);
+  a27=(a18*a27);
+  a27=(a06-a27);
+  a27=(a07*a27);
+  a39=(a18*a39);
+  a09=(a16*a39);
+  a27=(a27-a09);
+  a27=(a27*a07);
+  a28=(a18*a28);
+  a28=(a15-a28);
+  a28=(a16*a28);
+  a39=(a07*a39);
+  a28=(a28-a39);
+  a28=(a28*a16);
+  a27=(a27+a28);
+  a00=(a00+a27);
+  a00=(a20-a00);
+  a42=(a42*a02);
+  a45=(a45*a02);
+  a42=(a42+a45);
+  a46=(a46*a40);
+  a42=(a42+a46);
+  a01=(a01*a42);
+  a10=(a10*a46);
+  a01=(a01+a10);
+  a01=(a18*a01);
+  a00=(a00+a01);
+  if (res[0]!=0) res[0][4]=a00;
+  a00=16.;
+  a18=(a18/a00);
+  a18=(a18*a48);
+  a06=(a07*a06);
+  a06=(a06*a07);
+  a15=(a16*a15);
+  a15=(a15*a16);
+  a06=(a06+a15);
+  a15=4.;
+  a06=(a06/a15);
+  a18=(a18+a06);
+  a06=(a20-a18);
+  if (res[0]!=0) res[0][5]=a06;
+  a18=(-a18);
+  if (res[0]!=0) res[0][6]=a18;
+  if (res[0]!=0) res[0][7]=a20;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_out(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f20(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_out_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_out_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_out_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_n2_tpid_out_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_tpid_out_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_n2_tpid_out_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_n2_tpid_out_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_tpid_out_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "p";
+    case 2: return "c";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_n2_tpid_out_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "y";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_tpid_out_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_n2_tpid_out_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_out_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_n2_tpid_out_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

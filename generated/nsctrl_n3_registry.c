@@ -3,7 +3,7 @@
  * derive/ (SymPy 1.14.0 -> CasADi 3.8.2) from the Lagrangian
  * of the chain (chapter eqs. (1)-(15), (19), (31), (32); docs/controller.md).
  * Regenerate with `make derive`; check with `make check-generated`.
- * derive sources sha256: f45faa1de9456a38697a8a335d4be0e39c2c7835d1ca1695f1a54c35dc4f28f1
+ * derive sources sha256: e3bb65b9cde1e02b4ac1074b7c677eda5196df28059b18b1e52756a1917409c4
  */
 #include "nsctrl_n3.h"
 #include "nsctrl_registry.h"
@@ -14,16 +14,21 @@ const nsctrl_entry nsctrl_n3_registry[] = {
   {"Rdot", nsctrl_n3_Rdot, nsctrl_n3_Rdot_work, nsctrl_n3_Rdot_n_in, nsctrl_n3_Rdot_n_out, nsctrl_n3_Rdot_name_in, nsctrl_n3_Rdot_name_out, nsctrl_n3_Rdot_sparsity_in, nsctrl_n3_Rdot_sparsity_out},
   {"g", nsctrl_n3_g, nsctrl_n3_g_work, nsctrl_n3_g_n_in, nsctrl_n3_g_n_out, nsctrl_n3_g_name_in, nsctrl_n3_g_name_out, nsctrl_n3_g_sparsity_in, nsctrl_n3_g_sparsity_out},
   {"U", nsctrl_n3_U, nsctrl_n3_U_work, nsctrl_n3_U_n_in, nsctrl_n3_U_n_out, nsctrl_n3_U_name_in, nsctrl_n3_U_name_out, nsctrl_n3_U_sparsity_in, nsctrl_n3_U_sparsity_out},
+  {"energy", nsctrl_n3_energy, nsctrl_n3_energy_work, nsctrl_n3_energy_n_in, nsctrl_n3_energy_n_out, nsctrl_n3_energy_name_in, nsctrl_n3_energy_name_out, nsctrl_n3_energy_sparsity_in, nsctrl_n3_energy_sparsity_out},
   {"h", nsctrl_n3_h, nsctrl_n3_h_work, nsctrl_n3_h_n_in, nsctrl_n3_h_n_out, nsctrl_n3_h_name_in, nsctrl_n3_h_name_out, nsctrl_n3_h_sparsity_in, nsctrl_n3_h_sparsity_out},
   {"fk", nsctrl_n3_fk, nsctrl_n3_fk_work, nsctrl_n3_fk_n_in, nsctrl_n3_fk_n_out, nsctrl_n3_fk_name_in, nsctrl_n3_fk_name_out, nsctrl_n3_fk_sparsity_in, nsctrl_n3_fk_sparsity_out},
   {"J", nsctrl_n3_J, nsctrl_n3_J_work, nsctrl_n3_J_n_in, nsctrl_n3_J_n_out, nsctrl_n3_J_name_in, nsctrl_n3_J_name_out, nsctrl_n3_J_sparsity_in, nsctrl_n3_J_sparsity_out},
   {"Jdot", nsctrl_n3_Jdot, nsctrl_n3_Jdot_work, nsctrl_n3_Jdot_n_in, nsctrl_n3_Jdot_n_out, nsctrl_n3_Jdot_name_in, nsctrl_n3_Jdot_name_out, nsctrl_n3_Jdot_sparsity_in, nsctrl_n3_Jdot_sparsity_out},
   {"points", nsctrl_n3_points, nsctrl_n3_points_work, nsctrl_n3_points_n_in, nsctrl_n3_points_n_out, nsctrl_n3_points_name_in, nsctrl_n3_points_name_out, nsctrl_n3_points_sparsity_in, nsctrl_n3_points_sparsity_out},
+  {"dgdq", nsctrl_n3_dgdq, nsctrl_n3_dgdq_work, nsctrl_n3_dgdq_n_in, nsctrl_n3_dgdq_n_out, nsctrl_n3_dgdq_name_in, nsctrl_n3_dgdq_name_out, nsctrl_n3_dgdq_sparsity_in, nsctrl_n3_dgdq_sparsity_out},
   {"qdd", nsctrl_n3_qdd, nsctrl_n3_qdd_work, nsctrl_n3_qdd_n_in, nsctrl_n3_qdd_n_out, nsctrl_n3_qdd_name_in, nsctrl_n3_qdd_name_out, nsctrl_n3_qdd_sparsity_in, nsctrl_n3_qdd_sparsity_out},
   {"rk4", nsctrl_n3_rk4, nsctrl_n3_rk4_work, nsctrl_n3_rk4_n_in, nsctrl_n3_rk4_n_out, nsctrl_n3_rk4_name_in, nsctrl_n3_rk4_name_out, nsctrl_n3_rk4_sparsity_in, nsctrl_n3_rk4_sparsity_out},
   {"pid_step", nsctrl_n3_pid_step, nsctrl_n3_pid_step_work, nsctrl_n3_pid_step_n_in, nsctrl_n3_pid_step_n_out, nsctrl_n3_pid_step_name_in, nsctrl_n3_pid_step_name_out, nsctrl_n3_pid_step_sparsity_in, nsctrl_n3_pid_step_sparsity_out},
   {"pid_init", nsctrl_n3_pid_init, nsctrl_n3_pid_init_work, nsctrl_n3_pid_init_n_in, nsctrl_n3_pid_init_n_out, nsctrl_n3_pid_init_name_in, nsctrl_n3_pid_init_name_out, nsctrl_n3_pid_init_sparsity_in, nsctrl_n3_pid_init_sparsity_out},
   {"nso_step", nsctrl_n3_nso_step, nsctrl_n3_nso_step_work, nsctrl_n3_nso_step_n_in, nsctrl_n3_nso_step_n_out, nsctrl_n3_nso_step_name_in, nsctrl_n3_nso_step_name_out, nsctrl_n3_nso_step_sparsity_in, nsctrl_n3_nso_step_sparsity_out},
   {"nso_init", nsctrl_n3_nso_init, nsctrl_n3_nso_init_work, nsctrl_n3_nso_init_n_in, nsctrl_n3_nso_init_n_out, nsctrl_n3_nso_init_name_in, nsctrl_n3_nso_init_name_out, nsctrl_n3_nso_init_sparsity_in, nsctrl_n3_nso_init_sparsity_out},
+  {"tpid_f", nsctrl_n3_tpid_f, nsctrl_n3_tpid_f_work, nsctrl_n3_tpid_f_n_in, nsctrl_n3_tpid_f_n_out, nsctrl_n3_tpid_f_name_in, nsctrl_n3_tpid_f_name_out, nsctrl_n3_tpid_f_sparsity_in, nsctrl_n3_tpid_f_sparsity_out},
+  {"tpid_rk4", nsctrl_n3_tpid_rk4, nsctrl_n3_tpid_rk4_work, nsctrl_n3_tpid_rk4_n_in, nsctrl_n3_tpid_rk4_n_out, nsctrl_n3_tpid_rk4_name_in, nsctrl_n3_tpid_rk4_name_out, nsctrl_n3_tpid_rk4_sparsity_in, nsctrl_n3_tpid_rk4_sparsity_out},
+  {"tpid_out", nsctrl_n3_tpid_out, nsctrl_n3_tpid_out_work, nsctrl_n3_tpid_out_n_in, nsctrl_n3_tpid_out_n_out, nsctrl_n3_tpid_out_name_in, nsctrl_n3_tpid_out_name_out, nsctrl_n3_tpid_out_sparsity_in, nsctrl_n3_tpid_out_sparsity_out},
   {0, 0, 0, 0, 0, 0, 0, 0, 0}
 };

@@ -3,7 +3,7 @@
  * derive/ (SymPy 1.14.0 -> CasADi 3.8.2) from the Lagrangian
  * of the chain (chapter eqs. (1)-(15), (19), (31), (32); docs/controller.md).
  * Regenerate with `make derive`; check with `make check-generated`.
- * derive sources sha256: f45faa1de9456a38697a8a335d4be0e39c2c7835d1ca1695f1a54c35dc4f28f1
+ * derive sources sha256: e3bb65b9cde1e02b4ac1074b7c677eda5196df28059b18b1e52756a1917409c4
  */
 #include "nsctrl_n7.h"
 #include "nsctrl_registry.h"
@@ -14,16 +14,21 @@ const nsctrl_entry nsctrl_n7_registry[] = {
   {"Rdot", nsctrl_n7_Rdot, nsctrl_n7_Rdot_work, nsctrl_n7_Rdot_n_in, nsctrl_n7_Rdot_n_out, nsctrl_n7_Rdot_name_in, nsctrl_n7_Rdot_name_out, nsctrl_n7_Rdot_sparsity_in, nsctrl_n7_Rdot_sparsity_out},
   {"g", nsctrl_n7_g, nsctrl_n7_g_work, nsctrl_n7_g_n_in, nsctrl_n7_g_n_out, nsctrl_n7_g_name_in, nsctrl_n7_g_name_out, nsctrl_n7_g_sparsity_in, nsctrl_n7_g_sparsity_out},
   {"U", nsctrl_n7_U, nsctrl_n7_U_work, nsctrl_n7_U_n_in, nsctrl_n7_U_n_out, nsctrl_n7_U_name_in, nsctrl_n7_U_name_out, nsctrl_n7_U_sparsity_in, nsctrl_n7_U_sparsity_out},
+  {"energy", nsctrl_n7_energy, nsctrl_n7_energy_work, nsctrl_n7_energy_n_in, nsctrl_n7_energy_n_out, nsctrl_n7_energy_name_in, nsctrl_n7_energy_name_out, nsctrl_n7_energy_sparsity_in, nsctrl_n7_energy_sparsity_out},
   {"h", nsctrl_n7_h, nsctrl_n7_h_work, nsctrl_n7_h_n_in, nsctrl_n7_h_n_out, nsctrl_n7_h_name_in, nsctrl_n7_h_name_out, nsctrl_n7_h_sparsity_in, nsctrl_n7_h_sparsity_out},
   {"fk", nsctrl_n7_fk, nsctrl_n7_fk_work, nsctrl_n7_fk_n_in, nsctrl_n7_fk_n_out, nsctrl_n7_fk_name_in, nsctrl_n7_fk_name_out, nsctrl_n7_fk_sparsity_in, nsctrl_n7_fk_sparsity_out},
   {"J", nsctrl_n7_J, nsctrl_n7_J_work, nsctrl_n7_J_n_in, nsctrl_n7_J_n_out, nsctrl_n7_J_name_in, nsctrl_n7_J_name_out, nsctrl_n7_J_sparsity_in, nsctrl_n7_J_sparsity_out},
   {"Jdot", nsctrl_n7_Jdot, nsctrl_n7_Jdot_work, nsctrl_n7_Jdot_n_in, nsctrl_n7_Jdot_n_out, nsctrl_n7_Jdot_name_in, nsctrl_n7_Jdot_name_out, nsctrl_n7_Jdot_sparsity_in, nsctrl_n7_Jdot_sparsity_out},
   {"points", nsctrl_n7_points, nsctrl_n7_points_work, nsctrl_n7_points_n_in, nsctrl_n7_points_n_out, nsctrl_n7_points_name_in, nsctrl_n7_points_name_out, nsctrl_n7_points_sparsity_in, nsctrl_n7_points_sparsity_out},
+  {"dgdq", nsctrl_n7_dgdq, nsctrl_n7_dgdq_work, nsctrl_n7_dgdq_n_in, nsctrl_n7_dgdq_n_out, nsctrl_n7_dgdq_name_in, nsctrl_n7_dgdq_name_out, nsctrl_n7_dgdq_sparsity_in, nsctrl_n7_dgdq_sparsity_out},
   {"qdd", nsctrl_n7_qdd, nsctrl_n7_qdd_work, nsctrl_n7_qdd_n_in, nsctrl_n7_qdd_n_out, nsctrl_n7_qdd_name_in, nsctrl_n7_qdd_name_out, nsctrl_n7_qdd_sparsity_in, nsctrl_n7_qdd_sparsity_out},
   {"rk4", nsctrl_n7_rk4, nsctrl_n7_rk4_work, nsctrl_n7_rk4_n_in, nsctrl_n7_rk4_n_out, nsctrl_n7_rk4_name_in, nsctrl_n7_rk4_name_out, nsctrl_n7_rk4_sparsity_in, nsctrl_n7_rk4_sparsity_out},
   {"pid_step", nsctrl_n7_pid_step, nsctrl_n7_pid_step_work, nsctrl_n7_pid_step_n_in, nsctrl_n7_pid_step_n_out, nsctrl_n7_pid_step_name_in, nsctrl_n7_pid_step_name_out, nsctrl_n7_pid_step_sparsity_in, nsctrl_n7_pid_step_sparsity_out},
   {"pid_init", nsctrl_n7_pid_init, nsctrl_n7_pid_init_work, nsctrl_n7_pid_init_n_in, nsctrl_n7_pid_init_n_out, nsctrl_n7_pid_init_name_in, nsctrl_n7_pid_init_name_out, nsctrl_n7_pid_init_sparsity_in, nsctrl_n7_pid_init_sparsity_out},
   {"nso_step", nsctrl_n7_nso_step, nsctrl_n7_nso_step_work, nsctrl_n7_nso_step_n_in, nsctrl_n7_nso_step_n_out, nsctrl_n7_nso_step_name_in, nsctrl_n7_nso_step_name_out, nsctrl_n7_nso_step_sparsity_in, nsctrl_n7_nso_step_sparsity_out},
   {"nso_init", nsctrl_n7_nso_init, nsctrl_n7_nso_init_work, nsctrl_n7_nso_init_n_in, nsctrl_n7_nso_init_n_out, nsctrl_n7_nso_init_name_in, nsctrl_n7_nso_init_name_out, nsctrl_n7_nso_init_sparsity_in, nsctrl_n7_nso_init_sparsity_out},
+  {"tpid_f", nsctrl_n7_tpid_f, nsctrl_n7_tpid_f_work, nsctrl_n7_tpid_f_n_in, nsctrl_n7_tpid_f_n_out, nsctrl_n7_tpid_f_name_in, nsctrl_n7_tpid_f_name_out, nsctrl_n7_tpid_f_sparsity_in, nsctrl_n7_tpid_f_sparsity_out},
+  {"tpid_rk4", nsctrl_n7_tpid_rk4, nsctrl_n7_tpid_rk4_work, nsctrl_n7_tpid_rk4_n_in, nsctrl_n7_tpid_rk4_n_out, nsctrl_n7_tpid_rk4_name_in, nsctrl_n7_tpid_rk4_name_out, nsctrl_n7_tpid_rk4_sparsity_in, nsctrl_n7_tpid_rk4_sparsity_out},
+  {"tpid_out", nsctrl_n7_tpid_out, nsctrl_n7_tpid_out_work, nsctrl_n7_tpid_out_n_in, nsctrl_n7_tpid_out_n_out, nsctrl_n7_tpid_out_name_in, nsctrl_n7_tpid_out_name_out, nsctrl_n7_tpid_out_sparsity_in, nsctrl_n7_tpid_out_sparsity_out},
   {0, 0, 0, 0, 0, 0, 0, 0, 0}
 };

@@ -597,6 +597,27 @@ class Actuation:
 
 
 @dataclass(frozen=True)
+class Singularity:
+    """What to do near a singular configuration (J J^T ill-conditioned).
+
+    Attributes
+    ----------
+    cond_max : float
+        Threshold > 1 on the condition number of J J^T (default 1e4).
+    action : str
+        ``"damp"``: above the threshold the controller uses the damped
+        pseudo-inverse J^T (J J^T + damping^2 I)^-1; ``"stop"``: the run stops
+        with a message naming the time and the condition number.
+    damping : float
+        Damping lambda >= 0 of the damped pseudo-inverse, m (default 0.01).
+    """
+
+    cond_max: float
+    action: str
+    damping: float
+
+
+@dataclass(frozen=True)
 class PIDGains:
     """Null-space PID (31), table ``[controllers.pid]``.
 
@@ -706,6 +727,7 @@ class Scenario:
     null : NullCommand
     sensing : Sensing
     actuation : Actuation
+    singularity : Singularity
     controllers : tuple of (str, gains)
         The controller tables in file order.
     controller : str
@@ -727,6 +749,7 @@ class Scenario:
     null: NullCommand
     sensing: Sensing
     actuation: Actuation
+    singularity: Singularity
     controllers: tuple[tuple[str, Gains], ...]
     controller: str
 
@@ -770,7 +793,7 @@ class Scenario:
 
 _SCENARIO_KEYS = ("name", "description", "duration", "Ts", "substeps", "record_every",
                   "controller", "robot", "initial", "work", "null", "dob", "sensing",
-                  "actuation", "controllers")
+                  "actuation", "singularity", "controllers")
 
 
 def _select(name: object, controllers: tuple, where: _Where) -> str:
@@ -862,6 +885,13 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
     )
     a = t.table("actuation", ("torque_limit",))
     actuation = Actuation(torque_limit=a.get("torque_limit", _flag, default=False))
+    g = t.table("singularity", ("cond_max", "action", "damping"))
+    singularity = Singularity(
+        cond_max=g.get("cond_max", _number, default=1e4,
+                       check=(lambda x: x > 1, "must be > 1 (a condition number)")),
+        action=g.get("action", _text, default="damp", choices=("damp", "stop")),
+        damping=g.get("damping", _number, default=0.01, check=_NONNEGATIVE),
+    )
     for on, where, needs in ((sensing.quantize, s.where / "quantize", ("ratio", "ppr")),
                              (actuation.torque_limit, a.where / "torque_limit", ("K_t", "i_max"))):
         missing = [k for k in needs if getattr(robot, k) is None]
@@ -894,6 +924,7 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
         null=null,
         sensing=sensing,
         actuation=actuation,
+        singularity=singularity,
         controllers=controllers,
         controller=selected,
     )

@@ -60,7 +60,8 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
         "J_n": nominal_inertia(scenario, model), "q_start": scenario.q0,
         "q_final": scenario.null.q_cmd, "T_blend": scenario.null.blend_time,
         "vel_mode": float(scenario.sensing.velocity == "pseudo-diff"), "g_v": scenario.sensing.g_v,
-        "tau_max": tau_max, "Ts": scenario.Ts, "K_P": gains.K_P, "K_D": gains.K_D,
+        "tau_max": tau_max, "Ts": scenario.Ts, "cond_max": scenario.singularity.cond_max,
+        "damping": scenario.singularity.damping, "K_P": gains.K_P, "K_D": gains.K_D,
     }
     if kind == "pid":
         values["K_I"] = gains.K_I

@@ -53,6 +53,7 @@ class Robot:
         self._fk, self._J, self._Jdot = f("fk", self.p), f("J", self.p), f("Jdot", self.p)
         self._Rdot, self._h, self._qdd = f("Rdot", self.p), f("h", self.p), f("qdd", self.p)
         self._points, self._rk4 = f("points", self.p), f("rk4", self.p)
+        self._energy, self._dgdq = f("energy", self.p), f("dgdq", self.p)
 
     # -- construction -----------------------------------------------------------
     @classmethod
@@ -125,6 +126,10 @@ class Robot:
         """Joint acceleration qdd = R^-1 (tau - 1/2 Rdot dq - S dq - g) from (1), rad/s^2 (n)."""
         return self._qdd(q, dq, tau)
 
+    def dgdq(self, q) -> np.ndarray:
+        """dg/dq, the Hessian of U, N m/rad (n x n); its norm bounds the Lipschitz constant of g."""
+        return self._dgdq(q)
+
     def points(self, q) -> np.ndarray:
         """Positions of joints 1..n and of the tip, m ((n+1) x 2), for drawing."""
         return self._points(q)
@@ -135,8 +140,7 @@ class Robot:
 
     def energy(self, q, dq) -> float:
         """Total energy 1/2 dq^T R dq + U, J: its rate is dq^T tau (passivity of (1))."""
-        dq = np.asarray(dq, float)
-        return 0.5 * dq @ self.R(q) @ dq + self.U(q)
+        return self._energy(q, dq)
 
 
 def _listed(v):

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import Scenario
-from .controller import Controller, unpack
+from .controller import NO_LIMIT, Controller, pack, unpack
 from .model import Robot
 
 CHUNK = 20_000  # sampling periods per call into C between progress reports
@@ -138,12 +138,14 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     s = ctrl.s.copy()
     quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
                else np.zeros(n))
+    sing = scenario.singularity
+    cond_stop = sing.cond_max if sing.action == "stop" else NO_LIMIT
     t0 = time.perf_counter()
     k, status, shown = 0, 0, False
     while k <= N and status == 0:
         k1 = min(k + CHUNK, N + 1)
         status, k = plant.lib.simulate(
-            ctrl.kind, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, q, dq, s,
+            ctrl.kind, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, cond_stop, q, dq, s,
             plant.p, ctrl.model.p, ctrl.c, quantum,
             rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"])
         elapsed = time.perf_counter() - t0
@@ -157,6 +159,13 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     wall = time.perf_counter() - t0
     kept = R if status == 0 else min(R, (k - 1) // every + 1)
     result = _make_result(scenario, ctrl, plant, rec, kept, wall, status == 0)
+    if status == 3:
+        J = ctrl.model.J(q)
+        cond = float(np.linalg.cond(J @ J.T))
+        raise SimulationError(
+            f"{scenario.name}/{ctrl.kind}: stopped at t = {k * scenario.Ts:.4f} s: near-singular "
+            f"configuration, cond(J J^T) = {cond:.3g} > singularity.cond_max = {sing.cond_max:g} "
+            "(set singularity.action = \"damp\" to continue with a damped pseudo-inverse)", result)
     if status:
         t_div = k * scenario.Ts
         what = "a non-finite state" if status == 1 else f"a joint speed above {dq_limit:g} rad/s"
@@ -180,3 +189,74 @@ def _make_result(scenario, ctrl, plant, rec, kept, wall, completed) -> Result:
                   qdd_dis_hat=y["qdd_dis_hat"], z=z, cond_JJT=y["cond_JJT"][:, 0],
                   state=rec["s"][:kept], points=points, tracked=scenario.tracked, wall_time=wall,
                   completed=completed)
+
+
+@dataclass(frozen=True)
+class TorquePIDResult:
+    """Every RK4 step of the torque-level closed loop (23) (units as in :class:`Result`).
+
+    S27 is the Lyapunov candidate (27) (J); dS_ad its time derivative along (23) by
+    automatic differentiation; dS28, bound29, bound30 the right-hand sides of (28),
+    (29), (30) (W); cross the term alpha e^T(-Rdot/2 + S) dq that (30) drops.
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    z: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    q_cmd: np.ndarray
+    tau: np.ndarray
+    S27: np.ndarray
+    dS_ad: np.ndarray
+    dS28: np.ndarray
+    bound29: np.ndarray
+    bound30: np.ndarray
+    cross: np.ndarray
+    alpha: float
+    gravity: float
+    K_P: np.ndarray
+    K_I: np.ndarray
+    K_D: np.ndarray
+    wall_time: float = 0.0
+    controller: str = "torque-pid"
+
+    SIGNALS = ("t", "z", "q", "dq", "q_cmd", "tau", "S27", "dS_ad", "dS28", "bound29", "bound30",
+               "cross", "alpha", "gravity", "K_P", "K_I", "K_D")
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in self.SIGNALS}
+
+
+def simulate_torque_pid(scenario: Scenario, *, plant: Robot | None = None) -> TorquePIDResult:
+    """Integrate the closed loop (23): robot (1) under the PID torque law (20) on all joints.
+
+    Continuous time (no sampling), constant q_cmd = null.q_cmd (the regulator problem),
+    RK4 with step Ts / substeps; every step is recorded.
+    """
+    plant = plant if plant is not None else Robot(scenario.robot)
+    g = scenario.gains
+    if g.kind != "torque-pid":
+        raise ValueError(f"controller {scenario.controller!r} is not a torque-pid controller")
+    layouts = plant.manifest["params"]["tpid"]
+    c = pack({"q_cmd": scenario.null.q_cmd, "K_P": g.K_P, "K_I": g.K_I, "K_D": g.K_D,
+              "alpha": g.alpha}, layouts["c"])
+    dt = scenario.Ts / scenario.substeps
+    N = scenario.n_periods * scenario.substeps
+    x = np.concatenate([np.zeros(scenario.n), scenario.q0, scenario.dq0]).astype(float)
+    nx, ny = x.size, sum(s for _, s in layouts["y"])
+    rec_x, rec_y = np.zeros((N + 1, nx)), np.zeros((N + 1, ny))
+    t0 = time.perf_counter()
+    status, k = plant.lib.integrate("tpid", N, dt, x, plant.p, c, rec_x, rec_y)
+    wall = time.perf_counter() - t0
+    if status:
+        raise SimulationError(f"{scenario.name}/torque-pid: diverged at t = {k * dt:.4f} s "
+                              "(a non-finite state); likely cause: gains too high for the step")
+    X, Y = unpack(rec_x, layouts["x"]), unpack(rec_y, layouts["y"])
+    return TorquePIDResult(
+        scenario=scenario, t=np.arange(N + 1) * dt, z=X["z"], q=X["q"], dq=X["dq"],
+        q_cmd=np.broadcast_to(np.asarray(scenario.null.q_cmd, float), (N + 1, scenario.n)).copy(),
+        tau=Y["tau"], S27=Y["S27"][:, 0], dS_ad=Y["dS_ad"][:, 0], dS28=Y["dS28"][:, 0],
+        bound29=Y["bound29"][:, 0], bound30=Y["bound30"][:, 0], cross=Y["cross"][:, 0],
+        alpha=float(g.alpha), gravity=float(scenario.robot.gravity), K_P=np.asarray(g.K_P, float),
+        K_I=np.asarray(g.K_I, float), K_D=np.asarray(g.K_D, float), wall_time=wall)

@@ -246,7 +246,7 @@ static int check_vec(PyObject *o, npy_intp size, const char *what, double **data
   return 0;
 }
 
-/* simulate(ctrl_name, k0, k1, n_periods, substeps, Ts, record_every, dq_limit,
+/* simulate(ctrl_name, k0, k1, n_periods, substeps, Ts, record_every, dq_limit, cond_stop,
  *          q, dq, s, p_plant, p_ctrl, c, quantum,
  *          rec_t, rec_q, rec_dq, rec_tau, rec_s, rec_y) -> (status, k)
  *
@@ -254,14 +254,16 @@ static int check_vec(PyObject *o, npy_intp size, const char *what, double **data
  * controller evaluated and recorded, no integration). q, dq, s are updated in place.
  * At instant k the controller maps (t_k, quantised q, dq, s) to tau; samples with
  * k % record_every == 0 or k == n_periods are recorded at row r = ceil(k / record_every).
- * status: 0 ok, 1 non-finite state, 2 |dq| above dq_limit; k: the instant reached. */
+ * status: 0 ok, 1 non-finite state, 2 |dq| above dq_limit, 3 cond(J J^T) (the last entry of y)
+ * above cond_stop; k: the instant reached. */
 static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   const char *cname;
   long long k0, k1, n_periods, substeps, record_every;
-  double Ts, dq_limit;
+  double Ts, dq_limit, cond_stop;
   PyObject *oq, *odq, *os, *opp, *opc, *oc, *oquant, *ot, *orq, *ordq, *ortau, *ors, *ory;
-  if (!PyArg_ParseTuple(args, "sLLLLdLdOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods, &substeps,
-                        &Ts, &record_every, &dq_limit, &oq, &odq, &os, &opp, &opc, &oc, &oquant,
+  if (!PyArg_ParseTuple(args, "sLLLLdLddOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods, &substeps,
+                        &Ts, &record_every, &dq_limit, &cond_stop, &oq, &odq, &os, &opp, &opc, &oc,
+                        &oquant,
                         &ot, &orq, &ordq, &ortau, &ors, &ory))
     return NULL;
   char step_name[64], rk_name[] = "rk4";
@@ -305,6 +307,10 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
     for (casadi_int i = 0; i < n; ++i)
       qm[i] = quant[i] > 0 ? quant[i] * nearbyint(q[i] / quant[i]) : q[i];
     ctrl->eval(carg, cres, iw_c, w_c, 0);
+    if (y[ny - 1] > cond_stop) {
+      status = 3;
+      break;
+    }
     if (k % record_every == 0 || k == n_periods) {
       long long r = k / record_every + (k % record_every != 0);
       rt[r] = t;
@@ -341,6 +347,66 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   return Py_BuildValue("iL", status, k);
 }
 
+/* integrate(name, n_steps, dt, x, p, c, rec_x, rec_y) -> (status, k)
+ *
+ * A continuous closed loop with state x: at steps k = 0 .. n_steps records x and
+ * y = <name>_out(x, p, c), and advances x by <name>_rk4(x, dt, p, c) for k < n_steps.
+ * status: 0 ok, 1 non-finite state; k: the step reached. Every step is recorded. */
+static PyObject *mod_integrate(PyObject *mod, PyObject *args) {
+  const char *name;
+  long long n_steps;
+  double dt;
+  PyObject *ox, *op, *oc, *orx, *ory;
+  if (!PyArg_ParseTuple(args, "sLdOOOOO", &name, &n_steps, &dt, &ox, &op, &oc, &orx, &ory))
+    return NULL;
+  char rk_name[64], out_name[64];
+  snprintf(rk_name, sizeof rk_name, "%s_rk4", name);
+  snprintf(out_name, sizeof out_name, "%s_out", name);
+  const nsctrl_entry *rk = find_entry(rk_name), *out = find_entry(out_name);
+  if (!rk || !out) {
+    PyErr_Format(PyExc_KeyError, "no generated closed loop %s", name);
+    return NULL;
+  }
+  casadi_int nx = rk->sparsity_in(0)[0], np = rk->sparsity_in(2)[0], nc = rk->sparsity_in(3)[0];
+  casadi_int ny = out->sparsity_out(0)[0];
+  double *x, *p, *c, *rx, *ry;
+  if (check_vec(ox, nx, "x!", &x) || check_vec(op, np, "p", &p) || check_vec(oc, nc, "c", &c) ||
+      check_vec(orx, (n_steps + 1) * nx, "rec_x!", &rx) ||
+      check_vec(ory, (n_steps + 1) * ny, "rec_y!", &ry))
+    return NULL;
+  casadi_int *iw_r, *iw_o;
+  casadi_real *w_r, *w_o;
+  if (setup_work(rk, &iw_r, &w_r) || setup_work(out, &iw_o, &w_o)) return NULL;
+  double *x_next = PyMem_Calloc(nx, sizeof(double));
+  if (!x_next) return PyErr_NoMemory();
+  const casadi_real *rarg[MAXIO * 4] = {x, &dt, p, c}, *oarg[MAXIO * 4] = {x, p, c};
+  casadi_real *rres[MAXIO * 4] = {x_next}, *ores[MAXIO * 4];
+  int status = 0;
+  long long k;
+  Py_BEGIN_ALLOW_THREADS
+  for (k = 0; k <= n_steps; ++k) {
+    ores[0] = ry + k * ny;
+    out->eval(oarg, ores, iw_o, w_o, 0);
+    memcpy(rx + k * nx, x, nx * sizeof(double));
+    if (k == n_steps) break;
+    rk->eval(rarg, rres, iw_r, w_r, 0);
+    memcpy(x, x_next, nx * sizeof(double));
+    for (casadi_int i = 0; i < nx; ++i)
+      if (!isfinite(x[i])) status = 1;
+    if (status) {
+      ++k;
+      break;
+    }
+  }
+  Py_END_ALLOW_THREADS
+  PyMem_Free(x_next);
+  PyMem_Free(iw_r);
+  PyMem_Free(w_r);
+  PyMem_Free(iw_o);
+  PyMem_Free(w_o);
+  return Py_BuildValue("iL", status, k);
+}
+
 static PyObject *mod_names(PyObject *mod, PyObject *noargs) {
   PyObject *l = PyList_New(0);
   for (const nsctrl_entry *e = NSCTRL_REGISTRY; e->name; ++e) {
@@ -354,6 +420,7 @@ static PyObject *mod_names(PyObject *mod, PyObject *noargs) {
 static PyMethodDef methods[] = {
     {"function", mod_function, METH_VARARGS, "function(name, *bound) -> Func"},
     {"simulate", mod_simulate, METH_VARARGS, "closed-loop simulation in C (see module.c)"},
+    {"integrate", mod_integrate, METH_VARARGS, "continuous closed loop by RK4 in C"},
     {"names", mod_names, METH_NOARGS, "names of the generated functions"},
     {NULL, NULL, 0, NULL}};
 

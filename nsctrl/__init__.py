@@ -5,9 +5,38 @@ Flow of the package: ``build`` (compile the generated C) -> ``model``
 (:class:`Robot`) -> ``controller`` (:class:`Controller`) -> ``simulation``
 (:func:`simulate`) -> ``metrics``, ``plots``, ``analysis`` and the CLIs
 ``python -m nsctrl.sim`` and ``python -m nsctrl.check``.
+
+The names below are imported on first use, so ``import nsctrl`` compiles nothing.
 """
 
-from .model import Robot
+from importlib import import_module
 
-__all__ = ["Robot"]
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "Robot": "model",
+    "Controller": "controller",
+    "simulate": "simulation",
+    "simulate_torque_pid": "simulation",
+    "Result": "simulation",
+    "SimulationError": "simulation",
+    "load_scenario": "config",
+    "load_robot": "config",
+    "ConfigError": "config",
+    "Scenario": "config",
+    "BuildError": "build",
+}
+
+
+def __getattr__(name):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'nsctrl' has no attribute {name!r}")
+    return getattr(import_module(f".{module}", __name__), name)
+
+
+def __dir__():
+    return sorted([*globals(), *_EXPORTS])
+
+
+__all__ = sorted(_EXPORTS)

@@ -138,6 +138,14 @@ class Robot:
         """One RK4 step of (1) of length dt (s) with tau held: returns (q, dq)."""
         return self._rk4(q, dq, tau, dt)
 
+    def reach(self) -> tuple[float, float]:
+        """Radii (r_min, r_max) of the annulus the planar arm's tip can reach, m.
+
+        r_max = sum l_i; r_min = max(0, 2 max l_i - sum l_i).
+        """
+        l = np.asarray(self.spec.lengths, float)
+        return max(0.0, 2 * l.max() - l.sum()), float(l.sum())
+
     def energy(self, q, dq) -> float:
         """Total energy 1/2 dq^T R dq + U, J: its rate is dq^T tau (passivity of (1))."""
         return self._energy(q, dq)

@@ -13,13 +13,15 @@ interrupted.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
 from .build import BuildError
 from .config import ConfigError, Scenario, load_scenario
 from .io import write_csv, write_json, write_npz
-from .simulation import Result, SimulationError, simulate
+from .model import Robot
+from .simulation import Result, SimulationError, check_feasible, simulate
 
 PROG = "python -m nsctrl.sim"
 
@@ -61,6 +63,7 @@ def run(args) -> int:
 
     base = load_scenario(args.scenario)
     scenarios = select(base, args.controller)
+    check_feasible(base, Robot(base.robot))  # before anything runs or is written
     out = Path(args.out)
     results: dict[str, Result] = {}
     for sc in scenarios:
@@ -91,6 +94,7 @@ def main(argv=None) -> int:
     ap.add_argument("--format", choices=("png", "pdf"), default="png", help="figure format (png)")
     ap.add_argument("--quiet", action="store_true", help="no progress line")
     args = ap.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return run(args)
     except (ConfigError, ValueError) as exc:
@@ -105,6 +109,19 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"{PROG}: terminated", file=sys.stderr)
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(Exception):
+    """SIGTERM, turned into an exception so that partial files are removed on the way out."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import Scenario
+from .config import ConfigError, Scenario
 from .controller import NO_LIMIT, Controller, pack, unpack
 from .model import Robot
 
@@ -98,6 +98,28 @@ def _likely_cause(ctrl: Controller, q_last) -> str:
     return "likely cause: gains too high for Ts, or an unstable null-space loop; check the gains"
 
 
+def check_feasible(scenario: Scenario, robot: Robot) -> None:
+    """Reject, before anything runs, a scenario the arm cannot do.
+
+    Raises :class:`~nsctrl.config.ConfigError` naming the field when x_cmd lies
+    outside the reachable annulus, or when J J^T is singular at q(0)
+    (condition number above ``singularity.cond_max``).
+    """
+    file = scenario.path or scenario.name
+    r_min, r_max = robot.reach()
+    r = float(np.hypot(*scenario.work.x_cmd))
+    if not r_min <= r <= r_max:
+        raise ConfigError(file, "work.x_cmd", scenario.work.x_cmd,
+                          f"outside the reachable annulus {r_min:.4g} m <= |x| <= {r_max:.4g} m "
+                          f"(|x_cmd| = {r:.4g} m)")
+    J = robot.J(scenario.q0)
+    cond = np.linalg.cond(J @ J.T)
+    if not cond <= scenario.singularity.cond_max:
+        raise ConfigError(file, "initial.q", scenario.q0,
+                          f"J J^T is singular there (condition number {cond:.3g} > "
+                          f"singularity.cond_max = {scenario.singularity.cond_max:g})")
+
+
 def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | None = None,
              progress: bool | None = None, dq_limit: float = 1e3) -> Result:
     """Run a scenario's selected controller against the robot's dynamics.
@@ -119,11 +141,14 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
 
     Raises
     ------
+    ConfigError
+        If the scenario is infeasible for the arm (:func:`check_feasible`).
     SimulationError
         On divergence (non-finite state or |dq| > dq_limit), naming the time and
         the likely cause; ``.result`` holds the samples up to then.
     """
     plant = plant if plant is not None else Robot(scenario.robot)
+    check_feasible(scenario, plant)
     ctrl = Controller(scenario, model if model is not None else plant)
     if progress is None:
         progress = sys.stderr.isatty()

@@ -143,7 +143,7 @@ def test_cli_writes_everything(tmp_path, capsys):
     assert m["pid"]["final_work_error_m"] < 1e-4 and m["nso"]["final_work_error_m"] < 1e-4
     header = (out / "pid.csv").read_text().splitlines()[0]
     assert header.startswith("t,q1,q2,q3,q4,dq1")
-    assert not list(out.glob("*.part*"))
+    assert not list(out.glob(".*.tmp"))
 
 
 def test_cli_divergence_exit_1(tmp_path, capsys):

@@ -8,6 +8,8 @@ the sources, the compiler, the flags, the Python ABI and the NumPy version, so a
 change to any of them rebuilds. Concurrent first runs are safe: one process
 compiles under a file lock, to a temporary name renamed into place.
 
+Each compilation appends a line to ``build.log`` in the library's cache folder.
+
 Environment: ``CC`` (compiler, default ``cc``), ``NSCTRL_CFLAGS`` (extra flags,
 e.g. ``-march=native``), ``NSCTRL_CACHE_DIR``.
 """
@@ -26,6 +28,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import time
 from functools import lru_cache
 from pathlib import Path
 
@@ -172,7 +175,11 @@ def load(n: int):
     with lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not path.exists():
+            t0 = time.perf_counter()
             compile_library(n, path)
+            with open(path.parent / "build.log", "a") as log:
+                log.write(f"compiled {path.name} in {time.perf_counter() - t0:.2f} s "
+                          f"by pid {os.getpid()}\n")
         try:
             return _load(n, path)
         except ImportError as exc:

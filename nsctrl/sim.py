@@ -6,6 +6,13 @@
 SCENARIO is a shipped name (``paper``, ``paper-realistic``, ...) or a TOML
 file. Writes ``DIR/<controller>.npz`` and ``.csv`` (t, q, dq, x, x_cmd, q_cmd,
 tau and the observer estimates), ``DIR/metrics.json`` and the figures.
+
+A ``torque-pid`` controller (``paper-torque-pid``, ``paper-torque-pid-gravity``)
+runs the torque-level closed loop (23) instead (nsctrl.simulation.simulate_torque_pid),
+every RK4 step recorded, and writes ``DIR/pid.npz`` and ``.csv`` (t, z, q, dq, q_cmd,
+tau, S27, dS_ad, dS28, bound29, bound30, cross; the npz also alpha, gravity, K_P, K_I,
+K_D), its Lyapunov summary under ``lyapunov`` in ``metrics.json``, and the figures
+``pid_lyapunov`` (S(t), dS/dt, (28)-(30)) and ``pid_alpha`` (Assumptions 3-4).
 Exit codes: 0 done, 1 the run diverged, 2 bad input or build fault, 130
 interrupted.
 """
@@ -21,7 +28,8 @@ from .build import BuildError
 from .config import ConfigError, Scenario, load_scenario
 from .io import write_csv, write_json, write_npz
 from .model import Robot
-from .simulation import Result, SimulationError, check_feasible, simulate
+from .simulation import (Result, SimulationError, TorquePIDResult, check_feasible, simulate,
+                         simulate_torque_pid)
 
 PROG = "python -m nsctrl.sim"
 
@@ -39,6 +47,59 @@ def save_result(result: Result, out: Path) -> None:
     write_npz(out / f"{result.controller}.npz", {**arrays, "points": result.points,
                                                  "tracked": list(result.tracked)})
     write_csv(out / f"{result.controller}.csv", arrays)
+
+
+#: Signals of a torque-level run that are not time series (kept in the npz only).
+TORQUE_CONSTANTS = ("alpha", "gravity", "K_P", "K_I", "K_D")
+
+
+def save_torque_result(result: TorquePIDResult, out: Path, stem: str) -> None:
+    """DIR/<stem>.npz (every signal and constant) and .csv (the time series)."""
+    arrays = result.arrays()
+    write_npz(out / f"{stem}.npz", arrays)
+    write_csv(out / f"{stem}.csv", {k: v for k, v in arrays.items() if k not in TORQUE_CONSTANTS})
+
+
+def run_torque_pid(sc: Scenario, out: Path, stem: str, args) -> dict:
+    """The torque-level loop (23) of a torque-pid controller: files, figures, summary."""
+    from dataclasses import asdict
+
+    from . import analysis
+
+    res = simulate_torque_pid(sc)
+    print(f"{sc.name}/{sc.controller}: {len(res.t) - 1} RK4 steps of {res.t[1] - res.t[0]:g} s "
+          f"of the loop (23) simulated in {res.wall_time:.3f} s")
+    save_torque_result(res, out, stem)
+    summary = analysis.lyapunov_summary(res)
+    print(format_lyapunov(summary))
+    if not args.no_plots:
+        from . import plots
+        from .io import save_figure
+
+        checked = analysis.analyse_scenario(sc, analysis.region_from_result(res), "configurations of the run")
+        for kind, fig in (("lyapunov", plots.figure_lyapunov(res)),
+                          ("alpha", plots.figure_alpha_feasibility(checked))):
+            path = out / f"{stem}_{kind}.{args.format}"
+            save_figure(fig, path)
+            print(f"figure: {path}")
+    return asdict(summary)
+
+
+def format_lyapunov(s) -> str:
+    """A few lines on (27)-(30) along the run."""
+    def when(span):
+        return f" ({span[0]:.4g}-{span[1]:.4g} s)" if span else ""
+    lines = [
+        f"  dS/dt by AD vs (28): max relative difference {s.ad_vs_28:.2g}; "
+        f"integral of (28) vs change of (27): {s.integral_error:.2g} of its range",
+        f"  (28) > (29) at {s.violations29} of {s.steps} steps{when(s.t29)}; "
+        f"(28) > (30) at {s.violations30}{when(s.t30)}; cross term > 0 at {s.cross_positive} "
+        f"(max {s.max_cross:.4g} W, max |dq| {s.max_dq:.4g} rad/s)",
+        f"  S: {s.S_initial:.6g} J -> {s.S_final:.6g} J (min {s.S_min:.6g} J at {s.t_S_min:.4g} s)"
+        + (f" (at the equilibrium: {s.S_equilibrium:.6g} J)" if s.S_equilibrium is not None else "")
+        + f"; final |q_cmd - q| = {s.final_error:.3g} rad",
+    ]
+    return "\n".join(lines)
 
 
 def save_figures(results: dict[str, Result], out: Path, fmt: str) -> list[Path]:
@@ -66,7 +127,13 @@ def run(args) -> int:
     check_feasible(base, Robot(base.robot))  # before anything runs or is written
     out = Path(args.out)
     results: dict[str, Result] = {}
+    lyapunov: dict[str, dict] = {}
+    sampled = {sc.controller for sc in scenarios if sc.gains.kind != "torque-pid"}
     for sc in scenarios:
+        if sc.gains.kind == "torque-pid":
+            stem = "pid" if "pid" not in sampled else sc.controller
+            lyapunov[sc.controller] = run_torque_pid(sc, out, stem, args)
+            continue
         results[sc.controller] = simulate(sc, progress=not args.quiet)
         r = results[sc.controller]
         print(f"{sc.name}/{sc.controller}: {sc.n_periods} periods of {sc.Ts:g} s "
@@ -76,9 +143,11 @@ def run(args) -> int:
         metrics[name]["wall_time_s"] = r.wall_time
     for r in results.values():
         save_result(r, out)
-    write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics})
-    print(format_metrics(metrics))
-    if not args.no_plots:
+    write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics,
+                                      **({"lyapunov": lyapunov} if lyapunov else {})})
+    if metrics:
+        print(format_metrics(metrics))
+    if not args.no_plots and results:
         figs = save_figures(results, out, args.format)
         print(f"figures: {', '.join(str(p) for p in figs)}")
     print(f"results in {out}/")
@@ -95,25 +164,47 @@ def main(argv=None) -> int:
     ap.add_argument("--quiet", action="store_true", help="no progress line")
     args = ap.parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
+    stderr = sys.stderr
+    sys.stderr = _LineTracker(stderr)
     try:
         return run(args)
     except (ConfigError, ValueError) as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+        return _fail(f"error: {exc}", 2)
     except BuildError as exc:
-        print(f"{PROG}: build error: {exc}", file=sys.stderr)
-        return 2
+        return _fail(f"build error: {exc}", 2)
     except SimulationError as exc:
-        print(f"{PROG}: {exc}", file=sys.stderr)
-        return 1
+        return _fail(str(exc), 1)
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
+        return _fail("interrupted", 130)
     except Terminated:
-        print(f"{PROG}: terminated", file=sys.stderr)
-        return 143
+        return _fail("terminated", 143)
     finally:
+        sys.stderr = stderr
         signal.signal(signal.SIGTERM, previous)
+
+
+class _LineTracker:
+    """``sys.stderr`` while :func:`main` runs: remembers whether the last write left a
+    line open (the progress line of ``simulate`` ends in ``\\r``, not a newline)."""
+
+    def __init__(self, stream):
+        self.stream, self.line_open = stream, False
+
+    def write(self, text):
+        if text:
+            self.line_open = not text.endswith("\n")
+        return self.stream.write(text)
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
+def _fail(message: str, code: int) -> int:
+    """The final message: one line of its own on stderr (an open progress line is ended)."""
+    if getattr(sys.stderr, "line_open", False):
+        print(file=sys.stderr)
+    print(f"{PROG}: {' '.join(message.splitlines())}", file=sys.stderr)
+    return code
 
 
 class Terminated(Exception):

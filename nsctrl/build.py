@@ -140,7 +140,9 @@ def compile_library(n: int, target: Path) -> None:
         if res.returncode != 0:
             err = (res.stderr or res.stdout).strip().splitlines()
             first = next((ln for ln in err if "error" in ln), err[0] if err else "")
-            raise BuildError(f"compiling the n={n} library failed: {first.strip()} "
+            raise BuildError(f"compiling the n={n} library failed: {first.strip() or 'no output'}; "
+                             f"fix: set CC to a working C compiler (now {cmd[0]!r}) and check "
+                             f"NSCTRL_CFLAGS (now {os.environ.get('NSCTRL_CFLAGS', '')!r}) "
                              f"(command: {shlex.join(cmd)})")
         os.replace(tmp, target)
     finally:
@@ -161,6 +163,15 @@ def _load(n: int, path: Path):
     return module
 
 
+def _compile_logged(n: int, path: Path, note: str = "") -> None:
+    """Compile into ``path`` and append a ``compiled ...`` line to ``build.log`` beside it."""
+    t0 = time.perf_counter()
+    compile_library(n, path)
+    with open(path.parent / "build.log", "a") as log:
+        log.write(f"compiled {path.name} in {time.perf_counter() - t0:.2f} s "
+                  f"by pid {os.getpid()}{note}\n")
+
+
 @lru_cache(maxsize=None)
 def load(n: int):
     """Build if needed and import the compiled library of the n-link arm."""
@@ -175,16 +186,12 @@ def load(n: int):
     with lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not path.exists():
-            t0 = time.perf_counter()
-            compile_library(n, path)
-            with open(path.parent / "build.log", "a") as log:
-                log.write(f"compiled {path.name} in {time.perf_counter() - t0:.2f} s "
-                          f"by pid {os.getpid()}\n")
+            _compile_logged(n, path)
         try:
             return _load(n, path)
         except ImportError as exc:
             path.unlink(missing_ok=True)  # corrupt cache entry: rebuild once
-            compile_library(n, path)
+            _compile_logged(n, path, " (rebuilt: the cached library could not be loaded)")
             try:
                 return _load(n, path)
             except ImportError:

@@ -14,18 +14,30 @@ from pathlib import Path
 import numpy as np
 
 
+def _file_mode() -> int:
+    """Permissions of a new file under the process umask (mkstemp's are always 0600)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike):
-    """Yield a temporary path next to ``path``; rename it to ``path`` on success only."""
+    """Yield a temporary path ``.<name>.<random>.tmp`` next to ``path``; rename it to
+    ``path`` on success only (the temporary file is removed on any exception,
+    KeyboardInterrupt included). The result gets the permissions of a file made by
+    ``open`` under the umask."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
         yield Path(tmp)
+        os.chmod(tmp, _file_mode())
         os.replace(tmp, path)
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
 
 

@@ -442,6 +442,7 @@ def test_torque_pid(tmp_path):
 
 # --------------------------------------------------------------------------
 # Property-based: any mutation of the paper file loads or gives a ConfigError
+# (1,000 mutated scenarios + 500 arbitrary texts = 1,500 files per run, ~5 s)
 # --------------------------------------------------------------------------
 
 KEYS = sorted({k for t in (PAPER, PAPER_ROBOT) for k in t}
@@ -496,7 +497,7 @@ def mutated_paper(draw) -> dict:
     return d
 
 
-@settings(max_examples=300, deadline=None, derandomize=True,
+@settings(max_examples=1000, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(d=mutated_paper())
 def test_any_mutation_loads_or_raises_config_error(tmp_path_factory, d):
@@ -505,18 +506,26 @@ def test_any_mutation_loads_or_raises_config_error(tmp_path_factory, d):
     try:
         s = load_scenario(path)
     except ConfigError as e:
-        assert "\n" not in str(e) and e.field
+        _assert_clean(e)
         return
     assert isinstance(s, Scenario) and len(s.q0) == s.n
     assert s.controller in s.controller_names()
 
 
-@settings(max_examples=100, deadline=None, derandomize=True)
+@settings(max_examples=500, deadline=None, derandomize=True)
 @given(body=st.text(max_size=200))
 def test_any_text_loads_or_raises_config_error(tmp_path_factory, body):
     path = tmp_path_factory.getbasetemp() / "fuzz-text.toml"
     path.write_bytes(body.encode("utf-8", "surrogatepass"))
     try:
         load_scenario(path)
-    except ConfigError:
-        pass
+    except ConfigError as e:
+        _assert_clean(e)
+        assert e.file == str(path)
+
+
+def _assert_clean(e: ConfigError) -> None:
+    """The one-line message "<file>: <field> = <value>: <problem>" of the issue."""
+    message = str(e)
+    assert "\n" not in message and e.file and e.field and e.problem
+    assert message.startswith(f"{e.file}: {e.field} = ") and message.endswith(f": {e.problem}")

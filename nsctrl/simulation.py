@@ -167,20 +167,22 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     cond_stop = sing.cond_max if sing.action == "stop" else NO_LIMIT
     t0 = time.perf_counter()
     k, status, shown = 0, 0, False
-    while k <= N and status == 0:
-        k1 = min(k + CHUNK, N + 1)
-        status, k = plant.lib.simulate(
-            ctrl.kind, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, cond_stop, q, dq, s,
-            plant.p, ctrl.model.p, ctrl.c, quantum,
-            rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"])
-        elapsed = time.perf_counter() - t0
-        if progress and elapsed > 1.0:
-            shown = True
-            print(f"\r  {scenario.name}/{ctrl.kind}: {min(k, N) / N:6.1%} "
-                  f"({min(k, N) * scenario.Ts:.2f} of {scenario.duration:g} s simulated, "
-                  f"{elapsed:.1f} s)", end="", file=sys.stderr, flush=True)
-    if shown:
-        print(file=sys.stderr)
+    try:  # in chunks of CHUNK periods, with a progress line after the first second
+        while k <= N and status == 0:
+            k1 = min(k + CHUNK, N + 1)
+            status, k = plant.lib.simulate(
+                ctrl.kind, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, cond_stop,
+                q, dq, s, plant.p, ctrl.model.p, ctrl.c, quantum,
+                rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"])
+            elapsed = time.perf_counter() - t0
+            if progress and elapsed > 1.0:
+                shown = True
+                print(f"\r  {scenario.name}/{ctrl.kind}: {min(k, N) / N:6.1%} "
+                      f"({min(k, N) * scenario.Ts:.2f} of {scenario.duration:g} s simulated, "
+                      f"{elapsed:.1f} s)", end="", file=sys.stderr, flush=True)
+    finally:  # end the progress line, also when interrupted
+        if shown:
+            print(file=sys.stderr)
     wall = time.perf_counter() - t0
     kept = R if status == 0 else min(R, (k - 1) // every + 1)
     result = _make_result(scenario, ctrl, plant, rec, kept, wall, status == 0)
@@ -189,7 +191,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         cond = float(np.linalg.cond(J @ J.T))
         raise SimulationError(
             f"{scenario.name}/{ctrl.kind}: stopped at t = {k * scenario.Ts:.4f} s: near-singular "
-            f"configuration, cond(J J^T) = {cond:.3g} > singularity.cond_max = {sing.cond_max:g} "
+            f"configuration, cond(J J^T) = {cond:.6g} > singularity.cond_max = {sing.cond_max:g} "
             "(set singularity.action = \"damp\" to continue with a damped pseudo-inverse)", result)
     if status:
         t_div = k * scenario.Ts

@@ -40,3 +40,8 @@ def __dir__():
 
 
 __all__ = sorted(_EXPORTS)
+
+
+# nsctrl.simulate_batch: many scenarios on all cores (nsctrl/batch.py), lazy like the above.
+_EXPORTS["simulate_batch"] = "batch"
+__all__ = sorted(_EXPORTS)

@@ -34,7 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-BASE_CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-std=c99")
+# -fvisibility=hidden: only PyInit is exported, so the compiler may inline CasADi's helpers
+BASE_CFLAGS = ("-O3", "-fPIC", "-shared", "-fvisibility=hidden", "-fno-math-errno", "-std=c99")
 
 
 class BuildError(RuntimeError):

@@ -134,6 +134,10 @@ class Robot:
         """Positions of joints 1..n and of the tip, m ((n+1) x 2), for drawing."""
         return self._points(q)
 
+    def points_along(self, Q) -> np.ndarray:
+        """:meth:`points` for every row of Q (N x n), in one call into C: N x (n+1) x 2, m."""
+        return self._points.map(Q).transpose(0, 2, 1)
+
     def rk4_step(self, q, dq, tau, dt) -> tuple[np.ndarray, np.ndarray]:
         """One RK4 step of (1) of length dt (s) with tau held: returns (q, dq)."""
         return self._rk4(q, dq, tau, dt)

@@ -205,7 +205,7 @@ def _make_result(scenario, ctrl, plant, rec, kept, wall, completed) -> Result:
     y = unpack(rec["y"][:kept], ctrl.layouts["y"])
     s = unpack(rec["s"][:kept], ctrl.layouts["s"])
     q = rec["q"][:kept]
-    points = np.array([plant.points(qi) for qi in q]) if np.all(np.isfinite(q)) else \
+    points = plant.points_along(q) if np.all(np.isfinite(q)) else \
         np.full((kept, scenario.n + 1, 2), np.nan)
     x_cmd = np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, 2)).copy()
     z = s["z"] if "z" in s else np.zeros_like(q)

@@ -145,12 +145,87 @@ done:
   return ret;
 }
 
+/* f.map(*arrays): evaluate over N rows; input i is an (N, size_i) float64 array (any
+ * contiguous layout NumPy can give), output j comes back as (N, cols_j, rows_j) in C order,
+ * i.e. each row's column-major block (for a column vector: (N, rows_j)). Finite checks
+ * as for a call, naming the row. */
+static PyObject *Func_map(FuncObject *self, PyObject *args) {
+  Py_ssize_t nargs = PyTuple_GET_SIZE(args);
+  if (nargs != self->n_free) {
+    PyErr_Format(PyExc_TypeError, "%s.map(): expected %d arrays, got %zd", self->e->name,
+                 self->n_free, nargs);
+    return NULL;
+  }
+  PyArrayObject *in[MAXIO] = {0};
+  PyObject *out[MAXIO] = {0}, *ret = NULL;
+  npy_intp N = -1;
+  for (int i = 0; i < self->n_free; ++i) {
+    in[i] = (PyArrayObject *)PyArray_FROMANY(PyTuple_GET_ITEM(args, i), NPY_DOUBLE, 1, 2,
+                                             NPY_ARRAY_IN_ARRAY);
+    casadi_int size = self->rows_in[i] * self->cols_in[i];
+    if (!in[i] || PyArray_DIM(in[i], 0) != (N < 0 ? PyArray_DIM(in[i], 0) : N) ||
+        PyArray_SIZE(in[i]) != PyArray_DIM(in[i], 0) * size) {
+      PyErr_Clear();
+      PyErr_Format(PyExc_ValueError, "%s.map(): %s must be an array of shape (N, %lld) with the "
+                   "same N for every input", self->e->name, self->e->name_in(i), (long long)size);
+      goto done;
+    }
+    N = PyArray_DIM(in[i], 0);
+    const double *d = (const double *)PyArray_DATA(in[i]);
+    for (npy_intp k = 0; k < N * size; ++k)
+      if (!isfinite(d[k])) {
+        PyErr_Format(PyExc_ValueError, "%s.map(): %s[%zd] is not finite", self->e->name,
+                     self->e->name_in(i), (Py_ssize_t)(k / size));
+        goto done;
+      }
+  }
+  if (N < 0) N = 0;
+  for (int j = 0; j < self->n_out; ++j) {
+    int col = self->cols_out[j] == 1;
+    npy_intp dims[3] = {N, col ? self->rows_out[j] : self->cols_out[j], self->rows_out[j]};
+    out[j] = PyArray_SimpleNew(col ? 2 : 3, dims, NPY_DOUBLE);
+    if (!out[j]) goto done;
+  }
+  for (npy_intp k = 0; k < N; ++k) {
+    for (int i = 0; i < self->n_free; ++i)
+      self->arg[i] = (const double *)PyArray_DATA(in[i]) + k * self->rows_in[i] * self->cols_in[i];
+    for (int j = 0; j < self->n_out; ++j)
+      self->res[j] = (double *)PyArray_DATA((PyArrayObject *)out[j]) +
+                     k * self->rows_out[j] * self->cols_out[j];
+    if (self->e->eval(self->arg, self->res, self->iw, self->w, 0)) {
+      PyErr_Format(PyExc_RuntimeError, "%s.map(): evaluation failed", self->e->name);
+      goto done;
+    }
+  }
+  if (self->n_out == 1) {
+    ret = out[0];
+    out[0] = NULL;
+  } else {
+    ret = PyTuple_New(self->n_out);
+    for (int j = 0; j < self->n_out; ++j) {
+      PyTuple_SET_ITEM(ret, j, out[j]);
+      out[j] = NULL;
+    }
+  }
+done:
+  for (int i = 0; i < MAXIO; ++i) {
+    Py_XDECREF(in[i]);
+    Py_XDECREF(out[i]);
+  }
+  return ret;
+}
+
+static PyMethodDef Func_methods[] = {
+    {"map", (PyCFunction)Func_map, METH_VARARGS, "evaluate over the rows of (N, size) arrays"},
+    {NULL, NULL, 0, NULL}};
+
 static PyTypeObject FuncType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = NSCTRL_MODNAME ".Func",
     .tp_basicsize = sizeof(FuncObject),
     .tp_dealloc = (destructor)Func_dealloc,
     .tp_call = (ternaryfunc)Func_call,
     .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_methods = Func_methods,
     .tp_doc = "A generated function with its trailing inputs bound: f(*free_inputs).",
 };
 

@@ -89,6 +89,23 @@ static PyArrayObject *as_input(const FuncObject *f, int i, PyObject *obj) {
   return a;
 }
 
+/* The result of a call: the single output, or a tuple of them; takes the references in out. */
+static PyObject *take_outputs(PyObject **out, int n_out) {
+  PyObject *ret;
+  if (n_out == 1) {
+    ret = out[0];
+    out[0] = NULL;
+    return ret;
+  }
+  ret = PyTuple_New(n_out);
+  if (!ret) return NULL;
+  for (int j = 0; j < n_out; ++j) {
+    PyTuple_SET_ITEM(ret, j, out[j]);
+    out[j] = NULL;
+  }
+  return ret;
+}
+
 static PyObject *Func_call(FuncObject *self, PyObject *args, PyObject *kwargs) {
   Py_ssize_t nargs = PyTuple_GET_SIZE(args);
   if (kwargs && PyDict_Size(kwargs)) {
@@ -127,16 +144,7 @@ static PyObject *Func_call(FuncObject *self, PyObject *args, PyObject *kwargs) {
   }
   for (int j = 0; j < self->n_out; ++j)
     if (!out[j]) out[j] = PyFloat_FromDouble(scalar[j]);
-  if (self->n_out == 1) {
-    ret = out[0];
-    out[0] = NULL;
-  } else {
-    ret = PyTuple_New(self->n_out);
-    for (int j = 0; j < self->n_out; ++j) {
-      PyTuple_SET_ITEM(ret, j, out[j]);
-      out[j] = NULL;
-    }
-  }
+  ret = take_outputs(out, self->n_out);
 done:
   for (int i = 0; i < MAXIO; ++i) {
     Py_XDECREF(in[i]);
@@ -197,16 +205,7 @@ static PyObject *Func_map(FuncObject *self, PyObject *args) {
       goto done;
     }
   }
-  if (self->n_out == 1) {
-    ret = out[0];
-    out[0] = NULL;
-  } else {
-    ret = PyTuple_New(self->n_out);
-    for (int j = 0; j < self->n_out; ++j) {
-      PyTuple_SET_ITEM(ret, j, out[j]);
-      out[j] = NULL;
-    }
-  }
+  ret = take_outputs(out, self->n_out);
 done:
   for (int i = 0; i < MAXIO; ++i) {
     Py_XDECREF(in[i]);

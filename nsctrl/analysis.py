@@ -25,12 +25,12 @@ the scenario (N m/rad, N m/(rad s), N m s/rad for (20); 1/s^2, 1/s^3, 1/s for
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .config import Scenario
-from .controller import nominal_inertia
+from .controller import Controller, nominal_inertia
 from .model import Robot
 from .simulation import dob_margin
 
@@ -496,6 +496,79 @@ def dob_check(robot: Robot, J_n, Ts: float, g_dis: float, region) -> DOBMargin:
     return DOBMargin(m, bool(m < DOB_LIMIT), Q[worst].copy(), DOB_LIMIT * g_dis / m, per_q, Ts, g_dis, J_n)
 
 
+def hold_scenario(scenario: Scenario, robot: Robot, q) -> Scenario:
+    """The scenario holding the arm at rest at q: x_cmd = f(q), q_cmd = q, no blend."""
+    q = tuple(float(v) for v in q)
+    return replace(scenario, q0=q, dq0=(0.0,) * scenario.n,
+                   work=replace(scenario.work, x_cmd=tuple(robot.fk(q)), xd_cmd=(0.0, 0.0)),
+                   null=replace(scenario.null, q_cmd=q, blend_time=0.0))
+
+
+def period_map_radius(scenario: Scenario, robot: Robot, step: float = 1e-7) -> float:
+    """Spectral radius of the linearised one-period map of the whole sampled loop.
+
+    The state is (q, dq, controller state); one period is the generated controller
+    (docs/controller.md) followed by the RK4 plant with tau held. The map is
+    linearised at the scenario's rest-consistent initial state (an equilibrium for a
+    :func:`hold_scenario`) by central differences; torque limits and quantisation are
+    not part of the linearisation. Below 1: the loop is locally stable.
+    """
+    ctrl = Controller(scenario, robot)
+    n, dt = scenario.n, scenario.Ts / scenario.substeps
+    x0 = np.concatenate([scenario.q0, scenario.dq0, ctrl.s])
+
+    def F(x):
+        q, dq, s = x[:n], x[n:2 * n], x[2 * n:]
+        tau, s_next, _ = ctrl._step(0.0, q, dq, s)
+        for _ in range(scenario.substeps):
+            q, dq = robot.rk4_step(q, dq, tau, dt)
+        return np.concatenate([q, dq, s_next])
+
+    A = np.empty((x0.size, x0.size))
+    for j in range(x0.size):
+        h = step * max(1.0, abs(x0[j]))
+        e = np.zeros_like(x0)
+        e[j] = h
+        A[:, j] = (F(x0 + e) - F(x0 - e)) / (2 * h)
+    # the integral z_i of a joint with K_I,i = 0 feeds nothing back: a pure integrator
+    # (eigenvalue 1) that does not take part in the loop; leave it out
+    keep = np.ones(x0.size, bool)
+    if ctrl.kind == "pid":
+        k = 2 * n + sum(size for name, size in ctrl.layouts["s"][:3])
+        keep[k:k + n] = np.asarray(scenario.gains.K_I) != 0
+    A = A[np.ix_(keep, keep)]
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def sampled_loop_limit(scenario: Scenario, robot: Robot, q, rtol: float = 1e-4) -> float:
+    """Largest g_dis (rad/s) for which the linearised sampled loop holding the arm at q is
+    stable (period-map spectral radius < 1), by bisection.
+
+    Unlike the observer-only condition Ts g_dis rho(J_n R^-1) < 2 (:func:`dob_check`),
+    this includes the controllers' sampled velocity feedback (K_D of (31), K_D^work, the
+    work-space observer), which moves the observer mode out: the true limit is lower.
+    J_n is the scenario's (default diag R(q(0)) of the scenario, not of q).
+    Returns 0 if the loop is unstable for every g_dis tried (the null-space or
+    work-space gains alone are unstable at this Ts).
+    """
+    J_n = nominal_inertia(scenario, robot)
+    base = replace(hold_scenario(scenario, robot, q), dob=replace(scenario.dob, J_n=tuple(J_n)))
+
+    def unstable(g):
+        return period_map_radius(replace(base, dob=replace(base.dob, g_dis=g)), robot) >= 1.0
+
+    hi = dob_check(robot, J_n, scenario.Ts, scenario.dob.g_dis, [q]).max_stable_g_dis * 1.5
+    lo = hi / 1000
+    if unstable(lo):
+        return 0.0
+    while not unstable(hi):
+        lo, hi = hi, 2 * hi
+    while hi - lo > rtol * hi:
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+    return lo
+
+
 # --------------------------------------------------------------------------
 # The whole check
 # --------------------------------------------------------------------------
@@ -525,6 +598,9 @@ class Analysis:
     dob : DOBMargin
     radius30 : float or None, rad
         :func:`cross_term_radius` at the alpha tested (None when there is no PID).
+    dob_loop_limit : float or None, rad/s
+        :func:`sampled_loop_limit` of the scenario's selected sampled controller (pid or
+        nso) holding the arm at the DOB's worst configuration; None for a torque-pid.
     """
 
     scenario: str
@@ -538,6 +614,7 @@ class Analysis:
     alpha: AlphaInterval | None
     dob: DOBMargin
     radius30: float | None = None
+    dob_loop_limit: float | None = None
 
 
 PID_KINDS = ("pid", "torque-pid")
@@ -580,6 +657,8 @@ def analyse_scenario(scenario: Scenario, region, region_label: str = "",
     robot = robot if robot is not None else Robot(scenario.robot)
     Q = _region(region)
     dob = dob_check(robot, nominal_inertia(scenario, robot), scenario.Ts, scenario.dob.g_dis, Q)
+    loop = (sampled_loop_limit(scenario, robot, dob.worst_q)
+            if scenario.gains.kind in ("pid", "nso") else None)
     name = pid_controller(scenario) if controller is None else controller
     selected = scenario.gains.kind
     if name is not None and dict(scenario.controllers)[name].kind not in PID_KINDS:
@@ -590,7 +669,7 @@ def analyse_scenario(scenario: Scenario, region, region_label: str = "",
                 "the PID (20)/(31), not the null-space observer approach (32); the DOB margin applies "
                 "to both sampled controllers (pid, nso)")
         return Analysis(scenario.name, None, None, note, Q, region_label, scenario.robot.gravity,
-                        None, None, dob)
+                        None, None, dob, dob_loop_limit=loop)
     gains = dict(scenario.controllers)[name]
     kind = gains.kind
     found = analyse(robot, gains.K_P, gains.K_I, gains.K_D, scenario.null.q_cmd, Q,
@@ -607,7 +686,7 @@ def analyse_scenario(scenario: Scenario, region, region_label: str = "",
     if name != scenario.controller:
         note += f"; the selected controller {scenario.controller!r} ({selected}) is not a PID"
     return Analysis(scenario.name, name, kind, note, Q, region_label, scenario.robot.gravity,
-                    found, interval, dob, radius)
+                    found, interval, dob, radius, loop)
 
 
 # --------------------------------------------------------------------------

@@ -133,7 +133,8 @@ def report(result: an.Analysis) -> dict:
             "k_g": A["2"].k_g, "K_P_needed": A["2"].K_P_needed, "holds": A["2"].difference_holds},
         "radius30": result.radius30,
         "dob": {"margin": d.margin, "stable": d.stable, "worst_q": d.worst_q,
-                "max_stable_g_dis": d.max_stable_g_dis, "g_dis": d.g_dis, "Ts": d.Ts, "limit": an.DOB_LIMIT},
+                "max_stable_g_dis": d.max_stable_g_dis, "g_dis": d.g_dis, "Ts": d.Ts, "limit": an.DOB_LIMIT,
+                "max_stable_g_dis_loop": result.dob_loop_limit},
         "proposition1": proposition1(result),
     }
     return _finite(out)
@@ -170,6 +171,10 @@ def format_report(result: an.Analysis) -> str:
                   f"{'stable' if d.stable else 'UNSTABLE'}",
               f"  worst q = {configuration(d.worst_q)}; g_dis = {d.g_dis:g} rad/s at Ts = {d.Ts:g} s; "
               f"stable for g_dis < {d.max_stable_g_dis:.4g} rad/s"]
+    if result.dob_loop_limit is not None:
+        lines += [f"  the whole sampled loop (the selected controller, arm at rest at the worst q, "
+                  f"linearised) is stable for g_dis < {result.dob_loop_limit:.4g} rad/s: the "
+                  "controllers' velocity feedback lowers the limit"]
     if result.kind == "torque-pid":
         lines += ["  (the DOB is not part of the torque-level loop (23): this is the scenario's [dob] at its Ts)"]
     verdict = proposition1(result)

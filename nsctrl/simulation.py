@@ -90,8 +90,9 @@ def _likely_cause(ctrl: Controller, q_last) -> str:
         m = dob_margin(ctrl.model, J_n, q_last, sc.Ts, sc.dob.g_dis)
         if m >= 1.5:
             return (f"likely cause: the joint disturbance observer's sampling margin, "
-                    f"Ts*g_dis*rho(J_n R^-1) = {m:.2f} (stable below 2): lower dob.g_dis or Ts "
-                    "(python -m nsctrl.check shows the limit)")
+                    f"Ts*g_dis*rho(J_n R^-1) = {m:.2f} (the observer alone is stable below 2, the "
+                    "whole loop somewhat lower): lower dob.g_dis or Ts (python -m nsctrl.check shows "
+                    "the limits)")
         x = ctrl.model.J(q_last)
         if np.linalg.cond(x @ x.T) > 1e6:
             return "likely cause: a singular configuration (J J^T ill-conditioned)"

@@ -231,6 +231,27 @@ def test_dob_formula_neglects_the_sampled_velocity_feedback():
         simulate(_hold(1.1, velocity_feedback=False))
 
 
+@pytest.mark.parametrize("kind", ["pid", "nso"])
+def test_linearised_loop_limit_is_sharp(kind):
+    """The linearised whole sampled loop predicts the divergence within 2 %: 0.98x its
+    limit settles, 1.02x diverges (the observer-only formula is 8-13 % optimistic)."""
+    sc = load_scenario("paper", controller=kind)
+    robot = Robot(sc.robot)
+    limit = an.sampled_loop_limit(sc, robot, sc.q0)
+    formula = an.dob_check(robot, nominal_inertia(sc, robot), sc.Ts, sc.dob.g_dis,
+                           [sc.q0]).max_stable_g_dis
+    assert 0.8 * formula < limit < formula  # measured: pid 0.924x, nso 0.871x
+    hold = dataclasses.replace(an.hold_scenario(sc, robot, sc.q0), duration=2.0, dq0=(1e-6,) * 4)
+
+    def at(factor):
+        return dataclasses.replace(hold, dob=dataclasses.replace(hold.dob, g_dis=factor * limit))
+
+    res = simulate(at(0.98))
+    assert np.abs(res.dq[-100:]).max() < 1e-7
+    with pytest.raises(SimulationError, match="sampling margin"):
+        simulate(at(1.02))
+
+
 def test_dob_margin_of_the_paper_run():
     sc = load_scenario("paper")
     robot = Robot(sc.robot)
@@ -287,6 +308,7 @@ def test_check_paper_verdicts(paper_json):
     assert paper_json["alpha_interval"]["acceleration"] == pytest.approx([20 / 7, 45.0])
     assert paper_json["dob"]["stable"] is True
     assert paper_json["dob"]["max_stable_g_dis"] == pytest.approx(618.35, rel=1e-4)
+    assert 0.8 * 618.35 < paper_json["dob"]["max_stable_g_dis_loop"] < 618.35  # measured 565.9
     assert paper_json["proposition1"] is False
     assert paper_json["region"]["configurations"] == 10001
 

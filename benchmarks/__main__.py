@@ -545,7 +545,6 @@ def peak_rss() -> tuple[int, str]:
 def memory_child(periods: int, every: int) -> None:
     """In a fresh process: peak RSS before and after a run of ``periods`` periods."""
     from nsctrl.simulation import simulate
-    from nsctrl.model import Robot
 
     sc = paper("pid")
     sc = dataclasses.replace(sc, duration=periods * sc.Ts, record_every=every)
@@ -563,12 +562,9 @@ def memory_child(periods: int, every: int) -> None:
             a = a.base
         roots[id(a)] = a.nbytes
     # the rec arrays of simulate (t, q, dq, tau, s, y) are the bases of the views above
-    robot = Robot(sc.robot)
-    one_points = sys.getsizeof(robot.points(np.asarray(sc.q0, float))) + 8  # array + list slot
     print(json.dumps({"periods": periods, "record_every": every, "samples": len(r.t), "wall_s": wall,
                       "loop_s": r.wall_time, "base_rss": base, "peak_rss": peak, "rss_source": source,
-                      "recorded_bytes": int(sum(roots.values())),
-                      "points_list_bytes_estimate": int(one_points * len(r.t))}))
+                      "recorded_bytes": int(sum(roots.values()))}))
 
 
 def bench_memory(cases) -> list[dict]:
@@ -937,12 +933,6 @@ def report(R: dict, args) -> None:
                      fmt(d["growth_bytes"] / 2**20, " MiB"), fmt(d["recorded_bytes"] / 2**20, " MiB"),
                      fmt(d["unexplained_bytes"] / 2**20, " MiB")])
     print(table(rows, ["periods", "record_every", "samples", "time", "RSS growth", "recorded arrays", "other"]))
-    full = [d for d in R["memory"] if d["record_every"] == 1]
-    if full:
-        d = full[0]
-        print(f"  'other' with full recording: the per-sample list of joint positions that "
-              f"simulation._make_result builds for Result.points\n  (estimate "
-              f"{d['points_list_bytes_estimate'] / 2**20:.0f} MiB, freed after the run)")
 
     b = R["batch"]
     print(f"\nBatch (median of {b['trials']}): {b['scenarios']} scenarios, {b['periods']:,} periods; single runs "

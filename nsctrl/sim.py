@@ -24,14 +24,20 @@ import signal
 import sys
 from pathlib import Path
 
-from .build import BuildError
-from .config import ConfigError, Scenario, load_scenario
-from .io import write_csv, write_json, write_npz
-from .model import Robot
-from .simulation import (Result, SimulationError, TorquePIDResult, check_feasible, simulate,
-                         simulate_torque_pid)
-
 PROG = "python -m nsctrl.sim"
+
+try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceback
+    from .build import BuildError
+    from .config import ConfigError, Scenario, load_scenario
+    from .io import write_csv, write_json, write_npz
+    from .model import Robot
+    from .simulation import (Result, SimulationError, TorquePIDResult, check_feasible, simulate,
+                             simulate_torque_pid)
+except KeyboardInterrupt:
+    if __name__ != "__main__":
+        raise
+    print(f"{PROG}: interrupted", file=sys.stderr)
+    raise SystemExit(130) from None
 
 
 def select(scenario: Scenario, which: str) -> list[Scenario]:

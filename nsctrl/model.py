@@ -10,7 +10,8 @@ Units: q rad, dq rad/s, tau N m, R kg m^2, S kg m^2/s, g N m, U J, x m, J m/rad.
 
 from __future__ import annotations
 
-from dataclasses import asdict
+import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -77,10 +78,10 @@ class Robot:
         return cls(load_robot(path))
 
     def with_gravity(self, gravity: float) -> "Robot":
-        """The same arm with another g0 (0: horizontal plane)."""
-        d = {k: v for k, v in asdict(self.spec).items() if v is not None}
-        d["gravity"] = gravity
-        return Robot(type(self.spec)(**d))
+        """The same arm with another g0 >= 0, m/s^2 (0: horizontal plane)."""
+        if not (isinstance(gravity, (int, float)) and math.isfinite(gravity) and gravity >= 0):
+            raise ValueError(f"gravity = {gravity!r}: must be a finite number >= 0 (m/s^2)")
+        return Robot(replace(self.spec, gravity=float(gravity)))
 
     def __repr__(self) -> str:
         return f"Robot(n={self.n}, name={self.spec.name!r})"

@@ -497,3 +497,15 @@ def test_tampered_generated_code_is_detected(tmp_path, monkeypatch):
     (copy / "nsctrl_n5.json").write_text("{ not json")
     with pytest.raises(BuildError, match=r"corrupt.*make derive"):
         build.check_generated(5)
+
+
+def test_with_gravity_changes_only_g0():
+    robot = nsctrl.Robot.paper()
+    flat = robot.with_gravity(0.0)
+    q = np.array([0.3, -0.2, 0.5, 0.1])
+    assert np.array_equal(flat.R(q), robot.R(q))
+    assert np.all(flat.g(q) == 0.0)
+    assert np.allclose(robot.with_gravity(2 * 9.81).g(q), 2 * robot.g(q), rtol=1e-14)
+    for bad in (-1.0, float("nan"), "9.81"):
+        with pytest.raises(ValueError, match="gravity"):
+            robot.with_gravity(bad)

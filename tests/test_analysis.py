@@ -87,7 +87,7 @@ def test_30_holds_within_the_cross_term_radius(runs):
     (28) <= (30) at every velocity while |e| <= cross_term_radius; checked with the
     generated (28), (30) at random states of a joint-space box, velocities up to 1e3 rad/s."""
     r = runs["paper-torque-pid"]
-    sc, robot = r.scenario, Robot(runs["paper-torque-pid"].scenario.robot)
+    robot = Robot(r.scenario.robot)
     region = an.region_box(robot, samples=200, seed=5)
     radius = an.cross_term_radius(robot, r.K_D, r.alpha, region)
     assert radius > np.linalg.norm(r.q_cmd - r.q, axis=1).max()  # so no (30) violation in the run

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from pathlib import Path
 
 import casadi as ca
@@ -99,6 +100,14 @@ class SympyToSX:
             sin, cos = self.sincos(e.args[0])
             return sin if isinstance(e, sp.sin) else cos
         raise TypeError(f"cannot translate {type(e).__name__}: {e}")
+
+
+def _horner(z, coeffs):
+    """coeffs[0] + z coeffs[1] + z^2 coeffs[2] + ..., by Horner's rule."""
+    out = coeffs[-1]
+    for c in reversed(coeffs[:-1]):
+        out = c + z * out
+    return out
 
 
 # -- numerical linear algebra on SX ----------------------------------------------
@@ -229,25 +238,47 @@ class Generator:
         self.add_rk4()
 
     def add_rk4(self):
-        """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt."""
-        n = self.n
-        Q, DQ, TAU = (ca.MX.sym(k, n) for k in ("q", "dq", "tau"))
-        P = ca.MX.sym("p", self.p.shape[0])
-        dt = ca.MX.sym("dt")
+        """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.
 
-        def rhs(qq, vv):
-            return vv, self.qdd_fn(qq, vv, TAU, P)
+        sin and cos are evaluated once per step, at q: a stage at q + d takes them from
+        the angle-sum identity, with sin d and cos d by their Taylor series to d^12
+        (truncation below 2e-23 for |d| <= 0.1 rad, i.e. |dq| <= 1000 rad/s at
+        dt = 1e-4 s: the result equals four direct evaluations to rounding). The
+        forward dynamics of each stage is the same LDL^T / Newton-Euler form as ``qdd``.
+        """
+        n, q, dq, tau, p = self.n, self.q, self.dq, self.tau, self.p
+        sq, cq = ca.SX.sym("sq", n), ca.SX.sym("cq", n)
+        table = {s_: self.dq[i] for i, s_ in enumerate(self.chain.dq)}
+        table.update({s_: self.p[i] for i, s_ in enumerate(self.chain.params)})
+        for i, s_ in enumerate(self.chain.q):
+            table[("sincos", s_)] = (sq[i], cq[i])
+        sx2 = SympyToSX(table)
+        qdd = ldl_solve(sx2(self.model.R), tau - sx2(bias_torque(self.chain)))
+        qdd_sc = ca.Function("qdd_sc", [sq, cq, dq, tau, p], [qdd])
+        Q, DQ, TAU, P, dt = q, dq, tau, p, ca.SX.sym("dt")
+        s0, c0 = ca.sin(Q), ca.cos(Q)
 
-        k1q, k1v = rhs(Q, DQ)
-        k2q, k2v = rhs(Q + dt / 2 * k1q, DQ + dt / 2 * k1v)
-        k3q, k3v = rhs(Q + dt / 2 * k2q, DQ + dt / 2 * k2v)
-        k4q, k4v = rhs(Q + dt * k3q, DQ + dt * k3v)
+        def sc(d):  # sin, cos of Q + d from those of Q (d = O(dt dq) is small)
+            z = d * d
+            sd = d * _horner(z, [(-1) ** k / math.factorial(2 * k + 1) for k in range(6)])
+            cd = _horner(z, [(-1) ** k / math.factorial(2 * k) for k in range(7)])
+            return s0 * cd + c0 * sd, c0 * cd - s0 * sd
+
+        def rhs(d, vv):
+            s_, c_ = (s0, c0) if d is None else sc(d)
+            return vv, qdd_sc(s_, c_, vv, TAU, P)
+
+        k1q, k1v = rhs(None, DQ)
+        k2q, k2v = rhs(dt / 2 * k1q, DQ + dt / 2 * k1v)
+        k3q, k3v = rhs(dt / 2 * k2q, DQ + dt / 2 * k2v)
+        k4q, k4v = rhs(dt * k3q, DQ + dt * k3v)
         q1 = Q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
         dq1 = DQ + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], [q1, dq1],
+        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], [ca.cse(q1), ca.cse(dq1)],
                         ["q", "dq", "tau", "dt", "p"], ["q_next", "dq_next"])
         self.functions.append(f)
-        self.docs["rk4"] = "one RK4 step of (1), tau held (zero-order hold), s"
+        self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "
+                            "sin/cos once per step (angle-sum identity for the stages)")
 
     # controllers ---------------------------------------------------------------
     def controller_functions(self):

@@ -169,24 +169,30 @@ def main(argv=None) -> int:
     ap.add_argument("--format", choices=("png", "pdf"), default="png", help="figure format (png)")
     ap.add_argument("--quiet", action="store_true", help="no progress line")
     args = ap.parse_args(argv)
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    _received.clear()
+    previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     stderr = sys.stderr
     sys.stderr = _LineTracker(stderr)
     try:
         return run(args)
-    except (ConfigError, ValueError) as exc:
-        return _fail(f"error: {exc}", 2)
-    except BuildError as exc:
-        return _fail(f"build error: {exc}", 2)
-    except SimulationError as exc:
-        return _fail(str(exc), 1)
-    except KeyboardInterrupt:
-        return _fail("interrupted", 130)
-    except Terminated:
-        return _fail("terminated", 143)
+    except BaseException as exc:
+        # A signal first: its exception can surface as another one when it interrupts
+        # compiled code (e.g. a TypeError out of matplotlib's C++ while saving a figure).
+        if _received:
+            return _fail(*_SIGNALS[_received[0]])
+        if isinstance(exc, (ConfigError, ValueError)):
+            return _fail(f"error: {exc}", 2)
+        if isinstance(exc, BuildError):
+            return _fail(f"build error: {exc}", 2)
+        if isinstance(exc, SimulationError):
+            return _fail(str(exc), 1)
+        if isinstance(exc, KeyboardInterrupt):
+            return _fail(*_SIGNALS[signal.SIGINT])
+        raise
     finally:
         sys.stderr = stderr
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 class _LineTracker:
@@ -213,12 +219,18 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
+_SIGNALS = {signal.SIGINT: ("interrupted", 130), signal.SIGTERM: ("terminated", 143)}
+_received: list[int] = []  # the signals that arrived while main() ran
+
+
 class Terminated(Exception):
     """SIGTERM, turned into an exception so that partial files are removed on the way out."""
 
 
-def _terminate(signum, frame):
-    raise Terminated()
+def _on_signal(signum, frame):
+    """SIGINT and SIGTERM: remember which, and unwind (atomic writes remove their temporaries)."""
+    _received.append(signum)
+    raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
 
 
 if __name__ == "__main__":

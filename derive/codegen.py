@@ -199,7 +199,7 @@ class Generator:
     def add(self, name, inputs, outputs, doc):
         """Add a function; inputs/outputs are lists of (name, SX); outputs are made dense."""
         f = ca.Function(f"{self.prefix}_{name}", [v for _, v in inputs],
-                        [ca.cse(ca.densify(v)) for _, v in outputs],
+                        ca.cse([ca.densify(v) for _, v in outputs]),  # jointly: shared work once
                         [k for k, _ in inputs], [k for k, _ in outputs])
         self.functions.append(f)
         self.docs[name] = doc
@@ -274,7 +274,7 @@ class Generator:
         k4q, k4v = rhs(dt * k3q, DQ + dt * k3v)
         q1 = Q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
         dq1 = DQ + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], [ca.cse(q1), ca.cse(dq1)],
+        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], ca.cse([q1, dq1]),
                         ["q", "dq", "tau", "dt", "p"], ["q_next", "dq_next"])
         self.functions.append(f)
         self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "

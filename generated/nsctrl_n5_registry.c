@@ -3,7 +3,7 @@
  * derive/ (SymPy 1.14.0 -> CasADi 3.8.2) from the Lagrangian
  * of the chain (chapter eqs. (1)-(15), (19), (31), (32); docs/controller.md).
  * Regenerate with `make derive`; check with `make check-generated`.
- * derive sources sha256: 610dbd5f39e77961208226ef50f3c98307e3227c9b71b2726f72df7633ca28dc
+ * derive sources sha256: 5217790ebbd7406fda3e93ab89cbebc98376ca1f21b4c3593da9e398da37170a
  */
 #include "nsctrl_n5.h"
 #include "nsctrl_registry.h"

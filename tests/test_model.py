@@ -509,3 +509,28 @@ def test_with_gravity_changes_only_g0():
     for bad in (-1.0, float("nan"), "9.81"):
         with pytest.raises(ValueError, match="gravity"):
             robot.with_gravity(bad)
+
+
+def test_rk4_step_equals_rk4_of_forward_dynamics(random_arm):
+    """The generated RK4 step evaluates sin/cos once and takes the stages from the
+    angle-sum identity: it must equal four direct forward-dynamics evaluations to
+    rounding, up to |dq| = 1000 rad/s (|dt dq| = 0.1 rad per step)."""
+    robot = random_arm
+    rng = np.random.default_rng(77 + robot.n)
+    dt = 1e-4
+    worst = 0.0
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, robot.n)
+        dq = rng.uniform(-1, 1, robot.n) * 10 ** rng.uniform(-2, 3)
+        tau = rng.normal(size=robot.n) * 5
+        f = lambda q_, v_: (v_, robot.forward_dynamics(q_, v_, tau))  # noqa: E731
+        k1 = f(q, dq)
+        k2 = f(q + dt / 2 * k1[0], dq + dt / 2 * k1[1])
+        k3 = f(q + dt / 2 * k2[0], dq + dt / 2 * k2[1])
+        k4 = f(q + dt * k3[0], dq + dt * k3[1])
+        ref = (q + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+               dq + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
+        got = robot.rk4_step(q, dq, tau, dt)
+        for a, b in zip(got, ref):
+            worst = max(worst, np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
+    assert worst < 1e-12

@@ -28,7 +28,7 @@ PROG = "python -m nsctrl.sim"
 
 try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceback
     from .build import BuildError
-    from .config import ConfigError, Scenario, load_scenario
+    from .config import ConfigError, Scenario, load_scenario, scenario_names
     from .io import write_csv, write_json, write_npz
     from .model import Robot
     from .simulation import (Result, SimulationError, TorquePIDResult, check_feasible, simulate,
@@ -161,7 +161,10 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description="Run an nsctrl scenario.")
+    ap = argparse.ArgumentParser(
+        prog=PROG, description="Run an nsctrl scenario.",
+        epilog=f"shipped scenarios: {', '.join(scenario_names())}. Exit codes: 0 done, 1 the run "
+               "diverged, 2 bad input or build fault, 130 interrupted.")
     ap.add_argument("scenario", nargs="?", default="paper", help="shipped name or TOML file (paper)")
     ap.add_argument("--controller", default="both", help="pid, nso, ... or both (default)")
     ap.add_argument("--out", default="results", help="output directory (results)")

@@ -114,8 +114,7 @@ def _horner(z, coeffs):
 def ldl_solve(A, b):
     """Solve A x = b for symmetric positive definite A by a symbolic LDL^T factorisation.
 
-    No square roots and n divisions (the reciprocals of D), which are the slow
-    operations; the rest are multiply-adds.
+    No square roots (unlike Cholesky); the divisions are by the n pivots D only.
     """
     n = A.shape[0]
     L = [[None] * n for _ in range(n)]
@@ -229,13 +228,31 @@ class Generator:
         pts = ca.vertcat(*[ca.horzcat(*[sx(c) for c in pt]) for pt in self.chain.joint_positions()])
         self.add("points", [("q", q), ("p", p)], [("points", pts)],
                  "positions of the joints and the tip, (n+1) x 2, m")
-        h_rnea = sx(bias_torque(self.chain))  # O(n) recursion, proven equal to h
         self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(M.g.jacobian(self.chain.q)))],
                  "dg/dq (the Hessian of U), N m/rad")
-        qdd = ldl_solve(self.R, tau - h_rnea)
+        self.qdd_sc = self.forward_dynamics_sincos()
+        qdd = self.qdd_sc(ca.sin(q), ca.cos(q), dq, tau, p)
         self.qdd_fn = self.add("qdd", [("q", q), ("dq", dq), ("tau", tau), ("p", p)], [("qdd", qdd)],
                                "forward dynamics qdd = R^-1 (tau - h) from (1), h by recursive Newton-Euler, rad/s^2")
         self.add_rk4()
+
+    def forward_dynamics_sincos(self) -> ca.Function:
+        """qdd(sin q, cos q, dq, tau, p) = R^-1 (tau - h) from (1), by LDL^T, with h by
+        recursive Newton-Euler (O(n), proven equal to the Lagrangian h).
+
+        The joint angles enter only through their sin and cos (every angle of R and of the
+        recursion is a sum of joint angles, expanded by the angle-sum identity), so the
+        RK4 stages can supply them without evaluating sin and cos again.
+        """
+        n = self.n
+        sq, cq = ca.SX.sym("sq", n), ca.SX.sym("cq", n)
+        table = {s_: self.dq[i] for i, s_ in enumerate(self.chain.dq)}
+        table.update({s_: self.p[i] for i, s_ in enumerate(self.chain.params)})
+        for i, s_ in enumerate(self.chain.q):
+            table[("sincos", s_)] = (sq[i], cq[i])
+        sx = SympyToSX(table)
+        qdd = ldl_solve(sx(self.model.R), self.tau - sx(bias_torque(self.chain)))
+        return ca.Function("qdd_sc", [sq, cq, self.dq, self.tau, self.p], [qdd])
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.
@@ -246,16 +263,8 @@ class Generator:
         dt = 1e-4 s: the result equals four direct evaluations to rounding). The
         forward dynamics of each stage is the same LDL^T / Newton-Euler form as ``qdd``.
         """
-        n, q, dq, tau, p = self.n, self.q, self.dq, self.tau, self.p
-        sq, cq = ca.SX.sym("sq", n), ca.SX.sym("cq", n)
-        table = {s_: self.dq[i] for i, s_ in enumerate(self.chain.dq)}
-        table.update({s_: self.p[i] for i, s_ in enumerate(self.chain.params)})
-        for i, s_ in enumerate(self.chain.q):
-            table[("sincos", s_)] = (sq[i], cq[i])
-        sx2 = SympyToSX(table)
-        qdd = ldl_solve(sx2(self.model.R), tau - sx2(bias_torque(self.chain)))
-        qdd_sc = ca.Function("qdd_sc", [sq, cq, dq, tau, p], [qdd])
-        Q, DQ, TAU, P, dt = q, dq, tau, p, ca.SX.sym("dt")
+        qdd_sc = self.qdd_sc
+        Q, DQ, TAU, P, dt = self.q, self.dq, self.tau, self.p, ca.SX.sym("dt")
         s0, c0 = ca.sin(Q), ca.cos(Q)
 
         def sc(d):  # sin, cos of Q + d from those of Q (d = O(dt dq) is small)
@@ -445,7 +454,6 @@ def generate(gen: Generator, outdir: Path) -> dict:
     for f in gen.functions:
         cg.add(f)
     code = cg.dump()
-    header = ""
     tmp = outdir / f".{prefix}_tmp"
     tmp.mkdir(exist_ok=True)
     cg.generate(str(tmp) + "/")

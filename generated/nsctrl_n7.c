@@ -3,7 +3,7 @@
  * derive/ (SymPy 1.14.0 -> CasADi 3.8.2) from the Lagrangian
  * of the chain (chapter eqs. (1)-(15), (19), (31), (32); docs/controller.md).
  * Regenerate with `make derive`; check with `make check-generated`.
- * derive sources sha256: 5217790ebbd7406fda3e93ab89cbebc98376ca1f21b4c3593da9e398da37170a
+ * derive sources sha256: 8985085b5a615d330eec88ae6494b462baa88fe664c3ca77dea6f9e6fd94f505
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

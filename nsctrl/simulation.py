@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -63,7 +63,6 @@ class Result:
     tracked: tuple
     wall_time: float = 0.0
     completed: bool = True
-    meta: dict = field(default_factory=dict)
 
     SIGNALS = ("t", "q", "dq", "tau", "x", "xd", "x_cmd", "q_cmd", "xdd_dis_hat", "tau_dis_hat",
                "qdd_ref_work", "qdd_ref_null", "qdd_dis_hat", "z", "cond_JJT")
@@ -83,6 +82,12 @@ def dob_margin(model: Robot, J_n: np.ndarray, q, Ts: float, g_dis: float) -> flo
     return Ts * g_dis * float(np.max(np.abs(np.linalg.eigvals(np.diag(J_n) @ np.linalg.inv(model.R(q))))))
 
 
+def cond_JJT(robot: Robot, q) -> float:
+    """Condition number of J(q) J(q)^T (infinite at a singular configuration)."""
+    J = robot.J(q)
+    return float(np.linalg.cond(J @ J.T))
+
+
 def _likely_cause(ctrl: Controller, q_last) -> str:
     sc = ctrl.scenario
     J_n = unpack(ctrl.c, ctrl.layouts["c"])["J_n"]
@@ -93,8 +98,7 @@ def _likely_cause(ctrl: Controller, q_last) -> str:
                     f"Ts*g_dis*rho(J_n R^-1) = {m:.2f} (the observer alone is stable below 2, the "
                     "whole loop somewhat lower): lower dob.g_dis or Ts (python -m nsctrl.check shows "
                     "the limits)")
-        x = ctrl.model.J(q_last)
-        if np.linalg.cond(x @ x.T) > 1e6:
+        if cond_JJT(ctrl.model, q_last) > 1e6:
             return "likely cause: a singular configuration (J J^T ill-conditioned)"
     return "likely cause: gains too high for Ts, or an unstable null-space loop; check the gains"
 
@@ -113,8 +117,7 @@ def check_feasible(scenario: Scenario, robot: Robot) -> None:
         raise ConfigError(file, "work.x_cmd", scenario.work.x_cmd,
                           f"outside the reachable annulus {r_min:.4g} m <= |x| <= {r_max:.4g} m "
                           f"(|x_cmd| = {r:.4g} m)")
-    J = robot.J(scenario.q0)
-    cond = np.linalg.cond(J @ J.T)
+    cond = cond_JJT(robot, scenario.q0)
     if not cond <= scenario.singularity.cond_max:
         raise ConfigError(file, "initial.q", scenario.q0,
                           f"J J^T is singular there (condition number {cond:.3g} > "
@@ -188,8 +191,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     kept = R if status == 0 else min(R, (k - 1) // every + 1)
     result = _make_result(scenario, ctrl, plant, rec, kept, wall, status == 0)
     if status == 3:
-        J = ctrl.model.J(q)
-        cond = float(np.linalg.cond(J @ J.T))
+        cond = cond_JJT(ctrl.model, q)
         raise SimulationError(
             f"{scenario.name}/{ctrl.kind}: stopped at t = {k * scenario.Ts:.4f} s: near-singular "
             f"configuration, cond(J J^T) = {cond:.6g} > singularity.cond_max = {sing.cond_max:g} "

@@ -1,8 +1,9 @@
-"""``python -m derive [--n N ...] [--out DIR]``: derive, prove, generate C.
+"""``python -m derive [--robot NAME ...] [--out DIR] [--jobs N]``: derive, prove, check, generate C.
 
-For each n the SymPy model is derived from the Lagrangian, the identities of
-:mod:`derive.identities` are proven (any failure stops with exit code 1), and
-CasADi writes the C into ``generated/``. The n run in parallel processes.
+For every shipped robot (the planar arms of 2 to 7 links and the URDF robots of
+``nsctrl/robots``) the pipeline of :mod:`derive.pipeline` runs in a process pool:
+symbolic model, proofs (planar) and numeric checks (all), CasADi C named by the
+model id. Any failed identity stops with exit code 1.
 """
 
 from __future__ import annotations
@@ -14,37 +15,51 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from .chain import N_MAX, N_MIN, PlanarChain
-from .codegen import ROOT, build
-from .identities import IdentityError, check_all
-from .lagrangian import derive
+from .codegen import ROOT
+from .identities import IdentityError, check_all_generic
+from .pipeline import generate_robot
+from .spatial import SpatialChain
+from .urdf import load_chain
 
 INIT = '''"""Generated C of nsctrl (package data). Regenerate with `make derive`; never edit."""
 '''
+ROBOTS = ROOT / "nsctrl" / "robots"
+# URDF robots shipped with generated code: name -> (file in nsctrl/robots, base, tip)
+URDF_ROBOTS = {"panda": ("panda.urdf", None, "panda_link8")}
+SHIPPED = [*(f"planar{n}" for n in range(N_MAX, N_MIN - 1, -1)), *URDF_ROBOTS]
 
 
-def one(n: int, out: str) -> tuple[int, float, list[str]]:
+def chain_of(name: str):
+    if name in URDF_ROBOTS:
+        file, base, tip = URDF_ROBOTS[name]
+        return SpatialChain(load_chain(ROBOTS / file, base=base, tip=tip))
+    return PlanarChain(int(name.removeprefix("planar")))
+
+
+def one(name: str, out: str) -> tuple[str, float, str, list[str]]:
     t0 = time.perf_counter()
-    model = derive(PlanarChain(n))
-    proven = check_all(model)
-    build(model, Path(out))
-    return n, time.perf_counter() - t0, proven
+    steps = []
+    man = generate_robot(chain_of(name), Path(out), log=steps.append)
+    return name, time.perf_counter() - t0, man["model_id"], steps
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m derive", description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, nargs="*", default=list(range(N_MIN, N_MAX + 1)))
+    ap.add_argument("--robot", nargs="*", default=SHIPPED, choices=SHIPPED)
     ap.add_argument("--out", default=str(ROOT / "generated"))
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "__init__.py").write_text(INIT)
-    order = sorted(args.n, reverse=True)  # longest first
+    order = sorted(args.robot, key=lambda r: (r not in URDF_ROBOTS, SHIPPED.index(r)))  # longest first
     try:
+        generic = check_all_generic()
+        print(f"generic: {len(generic)} identities proven for a symbolic symmetric R(q), "
+              f"n = 2..{N_MAX} ({time.perf_counter() - t0:.1f} s)", flush=True)
         with ProcessPoolExecutor(max_workers=args.jobs) as ex:
-            for n, dt, proven in ex.map(one, order, [args.out] * len(order)):
-                print(f"n={n}: derived, proved {len(proven)} identities, generated C in {dt:.1f} s",
-                      flush=True)
+            for name, dt, mid, steps in ex.map(one, order, [args.out] * len(order)):
+                print(f"{name} -> {mid}: {'; '.join(steps)}; {dt:.1f} s in all", flush=True)
     except IdentityError as exc:
         print(f"derive: FAILED: {exc}", file=sys.stderr)
         return 1

@@ -17,6 +17,9 @@ from dataclasses import dataclass, field
 import sympy as sp
 from sympy.simplify.fu import TR8
 
+from .ident import planar_structure
+from .rnea import inverse_dynamics
+
 N_MIN, N_MAX = 2, 7
 
 
@@ -68,6 +71,34 @@ class PlanarChain:
         """Dimension m of the work space x (planar position: 2)."""
         return 2
 
+    @property
+    def n_bodies(self) -> int:
+        """Rigid bodies of the Lagrangian sum: the n links."""
+        return self.n
+
+    def describe(self) -> str:
+        return f"{self.n}-link planar arm"
+
+    def inverse_dynamics(self, ddq) -> sp.Matrix:
+        """tau of (1) by recursive Newton-Euler (:mod:`derive.rnea`), N m."""
+        return inverse_dynamics(self, ddq)
+
+    def bias_torque(self) -> sp.Matrix:
+        """h(q, dq) = C dq + g by recursion (inverse dynamics at qdd = 0), N m."""
+        return inverse_dynamics(self, [sp.Integer(0)] * self.n)
+
+    def sample_params(self, rng) -> list[float]:
+        """Physically valid random parameters (for the numeric checks of ``make derive``)."""
+        n = self.n
+        l = rng.uniform(0.1, 0.5, n)
+        return [*l, *(l * rng.uniform(0.1, 0.9, n)), *rng.uniform(0.3, 3, n),
+                *rng.uniform(0.001, 0.1, n), 9.81]
+
+    def structure(self) -> dict:
+        """The kinematic structure (what the generated C is a function of): n links in a plane;
+        lengths, centres and inertias are parameters."""
+        return planar_structure(self.n)
+
     # -- kinematics -------------------------------------------------------
     def theta(self, i: int) -> sp.Expr:
         """Absolute angle of link i (0-based), rad."""
@@ -103,6 +134,10 @@ class PlanarChain:
         """End-effector position x = f(q), m (the tip of link n; method.md section 1)."""
         return self._point(self.n - 1, self.l[-1])
 
+    def jacobian(self) -> sp.Matrix:
+        """J = df/dq of (6), m/rad (2 x n)."""
+        return self.fk().applyfunc(sp.expand).jacobian(self.q)
+
     def joint_positions(self) -> list[sp.Matrix]:
         """Positions of the joints 1..n and of the tip, m (for drawing the arm)."""
         return [self._point(i, 0) for i in range(self.n)] + [self.fk()]
@@ -119,3 +154,8 @@ class PlanarChain:
         if not isinstance(expr, sp.Add):
             return sp.expand(TR8(expr))
         return sp.expand(sp.Add(*(TR8(t) for t in expr.args)))
+
+    @staticmethod
+    def simplify(expr: sp.Expr) -> sp.Expr:
+        """Every entry of the model is kept expanded (the identities are proven by expansion)."""
+        return sp.expand(expr)

@@ -21,12 +21,10 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from .chain import PlanarChain
+from .ident import source_hash
 from .lagrangian import SymbolicModel
-from .rnea import bias_torque
 
 ROOT = Path(__file__).resolve().parent.parent
-DERIVE_SOURCES = ("chain.py", "lagrangian.py", "rnea.py", "identities.py", "codegen.py", "__main__.py")
 
 
 # -- SymPy -> CasADi ------------------------------------------------------------
@@ -175,14 +173,15 @@ def layout_size(layout) -> int:
 
 # -- functions -------------------------------------------------------------------
 class Generator:
-    """All generated functions of one n-link planar arm."""
+    """All generated functions of one robot model (planar or spatial chain)."""
 
-    def __init__(self, model: SymbolicModel):
+    def __init__(self, model: SymbolicModel, model_id: str):
         self.model = model
         chain = model.chain
         self.chain = chain
         n = self.n = chain.n
-        self.prefix = f"nsctrl_n{n}"
+        self.model_id = model_id
+        self.prefix = f"nsctrl_{model_id}"
         self.q = ca.SX.sym("q", n)
         self.dq = ca.SX.sym("dq", n)
         self.tau = ca.SX.sym("tau", n)
@@ -221,28 +220,36 @@ class Generator:
                  "total energy 1/2 dq^T R dq + U, J")
         self.add("h", [("q", q), ("dq", dq), ("p", p)], [("h", h)],
                  "C(q, dq) dq + g(q) = 1/2 Rdot dq + S dq + g, N m")
-        self.add("fk", [("q", q), ("p", p)], [("x", self.f)], "end-effector position f(q), m")
-        self.add("J", [("q", q), ("p", p)], [("J", self.J)], "Jacobian J = df/dq (6), m/rad")
+        dim = self.f.shape[0]
+        self.add("fk", [("q", q), ("p", p)], [("x", self.f)],
+                 f"end-effector (tip) position f(q) in the base frame, m ({dim})")
+        jdoc = ("Jacobian J = df/dq (6), m/rad" if self.J.shape[0] == dim else
+                "geometric Jacobian at the tip origin, base frame, linear rows first (6 x n)")
+        self.add("J", [("q", q), ("p", p)], [("J", self.J)], jdoc)
         self.add("Jdot", [("q", q), ("dq", dq), ("p", p)], [("Jdot", sx(M.Jdot))],
-                 "dJ/dt, m/(rad s)")
+                 "dJ/dt (Jdot dq is the velocity-product acceleration of (5))")
+        if hasattr(self.chain, "pose"):
+            self.add("pose", [("q", q), ("p", p)], [("T", sx(self.chain.pose()))],
+                     "4 x 4 homogeneous transform of the tip frame in the base frame")
         pts = ca.vertcat(*[ca.horzcat(*[sx(c) for c in pt]) for pt in self.chain.joint_positions()])
         self.add("points", [("q", q), ("p", p)], [("points", pts)],
-                 "positions of the joints and the tip, (n+1) x 2, m")
+                 f"positions of the joints and the tip, (n+1) x {dim}, m")
         self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(M.g.jacobian(self.chain.q)))],
                  "dg/dq (the Hessian of U), N m/rad")
         self.qdd_sc = self.forward_dynamics_sincos()
-        qdd = self.qdd_sc(ca.sin(q), ca.cos(q), dq, tau, p)
+        qdd = self.qdd_sc(ca.sin(q), ca.cos(q), q, dq, tau, p)
         self.qdd_fn = self.add("qdd", [("q", q), ("dq", dq), ("tau", tau), ("p", p)], [("qdd", qdd)],
                                "forward dynamics qdd = R^-1 (tau - h) from (1), h by recursive Newton-Euler, rad/s^2")
         self.add_rk4()
 
     def forward_dynamics_sincos(self) -> ca.Function:
-        """qdd(sin q, cos q, dq, tau, p) = R^-1 (tau - h) from (1), by LDL^T, with h by
-        recursive Newton-Euler (O(n), proven equal to the Lagrangian h).
+        """qdd(sin q, cos q, q, dq, tau, p) = R^-1 (tau - h) from (1), by LDL^T, with h by
+        recursive Newton-Euler (O(n), proven or checked equal to the Lagrangian h).
 
-        The joint angles enter only through their sin and cos (every angle of R and of the
-        recursion is a sum of joint angles, expanded by the angle-sum identity), so the
-        RK4 stages can supply them without evaluating sin and cos again.
+        Revolute joint angles enter only through their sin and cos (every angle of R and
+        of the recursion is a joint angle or a sum of them, expanded by the angle-sum
+        identity), so the RK4 stages can supply them without evaluating sin and cos
+        again; prismatic joint positions enter as q itself.
         """
         n = self.n
         sq, cq = ca.SX.sym("sq", n), ca.SX.sym("cq", n)
@@ -250,9 +257,10 @@ class Generator:
         table.update({s_: self.p[i] for i, s_ in enumerate(self.chain.params)})
         for i, s_ in enumerate(self.chain.q):
             table[("sincos", s_)] = (sq[i], cq[i])
+            table[s_] = self.q[i]
         sx = SympyToSX(table)
-        qdd = ldl_solve(sx(self.model.R), self.tau - sx(bias_torque(self.chain)))
-        return ca.Function("qdd_sc", [sq, cq, self.dq, self.tau, self.p], [qdd])
+        qdd = ldl_solve(sx(self.model.R), self.tau - sx(self.chain.bias_torque()))
+        return ca.Function("qdd_sc", [sq, cq, self.q, self.dq, self.tau, self.p], [qdd])
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.
@@ -275,7 +283,7 @@ class Generator:
 
         def rhs(d, vv):
             s_, c_ = (s0, c0) if d is None else sc(d)
-            return vv, qdd_sc(s_, c_, vv, TAU, P)
+            return vv, qdd_sc(s_, c_, Q if d is None else Q + d, vv, TAU, P)
 
         k1q, k1v = rhs(None, DQ)
         k2q, k2v = rhs(dt / 2 * k1q, DQ + dt / 2 * k1v)
@@ -291,8 +299,10 @@ class Generator:
 
     # controllers ---------------------------------------------------------------
     def controller_functions(self):
-        for kind in ("pid", "nso"):
-            self.add_controller(kind)
+        """The sampled controllers (planar task m = 2 so far) and the torque-level loop (23)."""
+        if self.chain.m_task == 2:
+            for kind in ("pid", "nso"):
+                self.add_controller(kind)
         self.add_torque_pid()
 
     def add_torque_pid(self):
@@ -424,21 +434,14 @@ class Generator:
 
 
 # -- files -------------------------------------------------------------------------
-def source_hash() -> str:
-    """SHA-256 of the derive sources (what generated/ is a function of)."""
-    h = hashlib.sha256()
-    for name in DERIVE_SOURCES:
-        h.update(name.encode())
-        h.update((ROOT / "derive" / name).read_bytes())
-    return h.hexdigest()
-
-
-def banner(n: int) -> str:
+def banner(gen: "Generator") -> str:
     return (f"/* GENERATED FILE - DO NOT EDIT.\n"
-            f" * nsctrl model and controllers of the {n}-link planar arm, generated by\n"
-            f" * derive/ (SymPy {sp.__version__} -> CasADi {ca.__version__}) from the Lagrangian\n"
-            f" * of the chain (chapter eqs. (1)-(15), (19), (31), (32); docs/controller.md).\n"
-            f" * Regenerate with `make derive`; check with `make check-generated`.\n"
+            f" * nsctrl model {gen.model_id} ({gen.chain.describe()}),\n"
+            f" * generated by derive/ (SymPy {sp.__version__} -> CasADi {ca.__version__}) from the chain's\n"
+            f" * kinematics and dynamics (chapter eqs. (1)-(15), (19), (23), (31), (32);\n"
+            f" * docs/controller.md, docs/spatial.md).\n"
+            f" * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);\n"
+            f" * check with `make check-generated`.\n"
             f" * derive sources sha256: {source_hash()}\n */\n")
 
 
@@ -446,8 +449,10 @@ def write_text(path: Path, text: str) -> None:
     path.write_text(text)
 
 
-def generate(gen: Generator, outdir: Path) -> dict:
-    """Write the C, header, registry and manifest of one n; return the manifest."""
+def generate(gen: Generator, outdir: Path, identities: list[str] = ()) -> dict:
+    """Write the C, header, registry and manifest of one model; return the manifest.
+
+    ``identities``: what was proven or checked before generation (recorded)."""
     outdir.mkdir(parents=True, exist_ok=True)
     prefix = gen.prefix
     cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "verbose": False})
@@ -461,10 +466,10 @@ def generate(gen: Generator, outdir: Path) -> dict:
     for f in tmp.iterdir():
         f.unlink()
     tmp.rmdir()
-    write_text(outdir / f"{prefix}.c", banner(gen.n) + code)
-    write_text(outdir / f"{prefix}.h", banner(gen.n) + header)
+    write_text(outdir / f"{prefix}.c", banner(gen) + code)
+    write_text(outdir / f"{prefix}.h", banner(gen) + header)
     names = [f.name() for f in gen.functions]
-    reg = [banner(gen.n), f'#include "{prefix}.h"\n', '#include "nsctrl_registry.h"\n\n',
+    reg = [banner(gen), f'#include "{prefix}.h"\n', '#include "nsctrl_registry.h"\n\n',
            f"const nsctrl_entry {prefix}_registry[] = {{\n"]
     for nm in names:
         short = nm[len(prefix) + 1:]
@@ -473,11 +478,15 @@ def generate(gen: Generator, outdir: Path) -> dict:
     reg.append("  {0, 0, 0, 0, 0, 0, 0, 0, 0}\n};\n")
     write_text(outdir / f"{prefix}_registry.c", "".join(reg))
     manifest = {
+        "model_id": gen.model_id,
+        "structure": gen.chain.structure(),
         "n": gen.n,
+        "task_dim": gen.chain.m_task,
         "prefix": prefix,
         "generated_by": "make derive (python -m derive)",
         "tools": {"sympy": sp.__version__, "casadi": ca.__version__},
         "derive_sha256": source_hash(),
+        "identities": list(identities),
         "params": {"robot": gen.chain.param_layout,
                    **{k: v for k, v in gen.layouts.items()}},
         "functions": {f.name()[len(prefix) + 1:]: {
@@ -492,11 +501,4 @@ def generate(gen: Generator, outdir: Path) -> dict:
     return manifest
 
 
-def build(model: SymbolicModel, outdir: Path) -> dict:
-    gen = Generator(model)
-    gen.model_functions()
-    gen.controller_functions()
-    return generate(gen, outdir)
-
-
-__all__ = ["build", "Generator", "SympyToSX", "ldl_solve", "PlanarChain"]
+__all__ = ["Generator", "SympyToSX", "generate", "ldl_solve"]

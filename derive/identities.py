@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .lagrangian import SymbolicModel
-from .rnea import inverse_dynamics
+from types import SimpleNamespace
+
+from .lagrangian import SymbolicModel, model_from
 
 
 class IdentityError(AssertionError):
@@ -137,7 +138,7 @@ def rnea_residual(M: SymbolicModel) -> sp.Matrix:
     """
     chain = M.chain
     qdd = sp.Matrix(sp.symbols(f"qdd1:{chain.n + 1}", real=True))
-    return (inverse_dynamics(chain, qdd) - M.R * qdd - M.h).applyfunc(chain.reduce)
+    return (chain.inverse_dynamics(qdd) - M.R * qdd - M.h).applyfunc(chain.reduce)
 
 
 CHECKS = {
@@ -148,6 +149,37 @@ CHECKS = {
     "(28) dS/dt along (23)": eq28_residual,
     "(1) by recursive Newton-Euler equals (1) by the Lagrangian": rnea_residual,
 }
+
+
+GENERIC_CHECKS = ("S + S^T = 0 (skew-symmetry)", "(1) equals the Euler-Lagrange equations",
+                  "(2) S dq = 1/2 [Rdot dq - d/dq(dq^T R dq)^T]", "(3) dq^T S dq = 0",
+                  "(28) dS/dt along (23)")
+
+
+def generic_model(n: int) -> SymbolicModel:
+    """The model of (1)-(3) for an arbitrary symmetric R(q) and U(q) of n joints.
+
+    R_ij = R_ji(q) and U(q) are undefined SymPy functions: what is proven for this
+    model holds for every robot with n joints, planar or spatial.
+    """
+    q = sp.Matrix(sp.symbols(f"q1:{n + 1}", real=True))
+    dq = sp.Matrix(sp.symbols(f"dq1:{n + 1}", real=True))
+    R = sp.Matrix(n, n, lambda i, j: sp.Function(f"R{min(i, j) + 1}{max(i, j) + 1}")(*q))
+    U = sp.Function("U")(*q)
+    chain = SimpleNamespace(n=n, q=q, dq=dq, simplify=sp.expand, fk=lambda: sp.zeros(1, 1),
+                            jacobian=lambda: sp.zeros(1, n))
+    return model_from(chain, (dq.T * R * dq)[0] / 2, R, U)
+
+
+def check_all_generic(n_max: int = 7) -> list[str]:
+    """Prove skew-symmetry, Euler-Lagrange, (2), (3) and (28) for a symbolic symmetric
+    R(q) and U(q) (:func:`generic_model`) of every n from 2 to n_max."""
+    for n in range(2, n_max + 1):
+        M = generic_model(n)
+        for name in GENERIC_CHECKS:
+            if not _is_zero(CHECKS[name](M)):
+                raise IdentityError(f"generic n={n}: identity {name} does not hold")
+    return [f"{name} (generic R(q), n = 2..{n_max})" for name in GENERIC_CHECKS]
 
 
 def check_all(M: SymbolicModel) -> list[str]:

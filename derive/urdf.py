@@ -29,7 +29,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import io
-import json
 import math
 import os
 import re
@@ -39,6 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 from urdf_parser_py import urdf as _urdf
 from urdf_parser_py.xml_reflection.core import ParseError as _ParseError
+
+from . import ident
 
 MOVING = ("revolute", "continuous", "prismatic")
 INERTIA_RTOL = 1e-9  # inertia checks, relative to the largest principal moment
@@ -117,9 +118,9 @@ class Chain:
                 "tip_offset": [h(r) for r in self.tip_offset]}
 
     def model_id(self) -> str:
-        """``"urdf-"`` and the first 16 hex digits of SHA-256 of :meth:`structure` (sorted JSON)."""
-        text = json.dumps(self.structure(), sort_keys=True)
-        return "urdf-" + hashlib.sha256(text.encode()).hexdigest()[:16]
+        """The id of this chain's generated model (:func:`derive.ident.model_id` of
+        :func:`derive.ident.urdf_structure`): ``urdf<n>_`` and 12 hex digits."""
+        return ident.model_id(ident.urdf_structure(self))
 
 
 # -- numbers, checked as they are read ---------------------------------------

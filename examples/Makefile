@@ -7,9 +7,11 @@ CFLAGS     ?= -O2 -std=c99 -Wall
 SCENARIO   ?= paper
 CONTROLLER ?= pid
 N          ?= 4
+# the generated files are named by the model id (a hash of the arm's kinematic structure)
+MODEL      ?= $(shell $(PYTHON) -c "from nsctrl import build; print(build.planar_id($(N)))")
 
 HEADER := bin/$(SCENARIO)_$(CONTROLLER).h
-GEN    := ../generated/nsctrl_n$(N)
+GEN    := ../generated/nsctrl_$(MODEL)
 
 .PHONY: run clean
 

@@ -45,6 +45,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Sequence
 
 from .config import Scenario
+from .model import model_id_of
 from .simulation import Result, SimulationError
 
 __all__ = ["simulate_batch"]
@@ -65,12 +66,12 @@ def _start_method() -> str:
     return "forkserver" if "forkserver" in methods else "spawn"
 
 
-def _init_worker(sizes: tuple[int, ...]) -> None:
-    """Load (building if needed) the compiled library of each arm size, once per worker."""
+def _init_worker(models: tuple[str, ...]) -> None:
+    """Load (building if needed) the compiled library of each robot model, once per worker."""
     from . import build
 
-    for n in sizes:
-        build.load(n)
+    for mid in models:
+        build.load(mid)
 
 
 def _run(index: int, scenario: Scenario, outdir: str):
@@ -209,9 +210,9 @@ def simulate_batch(scenarios: Sequence[Scenario], *, workers: int | None = None,
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     workers = min(workers, len(scenarios)) if scenarios else 1
-    sizes = tuple(sorted({sc.n for sc in scenarios}))
-    for n in sizes:  # build here, once, not in every worker; raise build errors early
-        build.load(n)
+    models = tuple(sorted({model_id_of(sc.robot) for sc in scenarios}))
+    for mid in models:  # build here, once, not in every worker; raise build errors early
+        build.load(mid)
     results: list = [None] * len(scenarios)
     periods = [sc.n_periods for sc in scenarios]
     bar = _Progress(len(scenarios), sum(periods)) if progress else None
@@ -242,7 +243,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, workers: int | None = None,
         outdir = _scratch_dir()
         try:
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
-                                     initargs=(sizes,)) as pool:
+                                     initargs=(models,)) as pool:
                 # With fork, the workers start at the first submit. Freezing the garbage
                 # collector's view of this process's objects across that moment keeps the
                 # workers' collections off the inherited heap (no copy-on-write of it).

@@ -1,12 +1,15 @@
 """Compile the generated C with the system C compiler and load it (cached).
 
-One extension module per n: ``generated/nsctrl_n<n>.c`` (CasADi), its registry,
-and the hand-written ``csrc/module.c``. The compiled library is a build
-product: it lives in a per-user cache directory (``$NSCTRL_CACHE_DIR``, else
-``$XDG_CACHE_HOME/nsctrl``, else ``~/.cache/nsctrl``) under a key that hashes
-the sources, the compiler, the flags, the Python ABI and the NumPy version, so a
-change to any of them rebuilds. Concurrent first runs are safe: one process
-compiles under a file lock, to a temporary name renamed into place.
+One extension module per robot model, keyed by its model id (a content hash of
+the kinematic structure, :mod:`derive.ident`): ``nsctrl_<id>.c`` (CasADi), its
+registry, and the hand-written ``csrc/module.c``. The generated files of the
+shipped robots are package data (``generated/``); those of a URDF derived at run
+time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.urdf`).
+The compiled library is a build product: it lives in a per-user cache directory
+(``$NSCTRL_CACHE_DIR``, else ``$XDG_CACHE_HOME/nsctrl``, else ``~/.cache/nsctrl``)
+under a key that hashes the sources, the compiler, the flags, the Python ABI and
+the NumPy version, so a change to any of them rebuilds. Concurrent first runs are
+safe: one process compiles under a file lock, to a temporary name renamed into place.
 
 Each compilation appends a line to ``build.log`` in the library's cache folder.
 
@@ -34,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from derive import ident
+
 # -fvisibility=hidden: only PyInit is exported, so the compiler may inline CasADi's helpers
 BASE_CFLAGS = ("-O3", "-fPIC", "-shared", "-fvisibility=hidden", "-fno-math-errno", "-std=c99")
 
@@ -59,28 +64,54 @@ def cache_dir() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "nsctrl"
 
 
-def manifest(n: int) -> dict:
-    """The manifest ``generated/nsctrl_n<n>.json`` (layouts, functions, hashes)."""
-    path = generated_dir() / f"nsctrl_n{n}.json"
+def derived_dir(model_id: str) -> Path:
+    """Cache folder of the generated files of a model derived at run time."""
+    return cache_dir() / "models" / f"{model_id}-{ident.source_hash()[:12]}"
+
+
+def model_dir(model_id: str) -> Path:
+    """The folder holding ``nsctrl_<id>.json``: package data first, then the run-time cache."""
+    for d in (generated_dir(), derived_dir(model_id)):
+        if (d / f"nsctrl_{model_id}.json").exists():
+            return d
+    raise BuildError(f"no generated model {model_id}: nsctrl_{model_id}.json is in neither "
+                     f"{generated_dir()} nor {derived_dir(model_id)}; run `make derive` "
+                     "(shipped robots) or nsctrl.Robot.from_urdf (a URDF)")
+
+
+def shipped_models() -> list[str]:
+    """Model ids of the generated code shipped as package data."""
+    return sorted(p.stem.removeprefix("nsctrl_") for p in generated_dir().glob("nsctrl_*.json"))
+
+
+def planar_id(n: int) -> str:
+    """Model id of the planar n-link arm."""
+    return ident.model_id(ident.planar_structure(n))
+
+
+def manifest(model_id: str) -> dict:
+    """The manifest ``nsctrl_<id>.json`` (layouts, functions, hashes): the one owner of the
+    interface with the generated C."""
+    path = model_dir(model_id) / f"nsctrl_{model_id}.json"
     try:
         return json.loads(path.read_text())
-    except FileNotFoundError:
-        raise BuildError(f"no generated model for n={n}: {path} is missing; run `make derive`") from None
     except json.JSONDecodeError as exc:
         raise BuildError(f"{path} is corrupt ({exc}); run `make derive`") from None
 
 
-def sources(n: int) -> list[Path]:
-    g, c = generated_dir(), csrc_dir()
-    return [g / f"nsctrl_n{n}.c", g / f"nsctrl_n{n}_registry.c", g / f"nsctrl_n{n}.h",
+def sources(model_id: str) -> list[Path]:
+    g, c = model_dir(model_id), csrc_dir()
+    prefix = f"nsctrl_{model_id}"
+    return [g / f"{prefix}.c", g / f"{prefix}_registry.c", g / f"{prefix}.h",
             c / "module.c", c / "nsctrl_registry.h"]
 
 
-def check_generated(n: int) -> dict:
-    """Verify the generated files of n against the hashes in their manifest."""
-    man = manifest(n)
+def check_generated(model_id: str) -> dict:
+    """Verify the generated files of a model against the hashes in its manifest."""
+    man = manifest(model_id)
+    d = model_dir(model_id)
     for name, digest in man["files_sha256"].items():
-        path = generated_dir() / name
+        path = d / name
         if not path.exists():
             raise BuildError(f"{path} is missing; run `make derive`")
         if hashlib.sha256(path.read_bytes()).hexdigest() != digest:
@@ -108,10 +139,10 @@ def _compiler_id(cc: list[str]) -> str:
     return out.stdout.splitlines()[0] if out.stdout else cc[0]
 
 
-def build_key(n: int) -> str:
+def build_key(model_id: str) -> str:
     cc = _compiler()
     h = hashlib.sha256()
-    for path in sources(n):
+    for path in sources(model_id):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     for part in (_compiler_id(cc), *cc, *_flags(), sys.version, sysconfig.get_config_var("SOABI") or "",
@@ -120,20 +151,21 @@ def build_key(n: int) -> str:
     return h.hexdigest()[:20]
 
 
-def _include_dirs() -> list[str]:
+def _include_dirs(model_id: str) -> list[str]:
     py = sysconfig.get_paths()["include"]
     if not (Path(py) / "Python.h").exists():
         raise BuildError(f"Python.h not found in {py}: install the Python development headers "
                          "(e.g. `apt-get install python3-dev`)")
-    return [py, np.get_include(), str(csrc_dir()), str(generated_dir())]
+    return [py, np.get_include(), str(csrc_dir()), str(model_dir(model_id))]
 
 
-def compile_library(n: int, target: Path) -> None:
-    """Compile the extension of n into ``target`` (written under a temporary name, then renamed)."""
-    src = sources(n)
-    cmd = [*_compiler(), *_flags(), *(f"-I{d}" for d in _include_dirs()),
-           f"-DNSCTRL_REGISTRY=nsctrl_n{n}_registry", f"-DNSCTRL_MODINIT=PyInit__nsctrl_n{n}",
-           f'-DNSCTRL_MODNAME="_nsctrl_n{n}"', str(src[3]), str(src[0]), str(src[1]), "-lm"]
+def compile_library(model_id: str, target: Path) -> None:
+    """Compile the extension of a model into ``target`` (temporary name, then renamed)."""
+    src = sources(model_id)
+    p = f"nsctrl_{model_id}"
+    cmd = [*_compiler(), *_flags(), *(f"-I{d}" for d in _include_dirs(model_id)),
+           f"-DNSCTRL_REGISTRY={p}_registry", f"-DNSCTRL_MODINIT=PyInit__{p}",
+           f'-DNSCTRL_MODNAME="_{p}"', str(src[3]), str(src[0]), str(src[1]), "-lm"]
     fd, tmp = tempfile.mkstemp(prefix=target.name + ".", suffix=".tmp", dir=target.parent)
     os.close(fd)
     try:
@@ -141,7 +173,7 @@ def compile_library(n: int, target: Path) -> None:
         if res.returncode != 0:
             err = (res.stderr or res.stdout).strip().splitlines()
             first = next((ln for ln in err if "error" in ln), err[0] if err else "")
-            raise BuildError(f"compiling the n={n} library failed: {first.strip() or 'no output'}; "
+            raise BuildError(f"compiling the {model_id} library failed: {first.strip() or 'no output'}; "
                              f"fix: set CC to a working C compiler (now {cmd[0]!r}) and check "
                              f"NSCTRL_CFLAGS (now {os.environ.get('NSCTRL_CFLAGS', '')!r}) "
                              f"(command: {shlex.join(cmd)})")
@@ -151,33 +183,33 @@ def compile_library(n: int, target: Path) -> None:
             os.unlink(tmp)
 
 
-def library_path(n: int) -> Path:
+def library_path(model_id: str) -> Path:
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
-    return cache_dir() / f"n{n}-{build_key(n)}" / f"_nsctrl_n{n}{suffix}"
+    return cache_dir() / f"{model_id}-{build_key(model_id)}" / f"_nsctrl_{model_id}{suffix}"
 
 
-def _load(n: int, path: Path):
-    name = f"_nsctrl_n{n}"
+def _load(model_id: str, path: Path):
+    name = f"_nsctrl_{model_id}"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-def _compile_logged(n: int, path: Path, note: str = "") -> None:
+def _compile_logged(model_id: str, path: Path, note: str = "") -> None:
     """Compile into ``path`` and append a ``compiled ...`` line to ``build.log`` beside it."""
     t0 = time.perf_counter()
-    compile_library(n, path)
+    compile_library(model_id, path)
     with open(path.parent / "build.log", "a") as log:
         log.write(f"compiled {path.name} in {time.perf_counter() - t0:.2f} s "
                   f"by pid {os.getpid()}{note}\n")
 
 
 @lru_cache(maxsize=None)
-def load(n: int):
-    """Build if needed and import the compiled library of the n-link arm."""
-    check_generated(n)
-    path = library_path(n)
+def load(model_id: str):
+    """Build if needed and import the compiled library of a model."""
+    check_generated(model_id)
+    path = library_path(model_id)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         lock = open(path.parent / ".lock", "w")
@@ -187,27 +219,27 @@ def load(n: int):
     with lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not path.exists():
-            _compile_logged(n, path)
+            _compile_logged(model_id, path)
         try:
-            return _load(n, path)
+            return _load(model_id, path)
         except ImportError as exc:
             path.unlink(missing_ok=True)  # corrupt cache entry: rebuild once
-            _compile_logged(n, path, " (rebuilt: the cached library could not be loaded)")
+            _compile_logged(model_id, path, " (rebuilt: the cached library could not be loaded)")
             try:
-                return _load(n, path)
+                return _load(model_id, path)
             except ImportError:
                 raise BuildError(f"cannot load {path}: {exc}; delete {cache_dir()} and retry") from None
 
 
 def main() -> int:
-    """``python -m nsctrl.build``: compile (or find in the cache) the library of every n."""
-    for n in range(2, 8):
+    """``python -m nsctrl.build``: compile (or find in the cache) the library of every shipped model."""
+    for mid in shipped_models():
         try:
-            load(n)
+            load(mid)
         except BuildError as exc:
             print(f"nsctrl.build: {exc}", file=sys.stderr)
             return 1
-        print(f"n={n}: {library_path(n)}")
+        print(f"{mid}: {library_path(mid)}")
     return 0
 
 

@@ -466,8 +466,15 @@ def robot_from_dict(d: dict, file: str = "<robot>", prefix: str = "") -> RobotSp
     )
 
 
-def _robot_file(source, label: str, where: _Where | None = None) -> RobotSpec:
-    return robot_from_dict(_read_toml(source, label, where), label)
+def _robot_file(source, label: str, where: _Where | None = None):
+    """A robot file: a planar arm (:class:`RobotSpec`) or, with ``urdf = ...``, a URDF arm
+    (:class:`nsctrl.robot_urdf.URDFRobotSpec`)."""
+    d = _read_toml(source, label, where)
+    if "urdf" in d:
+        from .robot_urdf import urdf_robot_from_dict
+
+        return urdf_robot_from_dict(d, label, base_dir=Path(str(source)).parent)
+    return robot_from_dict(d, label)
 
 
 def load_robot(path: str | os.PathLike) -> RobotSpec:
@@ -492,6 +499,11 @@ def load_robot(path: str | os.PathLike) -> RobotSpec:
 
 def _preset(name: str) -> RobotSpec:
     return _robot_file(_data_dir("robots") / f"{name}.toml", f"{name}.toml")
+
+
+def preset_robot(name: str):
+    """A shipped robot file ``nsctrl/robots/<name>.toml`` (planar or URDF)."""
+    return _preset(name)
 
 
 def paper_robot() -> RobotSpec:
@@ -853,6 +865,10 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
     """
     t = _Table(d, _Where(file), _SCENARIO_KEYS)
     robot = t.get("robot", _scenario_robot, base=Path(file).parent if base is None else base)
+    if not isinstance(robot, RobotSpec):
+        raise (t.where / "robot").error(
+            robot.name, "a URDF arm: the sampled controllers are generated for planar arms only "
+                        "so far (use nsctrl.Robot for its model)")
     n = robot.n
 
     initial = t.table("initial", ("q", "dq"), required=True)

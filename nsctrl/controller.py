@@ -9,6 +9,8 @@ PD (12), (15), and the null-space PID (31) or the null-space observer (32).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .config import Scenario
@@ -70,6 +72,62 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
     return pack(values, model.manifest["params"][kind]["c"])
 
 
+def layout_offset(layout, name: str) -> int:
+    """Offset of block ``name`` in a vector with this layout."""
+    k = 0
+    for block, size in layout:
+        if block == name:
+            return k
+        k += size
+    raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class LoopVectors:
+    """What a closed loop of a scenario needs, in the form the generated functions take it.
+
+    Attributes
+    ----------
+    kind : str
+        ``pid`` or ``nso``: the generated ``<kind>_step`` and ``<kind>_init``.
+    p_plant, p_ctrl : ndarray
+        Robot parameter vectors of the simulated plant and of the controller's model.
+    c : ndarray
+        Controller parameter vector (layout ``layouts["c"]``).
+    quantum : ndarray
+        Encoder quantum per joint (0: not quantised), rad.
+    cond_stop : float
+        Stop once cond(J J^T) exceeds it (``singularity.action = "stop"``), else no limit.
+    cond_index : int
+        Position of cond(J J^T) in the diagnostics y.
+    layouts : dict
+        The manifest's layouts of c, s and y for this controller.
+    """
+
+    kind: str
+    p_plant: np.ndarray
+    p_ctrl: np.ndarray
+    c: np.ndarray
+    quantum: np.ndarray
+    cond_stop: float
+    cond_index: int
+    layouts: dict
+
+
+def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -> LoopVectors:
+    """The one translation of a scenario into the vectors of a loop (simulate, Controller,
+    export and the analysis all use it); ``model`` is the controller's (default the plant)."""
+    model = plant if model is None else model
+    layouts = model.manifest["params"].get(scenario.gains.kind)
+    c = controller_params(scenario, model)
+    quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
+               else np.zeros(scenario.n))
+    sing = scenario.singularity
+    return LoopVectors(kind=scenario.gains.kind, p_plant=plant.p, p_ctrl=model.p, c=c,
+                       quantum=quantum, cond_stop=sing.cond_max if sing.action == "stop" else NO_LIMIT,
+                       cond_index=layout_offset(layouts["y"], "cond_JJT"), layouts=layouts)
+
+
 class Controller:
     """The sampled controller of a scenario, one period per :meth:`step`.
 
@@ -98,10 +156,11 @@ class Controller:
     def __init__(self, scenario: Scenario, model: Robot | None = None):
         self.scenario = scenario
         self.model = model if model is not None else Robot(scenario.robot)
-        self.kind = scenario.gains.kind
-        self.c = controller_params(scenario, self.model)
+        self.vectors = loop_vectors(scenario, self.model)
+        self.kind = self.vectors.kind
+        self.c = self.vectors.c
         self.c.setflags(write=False)
-        self.layouts = self.model.manifest["params"][self.kind]
+        self.layouts = self.vectors.layouts
         lib = self.model.lib
         self._step = lib.function(f"{self.kind}_step", self.model.p, self.c)
         self._init = lib.function(f"{self.kind}_init", self.model.p, self.c)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError, Scenario, load_scenario
-from .controller import controller_params, nominal_inertia
+from .controller import loop_vectors, nominal_inertia
 from .model import Robot
 from .simulation import dob_margin
 
@@ -89,13 +89,11 @@ def c_header(scenario: Scenario, command: str | None = None) -> str:
         If the selected controller is not a generated sampled controller.
     """
     model = Robot(scenario.robot)
-    c = controller_params(scenario, model)  # ValueError for a torque-level controller
-    kind, man = scenario.gains.kind, model.manifest
+    vec = loop_vectors(scenario, model)  # ValueError for a torque-level controller
+    c, kind, man, quantum = vec.c, vec.kind, model.manifest, vec.quantum
     prefix, n = man["prefix"], scenario.n
-    lay, robot_lay = man["params"][kind], man["params"]["robot"]
+    lay, robot_lay = vec.layouts, man["params"]["robot"]
     ns, ny = (sum(size for _, size in lay[v]) for v in ("s", "y"))
-    quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
-               else np.zeros(n))
     margin = dob_margin(model, nominal_inertia(scenario, model), scenario.q0, scenario.Ts,
                         scenario.dob.g_dis)
     if command is None:

@@ -1,60 +1,112 @@
 """The robot model: the chapter's R, S, g, U, f, J evaluated by the generated C.
 
-Every method takes and returns float64 NumPy arrays (a scalar for U) and calls
-straight into the CasADi-generated function of the n-link arm with the
-physical parameter vector bound, so one call costs well under a microsecond.
-Bad arguments raise ValueError naming the argument and the value.
+One class for every robot: a planar arm (:class:`~nsctrl.config.RobotSpec`) or a
+serial arm from a URDF (:class:`~nsctrl.robot_urdf.URDFRobotSpec`). A robot is
+identified by its model id (a hash of its kinematic structure); its generated
+code is found (or, for a new URDF, derived: :mod:`nsctrl.derived`), compiled and
+loaded by :mod:`nsctrl.build`, and its physical parameters are packed into the
+vector p by the layout its manifest records.
 
-Units: q rad, dq rad/s, tau N m, R kg m^2, S kg m^2/s, g N m, U J, x m, J m/rad.
+Every method takes and returns float64 NumPy arrays (a scalar for U) and calls
+straight into the CasADi-generated function with p bound, so one call costs well
+under a microsecond. Bad arguments raise ValueError naming the argument and the value.
+
+Units: q rad (m for a prismatic joint), dq rad/s, tau N m, R kg m^2, S kg m^2/s,
+g N m, U J, x m, J m/rad.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+import sys
+import time
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from . import build
-from .config import RobotSpec, load_robot, paper_robot, robot_from_dict
+from .config import RobotSpec, load_robot, paper_robot, preset_robot, robot_from_dict
+from .derived import ensure_generated
+from .robot_urdf import urdf_spec
+
+_MODEL_FUNCTIONS = ("R", "S", "g", "U", "fk", "J", "Jdot", "Rdot", "h", "qdd", "points", "rk4",
+                    "energy", "dgdq", "pose")
 
 
-def param_vector(spec: RobotSpec, layout) -> np.ndarray:
+def param_values(spec) -> dict:
+    """The physical parameters of a robot by the block names of the manifest's ``params.robot``."""
+    if isinstance(spec, RobotSpec):
+        return {"l": spec.lengths, "lc": spec.com, "m": spec.masses, "I": spec.inertias,
+                "g0": (spec.gravity,)}
+    bodies, pl = spec.chain.bodies, spec.payload
+    return {"m": [b.mass for b in bodies], "c": [x for b in bodies for x in b.com],
+            "I": [x for b in bodies for x in b.inertia],
+            "payload_m": (pl.mass if pl else 0.0,), "payload_c": pl.com if pl else (0.0,) * 3,
+            "payload_I": pl.inertia if pl else (0.0,) * 6, "g0": (spec.gravity,)}
+
+
+def param_vector(spec, layout) -> np.ndarray:
     """Pack a robot into the generated parameter vector p (layout from the manifest)."""
-    fields = {"l": spec.lengths, "lc": spec.com, "m": spec.masses, "I": spec.inertias,
-              "g0": (spec.gravity,)}
-    return np.concatenate([np.asarray(fields[name], float).reshape(size) for name, size in layout])
+    values = param_values(spec)
+    return np.concatenate([np.asarray(values[name], float).reshape(size) for name, size in layout])
+
+
+def model_id_of(spec) -> str:
+    """The model id of a robot spec (a URDF nsctrl has not seen is derived first)."""
+    if isinstance(spec, RobotSpec):
+        return build.planar_id(spec.n)
+    return ensure_generated(spec)[0]
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per joint: position range (rad or m), speed (rad/s or m/s) and effort (N m or N); inf
+    where none is given."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
 
 
 class Robot:
-    """A planar n-link revolute arm (method.md section 1), 2 <= n <= 7.
+    """A serial arm: planar (method.md section 1, 2 to 7 links) or from a URDF (section 5).
 
-    Build one with :meth:`planar`, :meth:`paper` or :meth:`from_toml`.
+    Build one with :meth:`planar`, :meth:`paper`, :meth:`from_urdf`, :meth:`panda` or
+    :meth:`from_toml`.
 
     Attributes
     ----------
     n : int
         Number of joints.
-    spec : RobotSpec
-        The physical data (lengths, masses, inertias, com, gravity, actuators).
+    spec : RobotSpec or URDFRobotSpec
+        The physical data (planar: lengths, masses, inertias, com, gravity, actuators;
+        URDF: the parsed chain, gravity, payload).
+    model_id : str
+        The id of the generated model (a hash of the kinematic structure).
+    manifest : dict
+        The generated model's interface: layouts and functions.
     p : ndarray
         The parameter vector passed to the generated C.
     """
 
-    def __init__(self, spec: RobotSpec):
+    def __init__(self, spec):
         self.spec = spec
         self.n = spec.n
-        self.manifest = build.manifest(self.n)
-        self.lib = build.load(self.n)
+        derived = not isinstance(spec, RobotSpec) and ensure_generated(spec)[1]
+        self.model_id = model_id_of(spec)
+        t0 = time.perf_counter()
+        self.lib = build.load(self.model_id)
+        if derived:
+            print(f"nsctrl: {spec.urdf}: compiled in {time.perf_counter() - t0:.1f} s",
+                  file=sys.stderr, flush=True)
+        self.manifest = build.manifest(self.model_id)
         self.p = param_vector(spec, self.manifest["params"]["robot"])
         self.p.setflags(write=False)
-        f = self.lib.function
-        self._R, self._S, self._g, self._U = f("R", self.p), f("S", self.p), f("g", self.p), f("U", self.p)
-        self._fk, self._J, self._Jdot = f("fk", self.p), f("J", self.p), f("Jdot", self.p)
-        self._Rdot, self._h, self._qdd = f("Rdot", self.p), f("h", self.p), f("qdd", self.p)
-        self._points, self._rk4 = f("points", self.p), f("rk4", self.p)
-        self._energy, self._dgdq = f("energy", self.p), f("dgdq", self.p)
+        for name in _MODEL_FUNCTIONS:
+            if name in self.manifest["functions"]:
+                setattr(self, f"_{name}", self.lib.function(name, self.p))
 
     # -- construction -----------------------------------------------------------
     @classmethod
@@ -74,8 +126,30 @@ class Robot:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Robot":
-        """A robot file (format: ``nsctrl/robots/paper.toml``)."""
+        """A robot file (formats: ``nsctrl/robots/paper.toml``, ``nsctrl/robots/panda.toml``)."""
         return cls(load_robot(path))
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, *, base: str | None = None, tip: str | None = None,
+                  gravity: float = 9.81, payload=None) -> "Robot":
+        """The serial chain of a URDF from ``base`` (default: the root link) to ``tip``
+        (default: the only leaf), gravity g0 (m/s^2) along -z of the base frame, and an
+        optional payload at the tip: a mass (kg), a dict ``mass, com, inertia`` or a
+        :class:`~nsctrl.robot_urdf.Payload` (docs/spatial.md).
+
+        The first use of a URDF whose kinematics nsctrl has not seen derives, checks,
+        generates and compiles its model into the cache (a progress line on stderr,
+        about 15 s for 7 joints); later uses load it. Raises
+        :class:`derive.urdf.URDFError` (a ValueError) naming the file, the element and
+        the problem for a URDF nsctrl cannot model.
+        """
+        return cls(urdf_spec(path, base=base, tip=tip, gravity=gravity, payload=payload))
+
+    @classmethod
+    def panda(cls) -> "Robot":
+        """The Franka Emika Panda (``nsctrl/robots/panda.toml``: flange as the tip, method.md
+        section 5)."""
+        return cls(preset_robot("panda"))
 
     def with_gravity(self, gravity: float) -> "Robot":
         """The same arm with another g0 >= 0, m/s^2 (0: horizontal plane)."""
@@ -84,7 +158,27 @@ class Robot:
         return Robot(replace(self.spec, gravity=float(gravity)))
 
     def __repr__(self) -> str:
-        return f"Robot(n={self.n}, name={self.spec.name!r})"
+        return f"Robot(n={self.n}, name={self.spec.name!r}, model={self.model_id!r})"
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names (the URDF's; ``joint1``... for a planar arm)."""
+        if isinstance(self.spec, RobotSpec):
+            return tuple(f"joint{i + 1}" for i in range(self.n))
+        return self.spec.joint_names
+
+    @property
+    def limits(self) -> JointLimits:
+        """Position, velocity and effort limits per joint (URDF ``<limit>``; a planar arm has
+        only its torque limit K_t i_max, when its actuators give one)."""
+        inf = np.full(self.n, np.inf)
+        if isinstance(self.spec, RobotSpec):
+            effort = inf if self.spec.i_max is None or self.spec.K_t is None else \
+                np.asarray(self.spec.tau_max(), float)
+            return JointLimits(-inf, inf.copy(), inf.copy(), effort)
+        js = self.spec.chain.joints
+        return JointLimits(*(np.array([getattr(j, k) for j in js], float)
+                             for k in ("lower", "upper", "velocity", "effort")))
 
     # -- the model ----------------------------------------------------------------
     def R(self, q) -> np.ndarray:
@@ -112,15 +206,22 @@ class Robot:
         return self._h(q, dq)
 
     def fk(self, q) -> np.ndarray:
-        """End-effector position x = f(q), m (2)."""
+        """End-effector (tip) position x = f(q) in the base frame, m (2 planar, 3 spatial)."""
         return self._fk(q)
 
+    def pose(self, q) -> np.ndarray:
+        """4 x 4 homogeneous transform of the tip frame in the base frame (URDF arms)."""
+        if not hasattr(self, "_pose"):
+            raise ValueError(f"pose(): {self.spec.name!r} is a planar arm (use fk)")
+        return self._pose(q)
+
     def J(self, q) -> np.ndarray:
-        """Jacobian J = df/dq of (6), m/rad (2 x n)."""
+        """Jacobian of (6): planar df/dq (2 x n, m/rad); spatial the geometric Jacobian at the
+        tip origin in the base frame, linear rows first (6 x n; Pinocchio's LOCAL_WORLD_ALIGNED)."""
         return self._J(q)
 
     def Jdot(self, q, dq) -> np.ndarray:
-        """Time derivative of J, for (5), m/(rad s) (2 x n)."""
+        """Time derivative of J (Jdot dq is the velocity-product term of (5)), same shape as J."""
         return self._Jdot(q, dq)
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
@@ -132,11 +233,11 @@ class Robot:
         return self._dgdq(q)
 
     def points(self, q) -> np.ndarray:
-        """Positions of joints 1..n and of the tip, m ((n+1) x 2), for drawing."""
+        """Positions of joints 1..n and of the tip, m ((n+1) x 2 planar, x 3 spatial), for drawing."""
         return self._points(q)
 
     def points_along(self, Q) -> np.ndarray:
-        """:meth:`points` for every row of Q (N x n), in one call into C: N x (n+1) x 2, m."""
+        """:meth:`points` for every row of Q (N x n), in one call into C: N x (n+1) x d, m."""
         return self._points.map(Q).transpose(0, 2, 1)
 
     def rk4_step(self, q, dq, tau, dt) -> tuple[np.ndarray, np.ndarray]:
@@ -148,6 +249,8 @@ class Robot:
 
         r_max = sum l_i; r_min = max(0, 2 max l_i - sum l_i).
         """
+        if not isinstance(self.spec, RobotSpec):
+            raise ValueError(f"reach(): {self.spec.name!r} is not a planar arm")
         l = np.asarray(self.spec.lengths, float)
         return max(0.0, 2 * l.max() - l.sum()), float(l.sum())
 

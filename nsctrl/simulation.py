@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import ConfigError, Scenario
-from .controller import NO_LIMIT, Controller, pack, unpack
+from .controller import Controller, loop_vectors, pack, unpack
 from .model import Robot
 
 CHUNK = 20_000  # sampling periods per call into C between progress reports
@@ -154,6 +154,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     plant = plant if plant is not None else Robot(scenario.robot)
     check_feasible(scenario, plant)
     ctrl = Controller(scenario, model if model is not None else plant)
+    vec = loop_vectors(scenario, plant, ctrl.model)
     if progress is None:
         progress = sys.stderr.isatty()
     N, every, n = scenario.n_periods, scenario.record_every, scenario.n
@@ -165,18 +166,15 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     q = np.array(scenario.q0, float)
     dq = np.array(scenario.dq0, float)
     s = ctrl.s.copy()
-    quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
-               else np.zeros(n))
     sing = scenario.singularity
-    cond_stop = sing.cond_max if sing.action == "stop" else NO_LIMIT
     t0 = time.perf_counter()
     k, status, shown = 0, 0, False
     try:  # in chunks of CHUNK periods, with a progress line after the first second
         while k <= N and status == 0:
             k1 = min(k + CHUNK, N + 1)
             status, k = plant.lib.simulate(
-                ctrl.kind, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, cond_stop,
-                q, dq, s, plant.p, ctrl.model.p, ctrl.c, quantum,
+                vec.kind, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, vec.cond_stop,
+                vec.cond_index, q, dq, s, vec.p_plant, vec.p_ctrl, vec.c, vec.quantum,
                 rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"])
             elapsed = time.perf_counter() - t0
             if progress and elapsed > 1.0:

@@ -458,45 +458,47 @@ def test_planar_accepts_valid_data():
 
 @pytest.mark.parametrize("n", ARM_NS, ids=lambda n: f"n={n}")
 def test_generated_code_up_to_date(n, monkeypatch):
-    man = build.check_generated(n)
-    assert man["n"] == n
+    man = build.check_generated(build.planar_id(n))
+    assert man["n"] == n and man["model_id"] == build.planar_id(n)
     if not (REPO / "derive" / "codegen.py").is_file():
         pytest.skip("the derive package is not importable: nsctrl installed without its sources "
                     f"({REPO / 'derive'} missing), the derive hash cannot be checked")
     monkeypatch.syspath_prepend(str(REPO))
-    codegen = importlib.import_module("derive.codegen")  # sources present: must import
-    assert man["derive_sha256"] == codegen.source_hash(), (
-        f"generated/nsctrl_n{n}.json was generated from other derive/ sources: run `make derive`")
+    ident = importlib.import_module("derive.ident")  # sources present: must import
+    assert man["derive_sha256"] == ident.source_hash(), (
+        f"generated/nsctrl_{build.planar_id(n)}.json was generated from other derive/ sources: "
+        "run `make derive`")
 
 
 def test_tampered_generated_code_is_detected(tmp_path, monkeypatch):
     copy = tmp_path / "generated"
     shutil.copytree(build.generated_dir(), copy, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(build, "generated_dir", lambda: copy)
-    for n in ARM_NS:
-        build.check_generated(n)  # the untouched copy passes
-    n = 4
-    c_file = copy / f"nsctrl_n{n}.c"
+    ids = {n: build.planar_id(n) for n in ARM_NS}
+    for mid in build.shipped_models():
+        build.check_generated(mid)  # the untouched copy passes
+    n = ids[4]
+    c_file = copy / f"nsctrl_{n}.c"
     original = c_file.read_bytes()
     data = bytearray(original)
     data[len(data) // 2] ^= 0x01  # one byte
     c_file.write_bytes(bytes(data))
     assert hashlib.sha256(data).hexdigest() != build.manifest(n)["files_sha256"][c_file.name]
-    with pytest.raises(BuildError, match=r"nsctrl_n4\.c does not match its manifest.*make derive"):
+    with pytest.raises(BuildError, match=rf"nsctrl_{n}\.c does not match its manifest.*make derive"):
         build.check_generated(n)
     with pytest.raises(BuildError, match="make derive"):
         build.load.__wrapped__(n)  # the loader itself (bypassing its in-process cache)
-    for other in ARM_NS:
+    for other in build.shipped_models():
         if other != n:
             build.check_generated(other)  # the tamper is attributed to n only
     c_file.write_bytes(original)
     build.check_generated(n)
-    (copy / f"nsctrl_n{n}.h").unlink()
+    (copy / f"nsctrl_{n}.h").unlink()
     with pytest.raises(BuildError, match=r"is missing; run `make derive`"):
         build.check_generated(n)
-    (copy / "nsctrl_n5.json").write_text("{ not json")
+    (copy / f"nsctrl_{ids[5]}.json").write_text("{ not json")
     with pytest.raises(BuildError, match=r"corrupt.*make derive"):
-        build.check_generated(5)
+        build.check_generated(ids[5])
 
 
 def test_with_gravity_changes_only_g0():

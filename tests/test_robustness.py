@@ -31,6 +31,8 @@ import nsctrl
 from nsctrl import build
 from nsctrl.build import BuildError
 from nsctrl.config import load_scenario
+
+P4 = build.planar_id(4)  # the model id of the 4-link planar arm
 from nsctrl.simulation import SimulationError, simulate
 
 REPO = Path(__file__).resolve().parents[1]
@@ -94,7 +96,8 @@ def compilations(cache: Path) -> list[str]:
 def cache(tmp_path_factory) -> Path:
     """A cache with the n=2 and n=4 libraries, shared by the tests that do not test the cache."""
     d = tmp_path_factory.mktemp("nsctrl-cache")
-    r = python("from nsctrl import build; build.load(2); build.load(4)", cwd=d, cache=d)
+    r = python("from nsctrl import build; build.load(build.planar_id(2)); "
+               "build.load(build.planar_id(4))", cwd=d, cache=d)
     assert r.returncode == 0, r.stderr
     return d
 
@@ -448,7 +451,7 @@ def test_compiler_error(tmp_path):
     r = cli("paper", "--no-plots", "--out", "out", cwd=tmp_path, cache=cache, CC=cc)
     assert r.returncode == 2
     line = one_line(r.stderr)
-    assert line.startswith(f"{PROG}: build error: compiling the n=4 library failed: "
+    assert line.startswith(f"{PROG}: build error: compiling the {P4} library failed: "
                            f"error: simulated failure; fix: set CC to a working C compiler "
                            f"(now '{cc}') and check NSCTRL_CFLAGS"), line
     assert "(command: " in line
@@ -468,7 +471,7 @@ def test_unwritable_cache_directory(tmp_path):
     assert r.returncode == 2
     line = one_line(r.stderr)
     assert re.fullmatch(rf"{re.escape(PROG)}: build error: cache directory "
-                        rf"{re.escape(str(cache))}/n4-[0-9a-f]+ is not writable \(Not a directory\); "
+                        rf"{re.escape(str(cache))}/{P4}-[0-9a-f]+ is not writable \(Not a directory\); "
                         r"set NSCTRL_CACHE_DIR to a writable directory", line), line
     r = python(API_LOAD, cwd=tmp_path, cache=cache)
     assert r.returncode == 3 and "NSCTRL_CACHE_DIR" in r.stdout and str(cache) in r.stdout
@@ -477,15 +480,15 @@ def test_unwritable_cache_directory(tmp_path):
 def test_cache_directory_from_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("NSCTRL_CACHE_DIR", str(tmp_path / "c"))
     assert build.cache_dir() == tmp_path / "c"
-    assert build.library_path(4).parent.parent == tmp_path / "c"
+    assert build.library_path(P4).parent.parent == tmp_path / "c"
 
 
 @pytest.fixture
 def stale_generated(tmp_path, monkeypatch):
-    """A copy of generated/ with one byte of nsctrl_n4.c changed, as nsctrl.build's generated_dir."""
+    """A copy of generated/ with one byte of the 4-link arm's C changed, as nsctrl.build's generated_dir."""
     gen = tmp_path / "generated"
     shutil.copytree(build.generated_dir(), gen, ignore=shutil.ignore_patterns("__pycache__"))
-    c = gen / "nsctrl_n4.c"
+    c = gen / f"nsctrl_{P4}.c"
     data = bytearray(c.read_bytes())
     data[len(data) // 2] ^= 0x01
     c.write_bytes(bytes(data))
@@ -497,27 +500,27 @@ def stale_generated(tmp_path, monkeypatch):
 
 
 def test_stale_generated(stale_generated):
-    c = stale_generated / "nsctrl_n4.c"
+    c = stale_generated / f"nsctrl_{P4}.c"
     with pytest.raises(BuildError) as e:
         nsctrl.Robot.paper()
     assert str(e.value) == (f"{c} does not match its manifest (edited by hand or stale); "
                             "run `make derive`")
     c.unlink()
     with pytest.raises(BuildError, match=rf"^{re.escape(str(c))} is missing; run `make derive`$"):
-        build.load(4)
+        build.load(P4)
 
 
 def test_stale_generated_cli(tmp_path, cache):
     gen = tmp_path / "generated"
     shutil.copytree(build.generated_dir(), gen, ignore=shutil.ignore_patterns("__pycache__"))
-    with open(gen / "nsctrl_n4.c", "ab") as f:
+    with open(gen / f"nsctrl_{P4}.c", "ab") as f:
         f.write(b" ")
     code = ("import sys; from pathlib import Path; import nsctrl.build as b\n"
             "b.generated_dir = lambda: Path(sys.argv[1])\n"
             "from nsctrl.sim import main; sys.exit(main(sys.argv[2:]))")
     r = python(code, gen, "paper", "--no-plots", "--out", "out", cwd=tmp_path, cache=cache)
     assert r.returncode == 2
-    assert one_line(r.stderr) == (f"{PROG}: build error: {gen}/nsctrl_n4.c does not match its "
+    assert one_line(r.stderr) == (f"{PROG}: build error: {gen}/nsctrl_{P4}.c does not match its "
                                   "manifest (edited by hand or stale); run `make derive`")
     assert not (tmp_path / "out").exists()
 
@@ -528,7 +531,7 @@ def test_corrupted_cached_library_is_rebuilt(tmp_path):
     load = "import nsctrl; print(nsctrl.Robot.paper().fk([0, 0, 0, 0]))"
     r = python(load, cwd=tmp_path, cache=cache)
     assert r.returncode == 0, r.stderr
-    (lib,) = cache.glob("n4-*/_nsctrl_n4*")
+    (lib,) = cache.glob(f"{P4}-*/_nsctrl_{P4}*")
     lib.write_bytes(b"\x7fELF garbage " * 100)
     r = python(load, cwd=tmp_path, cache=cache)
     assert r.returncode == 0, r.stderr
@@ -550,7 +553,7 @@ def test_eight_processes_on_an_empty_cache(tmp_path):
     assert [rc for rc, _, _ in results] == [0] * 8, [err for _, _, err in results]
     assert all(err == "" for _, _, err in results)
     assert len(compilations(cache)) == 1, compilations(cache)
-    assert len(list(cache.glob("n4-*/_nsctrl_n4*"))) == 1
+    assert len(list(cache.glob(f"{P4}-*/_nsctrl_{P4}*"))) == 1
     assert not list(cache.rglob("*.tmp"))
 
 

@@ -315,7 +315,7 @@ def test_model_id_is_the_kinematic_structure():
                      lambda m: f"{m[1]}{m[2]}{float(m[3]) * 1.5!r}", renamed)
     other = chain_from_string(heavier, tip="tip")
     assert other.bodies != chain.bodies and other.joint_names != chain.joint_names
-    assert re.fullmatch(r"urdf-[0-9a-f]{16}", chain.model_id()) and other.model_id() == chain.model_id()
+    assert re.fullmatch(rf"urdf{chain.n}_[0-9a-f]{{12}}", chain.model_id()) and other.model_id() == chain.model_id()
     structure = chain.structure()
     assert set(structure) == {"joints", "tip_offset"}
     assert all(set(j) == {"kind", "origin", "axis"} for j in structure["joints"])

@@ -320,25 +320,42 @@ static int check_vec(PyObject *o, npy_intp size, const char *what, double **data
   return 0;
 }
 
+/* Position of the input (out = 0) or output (out = 1) called `name` of a generated
+ * function, from the names the generated code carries (the manifest records the same
+ * interface): nothing here assumes an argument order. -1 and a KeyError if absent. */
+static int io_index(const nsctrl_entry *e, const char *name, int out) {
+  casadi_int k = out ? e->n_out() : e->n_in();
+  for (casadi_int i = 0; i < k; ++i)
+    if (strcmp(out ? e->name_out(i) : e->name_in(i), name) == 0) return (int)i;
+  PyErr_Format(PyExc_KeyError, "%s has no %s named %s", e->name, out ? "output" : "input", name);
+  return -1;
+}
+
+/* Rows of the (column) argument `name` of e. */
+static casadi_int io_rows(const nsctrl_entry *e, int i, int out) {
+  return (out ? e->sparsity_out(i) : e->sparsity_in(i))[0];
+}
+
 /* simulate(ctrl_name, k0, k1, n_periods, substeps, Ts, record_every, dq_limit, cond_stop,
- *          q, dq, s, p_plant, p_ctrl, c, quantum,
+ *          cond_index, q, dq, s, p_plant, p_ctrl, c, quantum,
  *          rec_t, rec_q, rec_dq, rec_tau, rec_s, rec_y) -> (status, k)
  *
  * Runs sampling instants k = k0 .. k1-1 (and k = n_periods itself when k1 > n_periods:
  * controller evaluated and recorded, no integration). q, dq, s are updated in place.
- * At instant k the controller maps (t_k, quantised q, dq, s) to tau; samples with
- * k % record_every == 0 or k == n_periods are recorded at row r = ceil(k / record_every).
- * status: 0 ok, 1 non-finite state, 2 |dq| above dq_limit, 3 cond(J J^T) (the last entry of y)
- * above cond_stop; k: the instant reached. */
+ * At instant k the controller <ctrl_name>_step maps (t, quantised q, dq, s, p, c) to
+ * (tau, s_next, y); the plant rk4 maps (q, dq, tau, dt, p) to (q_next, dq_next) (arguments
+ * found by name). Samples with k % record_every == 0 or k == n_periods are recorded at
+ * row r = ceil(k / record_every).
+ * status: 0 ok, 1 non-finite state, 2 |dq| above dq_limit, 3 cond(J J^T) (entry cond_index
+ * of y) above cond_stop; k: the instant reached. */
 static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   const char *cname;
-  long long k0, k1, n_periods, substeps, record_every;
+  long long k0, k1, n_periods, substeps, record_every, cond_index;
   double Ts, dq_limit, cond_stop;
   PyObject *oq, *odq, *os, *opp, *opc, *oc, *oquant, *ot, *orq, *ordq, *ortau, *ors, *ory;
-  if (!PyArg_ParseTuple(args, "sLLLLdLddOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods, &substeps,
-                        &Ts, &record_every, &dq_limit, &cond_stop, &oq, &odq, &os, &opp, &opc, &oc,
-                        &oquant,
-                        &ot, &orq, &ordq, &ortau, &ors, &ory))
+  if (!PyArg_ParseTuple(args, "sLLLLdLddLOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods, &substeps,
+                        &Ts, &record_every, &dq_limit, &cond_stop, &cond_index, &oq, &odq, &os,
+                        &opp, &opc, &oc, &oquant, &ot, &orq, &ordq, &ortau, &ors, &ory))
     return NULL;
   char step_name[64], rk_name[] = "rk4";
   snprintf(step_name, sizeof step_name, "%s_step", cname);
@@ -347,9 +364,21 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
     PyErr_Format(PyExc_KeyError, "no generated controller %s", step_name);
     return NULL;
   }
-  casadi_int n = rk4->sparsity_in(0)[0];
-  casadi_int ns = ctrl->sparsity_in(3)[0], ny = ctrl->sparsity_out(2)[0];
-  casadi_int np = rk4->sparsity_in(4)[0], nc = ctrl->sparsity_in(5)[0];
+  int ci_t = io_index(ctrl, "t", 0), ci_q = io_index(ctrl, "q", 0), ci_dq = io_index(ctrl, "dq", 0),
+      ci_s = io_index(ctrl, "s", 0), ci_p = io_index(ctrl, "p", 0), ci_c = io_index(ctrl, "c", 0),
+      co_tau = io_index(ctrl, "tau", 1), co_s = io_index(ctrl, "s_next", 1),
+      co_y = io_index(ctrl, "y", 1), pi_q = io_index(rk4, "q", 0), pi_dq = io_index(rk4, "dq", 0),
+      pi_tau = io_index(rk4, "tau", 0), pi_dt = io_index(rk4, "dt", 0), pi_p = io_index(rk4, "p", 0),
+      po_q = io_index(rk4, "q_next", 1), po_dq = io_index(rk4, "dq_next", 1);
+  if (PyErr_Occurred()) return NULL;
+  casadi_int n = io_rows(rk4, pi_q, 0);
+  casadi_int ns = io_rows(ctrl, ci_s, 0), ny = io_rows(ctrl, co_y, 1);
+  casadi_int np = io_rows(rk4, pi_p, 0), nc = io_rows(ctrl, ci_c, 0);
+  if (cond_index < 0 || cond_index >= ny) {
+    PyErr_Format(PyExc_ValueError, "simulate: cond_index %lld outside y (%lld entries)",
+                 cond_index, (long long)ny);
+    return NULL;
+  }
   long long n_rec = n_periods / record_every + 1 + (n_periods % record_every != 0);
   double *q, *dq, *s, *pp, *pc, *c, *quant, *rt, *rq, *rdq, *rtau, *rs, *ry;
   if (check_vec(oq, n, "q!", &q) || check_vec(odq, n, "dq!", &dq) || check_vec(os, ns, "s!", &s) ||
@@ -359,19 +388,21 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
       check_vec(ordq, n_rec * n, "rec_dq!", &rdq) || check_vec(ortau, n_rec * n, "rec_tau!", &rtau) ||
       check_vec(ors, n_rec * ns, "rec_s!", &rs) || check_vec(ory, n_rec * ny, "rec_y!", &ry))
     return NULL;
-  casadi_int *iw_c, *iw_p;
-  casadi_real *w_c, *w_p;
-  if (setup_work(ctrl, &iw_c, &w_c)) return NULL;
-  if (setup_work(rk4, &iw_p, &w_p)) return NULL;
   double qm[64], tau[64], s_next[256], y[256], q_next[64], dq_next[64], t, h = Ts / substeps;
   if (n > 64 || ns > 256 || ny > 256) {
     PyErr_SetString(PyExc_RuntimeError, "simulate: dimensions too large");
     return NULL;
   }
-  const casadi_real *carg[MAXIO * 4] = {&t, qm, dq, s, pc, c};
-  casadi_real *cres[MAXIO * 4] = {tau, s_next, y};
-  const casadi_real *parg[MAXIO * 4] = {q, dq, tau, &h, pp};
-  casadi_real *pres[MAXIO * 4] = {q_next, dq_next};
+  casadi_int *iw_c, *iw_p;
+  casadi_real *w_c, *w_p;
+  if (setup_work(ctrl, &iw_c, &w_c)) return NULL;
+  if (setup_work(rk4, &iw_p, &w_p)) return NULL;
+  const casadi_real *carg[MAXIO * 4] = {0}, *parg[MAXIO * 4] = {0};
+  casadi_real *cres[MAXIO * 4] = {0}, *pres[MAXIO * 4] = {0};
+  carg[ci_t] = &t, carg[ci_q] = qm, carg[ci_dq] = dq, carg[ci_s] = s, carg[ci_p] = pc, carg[ci_c] = c;
+  cres[co_tau] = tau, cres[co_s] = s_next, cres[co_y] = y;
+  parg[pi_q] = q, parg[pi_dq] = dq, parg[pi_tau] = tau, parg[pi_dt] = &h, parg[pi_p] = pp;
+  pres[po_q] = q_next, pres[po_dq] = dq_next;
   int status = 0;
   long long k = k0;
   Py_BEGIN_ALLOW_THREADS
@@ -381,7 +412,7 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
     for (casadi_int i = 0; i < n; ++i)
       qm[i] = quant[i] > 0 ? quant[i] * nearbyint(q[i] / quant[i]) : q[i];
     ctrl->eval(carg, cres, iw_c, w_c, 0);
-    if (y[ny - 1] > cond_stop) {
+    if (y[cond_index] > cond_stop) {
       status = 3;
       break;
     }
@@ -441,8 +472,12 @@ static PyObject *mod_integrate(PyObject *mod, PyObject *args) {
     PyErr_Format(PyExc_KeyError, "no generated closed loop %s", name);
     return NULL;
   }
-  casadi_int nx = rk->sparsity_in(0)[0], np = rk->sparsity_in(2)[0], nc = rk->sparsity_in(3)[0];
-  casadi_int ny = out->sparsity_out(0)[0];
+  int ri_x = io_index(rk, "x", 0), ri_dt = io_index(rk, "dt", 0), ri_p = io_index(rk, "p", 0),
+      ri_c = io_index(rk, "c", 0), ro_x = io_index(rk, "x_next", 1), oi_x = io_index(out, "x", 0),
+      oi_p = io_index(out, "p", 0), oi_c = io_index(out, "c", 0), oo_y = io_index(out, "y", 1);
+  if (PyErr_Occurred()) return NULL;
+  casadi_int nx = io_rows(rk, ri_x, 0), np = io_rows(rk, ri_p, 0), nc = io_rows(rk, ri_c, 0);
+  casadi_int ny = io_rows(out, oo_y, 1);
   double *x, *p, *c, *rx, *ry;
   if (check_vec(ox, nx, "x!", &x) || check_vec(op, np, "p", &p) || check_vec(oc, nc, "c", &c) ||
       check_vec(orx, (n_steps + 1) * nx, "rec_x!", &rx) ||
@@ -453,13 +488,15 @@ static PyObject *mod_integrate(PyObject *mod, PyObject *args) {
   if (setup_work(rk, &iw_r, &w_r) || setup_work(out, &iw_o, &w_o)) return NULL;
   double *x_next = PyMem_Calloc(nx, sizeof(double));
   if (!x_next) return PyErr_NoMemory();
-  const casadi_real *rarg[MAXIO * 4] = {x, &dt, p, c}, *oarg[MAXIO * 4] = {x, p, c};
-  casadi_real *rres[MAXIO * 4] = {x_next}, *ores[MAXIO * 4];
+  const casadi_real *rarg[MAXIO * 4] = {0}, *oarg[MAXIO * 4] = {0};
+  casadi_real *rres[MAXIO * 4] = {0}, *ores[MAXIO * 4] = {0};
+  rarg[ri_x] = x, rarg[ri_dt] = &dt, rarg[ri_p] = p, rarg[ri_c] = c, rres[ro_x] = x_next;
+  oarg[oi_x] = x, oarg[oi_p] = p, oarg[oi_c] = c;
   int status = 0;
   long long k;
   Py_BEGIN_ALLOW_THREADS
   for (k = 0; k <= n_steps; ++k) {
-    ores[0] = ry + k * ny;
+    ores[oo_y] = ry + k * ny;
     out->eval(oarg, ores, iw_o, w_o, 0);
     memcpy(rx + k * nx, x, nx * sizeof(double));
     if (k == n_steps) break;

@@ -1,0 +1,69 @@
+"""One path for every robot: chain -> symbolic model -> proofs and checks -> generated C.
+
+:func:`generate_robot` is what ``make derive`` runs for each shipped robot and what
+``nsctrl.Robot.from_urdf`` runs, into the cache, for a URDF it has not seen:
+
+1. the symbolic model (:func:`symbolic_model`): for a planar arm the expanded
+   Lagrangian of :mod:`derive.lagrangian` (its identities proven symbolically,
+   :mod:`derive.identities`); for a URDF chain the recursions of
+   :mod:`derive.spatial` (R by composite rigid bodies, h by Newton-Euler, g = dU/dq,
+   C from the Christoffel symbols of R) kept as DAGs;
+2. the CasADi functions of :class:`derive.codegen.Generator`;
+3. the numeric checks of :mod:`derive.checks` on those functions, including the
+   agreement with the Lagrangian formulation; any failure stops;
+4. the C, header, registry and manifest, named by the model id (:mod:`derive.ident`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from sympy.core.parameters import distribute
+
+from . import checks, codegen, identities
+from .chain import PlanarChain
+from .ident import model_id
+from .lagrangian import derive, model_from, potential_energy
+from .spatial import SpatialChain
+
+
+def symbolic_model(chain):
+    """The model of (1)-(8) whose expressions become the C."""
+    if isinstance(chain, PlanarChain):
+        return derive(chain)
+    with distribute(False):
+        R = chain.inertia_matrix_crba()
+        T = (chain.dq.T * R * chain.dq)[0] / 2
+        return model_from(chain, T, R, potential_energy(chain), h=chain.bias_torque())
+
+
+def generate_robot(chain, outdir: Path, *, log=None) -> dict:
+    """Derive, prove/check and generate one robot into ``outdir``; return its manifest.
+
+    ``log(message)`` is called at each step with the time it took (default: silent).
+    Raises :class:`~derive.identities.IdentityError` if an identity fails.
+    """
+    say = log or (lambda msg: None)
+    t0 = time.perf_counter()
+    model = symbolic_model(chain)
+    t1 = time.perf_counter()
+    say(f"symbolic model in {t1 - t0:.1f} s")
+    proven = identities.check_all(model) if isinstance(chain, PlanarChain) else []
+    t2 = time.perf_counter()
+    if proven:
+        say(f"{len(proven)} identities proven symbolically in {t2 - t1:.1f} s")
+    gen = codegen.Generator(model, model_id(chain.structure()))
+    gen.model_functions()
+    gen.controller_functions()
+    t3 = time.perf_counter()
+    say(f"CasADi functions in {t3 - t2:.1f} s")
+    checked = checks.check_numeric(gen)
+    t4 = time.perf_counter()
+    say(f"{len(checked)} identities checked numerically in {t4 - t3:.1f} s")
+    manifest = codegen.generate(gen, Path(outdir), proven + checked)
+    say(f"C generated in {time.perf_counter() - t4:.1f} s")
+    return manifest
+
+
+__all__ = ["generate_robot", "symbolic_model"]

@@ -1,0 +1,74 @@
+"""Models derived at run time: the first use of a URDF nsctrl has not seen.
+
+The shipped robots' generated code is package data (``make derive``). For any other
+URDF, :func:`ensure_generated` runs the same pipeline as ``make derive``
+(:func:`derive.pipeline.generate_robot`: symbolic model, numeric identity checks,
+CasADi C) into the cache folder of its model id, ``<cache>/models/<id>-<derive
+hash>/``, once: written to a temporary folder and renamed into place under a file
+lock, so concurrent first uses derive it once. Later uses find it there; the
+compiled library is then built and cached by :mod:`nsctrl.build` like any other.
+Needs the ``derive`` extra (SymPy); a progress line goes to stderr.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+from . import build
+from .build import BuildError
+
+
+def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
+    """Generate the code of a URDF robot's model if no generated code exists yet.
+
+    Returns ``(model_id, derived_now)``. Raises :class:`~nsctrl.build.BuildError`
+    if SymPy is missing, the cache is not writable or an identity check fails.
+    """
+    mid = spec.chain.model_id()
+    try:
+        build.model_dir(mid)
+        return mid, False
+    except BuildError:
+        pass
+    target = build.derived_dir(mid)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        lock = open(target.parent / f".{target.name}.lock", "w")
+    except OSError as exc:
+        raise BuildError(f"cache directory {target.parent} is not writable ({exc.strerror}); "
+                         "set NSCTRL_CACHE_DIR to a writable directory") from None
+    with lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if (target / f"nsctrl_{mid}.json").exists():
+            return mid, False
+        try:
+            from derive.identities import IdentityError
+            from derive.pipeline import generate_robot
+            from derive.spatial import SpatialChain
+        except ImportError as exc:
+            raise BuildError(f"deriving the model of {spec.urdf} needs SymPy ({exc}); "
+                             "install nsctrl[derive] (pip install -e '.[derive]')") from None
+        t0 = time.perf_counter()
+
+        def say(msg: str) -> None:
+            if progress:
+                print(f"nsctrl: {spec.urdf}: {msg}", file=sys.stderr, flush=True)
+
+        say(f"new model {mid} ({spec.n} joints, {spec.base} -> {spec.tip}): deriving R, S, g, U, "
+            "h, J, the pose and the forward dynamics (SymPy), checking the identities, "
+            "generating C (about 15 s for 7 joints)")
+        tmp = tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent)
+        try:
+            generate_robot(SpatialChain(spec.chain), tmp, log=say)
+            os.replace(tmp, target)
+        except IdentityError as exc:
+            raise BuildError(f"{spec.urdf}: {exc}") from None
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        say(f"generated in {time.perf_counter() - t0:.1f} s -> {target}")
+    return mid, True

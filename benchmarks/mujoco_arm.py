@@ -1,6 +1,6 @@
 """The chapter's planar arm as a MuJoCo model (benchmark-only; ``pip install mujoco``).
 
-The arm moves in the vertical x-y plane with gravity along -y (method.md section 1,
+The arm moves in the vertical x-y plane with gravity along -y (docs/interpretation.md section 1,
 Table 1): n hinge joints about z, link i's frame at the end of link i-1, its centre
 of mass at (lc_i, 0, 0) with mass m_i and inertia I_i about z. The x and y principal
 inertias are set equal to I_i: they do not act in planar z-rotation, and equal

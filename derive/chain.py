@@ -25,7 +25,7 @@ N_MIN, N_MAX = 2, 7
 
 @dataclass(frozen=True)
 class PlanarChain:
-    """Planar n-link revolute arm, all axes parallel to z (method.md section 1).
+    """Planar n-link revolute arm, all axes parallel to z (docs/interpretation.md section 1).
 
     ``q_i`` is the angle of link i relative to link i-1 (``q_1`` from the x
     axis); ``theta_i = q_1 + ... + q_i`` is the absolute angle of link i.
@@ -131,7 +131,7 @@ class PlanarChain:
         return sp.Matrix([0, -self.g0])
 
     def fk(self) -> sp.Matrix:
-        """End-effector position x = f(q), m (the tip of link n; method.md section 1)."""
+        """End-effector position x = f(q), m (the tip of link n; docs/interpretation.md section 1)."""
         return self._point(self.n - 1, self.l[-1])
 
     def jacobian(self) -> sp.Matrix:

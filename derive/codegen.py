@@ -8,7 +8,7 @@ the physical parameter vector ``p`` as their last input, and written with
 loader, and ``generated/nsctrl_n<n>.json`` records the layouts and the hashes
 of what the files were generated from.
 
-The controllers implement ``docs/controller.md`` (method.md section 3).
+The controllers implement ``docs/controller.md`` (docs/interpretation.md section 3).
 """
 
 from __future__ import annotations

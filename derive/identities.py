@@ -21,7 +21,7 @@ class IdentityError(AssertionError):
 
 
 def skew_residual(M: SymbolicModel) -> sp.Matrix:
-    """S + S^T, which is zero: S is skew-symmetric as a matrix (method.md section 2)."""
+    """S + S^T, which is zero: S is skew-symmetric as a matrix (docs/interpretation.md section 2)."""
     return M.S + M.S.T
 
 

@@ -1,7 +1,7 @@
 """Serial chains from URDF files: the front end of the spatial model pipeline.
 
 :func:`load_chain` reads a URDF with the ROS parser ``urdf_parser_py`` and reduces
-its tree to what the derivation of a serial arm needs (method.md section 5): the
+its tree to what the derivation of a serial arm needs (docs/interpretation.md section 5): the
 moving joints from a base link to a tip link (origin, axis, limits) and the one
 rigid body each carries: its child link merged with every link fixed to it (also
 beyond the tip: a hand) and every off-chain subtree whose moving joints are locked

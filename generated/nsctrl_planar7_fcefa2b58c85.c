@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 9d27bac8814d6cce9d98af4017bb110f01d3b2bdd43964421ce26a6651042048
+ * derive sources sha256: 1ae94b816384ce5ebd9369097e1129efe6d7cbd27bf55f22643cfb170a10e1e2
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

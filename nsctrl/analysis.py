@@ -36,7 +36,7 @@ from .simulation import dob_margin
 
 #: The gravity factor of (24) and of the gravity-difference form.
 GRAVITY_FACTOR = 16.0
-#: DOB sampling limit of Ts g_dis rho(J_n R^-1) (method.md section 3.5).
+#: DOB sampling limit of Ts g_dis rho(J_n R^-1) (docs/interpretation.md section 3.5).
 DOB_LIMIT = 2.0
 #: Default largest number of configurations taken from a run by region_from_result.
 MAX_REGION = 10_001
@@ -451,7 +451,7 @@ def cross_term_radius(robot: Robot, K_D, alpha: float, region) -> float:
 
 @dataclass(frozen=True)
 class DOBMargin:
-    """Sampling margin of the joint DOB: Ts g_dis rho(J_n R(q)^-1) < 2 (method.md 3.5).
+    """Sampling margin of the joint DOB: Ts g_dis rho(J_n R(q)^-1) < 2 (docs/interpretation.md section 3.5).
 
     Attributes
     ----------

@@ -167,7 +167,7 @@ def format_report(result: an.Analysis) -> str:
                       f"every velocity wherever |q_cmd - q| <= {result.radius30:.4g} rad (alpha = "
                       f"{result.assumptions['3'].alpha:.4g}, bound over the region; gravity's alpha e^T g aside)"]
     d = result.dob
-    lines += ["", f"joint DOB sampling margin (method.md 3.5): max over the region of Ts g_dis rho(J_n R^-1)"
+    lines += ["", f"joint DOB sampling margin (docs/interpretation.md section 3.5): max over the region of Ts g_dis rho(J_n R^-1)"
                   f" = {d.margin:.4g} {'<' if d.stable else '>='} {an.DOB_LIMIT:g}: "
                   f"{'stable' if d.stable else 'UNSTABLE'}",
               f"  worst q = {configuration(d.worst_q)}; g_dis = {d.g_dis:g} rad/s at Ts = {d.Ts:g} s; "

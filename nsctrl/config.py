@@ -1,10 +1,10 @@
 """Robot and scenario files: TOML in, frozen, validated dataclasses out.
 
 A *robot file* (``nsctrl/robots/*.toml``) describes a planar arm (Table 1 of the
-chapter, method.md section 1). A *scenario file* (``nsctrl/scenarios/*.toml``)
+chapter, docs/interpretation.md section 1). A *scenario file* (``nsctrl/scenarios/*.toml``)
 describes one run: the robot, the initial state, the work-space and joint-space
 commands, the observers, sensing/actuation realism and one or more null-space
-controllers (method.md sections 3 and 4, docs/controller.md).
+controllers (docs/interpretation.md sections 3 and 4, docs/controller.md).
 
 Every value is checked on reading. Any problem with a file, whether it cannot be
 read, is not TOML, has an unknown key, a wrong type, a wrong length or an
@@ -344,7 +344,7 @@ def _read_toml(source, label: str, where: _Where | None = None) -> dict:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """A planar serial arm with n revolute joints (method.md section 1).
+    """A planar serial arm with n revolute joints (docs/interpretation.md section 1).
 
     Attributes
     ----------

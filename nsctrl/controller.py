@@ -41,7 +41,7 @@ def pack(values: dict, layout) -> np.ndarray:
 
 
 def nominal_inertia(scenario: Scenario, model: Robot) -> np.ndarray:
-    """J_n of the joint observer: dob.J_n, default diag(R(q(0))) (method.md section 3.5), kg m^2."""
+    """J_n of the joint observer: dob.J_n, default diag(R(q(0))) (docs/interpretation.md section 3.5), kg m^2."""
     if scenario.dob.J_n is not None:
         return np.asarray(scenario.dob.J_n, float)
     return np.diag(model.R(scenario.q0)).copy()

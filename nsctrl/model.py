@@ -71,7 +71,7 @@ class JointLimits:
 
 
 class Robot:
-    """A serial arm: planar (method.md section 1, 2 to 7 links) or from a URDF (section 5).
+    """A serial arm: planar (docs/interpretation.md section 1, 2 to 7 links) or from a URDF (section 5).
 
     Build one with :meth:`planar`, :meth:`paper`, :meth:`from_urdf`, :meth:`panda` or
     :meth:`from_toml`.
@@ -121,7 +121,7 @@ class Robot:
 
     @classmethod
     def paper(cls) -> "Robot":
-        """Table 1's 4-link arm in a vertical plane (method.md section 1)."""
+        """Table 1's 4-link arm in a vertical plane (docs/interpretation.md section 1)."""
         return cls(paper_robot())
 
     @classmethod
@@ -147,7 +147,7 @@ class Robot:
 
     @classmethod
     def panda(cls) -> "Robot":
-        """The Franka Emika Panda (``nsctrl/robots/panda.toml``: flange as the tip, method.md
+        """The Franka Emika Panda (``nsctrl/robots/panda.toml``: flange as the tip, docs/interpretation.md
         section 5)."""
         return cls(preset_robot("panda"))
 

@@ -66,7 +66,7 @@ def _eigenvalues(A) -> list[float]:
 
 @dataclass(frozen=True)
 class URDFRobotSpec:
-    """A serial arm from a URDF (method.md section 5, docs/spatial.md).
+    """A serial arm from a URDF (docs/interpretation.md section 5, docs/spatial.md).
 
     Attributes
     ----------

@@ -78,7 +78,7 @@ def n_records(n_periods: int, record_every: int) -> int:
 
 
 def dob_margin(model: Robot, J_n: np.ndarray, q, Ts: float, g_dis: float) -> float:
-    """Ts g_dis rho(J_n R(q)^-1), stable while below 2 (method.md section 3.5)."""
+    """Ts g_dis rho(J_n R(q)^-1), stable while below 2 (docs/interpretation.md section 3.5)."""
     return Ts * g_dis * float(np.max(np.abs(np.linalg.eigvals(np.diag(J_n) @ np.linalg.inv(model.R(q))))))
 
 

@@ -1,4 +1,4 @@
-"""A plain NumPy implementation of docs/controller.md (method.md section 3).
+"""A plain NumPy implementation of docs/controller.md (docs/interpretation.md section 3).
 
 The test oracle for the generated controller: written from the document, not
 from the generator, and using only the robot's kinematics and g(q).

@@ -27,7 +27,7 @@ def short(controller: str, duration: float = 0.1, **work) -> "nsctrl.Scenario":
 
 def diverging() -> "nsctrl.Scenario":
     """g_dis = 1000 rad/s at Ts = 0.1 ms: the joint observer's sampling margin is exceeded
-    (method.md section 3.5) and the run diverges within milliseconds."""
+    (docs/interpretation.md section 3.5) and the run diverges within milliseconds."""
     sc = short("pid", duration=0.2)
     return dataclasses.replace(sc, dob=dataclasses.replace(sc.dob, g_dis=1000.0))
 

@@ -114,7 +114,7 @@ def test_eq2_against_finite_differences(random_arm):
 
 
 def test_S_is_christoffel_minus_half_Rdot(random_arm):
-    """The whole matrix S = C - Rdot/2 with the Christoffel C (method.md section 2):
+    """The whole matrix S = C - Rdot/2 with the Christoffel C (docs/interpretation.md section 2):
     C_kj = 1/2 sum_i (dR_kj/dq_i + dR_ki/dq_j - dR_ij/dq_k) dq_i, dR/dq by differences."""
     for q, dq in states(random_arm, 5):
         dR = jac(random_arm.R, q)  # dR[k, j, i] = dR_kj / dq_i
@@ -155,7 +155,7 @@ def test_J_Jdot_g_against_finite_differences(random_arm):
 
 def test_points_fk_and_kinematics_closed_form(random_arm):
     """points: joint 1 at the origin, links of the given lengths at the absolute angles
-    theta_i = q_1 + ... + q_i, the tip = fk (method.md section 1)."""
+    theta_i = q_1 + ... + q_i, the tip = fk (docs/interpretation.md section 1)."""
     lengths = np.array(random_arm.spec.lengths)
     for q, _ in states(random_arm, 8):
         theta = np.cumsum(q)

@@ -8,7 +8,8 @@ the physical parameter vector ``p`` as their last input, and written with
 loader, and ``generated/nsctrl_n<n>.json`` records the layouts and the hashes
 of what the files were generated from.
 
-The controllers implement ``docs/controller.md`` (docs/interpretation.md section 3).
+The controllers (:mod:`derive.controllers`) implement ``docs/controller.md``
+(docs/interpretation.md sections 3 and 5).
 """
 
 from __future__ import annotations
@@ -21,7 +22,9 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from .controllers import KINDS, add_controller, tasks
 from .ident import source_hash
+from .sx import horner, ldl_solve, layout_size, split
 from .lagrangian import SymbolicModel
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -98,77 +101,6 @@ class SympyToSX:
             sin, cos = self.sincos(e.args[0])
             return sin if isinstance(e, sp.sin) else cos
         raise TypeError(f"cannot translate {type(e).__name__}: {e}")
-
-
-def _horner(z, coeffs):
-    """coeffs[0] + z coeffs[1] + z^2 coeffs[2] + ..., by Horner's rule."""
-    out = coeffs[-1]
-    for c in reversed(coeffs[:-1]):
-        out = c + z * out
-    return out
-
-
-# -- numerical linear algebra on SX ----------------------------------------------
-def ldl_solve(A, b):
-    """Solve A x = b for symmetric positive definite A by a symbolic LDL^T factorisation.
-
-    No square roots (unlike Cholesky); the divisions are by the n pivots D only.
-    """
-    n = A.shape[0]
-    L = [[None] * n for _ in range(n)]
-    d, inv_d = [None] * n, [None] * n
-    for j in range(n):
-        d[j] = A[j, j] - sum((L[j][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))
-        inv_d[j] = 1 / d[j]
-        for i in range(j + 1, n):
-            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))) * inv_d[j]
-    y = [None] * n
-    for i in range(n):
-        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
-    x = [None] * n
-    for i in reversed(range(n)):
-        x[i] = y[i] * inv_d[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
-    return ca.vertcat(*x)
-
-
-def inv2(A):
-    """Inverse of a 2 x 2 SX matrix (J J^T of a planar arm), by the adjugate."""
-    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-    return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])) / det
-
-
-# -- layouts ---------------------------------------------------------------------
-def common_layout(n: int) -> list[tuple[str, int]]:
-    """Controller parameter vector c, common part (docs/controller.md, Layouts)."""
-    return [("x_cmd", 2), ("xd_cmd", 2), ("K_Pw", 2), ("K_Dw", 2), ("g_W", 1), ("wso_on", 1),
-            ("g_dis", 1), ("J_n", n), ("q_start", n), ("q_final", n), ("T_blend", 1),
-            ("vel_mode", 1), ("g_v", 1), ("tau_max", n), ("Ts", 1), ("cond_max", 1), ("damping", 1)]
-
-
-CONTROLLER_LAYOUTS = {
-    "pid": lambda n: common_layout(n) + [("K_P", n), ("K_I", n), ("K_D", n)],
-    "nso": lambda n: common_layout(n) + [("K_P", n), ("K_D", n), ("g_N", 1)],
-}
-STATE_LAYOUTS = {
-    "pid": lambda n: [("w", n), ("eta_W", 2), ("xi_d", n), ("z", n)],
-    "nso": lambda n: [("w", n), ("eta_W", 2), ("xi_d", n), ("xi_N", n)],
-}
-DIAG_LAYOUT = lambda n: [("x", 2), ("xd", 2), ("q_cmd", n), ("xdd_dis_hat", 2),  # noqa: E731
-                         ("tau_dis_hat", n), ("qdd_ref_work", n), ("qdd_ref_null", n),
-                         ("qdd_dis_hat", n), ("cond_JJT", 1)]
-
-
-def split(v, layout):
-    """Split an SX vector into named blocks by a layout."""
-    out, k = {}, 0
-    for name, size in layout:
-        out[name] = v[k:k + size]
-        k += size
-    return out
-
-
-def layout_size(layout) -> int:
-    return sum(size for _, size in layout)
 
 
 # -- functions -------------------------------------------------------------------
@@ -277,8 +209,8 @@ class Generator:
 
         def sc(d):  # sin, cos of Q + d from those of Q (d = O(dt dq) is small)
             z = d * d
-            sd = d * _horner(z, [(-1) ** k / math.factorial(2 * k + 1) for k in range(6)])
-            cd = _horner(z, [(-1) ** k / math.factorial(2 * k) for k in range(7)])
+            sd = d * horner(z, [(-1) ** k / math.factorial(2 * k + 1) for k in range(6)])
+            cd = horner(z, [(-1) ** k / math.factorial(2 * k) for k in range(7)])
             return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
         def rhs(d, vv):
@@ -299,10 +231,11 @@ class Generator:
 
     # controllers ---------------------------------------------------------------
     def controller_functions(self):
-        """The sampled controllers (planar task m = 2 so far) and the torque-level loop (23)."""
-        if self.chain.m_task == 2:
-            for kind in ("pid", "nso"):
-                self.add_controller(kind)
+        """The sampled controllers of every task the chain has (:mod:`derive.controllers`)
+        and the torque-level loop (23)."""
+        for task in tasks(self.chain):
+            for kind in KINDS:
+                add_controller(self, kind, task)
         self.add_torque_pid()
 
     def add_torque_pid(self):
@@ -352,85 +285,6 @@ class Generator:
         self.layouts["tpid"] = {"c": layout, "x": [("z", n), ("q", n), ("dq", n)],
                                 "y": [("tau", n), ("S27", 1), ("dS_ad", 1), ("dS28", 1),
                                       ("bound29", 1), ("bound30", 1), ("cross", 1)]}
-
-    def add_controller(self, kind: str):
-        """The sampled controller of docs/controller.md, steps 1-9."""
-        n, q, dq, p = self.n, self.q, self.dq, self.p
-        fk_f = ca.Function("fk", [q, p], [self.f])
-        J_f = ca.Function("J", [q, p], [self.J])
-        g_f = ca.Function("g", [q, p], [self.g])
-        clayout, slayout = CONTROLLER_LAYOUTS[kind](n), STATE_LAYOUTS[kind](n)
-        c = ca.SX.sym("c", layout_size(clayout))
-        s = ca.SX.sym("s", layout_size(slayout))
-        t = ca.SX.sym("t")
-        C, X = split(c, clayout), split(s, slayout)
-        Ts, I = C["Ts"], ca.SX.eye(n)
-
-        # 1. velocity
-        dq_u = ca.if_else(C["vel_mode"] > 0.5, C["g_v"] * (q - X["w"]), dq)
-        w_next = X["w"] + Ts * C["g_v"] * (q - X["w"])
-        # 2. kinematics (6)
-        x, J = fk_f(q, p), J_f(q, p)
-        xd = ca.mtimes(J, dq_u)
-        # 3. joint command (quintic blend)
-        u = ca.if_else(C["T_blend"] > 0, t / ca.fmax(C["T_blend"], 1e-300), 1)
-        u = ca.fmin(ca.fmax(u, 0), 1)
-        sigma = 10 * u**3 - 15 * u**4 + 6 * u**5
-        q_cmd = C["q_start"] + (C["q_final"] - C["q_start"]) * sigma
-        # 4. work-space PD (15)
-        xdd_ref = C["K_Pw"] * (C["x_cmd"] - x) + C["K_Dw"] * (C["xd_cmd"] - xd)
-        # 5. work-space observer (12)
-        xdd_dis_hat = C["wso_on"] * (X["eta_W"] - C["g_W"] * xd)
-        u_x = xdd_ref + xdd_dis_hat
-        eta_next = X["eta_W"] + Ts * C["g_W"] * (u_x + C["g_W"] * xd - X["eta_W"])
-        # 6. resolution (8), (12)
-        JJT = ca.mtimes(J, J.T)
-        tr, det = JJT[0, 0] + JJT[1, 1], JJT[0, 0] * JJT[1, 1] - JJT[0, 1] ** 2
-        disc = ca.sqrt(ca.fmax(tr**2 / 4 - det, 0))
-        cond = (tr / 2 + disc) / ca.fmax(tr / 2 - disc, 1e-300)
-        # damped pseudo-inverse J^T (J J^T + lambda^2 I)^-1 once cond(J J^T) > cond_max
-        lam2 = ca.if_else(cond > C["cond_max"], C["damping"] ** 2, 0)
-        Jp = ca.mtimes(J.T, inv2(JJT + lam2 * ca.SX.eye(2)))
-        qdd_ref_work = ca.mtimes(Jp, u_x)
-        # 7. null space
-        e = q_cmd - q
-        if kind == "pid":  # (31), J_vn = I
-            qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] - C["K_D"] * dq_u
-            null_next = X["z"] + Ts * e
-            qdd_dis_hat = ca.SX.zeros(n)
-        else:  # (32) with the null-space observer
-            N = I - ca.mtimes(Jp, J)
-            Ndq = ca.mtimes(N, dq_u)
-            qdd_dis_hat = X["xi_N"] - C["g_N"] * Ndq
-            qdd_ref_null = C["K_P"] * e - C["K_D"] * dq_u + qdd_dis_hat
-            null_next = X["xi_N"] + Ts * C["g_N"] * (
-                ca.mtimes(N, qdd_ref_null) + C["g_N"] * Ndq - X["xi_N"])
-        # 8. (14)
-        qdd_ref = qdd_ref_work + qdd_ref_null
-        # 9. joint disturbance observer
-        Jn_dq = C["J_n"] * dq_u
-        tau_dis_hat = X["xi_d"] - C["g_dis"] * Jn_dq
-        tau = ca.fmin(ca.fmax(C["J_n"] * qdd_ref + tau_dis_hat, -C["tau_max"]), C["tau_max"])
-        xi_d_next = X["xi_d"] + Ts * C["g_dis"] * (tau + C["g_dis"] * Jn_dq - X["xi_d"])
-
-        s_next = ca.vertcat(w_next, eta_next, xi_d_next, null_next)
-        diag = ca.vertcat(x, xd, q_cmd, xdd_dis_hat, tau_dis_hat, qdd_ref_work, qdd_ref_null,
-                          qdd_dis_hat, cond)
-        name = {"pid": "null-space PID (31)", "nso": "null-space observer (32)"}[kind]
-        self.add(f"{kind}_step", [("t", t), ("q", q), ("dq", dq), ("s", s), ("p", p), ("c", c)],
-                 [("tau", tau), ("s_next", s_next), ("y", diag)],
-                 f"one sampling period of the {name} controller (docs/controller.md)")
-        # rest-consistent initial state
-        J0 = J_f(q, p)
-        if kind == "pid":
-            null0 = ca.SX.zeros(n)
-        else:
-            N0 = I - ca.mtimes(ca.mtimes(J0.T, inv2(ca.mtimes(J0, J0.T))), J0)
-            null0 = C["g_N"] * ca.mtimes(N0, dq)
-        s0 = ca.vertcat(q, C["g_W"] * ca.mtimes(J0, dq), C["g_dis"] * C["J_n"] * dq + g_f(q, p), null0)
-        self.add(f"{kind}_init", [("q", q), ("dq", dq), ("p", p), ("c", c)], [("s", s0)],
-                 f"rest-consistent initial state of the {name} controller")
-        self.layouts[kind] = {"c": clayout, "s": slayout, "y": DIAG_LAYOUT(n)}
 
 
 # -- files -------------------------------------------------------------------------

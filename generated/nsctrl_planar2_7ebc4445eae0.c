@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 1ae94b816384ce5ebd9369097e1129efe6d7cbd27bf55f22643cfb170a10e1e2
+ * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -113,7 +113,7 @@ static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {3, 2, 1};
 static const casadi_int casadi_s5[3] = {8, 1, 1};
 static const casadi_int casadi_s6[3] = {31, 1, 1};
-static const casadi_int casadi_s7[3] = {17, 1, 1};
+static const casadi_int casadi_s7[3] = {19, 1, 1};
 static const casadi_int casadi_s8[3] = {30, 1, 1};
 static const casadi_int casadi_s9[3] = {6, 1, 1};
 
@@ -2257,12 +2257,12 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_rk4_work_bytes(casadi_int *
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_pid_step:(t,q[2],dq[2],s[8],p[9],c[31])->(tau[2],s_next[8],y[17]) */
+/* nsctrl_planar2_7ebc4445eae0_pid_position_step:(t,q[2],dq[2],s[8],p[9],c[31])->(tau[2],s_next[8],y[19]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  casadi_real a36, a37, a38, a39, a40;
+  casadi_real a36, a37, a38, a39, a40, a41, a42;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -2325,14 +2325,10 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a14*a09);
   a10=(a10-a12);
   a09=(a09/a10);
-  a12=(a04*a09);
-  a07=(a07/a10);
-  a16=(a01*a07);
-  a12=(a12-a16);
-  a16=arg[5]? arg[5][4] : 0;
-  a17=arg[5]? arg[5][0] : 0;
-  a17=(a17-a04);
-  a16=(a16*a17);
+  a12=arg[5]? arg[5][4] : 0;
+  a16=arg[5]? arg[5][0] : 0;
+  a16=(a16-a04);
+  a12=(a12*a16);
   a17=arg[5]? arg[5][6] : 0;
   a18=arg[5]? arg[5][2] : 0;
   a19=5.0000000000000000e-01;
@@ -2359,43 +2355,47 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a25=(a25+a24);
   a18=(a18+a25);
   a17=(a17*a18);
-  a16=(a16+a17);
+  a12=(a12+a17);
   a17=arg[5]? arg[5][9] : 0;
   a18=arg[3]? arg[3][2] : 0;
   a24=arg[5]? arg[5][8] : 0;
   a28=(a24*a25);
   a29=(a18+a28);
   a29=(a17*a29);
-  a16=(a16+a29);
-  a12=(a12*a16);
+  a12=(a12+a29);
+  a09=(a09*a12);
   a03=(a03/a10);
-  a30=(a04*a03);
-  a14=(a14/a10);
-  a10=(a01*a14);
-  a30=(a30-a10);
-  a10=arg[5]? arg[5][5] : 0;
+  a30=arg[5]? arg[5][5] : 0;
   a31=arg[5]? arg[5][1] : 0;
   a31=(a31-a01);
-  a10=(a10*a31);
-  a31=arg[5]? arg[5][7] : 0;
-  a32=arg[5]? arg[5][3] : 0;
-  a33=(a04*a23);
-  a34=(a08*a19);
-  a33=(a33+a34);
-  a32=(a32-a33);
-  a31=(a31*a32);
-  a10=(a10+a31);
-  a31=arg[3]? arg[3][3] : 0;
-  a32=(a24*a33);
-  a34=(a31-a32);
-  a17=(a17*a34);
-  a10=(a10+a17);
-  a30=(a30*a10);
-  a12=(a12+a30);
-  a30=arg[5]? arg[5][25] : 0;
-  a34=arg[5]? arg[5][13] : 0;
+  a30=(a30*a31);
+  a32=arg[5]? arg[5][7] : 0;
+  a33=arg[5]? arg[5][3] : 0;
+  a34=(a04*a23);
+  a35=(a08*a19);
+  a34=(a34+a35);
+  a33=(a33-a34);
+  a32=(a32*a33);
+  a30=(a30+a32);
+  a32=arg[3]? arg[3][3] : 0;
+  a33=(a24*a34);
+  a35=(a32-a33);
+  a17=(a17*a35);
+  a30=(a30+a17);
+  a03=(a03*a30);
+  a09=(a09+a03);
+  a03=(a04*a09);
+  a07=(a07/a10);
+  a07=(a07*a12);
+  a14=(a14/a10);
+  a14=(a14*a30);
+  a07=(a07+a14);
+  a14=(a01*a07);
+  a03=(a03-a14);
+  a14=arg[5]? arg[5][25] : 0;
+  a10=arg[5]? arg[5][13] : 0;
   a35=arg[5]? arg[5][15] : 0;
-  a35=(a35-a34);
+  a35=(a35-a10);
   a36=10.;
   a37=arg[5]? arg[5][17] : 0;
   a38=(a13<a37);
@@ -2421,17 +2421,17 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a38=(a38*a39);
   a36=(a36+a38);
   a35=(a35*a36);
-  a34=(a34+a35);
-  a02=(a34-a02);
-  a30=(a30*a02);
+  a10=(a10+a35);
+  a02=(a10-a02);
+  a14=(a14*a02);
   a35=arg[5]? arg[5][27] : 0;
   a38=arg[3]? arg[3][6] : 0;
   a35=(a35*a38);
-  a30=(a30+a35);
+  a14=(a14+a35);
   a35=arg[5]? arg[5][29] : 0;
   a35=(a35*a23);
-  a30=(a30-a35);
-  a35=(a12+a30);
+  a14=(a14-a35);
+  a35=(a03+a14);
   a35=(a00*a35);
   a39=arg[3]? arg[3][4] : 0;
   a37=arg[5]? arg[5][10] : 0;
@@ -2445,127 +2445,123 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a35=casadi_fmin(a35,a11);
   if (res[0]!=0) res[0][0]=a35;
   a11=arg[5]? arg[5][12] : 0;
-  a09=(a08*a09);
-  a07=(a05*a07);
-  a09=(a09-a07);
-  a09=(a09*a16);
-  a08=(a08*a03);
-  a05=(a05*a14);
+  a08=(a08*a09);
+  a05=(a05*a07);
   a08=(a08-a05);
-  a08=(a08*a10);
-  a09=(a09+a08);
-  a08=arg[5]? arg[5][26] : 0;
-  a05=arg[5]? arg[5][14] : 0;
-  a14=arg[5]? arg[5][16] : 0;
-  a14=(a14-a05);
-  a14=(a14*a36);
-  a05=(a05+a14);
-  a06=(a05-a06);
-  a08=(a08*a06);
-  a14=arg[5]? arg[5][28] : 0;
+  a05=arg[5]? arg[5][26] : 0;
+  a07=arg[5]? arg[5][14] : 0;
+  a09=arg[5]? arg[5][16] : 0;
+  a09=(a09-a07);
+  a09=(a09*a36);
+  a07=(a07+a09);
+  a06=(a07-a06);
+  a05=(a05*a06);
+  a09=arg[5]? arg[5][28] : 0;
   a36=arg[3]? arg[3][7] : 0;
-  a14=(a14*a36);
-  a08=(a08+a14);
-  a14=arg[5]? arg[5][30] : 0;
-  a14=(a14*a19);
-  a08=(a08-a14);
-  a14=(a09+a08);
-  a14=(a11*a14);
-  a03=arg[3]? arg[3][5] : 0;
+  a09=(a09*a36);
+  a05=(a05+a09);
+  a09=arg[5]? arg[5][30] : 0;
+  a09=(a09*a19);
+  a05=(a05-a09);
+  a09=(a08+a05);
+  a09=(a11*a09);
+  a40=arg[3]? arg[3][5] : 0;
   a11=(a11*a19);
   a11=(a37*a11);
-  a19=(a03-a11);
-  a14=(a14+a19);
-  a07=arg[5]? arg[5][21] : 0;
-  a40=(-a07);
-  a14=casadi_fmax(a14,a40);
-  a14=casadi_fmin(a14,a07);
-  if (res[0]!=0) res[0][1]=a14;
-  a07=arg[5]? arg[5][22] : 0;
-  a20=(a07*a20);
+  a19=(a40-a11);
+  a09=(a09+a19);
+  a41=arg[5]? arg[5][21] : 0;
+  a42=(-a41);
+  a09=casadi_fmax(a09,a42);
+  a09=casadi_fmin(a09,a41);
+  if (res[0]!=0) res[0][1]=a09;
+  a41=arg[5]? arg[5][22] : 0;
+  a20=(a41*a20);
   a22=(a20*a22);
   a21=(a21+a22);
   if (res[1]!=0) res[1][0]=a21;
   a20=(a20*a27);
   a26=(a26+a20);
   if (res[1]!=0) res[1][1]=a26;
-  a24=(a07*a24);
-  a16=(a16-a28);
-  a16=(a16-a18);
-  a16=(a24*a16);
-  a18=(a18+a16);
+  a24=(a41*a24);
+  a12=(a12-a28);
+  a12=(a12-a18);
+  a12=(a24*a12);
+  a18=(a18+a12);
   if (res[1]!=0) res[1][2]=a18;
-  a10=(a10+a32);
-  a10=(a10-a31);
-  a24=(a24*a10);
-  a31=(a31+a24);
-  if (res[1]!=0) res[1][3]=a31;
-  a37=(a07*a37);
+  a30=(a30+a33);
+  a30=(a30-a32);
+  a24=(a24*a30);
+  a32=(a32+a24);
+  if (res[1]!=0) res[1][3]=a32;
+  a37=(a41*a37);
   a35=(a35+a00);
   a35=(a35-a39);
   a35=(a37*a35);
   a39=(a39+a35);
   if (res[1]!=0) res[1][4]=a39;
-  a14=(a14+a11);
-  a14=(a14-a03);
-  a37=(a37*a14);
-  a03=(a03+a37);
-  if (res[1]!=0) res[1][5]=a03;
-  a02=(a07*a02);
+  a09=(a09+a11);
+  a09=(a09-a40);
+  a37=(a37*a09);
+  a40=(a40+a37);
+  if (res[1]!=0) res[1][5]=a40;
+  a02=(a41*a02);
   a38=(a38+a02);
   if (res[1]!=0) res[1][6]=a38;
-  a07=(a07*a06);
-  a36=(a36+a07);
+  a41=(a41*a06);
+  a36=(a36+a41);
   if (res[1]!=0) res[1][7]=a36;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a16;
+  if (res[2]!=0) res[2][3]=a31;
   a25=(-a25);
-  if (res[2]!=0) res[2][2]=a25;
-  if (res[2]!=0) res[2][3]=a33;
-  if (res[2]!=0) res[2][4]=a34;
-  if (res[2]!=0) res[2][5]=a05;
-  if (res[2]!=0) res[2][6]=a29;
-  if (res[2]!=0) res[2][7]=a17;
-  if (res[2]!=0) res[2][8]=a23;
-  if (res[2]!=0) res[2][9]=a19;
-  if (res[2]!=0) res[2][10]=a12;
-  if (res[2]!=0) res[2][11]=a09;
-  if (res[2]!=0) res[2][12]=a30;
+  if (res[2]!=0) res[2][4]=a25;
+  if (res[2]!=0) res[2][5]=a34;
+  if (res[2]!=0) res[2][6]=a10;
+  if (res[2]!=0) res[2][7]=a07;
+  if (res[2]!=0) res[2][8]=a29;
+  if (res[2]!=0) res[2][9]=a17;
+  if (res[2]!=0) res[2][10]=a23;
+  if (res[2]!=0) res[2][11]=a19;
+  if (res[2]!=0) res[2][12]=a03;
   if (res[2]!=0) res[2][13]=a08;
-  if (res[2]!=0) res[2][14]=a13;
-  if (res[2]!=0) res[2][15]=a13;
-  if (res[2]!=0) res[2][16]=a15;
+  if (res[2]!=0) res[2][14]=a14;
+  if (res[2]!=0) res[2][15]=a05;
+  if (res[2]!=0) res[2][16]=a13;
+  if (res[2]!=0) res[2][17]=a13;
+  if (res[2]!=0) res[2][18]=a15;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f14(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_pid_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_pid_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -2577,7 +2573,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -2586,7 +2582,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -2598,7 +2594,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s5;
@@ -2607,7 +2603,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -2615,7 +2611,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2623,7 +2619,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_pid_init:(q[2],dq[2],p[9],c[31])->(s[8]) */
+/* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[9],c[31])->(s[8]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=arg[0]? arg[0][0] : 0;
@@ -2695,34 +2691,34 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f15(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_pid_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_pid_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -2732,14 +2728,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -2749,14 +2745,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s5;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -2764,7 +2760,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2772,12 +2768,13 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_init_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_nso_step:(t,q[2],dq[2],s[8],p[9],c[30])->(tau[2],s_next[8],y[17]) */
+/* nsctrl_planar2_7ebc4445eae0_nso_position_step:(t,q[2],dq[2],s[8],p[9],c[30])->(tau[2],s_next[8],y[19]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -2840,14 +2837,10 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a14*a09);
   a10=(a10-a12);
   a09=(a09/a10);
-  a12=(a04*a09);
-  a07=(a07/a10);
-  a16=(a01*a07);
-  a12=(a12-a16);
-  a16=arg[5]? arg[5][4] : 0;
-  a17=arg[5]? arg[5][0] : 0;
-  a17=(a17-a04);
-  a16=(a16*a17);
+  a12=arg[5]? arg[5][4] : 0;
+  a16=arg[5]? arg[5][0] : 0;
+  a16=(a16-a04);
+  a12=(a12*a16);
   a17=arg[5]? arg[5][6] : 0;
   a18=arg[5]? arg[5][2] : 0;
   a19=5.0000000000000000e-01;
@@ -2874,245 +2867,257 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a25=(a25+a24);
   a18=(a18+a25);
   a17=(a17*a18);
-  a16=(a16+a17);
+  a12=(a12+a17);
   a17=arg[5]? arg[5][9] : 0;
   a18=arg[3]? arg[3][2] : 0;
   a24=arg[5]? arg[5][8] : 0;
   a28=(a24*a25);
   a29=(a18+a28);
   a29=(a17*a29);
-  a16=(a16+a29);
-  a30=(a12*a16);
+  a12=(a12+a29);
+  a30=(a09*a12);
   a03=(a03/a10);
-  a31=(a04*a03);
-  a14=(a14/a10);
-  a10=(a01*a14);
-  a31=(a31-a10);
-  a10=arg[5]? arg[5][5] : 0;
+  a31=arg[5]? arg[5][5] : 0;
   a32=arg[5]? arg[5][1] : 0;
   a32=(a32-a01);
-  a10=(a10*a32);
-  a32=arg[5]? arg[5][7] : 0;
-  a33=arg[5]? arg[5][3] : 0;
-  a34=(a04*a23);
-  a35=(a08*a19);
-  a34=(a34+a35);
-  a33=(a33-a34);
-  a32=(a32*a33);
-  a10=(a10+a32);
-  a32=arg[3]? arg[3][3] : 0;
-  a33=(a24*a34);
-  a35=(a32-a33);
-  a17=(a17*a35);
-  a10=(a10+a17);
-  a35=(a31*a10);
-  a30=(a30+a35);
-  a35=arg[5]? arg[5][25] : 0;
-  a36=arg[5]? arg[5][13] : 0;
-  a37=arg[5]? arg[5][15] : 0;
-  a37=(a37-a36);
-  a38=10.;
-  a39=arg[5]? arg[5][17] : 0;
-  a40=(a13<a39);
-  a41=arg[0]? arg[0][0] : 0;
-  a39=casadi_fmax(a39,a11);
-  a41=(a41/a39);
-  a41=(a40?a41:0);
-  a40=(!a40);
-  a39=1.;
-  a40=(a40?a39:0);
-  a41=(a41+a40);
-  a41=casadi_fmax(a41,a13);
-  a41=casadi_fmin(a41,a39);
-  a13=casadi_sq(a41);
-  a40=(a41*a13);
-  a38=(a38*a40);
-  a40=15.;
+  a31=(a31*a32);
+  a33=arg[5]? arg[5][7] : 0;
+  a34=arg[5]? arg[5][3] : 0;
+  a35=(a04*a23);
+  a36=(a08*a19);
+  a35=(a35+a36);
+  a34=(a34-a35);
+  a33=(a33*a34);
+  a31=(a31+a33);
+  a33=arg[3]? arg[3][3] : 0;
+  a34=(a24*a35);
+  a36=(a33-a34);
+  a17=(a17*a36);
+  a31=(a31+a17);
+  a36=(a03*a31);
+  a30=(a30+a36);
+  a36=(a04*a30);
+  a07=(a07/a10);
+  a37=(a07*a12);
+  a14=(a14/a10);
+  a10=(a14*a31);
+  a37=(a37+a10);
+  a10=(a01*a37);
+  a36=(a36-a10);
+  a10=arg[5]? arg[5][25] : 0;
+  a38=arg[5]? arg[5][13] : 0;
+  a39=arg[5]? arg[5][15] : 0;
+  a39=(a39-a38);
+  a40=10.;
+  a41=arg[5]? arg[5][17] : 0;
+  a42=(a13<a41);
+  a43=arg[0]? arg[0][0] : 0;
+  a41=casadi_fmax(a41,a11);
+  a43=(a43/a41);
+  a43=(a42?a43:0);
+  a42=(!a42);
+  a41=1.;
+  a42=(a42?a41:0);
+  a43=(a43+a42);
+  a43=casadi_fmax(a43,a13);
+  a43=casadi_fmin(a43,a41);
+  a13=casadi_sq(a43);
+  a42=(a43*a13);
+  a40=(a40*a42);
+  a42=15.;
   a13=casadi_sq(a13);
-  a40=(a40*a13);
-  a38=(a38-a40);
-  a40=6.;
-  a41=(a41*a13);
-  a40=(a40*a41);
-  a38=(a38+a40);
-  a37=(a37*a38);
-  a36=(a36+a37);
-  a02=(a36-a02);
-  a35=(a35*a02);
+  a42=(a42*a13);
+  a40=(a40-a42);
+  a42=6.;
+  a43=(a43*a13);
+  a42=(a42*a43);
+  a40=(a40+a42);
+  a39=(a39*a40);
+  a38=(a38+a39);
+  a02=(a38-a02);
+  a10=(a10*a02);
   a02=arg[5]? arg[5][27] : 0;
   a02=(a02*a23);
-  a35=(a35-a02);
+  a10=(a10-a02);
   a02=arg[3]? arg[3][6] : 0;
-  a37=arg[5]? arg[5][29] : 0;
-  a40=(a31*a04);
-  a41=(a12*a01);
-  a40=(a40-a41);
-  a40=(a39-a40);
-  a41=(a40*a23);
-  a31=(a31*a08);
-  a12=(a12*a05);
-  a31=(a31-a12);
-  a12=(a31*a19);
-  a41=(a41-a12);
-  a41=(a37*a41);
-  a12=(a02-a41);
-  a35=(a35+a12);
-  a13=(a30+a35);
-  a13=(a00*a13);
-  a11=arg[3]? arg[3][4] : 0;
-  a42=arg[5]? arg[5][10] : 0;
-  a00=(a00*a23);
-  a00=(a42*a00);
-  a43=(a11-a00);
-  a13=(a13+a43);
-  a44=arg[5]? arg[5][20] : 0;
-  a45=(-a44);
-  a13=casadi_fmax(a13,a45);
-  a13=casadi_fmin(a13,a44);
-  if (res[0]!=0) res[0][0]=a13;
-  a44=arg[5]? arg[5][12] : 0;
-  a09=(a08*a09);
-  a07=(a05*a07);
+  a39=arg[5]? arg[5][29] : 0;
+  a42=(a03*a04);
+  a43=(a09*a01);
+  a42=(a42-a43);
+  a43=(a04*a42);
+  a13=(a14*a04);
+  a11=(a07*a01);
+  a13=(a13-a11);
+  a11=(a01*a13);
+  a43=(a43-a11);
+  a43=(a41-a43);
+  a11=(a43*a23);
+  a03=(a03*a08);
+  a09=(a09*a05);
+  a03=(a03-a09);
+  a09=(a04*a03);
+  a14=(a14*a08);
+  a07=(a07*a05);
+  a14=(a14-a07);
+  a07=(a01*a14);
   a09=(a09-a07);
-  a07=(a09*a16);
+  a07=(a09*a19);
+  a11=(a11-a07);
+  a11=(a39*a11);
+  a07=(a02-a11);
+  a10=(a10+a07);
+  a44=(a36+a10);
+  a44=(a00*a44);
+  a45=arg[3]? arg[3][4] : 0;
+  a46=arg[5]? arg[5][10] : 0;
+  a00=(a00*a23);
+  a00=(a46*a00);
+  a47=(a45-a00);
+  a44=(a44+a47);
+  a48=arg[5]? arg[5][20] : 0;
+  a49=(-a48);
+  a44=casadi_fmax(a44,a49);
+  a44=casadi_fmin(a44,a48);
+  if (res[0]!=0) res[0][0]=a44;
+  a48=arg[5]? arg[5][12] : 0;
+  a30=(a08*a30);
+  a37=(a05*a37);
+  a30=(a30-a37);
+  a37=arg[5]? arg[5][26] : 0;
+  a49=arg[5]? arg[5][14] : 0;
+  a50=arg[5]? arg[5][16] : 0;
+  a50=(a50-a49);
+  a50=(a50*a40);
+  a49=(a49+a50);
+  a06=(a49-a06);
+  a37=(a37*a06);
+  a06=arg[5]? arg[5][28] : 0;
+  a06=(a06*a19);
+  a37=(a37-a06);
+  a06=arg[3]? arg[3][7] : 0;
   a03=(a08*a03);
   a14=(a05*a14);
   a03=(a03-a14);
-  a14=(a03*a10);
-  a07=(a07+a14);
-  a14=arg[5]? arg[5][26] : 0;
-  a45=arg[5]? arg[5][14] : 0;
-  a46=arg[5]? arg[5][16] : 0;
-  a46=(a46-a45);
-  a46=(a46*a38);
-  a45=(a45+a46);
-  a06=(a45-a06);
-  a14=(a14*a06);
-  a06=arg[5]? arg[5][28] : 0;
-  a06=(a06*a19);
-  a14=(a14-a06);
-  a06=arg[3]? arg[3][7] : 0;
-  a08=(a03*a08);
-  a05=(a09*a05);
+  a41=(a41-a03);
+  a03=(a41*a19);
+  a08=(a08*a42);
+  a05=(a05*a13);
   a08=(a08-a05);
-  a39=(a39-a08);
-  a08=(a39*a19);
-  a03=(a03*a04);
-  a09=(a09*a01);
-  a03=(a03-a09);
-  a23=(a03*a23);
-  a08=(a08-a23);
-  a08=(a37*a08);
-  a23=(a06-a08);
-  a14=(a14+a23);
-  a09=(a07+a14);
-  a09=(a44*a09);
-  a05=arg[3]? arg[3][5] : 0;
-  a44=(a44*a19);
-  a44=(a42*a44);
-  a19=(a05-a44);
-  a09=(a09+a19);
-  a46=arg[5]? arg[5][21] : 0;
-  a38=(-a46);
-  a09=casadi_fmax(a09,a38);
-  a09=casadi_fmin(a09,a46);
-  if (res[0]!=0) res[0][1]=a09;
-  a46=arg[5]? arg[5][22] : 0;
-  a20=(a46*a20);
+  a23=(a08*a23);
+  a03=(a03-a23);
+  a03=(a39*a03);
+  a23=(a06-a03);
+  a37=(a37+a23);
+  a05=(a30+a37);
+  a05=(a48*a05);
+  a13=arg[3]? arg[3][5] : 0;
+  a48=(a48*a19);
+  a48=(a46*a48);
+  a19=(a13-a48);
+  a05=(a05+a19);
+  a42=arg[5]? arg[5][21] : 0;
+  a14=(-a42);
+  a05=casadi_fmax(a05,a14);
+  a05=casadi_fmin(a05,a42);
+  if (res[0]!=0) res[0][1]=a05;
+  a42=arg[5]? arg[5][22] : 0;
+  a20=(a42*a20);
   a22=(a20*a22);
   a21=(a21+a22);
   if (res[1]!=0) res[1][0]=a21;
   a20=(a20*a27);
   a26=(a26+a20);
   if (res[1]!=0) res[1][1]=a26;
-  a24=(a46*a24);
-  a16=(a16-a28);
-  a16=(a16-a18);
-  a16=(a24*a16);
-  a18=(a18+a16);
+  a24=(a42*a24);
+  a12=(a12-a28);
+  a12=(a12-a18);
+  a12=(a24*a12);
+  a18=(a18+a12);
   if (res[1]!=0) res[1][2]=a18;
-  a10=(a10+a33);
-  a10=(a10-a32);
-  a24=(a24*a10);
-  a32=(a32+a24);
-  if (res[1]!=0) res[1][3]=a32;
-  a42=(a46*a42);
-  a13=(a13+a00);
-  a13=(a13-a11);
-  a13=(a42*a13);
-  a11=(a11+a13);
-  if (res[1]!=0) res[1][4]=a11;
-  a09=(a09+a44);
-  a09=(a09-a05);
-  a42=(a42*a09);
-  a05=(a05+a42);
-  if (res[1]!=0) res[1][5]=a05;
-  a46=(a46*a37);
-  a40=(a40*a35);
-  a31=(a31*a14);
-  a40=(a40-a31);
-  a40=(a40+a41);
-  a40=(a40-a02);
-  a40=(a46*a40);
-  a02=(a02+a40);
+  a31=(a31+a34);
+  a31=(a31-a33);
+  a24=(a24*a31);
+  a33=(a33+a24);
+  if (res[1]!=0) res[1][3]=a33;
+  a46=(a42*a46);
+  a44=(a44+a00);
+  a44=(a44-a45);
+  a44=(a46*a44);
+  a45=(a45+a44);
+  if (res[1]!=0) res[1][4]=a45;
+  a05=(a05+a48);
+  a05=(a05-a13);
+  a46=(a46*a05);
+  a13=(a13+a46);
+  if (res[1]!=0) res[1][5]=a13;
+  a42=(a42*a39);
+  a43=(a43*a10);
+  a09=(a09*a37);
+  a43=(a43-a09);
+  a43=(a43+a11);
+  a43=(a43-a02);
+  a43=(a42*a43);
+  a02=(a02+a43);
   if (res[1]!=0) res[1][6]=a02;
-  a39=(a39*a14);
-  a03=(a03*a35);
-  a39=(a39-a03);
-  a39=(a39+a08);
-  a39=(a39-a06);
-  a46=(a46*a39);
-  a06=(a06+a46);
+  a41=(a41*a37);
+  a08=(a08*a10);
+  a41=(a41-a08);
+  a41=(a41+a03);
+  a41=(a41-a06);
+  a42=(a42*a41);
+  a06=(a06+a42);
   if (res[1]!=0) res[1][7]=a06;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a16;
+  if (res[2]!=0) res[2][3]=a32;
   a25=(-a25);
-  if (res[2]!=0) res[2][2]=a25;
-  if (res[2]!=0) res[2][3]=a34;
-  if (res[2]!=0) res[2][4]=a36;
-  if (res[2]!=0) res[2][5]=a45;
-  if (res[2]!=0) res[2][6]=a29;
-  if (res[2]!=0) res[2][7]=a17;
-  if (res[2]!=0) res[2][8]=a43;
-  if (res[2]!=0) res[2][9]=a19;
-  if (res[2]!=0) res[2][10]=a30;
-  if (res[2]!=0) res[2][11]=a07;
-  if (res[2]!=0) res[2][12]=a35;
-  if (res[2]!=0) res[2][13]=a14;
-  if (res[2]!=0) res[2][14]=a12;
-  if (res[2]!=0) res[2][15]=a23;
-  if (res[2]!=0) res[2][16]=a15;
+  if (res[2]!=0) res[2][4]=a25;
+  if (res[2]!=0) res[2][5]=a35;
+  if (res[2]!=0) res[2][6]=a38;
+  if (res[2]!=0) res[2][7]=a49;
+  if (res[2]!=0) res[2][8]=a29;
+  if (res[2]!=0) res[2][9]=a17;
+  if (res[2]!=0) res[2][10]=a47;
+  if (res[2]!=0) res[2][11]=a19;
+  if (res[2]!=0) res[2][12]=a36;
+  if (res[2]!=0) res[2][13]=a30;
+  if (res[2]!=0) res[2][14]=a10;
+  if (res[2]!=0) res[2][15]=a37;
+  if (res[2]!=0) res[2][16]=a07;
+  if (res[2]!=0) res[2][17]=a23;
+  if (res[2]!=0) res[2][18]=a15;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f16(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_nso_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_nso_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -3124,7 +3129,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -3133,7 +3138,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -3145,7 +3150,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s5;
@@ -3154,7 +3159,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -3162,7 +3167,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -3170,7 +3175,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_nso_init:(q[2],dq[2],p[9],c[30])->(s[8]) */
+/* nsctrl_planar2_7ebc4445eae0_nso_position_init:(q[2],dq[2],p[9],c[30])->(s[8]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15;
@@ -3255,76 +3260,76 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a00=(a12*a13);
   a07=(a07-a00);
   a04=(a04/a07);
-  a00=(a10*a04);
-  a12=(a12/a07);
-  a14=(a05*a12);
-  a00=(a00-a14);
-  a14=(a00*a10);
+  a00=(a04*a10);
   a13=(a13/a07);
-  a15=(a10*a13);
+  a14=(a13*a05);
+  a00=(a00-a14);
+  a14=(a10*a00);
+  a12=(a12/a07);
+  a15=(a12*a10);
   a03=(a03/a07);
-  a07=(a05*a03);
+  a07=(a03*a05);
   a15=(a15-a07);
-  a07=(a15*a05);
+  a07=(a05*a15);
   a14=(a14-a07);
   a14=(a01-a14);
   a14=(a14*a09);
-  a00=(a00*a06);
-  a15=(a15*a08);
-  a00=(a00-a15);
-  a00=(a00*a11);
-  a14=(a14-a00);
+  a04=(a04*a06);
+  a13=(a13*a08);
+  a04=(a04-a13);
+  a10=(a10*a04);
+  a12=(a12*a06);
+  a03=(a03*a08);
+  a12=(a12-a03);
+  a05=(a05*a12);
+  a10=(a10-a05);
+  a10=(a10*a11);
+  a14=(a14-a10);
   a14=(a02*a14);
   if (res[0]!=0) res[0][6]=a14;
   a04=(a06*a04);
   a12=(a08*a12);
   a04=(a04-a12);
-  a12=(a04*a06);
-  a06=(a06*a13);
-  a03=(a08*a03);
-  a06=(a06-a03);
-  a08=(a06*a08);
-  a12=(a12-a08);
-  a01=(a01-a12);
-  a01=(a01*a11);
-  a04=(a04*a10);
-  a06=(a06*a05);
-  a04=(a04-a06);
-  a04=(a04*a09);
   a01=(a01-a04);
+  a01=(a01*a11);
+  a06=(a06*a00);
+  a08=(a08*a15);
+  a06=(a06-a08);
+  a06=(a06*a09);
+  a01=(a01-a06);
   a02=(a02*a01);
   if (res[0]!=0) res[0][7]=a02;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f17(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_nso_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_nso_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -3334,14 +3339,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -3351,14 +3356,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s5;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -3366,7 +3371,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 1ae94b816384ce5ebd9369097e1129efe6d7cbd27bf55f22643cfb170a10e1e2
+ * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -117,7 +117,7 @@ static const casadi_int casadi_s5[3] = {2, 3, 1};
 static const casadi_int casadi_s6[3] = {4, 2, 1};
 static const casadi_int casadi_s7[3] = {11, 1, 1};
 static const casadi_int casadi_s8[3] = {38, 1, 1};
-static const casadi_int casadi_s9[3] = {22, 1, 1};
+static const casadi_int casadi_s9[3] = {24, 1, 1};
 static const casadi_int casadi_s10[3] = {36, 1, 1};
 static const casadi_int casadi_s11[3] = {9, 1, 1};
 
@@ -3461,13 +3461,13 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_rk4_work_bytes(casadi_int *
   return 0;
 }
 
-/* nsctrl_planar3_891831129565_pid_step:(t,q[3],dq[3],s[11],p[13],c[38])->(tau[3],s_next[11],y[22]) */
+/* nsctrl_planar3_891831129565_pid_position_step:(t,q[3],dq[3],s[11],p[13],c[38])->(tau[3],s_next[11],y[24]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
-  casadi_real a48, a49, a50, a51;
+  casadi_real a48, a49, a50, a51, a52, a53;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -3560,14 +3560,10 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a17*a09);
   a13=(a13-a10);
   a09=(a09/a13);
-  a10=(a04*a09);
-  a14=(a14/a13);
-  a19=(a01*a14);
-  a10=(a10-a19);
-  a19=arg[5]? arg[5][4] : 0;
-  a20=arg[5]? arg[5][0] : 0;
-  a20=(a20-a04);
-  a19=(a19*a20);
+  a10=arg[5]? arg[5][4] : 0;
+  a19=arg[5]? arg[5][0] : 0;
+  a19=(a19-a04);
+  a10=(a10*a19);
   a20=arg[5]? arg[5][6] : 0;
   a21=arg[5]? arg[5][2] : 0;
   a22=5.0000000000000000e-01;
@@ -3603,45 +3599,49 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a28=(a28+a27);
   a21=(a21+a28);
   a20=(a20*a21);
-  a19=(a19+a20);
+  a10=(a10+a20);
   a20=arg[5]? arg[5][9] : 0;
   a21=arg[3]? arg[3][3] : 0;
   a27=arg[5]? arg[5][8] : 0;
   a34=(a27*a28);
   a35=(a21+a34);
   a35=(a20*a35);
-  a19=(a19+a35);
-  a10=(a10*a19);
+  a10=(a10+a35);
+  a09=(a09*a10);
   a03=(a03/a13);
-  a36=(a04*a03);
-  a17=(a17/a13);
-  a13=(a01*a17);
-  a36=(a36-a13);
-  a13=arg[5]? arg[5][5] : 0;
+  a36=arg[5]? arg[5][5] : 0;
   a37=arg[5]? arg[5][1] : 0;
   a37=(a37-a01);
-  a13=(a13*a37);
-  a37=arg[5]? arg[5][7] : 0;
-  a38=arg[5]? arg[5][3] : 0;
-  a39=(a04*a26);
-  a40=(a08*a31);
-  a39=(a39+a40);
-  a40=(a16*a22);
-  a39=(a39+a40);
-  a38=(a38-a39);
-  a37=(a37*a38);
-  a13=(a13+a37);
-  a37=arg[3]? arg[3][4] : 0;
-  a38=(a27*a39);
-  a40=(a37-a38);
-  a20=(a20*a40);
-  a13=(a13+a20);
-  a36=(a36*a13);
-  a10=(a10+a36);
-  a36=arg[5]? arg[5][29] : 0;
-  a40=arg[5]? arg[5][14] : 0;
+  a36=(a36*a37);
+  a38=arg[5]? arg[5][7] : 0;
+  a39=arg[5]? arg[5][3] : 0;
+  a40=(a04*a26);
+  a41=(a08*a31);
+  a40=(a40+a41);
+  a41=(a16*a22);
+  a40=(a40+a41);
+  a39=(a39-a40);
+  a38=(a38*a39);
+  a36=(a36+a38);
+  a38=arg[3]? arg[3][4] : 0;
+  a39=(a27*a40);
+  a41=(a38-a39);
+  a20=(a20*a41);
+  a36=(a36+a20);
+  a03=(a03*a36);
+  a09=(a09+a03);
+  a03=(a04*a09);
+  a14=(a14/a13);
+  a14=(a14*a10);
+  a17=(a17/a13);
+  a17=(a17*a36);
+  a14=(a14+a17);
+  a17=(a01*a14);
+  a03=(a03-a17);
+  a17=arg[5]? arg[5][29] : 0;
+  a13=arg[5]? arg[5][14] : 0;
   a41=arg[5]? arg[5][17] : 0;
-  a41=(a41-a40);
+  a41=(a41-a13);
   a42=10.;
   a43=arg[5]? arg[5][20] : 0;
   a44=(a15<a43);
@@ -3667,17 +3667,17 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a44=(a44*a45);
   a42=(a42+a44);
   a41=(a41*a42);
-  a40=(a40+a41);
-  a02=(a40-a02);
-  a36=(a36*a02);
+  a13=(a13+a41);
+  a02=(a13-a02);
+  a17=(a17*a02);
   a41=arg[5]? arg[5][32] : 0;
   a44=arg[3]? arg[3][8] : 0;
   a41=(a41*a44);
-  a36=(a36+a41);
+  a17=(a17+a41);
   a41=arg[5]? arg[5][35] : 0;
   a41=(a41*a26);
-  a36=(a36-a41);
-  a41=(a10+a36);
+  a17=(a17-a41);
+  a41=(a03+a17);
   a41=(a00*a41);
   a45=arg[3]? arg[3][5] : 0;
   a43=arg[5]? arg[5][10] : 0;
@@ -3691,31 +3691,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a41=casadi_fmin(a41,a07);
   if (res[0]!=0) res[0][0]=a41;
   a07=arg[5]? arg[5][12] : 0;
-  a46=(a08*a09);
-  a47=(a05*a14);
-  a46=(a46-a47);
-  a46=(a46*a19);
-  a08=(a08*a03);
-  a05=(a05*a17);
+  a08=(a08*a09);
+  a05=(a05*a14);
   a08=(a08-a05);
-  a08=(a08*a13);
-  a46=(a46+a08);
-  a08=arg[5]? arg[5][30] : 0;
-  a05=arg[5]? arg[5][15] : 0;
+  a05=arg[5]? arg[5][30] : 0;
+  a46=arg[5]? arg[5][15] : 0;
   a47=arg[5]? arg[5][18] : 0;
-  a47=(a47-a05);
+  a47=(a47-a46);
   a47=(a47*a42);
-  a05=(a05+a47);
-  a06=(a05-a06);
-  a08=(a08*a06);
+  a46=(a46+a47);
+  a06=(a46-a06);
+  a05=(a05*a06);
   a47=arg[5]? arg[5][33] : 0;
   a48=arg[3]? arg[3][9] : 0;
   a47=(a47*a48);
-  a08=(a08+a47);
+  a05=(a05+a47);
   a47=arg[5]? arg[5][36] : 0;
   a47=(a47*a31);
-  a08=(a08-a47);
-  a47=(a46+a08);
+  a05=(a05-a47);
+  a47=(a08+a05);
   a47=(a07*a47);
   a49=arg[3]? arg[3][6] : 0;
   a07=(a07*a31);
@@ -3728,44 +3722,38 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a47=casadi_fmin(a47,a50);
   if (res[0]!=0) res[0][1]=a47;
   a50=arg[5]? arg[5][13] : 0;
-  a09=(a16*a09);
-  a14=(a11*a14);
-  a09=(a09-a14);
-  a09=(a09*a19);
-  a16=(a16*a03);
-  a11=(a11*a17);
+  a16=(a16*a09);
+  a11=(a11*a14);
   a16=(a16-a11);
-  a16=(a16*a13);
-  a09=(a09+a16);
-  a16=arg[5]? arg[5][31] : 0;
-  a11=arg[5]? arg[5][16] : 0;
-  a17=arg[5]? arg[5][19] : 0;
-  a17=(a17-a11);
-  a17=(a17*a42);
-  a11=(a11+a17);
-  a12=(a11-a12);
-  a16=(a16*a12);
-  a17=arg[5]? arg[5][34] : 0;
+  a11=arg[5]? arg[5][31] : 0;
+  a14=arg[5]? arg[5][16] : 0;
+  a09=arg[5]? arg[5][19] : 0;
+  a09=(a09-a14);
+  a09=(a09*a42);
+  a14=(a14+a09);
+  a12=(a14-a12);
+  a11=(a11*a12);
+  a09=arg[5]? arg[5][34] : 0;
   a42=arg[3]? arg[3][10] : 0;
-  a17=(a17*a42);
-  a16=(a16+a17);
-  a17=arg[5]? arg[5][37] : 0;
-  a17=(a17*a22);
-  a16=(a16-a17);
-  a17=(a09+a16);
-  a17=(a50*a17);
-  a03=arg[3]? arg[3][7] : 0;
+  a09=(a09*a42);
+  a11=(a11+a09);
+  a09=arg[5]? arg[5][37] : 0;
+  a09=(a09*a22);
+  a11=(a11-a09);
+  a09=(a16+a11);
+  a09=(a50*a09);
+  a51=arg[3]? arg[3][7] : 0;
   a50=(a50*a22);
   a50=(a43*a50);
-  a22=(a03-a50);
-  a17=(a17+a22);
-  a14=arg[5]? arg[5][25] : 0;
-  a51=(-a14);
-  a17=casadi_fmax(a17,a51);
-  a17=casadi_fmin(a17,a14);
-  if (res[0]!=0) res[0][2]=a17;
-  a14=arg[5]? arg[5][26] : 0;
-  a23=(a14*a23);
+  a22=(a51-a50);
+  a09=(a09+a22);
+  a52=arg[5]? arg[5][25] : 0;
+  a53=(-a52);
+  a09=casadi_fmax(a09,a53);
+  a09=casadi_fmin(a09,a52);
+  if (res[0]!=0) res[0][2]=a09;
+  a52=arg[5]? arg[5][26] : 0;
+  a23=(a52*a23);
   a25=(a23*a25);
   a24=(a24+a25);
   if (res[1]!=0) res[1][0]=a24;
@@ -3775,18 +3763,18 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a23=(a23*a33);
   a32=(a32+a23);
   if (res[1]!=0) res[1][2]=a32;
-  a27=(a14*a27);
-  a19=(a19-a34);
-  a19=(a19-a21);
-  a19=(a27*a19);
-  a21=(a21+a19);
+  a27=(a52*a27);
+  a10=(a10-a34);
+  a10=(a10-a21);
+  a10=(a27*a10);
+  a21=(a21+a10);
   if (res[1]!=0) res[1][3]=a21;
-  a13=(a13+a38);
-  a13=(a13-a37);
-  a27=(a27*a13);
-  a37=(a37+a27);
-  if (res[1]!=0) res[1][4]=a37;
-  a43=(a14*a43);
+  a36=(a36+a39);
+  a36=(a36-a38);
+  a27=(a27*a36);
+  a38=(a38+a27);
+  if (res[1]!=0) res[1][4]=a38;
+  a43=(a52*a43);
   a41=(a41+a00);
   a41=(a41-a45);
   a41=(a43*a41);
@@ -3797,74 +3785,76 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a47=(a43*a47);
   a49=(a49+a47);
   if (res[1]!=0) res[1][6]=a49;
-  a17=(a17+a50);
-  a17=(a17-a03);
-  a43=(a43*a17);
-  a03=(a03+a43);
-  if (res[1]!=0) res[1][7]=a03;
-  a02=(a14*a02);
+  a09=(a09+a50);
+  a09=(a09-a51);
+  a43=(a43*a09);
+  a51=(a51+a43);
+  if (res[1]!=0) res[1][7]=a51;
+  a02=(a52*a02);
   a44=(a44+a02);
   if (res[1]!=0) res[1][8]=a44;
-  a06=(a14*a06);
+  a06=(a52*a06);
   a48=(a48+a06);
   if (res[1]!=0) res[1][9]=a48;
-  a14=(a14*a12);
-  a42=(a42+a14);
+  a52=(a52*a12);
+  a42=(a42+a52);
   if (res[1]!=0) res[1][10]=a42;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a19;
+  if (res[2]!=0) res[2][3]=a37;
   a28=(-a28);
-  if (res[2]!=0) res[2][2]=a28;
-  if (res[2]!=0) res[2][3]=a39;
-  if (res[2]!=0) res[2][4]=a40;
-  if (res[2]!=0) res[2][5]=a05;
-  if (res[2]!=0) res[2][6]=a11;
-  if (res[2]!=0) res[2][7]=a35;
-  if (res[2]!=0) res[2][8]=a20;
-  if (res[2]!=0) res[2][9]=a26;
-  if (res[2]!=0) res[2][10]=a31;
-  if (res[2]!=0) res[2][11]=a22;
-  if (res[2]!=0) res[2][12]=a10;
-  if (res[2]!=0) res[2][13]=a46;
-  if (res[2]!=0) res[2][14]=a09;
-  if (res[2]!=0) res[2][15]=a36;
-  if (res[2]!=0) res[2][16]=a08;
-  if (res[2]!=0) res[2][17]=a16;
-  if (res[2]!=0) res[2][18]=a15;
-  if (res[2]!=0) res[2][19]=a15;
+  if (res[2]!=0) res[2][4]=a28;
+  if (res[2]!=0) res[2][5]=a40;
+  if (res[2]!=0) res[2][6]=a13;
+  if (res[2]!=0) res[2][7]=a46;
+  if (res[2]!=0) res[2][8]=a14;
+  if (res[2]!=0) res[2][9]=a35;
+  if (res[2]!=0) res[2][10]=a20;
+  if (res[2]!=0) res[2][11]=a26;
+  if (res[2]!=0) res[2][12]=a31;
+  if (res[2]!=0) res[2][13]=a22;
+  if (res[2]!=0) res[2][14]=a03;
+  if (res[2]!=0) res[2][15]=a08;
+  if (res[2]!=0) res[2][16]=a16;
+  if (res[2]!=0) res[2][17]=a17;
+  if (res[2]!=0) res[2][18]=a05;
+  if (res[2]!=0) res[2][19]=a11;
   if (res[2]!=0) res[2][20]=a15;
-  if (res[2]!=0) res[2][21]=a18;
+  if (res[2]!=0) res[2][21]=a15;
+  if (res[2]!=0) res[2][22]=a15;
+  if (res[2]!=0) res[2][23]=a18;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f14(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_pid_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_pid_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_pid_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_pid_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_pid_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_pid_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -3876,7 +3866,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -3885,7 +3875,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -3897,7 +3887,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -3906,7 +3896,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -3914,7 +3904,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -3922,7 +3912,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar3_891831129565_pid_init:(q[3],dq[3],p[13],c[38])->(s[11]) */
+/* nsctrl_planar3_891831129565_pid_position_init:(q[3],dq[3],p[13],c[38])->(s[11]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14;
@@ -4044,34 +4034,34 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f15(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_pid_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_pid_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_pid_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_pid_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_pid_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_pid_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_pid_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -4081,14 +4071,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_pid_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -4098,14 +4088,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -4113,7 +4103,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -4121,14 +4111,14 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_init_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar3_891831129565_nso_step:(t,q[3],dq[3],s[11],p[13],c[36])->(tau[3],s_next[11],y[22]) */
+/* nsctrl_planar3_891831129565_nso_position_step:(t,q[3],dq[3],s[11],p[13],c[36])->(tau[3],s_next[11],y[24]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
-  casadi_real a60, a61, a62, a63, a64, a65;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -4221,14 +4211,10 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a17*a09);
   a13=(a13-a10);
   a09=(a09/a13);
-  a10=(a04*a09);
-  a14=(a14/a13);
-  a19=(a01*a14);
-  a10=(a10-a19);
-  a19=arg[5]? arg[5][4] : 0;
-  a20=arg[5]? arg[5][0] : 0;
-  a20=(a20-a04);
-  a19=(a19*a20);
+  a10=arg[5]? arg[5][4] : 0;
+  a19=arg[5]? arg[5][0] : 0;
+  a19=(a19-a04);
+  a10=(a10*a19);
   a20=arg[5]? arg[5][6] : 0;
   a21=arg[5]? arg[5][2] : 0;
   a22=5.0000000000000000e-01;
@@ -4264,215 +4250,225 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a28=(a28+a27);
   a21=(a21+a28);
   a20=(a20*a21);
-  a19=(a19+a20);
+  a10=(a10+a20);
   a20=arg[5]? arg[5][9] : 0;
   a21=arg[3]? arg[3][3] : 0;
   a27=arg[5]? arg[5][8] : 0;
   a34=(a27*a28);
   a35=(a21+a34);
   a35=(a20*a35);
-  a19=(a19+a35);
-  a36=(a10*a19);
+  a10=(a10+a35);
+  a36=(a09*a10);
   a03=(a03/a13);
-  a37=(a04*a03);
-  a17=(a17/a13);
-  a13=(a01*a17);
-  a37=(a37-a13);
-  a13=arg[5]? arg[5][5] : 0;
+  a37=arg[5]? arg[5][5] : 0;
   a38=arg[5]? arg[5][1] : 0;
   a38=(a38-a01);
-  a13=(a13*a38);
-  a38=arg[5]? arg[5][7] : 0;
-  a39=arg[5]? arg[5][3] : 0;
-  a40=(a04*a26);
-  a41=(a08*a31);
-  a40=(a40+a41);
-  a41=(a16*a22);
-  a40=(a40+a41);
-  a39=(a39-a40);
-  a38=(a38*a39);
-  a13=(a13+a38);
-  a38=arg[3]? arg[3][4] : 0;
-  a39=(a27*a40);
-  a41=(a38-a39);
-  a20=(a20*a41);
-  a13=(a13+a20);
-  a41=(a37*a13);
-  a36=(a36+a41);
-  a41=arg[5]? arg[5][29] : 0;
-  a42=arg[5]? arg[5][14] : 0;
-  a43=arg[5]? arg[5][17] : 0;
-  a43=(a43-a42);
-  a44=10.;
-  a45=arg[5]? arg[5][20] : 0;
-  a46=(a15<a45);
-  a47=arg[0]? arg[0][0] : 0;
-  a45=casadi_fmax(a45,a07);
-  a47=(a47/a45);
-  a47=(a46?a47:0);
-  a46=(!a46);
-  a45=1.;
-  a46=(a46?a45:0);
-  a47=(a47+a46);
-  a47=casadi_fmax(a47,a15);
-  a47=casadi_fmin(a47,a45);
-  a15=casadi_sq(a47);
-  a46=(a47*a15);
-  a44=(a44*a46);
-  a46=15.;
+  a37=(a37*a38);
+  a39=arg[5]? arg[5][7] : 0;
+  a40=arg[5]? arg[5][3] : 0;
+  a41=(a04*a26);
+  a42=(a08*a31);
+  a41=(a41+a42);
+  a42=(a16*a22);
+  a41=(a41+a42);
+  a40=(a40-a41);
+  a39=(a39*a40);
+  a37=(a37+a39);
+  a39=arg[3]? arg[3][4] : 0;
+  a40=(a27*a41);
+  a42=(a39-a40);
+  a20=(a20*a42);
+  a37=(a37+a20);
+  a42=(a03*a37);
+  a36=(a36+a42);
+  a42=(a04*a36);
+  a14=(a14/a13);
+  a43=(a14*a10);
+  a17=(a17/a13);
+  a13=(a17*a37);
+  a43=(a43+a13);
+  a13=(a01*a43);
+  a42=(a42-a13);
+  a13=arg[5]? arg[5][29] : 0;
+  a44=arg[5]? arg[5][14] : 0;
+  a45=arg[5]? arg[5][17] : 0;
+  a45=(a45-a44);
+  a46=10.;
+  a47=arg[5]? arg[5][20] : 0;
+  a48=(a15<a47);
+  a49=arg[0]? arg[0][0] : 0;
+  a47=casadi_fmax(a47,a07);
+  a49=(a49/a47);
+  a49=(a48?a49:0);
+  a48=(!a48);
+  a47=1.;
+  a48=(a48?a47:0);
+  a49=(a49+a48);
+  a49=casadi_fmax(a49,a15);
+  a49=casadi_fmin(a49,a47);
+  a15=casadi_sq(a49);
+  a48=(a49*a15);
+  a46=(a46*a48);
+  a48=15.;
   a15=casadi_sq(a15);
-  a46=(a46*a15);
-  a44=(a44-a46);
-  a46=6.;
-  a47=(a47*a15);
-  a46=(a46*a47);
-  a44=(a44+a46);
-  a43=(a43*a44);
-  a42=(a42+a43);
-  a02=(a42-a02);
-  a41=(a41*a02);
+  a48=(a48*a15);
+  a46=(a46-a48);
+  a48=6.;
+  a49=(a49*a15);
+  a48=(a48*a49);
+  a46=(a46+a48);
+  a45=(a45*a46);
+  a44=(a44+a45);
+  a02=(a44-a02);
+  a13=(a13*a02);
   a02=arg[5]? arg[5][32] : 0;
   a02=(a02*a26);
-  a41=(a41-a02);
+  a13=(a13-a02);
   a02=arg[3]? arg[3][8] : 0;
-  a43=arg[5]? arg[5][35] : 0;
-  a46=(a37*a04);
-  a47=(a10*a01);
-  a46=(a46-a47);
-  a46=(a45-a46);
-  a47=(a46*a26);
-  a15=(a37*a08);
-  a07=(a10*a05);
+  a45=arg[5]? arg[5][35] : 0;
+  a48=(a03*a04);
+  a49=(a09*a01);
+  a48=(a48-a49);
+  a49=(a04*a48);
+  a15=(a17*a04);
+  a07=(a14*a01);
   a15=(a15-a07);
-  a07=(a15*a31);
-  a47=(a47-a07);
-  a37=(a37*a16);
-  a10=(a10*a11);
-  a37=(a37-a10);
-  a10=(a37*a22);
-  a47=(a47-a10);
-  a47=(a43*a47);
-  a10=(a02-a47);
-  a41=(a41+a10);
-  a07=(a36+a41);
-  a07=(a00*a07);
-  a48=arg[3]? arg[3][5] : 0;
-  a49=arg[5]? arg[5][10] : 0;
-  a00=(a00*a26);
-  a00=(a49*a00);
-  a50=(a48-a00);
-  a07=(a07+a50);
-  a51=arg[5]? arg[5][23] : 0;
-  a52=(-a51);
-  a07=casadi_fmax(a07,a52);
-  a07=casadi_fmin(a07,a51);
-  if (res[0]!=0) res[0][0]=a07;
-  a51=arg[5]? arg[5][12] : 0;
-  a52=(a08*a09);
-  a53=(a05*a14);
+  a07=(a01*a15);
+  a49=(a49-a07);
+  a49=(a47-a49);
+  a07=(a49*a26);
+  a50=(a03*a08);
+  a51=(a09*a05);
+  a50=(a50-a51);
+  a51=(a04*a50);
+  a52=(a17*a08);
+  a53=(a14*a05);
   a52=(a52-a53);
-  a53=(a52*a19);
-  a54=(a08*a03);
-  a55=(a05*a17);
-  a54=(a54-a55);
-  a55=(a54*a13);
-  a53=(a53+a55);
-  a55=arg[5]? arg[5][30] : 0;
-  a56=arg[5]? arg[5][15] : 0;
-  a57=arg[5]? arg[5][18] : 0;
-  a57=(a57-a56);
-  a57=(a57*a44);
-  a56=(a56+a57);
-  a06=(a56-a06);
-  a55=(a55*a06);
+  a53=(a01*a52);
+  a51=(a51-a53);
+  a53=(a51*a31);
+  a07=(a07-a53);
+  a03=(a03*a16);
+  a09=(a09*a11);
+  a03=(a03-a09);
+  a09=(a04*a03);
+  a17=(a17*a16);
+  a14=(a14*a11);
+  a17=(a17-a14);
+  a14=(a01*a17);
+  a09=(a09-a14);
+  a14=(a09*a22);
+  a07=(a07-a14);
+  a07=(a45*a07);
+  a14=(a02-a07);
+  a13=(a13+a14);
+  a53=(a42+a13);
+  a53=(a00*a53);
+  a54=arg[3]? arg[3][5] : 0;
+  a55=arg[5]? arg[5][10] : 0;
+  a00=(a00*a26);
+  a00=(a55*a00);
+  a56=(a54-a00);
+  a53=(a53+a56);
+  a57=arg[5]? arg[5][23] : 0;
+  a58=(-a57);
+  a53=casadi_fmax(a53,a58);
+  a53=casadi_fmin(a53,a57);
+  if (res[0]!=0) res[0][0]=a53;
+  a57=arg[5]? arg[5][12] : 0;
+  a58=(a08*a36);
+  a59=(a05*a43);
+  a58=(a58-a59);
+  a59=arg[5]? arg[5][30] : 0;
+  a60=arg[5]? arg[5][15] : 0;
+  a61=arg[5]? arg[5][18] : 0;
+  a61=(a61-a60);
+  a61=(a61*a46);
+  a60=(a60+a61);
+  a06=(a60-a06);
+  a59=(a59*a06);
   a06=arg[5]? arg[5][33] : 0;
   a06=(a06*a31);
-  a55=(a55-a06);
+  a59=(a59-a06);
   a06=arg[3]? arg[3][9] : 0;
-  a57=(a54*a08);
-  a58=(a52*a05);
-  a57=(a57-a58);
-  a57=(a45-a57);
-  a58=(a57*a31);
-  a59=(a54*a04);
-  a60=(a52*a01);
-  a59=(a59-a60);
-  a60=(a59*a26);
-  a58=(a58-a60);
-  a54=(a54*a16);
-  a52=(a52*a11);
-  a54=(a54-a52);
-  a52=(a54*a22);
-  a58=(a58-a52);
-  a58=(a43*a58);
-  a52=(a06-a58);
-  a55=(a55+a52);
-  a60=(a53+a55);
-  a60=(a51*a60);
-  a61=arg[3]? arg[3][6] : 0;
-  a51=(a51*a31);
-  a51=(a49*a51);
-  a62=(a61-a51);
-  a60=(a60+a62);
-  a63=arg[5]? arg[5][24] : 0;
-  a64=(-a63);
-  a60=casadi_fmax(a60,a64);
-  a60=casadi_fmin(a60,a63);
-  if (res[0]!=0) res[0][1]=a60;
-  a63=arg[5]? arg[5][13] : 0;
-  a09=(a16*a09);
-  a14=(a11*a14);
-  a09=(a09-a14);
-  a14=(a09*a19);
+  a61=(a08*a50);
+  a62=(a05*a52);
+  a61=(a61-a62);
+  a61=(a47-a61);
+  a62=(a61*a31);
+  a63=(a08*a48);
+  a64=(a05*a15);
+  a63=(a63-a64);
+  a64=(a63*a26);
+  a62=(a62-a64);
+  a08=(a08*a03);
+  a05=(a05*a17);
+  a08=(a08-a05);
+  a05=(a08*a22);
+  a62=(a62-a05);
+  a62=(a45*a62);
+  a05=(a06-a62);
+  a59=(a59+a05);
+  a64=(a58+a59);
+  a64=(a57*a64);
+  a65=arg[3]? arg[3][6] : 0;
+  a57=(a57*a31);
+  a57=(a55*a57);
+  a66=(a65-a57);
+  a64=(a64+a66);
+  a67=arg[5]? arg[5][24] : 0;
+  a68=(-a67);
+  a64=casadi_fmax(a64,a68);
+  a64=casadi_fmin(a64,a67);
+  if (res[0]!=0) res[0][1]=a64;
+  a67=arg[5]? arg[5][13] : 0;
+  a36=(a16*a36);
+  a43=(a11*a43);
+  a36=(a36-a43);
+  a43=arg[5]? arg[5][31] : 0;
+  a68=arg[5]? arg[5][16] : 0;
+  a69=arg[5]? arg[5][19] : 0;
+  a69=(a69-a68);
+  a69=(a69*a46);
+  a68=(a68+a69);
+  a12=(a68-a12);
+  a43=(a43*a12);
+  a12=arg[5]? arg[5][34] : 0;
+  a12=(a12*a22);
+  a43=(a43-a12);
+  a12=arg[3]? arg[3][10] : 0;
   a03=(a16*a03);
   a17=(a11*a17);
   a03=(a03-a17);
-  a17=(a03*a13);
-  a14=(a14+a17);
-  a17=arg[5]? arg[5][31] : 0;
-  a64=arg[5]? arg[5][16] : 0;
-  a65=arg[5]? arg[5][19] : 0;
-  a65=(a65-a64);
-  a65=(a65*a44);
-  a64=(a64+a65);
-  a12=(a64-a12);
-  a17=(a17*a12);
-  a12=arg[5]? arg[5][34] : 0;
-  a12=(a12*a22);
-  a17=(a17-a12);
-  a12=arg[3]? arg[3][10] : 0;
-  a16=(a03*a16);
-  a11=(a09*a11);
+  a47=(a47-a03);
+  a03=(a47*a22);
+  a48=(a16*a48);
+  a15=(a11*a15);
+  a48=(a48-a15);
+  a26=(a48*a26);
+  a16=(a16*a50);
+  a11=(a11*a52);
   a16=(a16-a11);
-  a45=(a45-a16);
-  a16=(a45*a22);
-  a11=(a03*a04);
-  a65=(a09*a01);
-  a11=(a11-a65);
-  a26=(a11*a26);
-  a03=(a03*a08);
-  a09=(a09*a05);
-  a03=(a03-a09);
-  a31=(a03*a31);
+  a31=(a16*a31);
   a26=(a26+a31);
-  a16=(a16-a26);
-  a16=(a43*a16);
-  a26=(a12-a16);
-  a17=(a17+a26);
-  a31=(a14+a17);
-  a31=(a63*a31);
-  a09=arg[3]? arg[3][7] : 0;
-  a63=(a63*a22);
-  a63=(a49*a63);
-  a22=(a09-a63);
+  a03=(a03-a26);
+  a03=(a45*a03);
+  a26=(a12-a03);
+  a43=(a43+a26);
+  a31=(a36+a43);
+  a31=(a67*a31);
+  a11=arg[3]? arg[3][7] : 0;
+  a67=(a67*a22);
+  a67=(a55*a67);
+  a22=(a11-a67);
   a31=(a31+a22);
-  a05=arg[5]? arg[5][25] : 0;
-  a08=(-a05);
-  a31=casadi_fmax(a31,a08);
-  a31=casadi_fmin(a31,a05);
+  a52=arg[5]? arg[5][25] : 0;
+  a50=(-a52);
+  a31=casadi_fmax(a31,a50);
+  a31=casadi_fmin(a31,a52);
   if (res[0]!=0) res[0][2]=a31;
-  a05=arg[5]? arg[5][26] : 0;
-  a23=(a05*a23);
+  a52=arg[5]? arg[5][26] : 0;
+  a23=(a52*a23);
   a25=(a23*a25);
   a24=(a24+a25);
   if (res[1]!=0) res[1][0]=a24;
@@ -4482,118 +4478,120 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a23=(a23*a33);
   a32=(a32+a23);
   if (res[1]!=0) res[1][2]=a32;
-  a27=(a05*a27);
-  a19=(a19-a34);
-  a19=(a19-a21);
-  a19=(a27*a19);
-  a21=(a21+a19);
+  a27=(a52*a27);
+  a10=(a10-a34);
+  a10=(a10-a21);
+  a10=(a27*a10);
+  a21=(a21+a10);
   if (res[1]!=0) res[1][3]=a21;
-  a13=(a13+a39);
-  a13=(a13-a38);
-  a27=(a27*a13);
-  a38=(a38+a27);
-  if (res[1]!=0) res[1][4]=a38;
-  a49=(a05*a49);
-  a07=(a07+a00);
-  a07=(a07-a48);
-  a07=(a49*a07);
-  a48=(a48+a07);
-  if (res[1]!=0) res[1][5]=a48;
-  a60=(a60+a51);
-  a60=(a60-a61);
-  a60=(a49*a60);
-  a61=(a61+a60);
-  if (res[1]!=0) res[1][6]=a61;
-  a31=(a31+a63);
-  a31=(a31-a09);
-  a49=(a49*a31);
-  a09=(a09+a49);
-  if (res[1]!=0) res[1][7]=a09;
-  a05=(a05*a43);
-  a46=(a46*a41);
-  a15=(a15*a55);
-  a46=(a46-a15);
-  a37=(a37*a17);
-  a46=(a46-a37);
-  a46=(a46+a47);
-  a46=(a46-a02);
-  a46=(a05*a46);
-  a02=(a02+a46);
+  a37=(a37+a40);
+  a37=(a37-a39);
+  a27=(a27*a37);
+  a39=(a39+a27);
+  if (res[1]!=0) res[1][4]=a39;
+  a55=(a52*a55);
+  a53=(a53+a00);
+  a53=(a53-a54);
+  a53=(a55*a53);
+  a54=(a54+a53);
+  if (res[1]!=0) res[1][5]=a54;
+  a64=(a64+a57);
+  a64=(a64-a65);
+  a64=(a55*a64);
+  a65=(a65+a64);
+  if (res[1]!=0) res[1][6]=a65;
+  a31=(a31+a67);
+  a31=(a31-a11);
+  a55=(a55*a31);
+  a11=(a11+a55);
+  if (res[1]!=0) res[1][7]=a11;
+  a52=(a52*a45);
+  a49=(a49*a13);
+  a51=(a51*a59);
+  a49=(a49-a51);
+  a09=(a09*a43);
+  a49=(a49-a09);
+  a49=(a49+a07);
+  a49=(a49-a02);
+  a49=(a52*a49);
+  a02=(a02+a49);
   if (res[1]!=0) res[1][8]=a02;
-  a57=(a57*a55);
-  a59=(a59*a41);
-  a57=(a57-a59);
-  a54=(a54*a17);
-  a57=(a57-a54);
-  a57=(a57+a58);
-  a57=(a57-a06);
-  a57=(a05*a57);
-  a06=(a06+a57);
+  a61=(a61*a59);
+  a63=(a63*a13);
+  a61=(a61-a63);
+  a08=(a08*a43);
+  a61=(a61-a08);
+  a61=(a61+a62);
+  a61=(a61-a06);
+  a61=(a52*a61);
+  a06=(a06+a61);
   if (res[1]!=0) res[1][9]=a06;
-  a45=(a45*a17);
-  a11=(a11*a41);
-  a03=(a03*a55);
-  a11=(a11+a03);
-  a45=(a45-a11);
-  a45=(a45+a16);
-  a45=(a45-a12);
-  a05=(a05*a45);
-  a12=(a12+a05);
+  a47=(a47*a43);
+  a48=(a48*a13);
+  a16=(a16*a59);
+  a48=(a48+a16);
+  a47=(a47-a48);
+  a47=(a47+a03);
+  a47=(a47-a12);
+  a52=(a52*a47);
+  a12=(a12+a52);
   if (res[1]!=0) res[1][10]=a12;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a19;
+  if (res[2]!=0) res[2][3]=a38;
   a28=(-a28);
-  if (res[2]!=0) res[2][2]=a28;
-  if (res[2]!=0) res[2][3]=a40;
-  if (res[2]!=0) res[2][4]=a42;
-  if (res[2]!=0) res[2][5]=a56;
-  if (res[2]!=0) res[2][6]=a64;
-  if (res[2]!=0) res[2][7]=a35;
-  if (res[2]!=0) res[2][8]=a20;
-  if (res[2]!=0) res[2][9]=a50;
-  if (res[2]!=0) res[2][10]=a62;
-  if (res[2]!=0) res[2][11]=a22;
-  if (res[2]!=0) res[2][12]=a36;
-  if (res[2]!=0) res[2][13]=a53;
-  if (res[2]!=0) res[2][14]=a14;
-  if (res[2]!=0) res[2][15]=a41;
-  if (res[2]!=0) res[2][16]=a55;
-  if (res[2]!=0) res[2][17]=a17;
-  if (res[2]!=0) res[2][18]=a10;
-  if (res[2]!=0) res[2][19]=a52;
-  if (res[2]!=0) res[2][20]=a26;
-  if (res[2]!=0) res[2][21]=a18;
+  if (res[2]!=0) res[2][4]=a28;
+  if (res[2]!=0) res[2][5]=a41;
+  if (res[2]!=0) res[2][6]=a44;
+  if (res[2]!=0) res[2][7]=a60;
+  if (res[2]!=0) res[2][8]=a68;
+  if (res[2]!=0) res[2][9]=a35;
+  if (res[2]!=0) res[2][10]=a20;
+  if (res[2]!=0) res[2][11]=a56;
+  if (res[2]!=0) res[2][12]=a66;
+  if (res[2]!=0) res[2][13]=a22;
+  if (res[2]!=0) res[2][14]=a42;
+  if (res[2]!=0) res[2][15]=a58;
+  if (res[2]!=0) res[2][16]=a36;
+  if (res[2]!=0) res[2][17]=a13;
+  if (res[2]!=0) res[2][18]=a59;
+  if (res[2]!=0) res[2][19]=a43;
+  if (res[2]!=0) res[2][20]=a14;
+  if (res[2]!=0) res[2][21]=a05;
+  if (res[2]!=0) res[2][22]=a26;
+  if (res[2]!=0) res[2][23]=a18;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f16(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_nso_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_nso_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_nso_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_nso_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_nso_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_nso_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -4605,7 +4603,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -4614,7 +4612,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -4626,7 +4624,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -4635,7 +4633,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -4643,7 +4641,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -4651,10 +4649,10 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar3_891831129565_nso_init:(q[3],dq[3],p[13],c[36])->(s[11]) */
+/* nsctrl_planar3_891831129565_nso_position_init:(q[3],dq[3],p[13],c[36])->(s[11]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
   a00=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a00;
   a01=arg[0]? arg[0][1] : 0;
@@ -4792,109 +4790,109 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a19=(a18*a12);
   a04=(a04-a19);
   a05=(a05/a04);
-  a19=(a14*a05);
-  a18=(a18/a04);
-  a08=(a06*a18);
-  a19=(a19-a08);
-  a08=(a19*a14);
+  a19=(a05*a14);
   a12=(a12/a04);
-  a17=(a14*a12);
+  a08=(a12*a06);
+  a19=(a19-a08);
+  a08=(a14*a19);
+  a18=(a18/a04);
+  a17=(a18*a14);
   a07=(a07/a04);
-  a04=(a06*a07);
+  a04=(a07*a06);
   a17=(a17-a04);
-  a04=(a17*a06);
+  a04=(a06*a17);
   a08=(a08-a04);
   a08=(a11-a08);
   a08=(a08*a02);
-  a04=(a19*a01);
-  a00=(a17*a09);
+  a04=(a05*a01);
+  a00=(a12*a09);
   a04=(a04-a00);
-  a04=(a04*a15);
-  a08=(a08-a04);
-  a19=(a19*a10);
-  a17=(a17*a13);
-  a19=(a19-a17);
-  a19=(a19*a16);
-  a08=(a08-a19);
+  a00=(a14*a04);
+  a20=(a18*a01);
+  a21=(a07*a09);
+  a20=(a20-a21);
+  a21=(a06*a20);
+  a00=(a00-a21);
+  a00=(a00*a15);
+  a08=(a08-a00);
+  a05=(a05*a10);
+  a12=(a12*a13);
+  a05=(a05-a12);
+  a14=(a14*a05);
+  a18=(a18*a10);
+  a07=(a07*a13);
+  a18=(a18-a07);
+  a06=(a06*a18);
+  a14=(a14-a06);
+  a14=(a14*a16);
+  a08=(a08-a14);
   a08=(a03*a08);
   if (res[0]!=0) res[0][8]=a08;
-  a08=(a01*a05);
-  a19=(a09*a18);
-  a08=(a08-a19);
-  a19=(a08*a01);
-  a17=(a01*a12);
-  a04=(a09*a07);
-  a17=(a17-a04);
-  a04=(a17*a09);
-  a19=(a19-a04);
-  a19=(a11-a19);
-  a19=(a19*a15);
-  a04=(a08*a14);
-  a00=(a17*a06);
-  a04=(a04-a00);
-  a04=(a04*a02);
-  a19=(a19-a04);
-  a08=(a08*a10);
-  a17=(a17*a13);
-  a08=(a08-a17);
-  a08=(a08*a16);
-  a19=(a19-a08);
-  a19=(a03*a19);
-  if (res[0]!=0) res[0][9]=a19;
+  a08=(a01*a04);
+  a14=(a09*a20);
+  a08=(a08-a14);
+  a08=(a11-a08);
+  a08=(a08*a15);
+  a14=(a01*a19);
+  a06=(a09*a17);
+  a14=(a14-a06);
+  a14=(a14*a02);
+  a08=(a08-a14);
+  a01=(a01*a05);
+  a09=(a09*a18);
+  a01=(a01-a09);
+  a01=(a01*a16);
+  a08=(a08-a01);
+  a08=(a03*a08);
+  if (res[0]!=0) res[0][9]=a08;
   a05=(a10*a05);
   a18=(a13*a18);
   a05=(a05-a18);
-  a18=(a05*a10);
-  a10=(a10*a12);
-  a07=(a13*a07);
-  a10=(a10-a07);
-  a13=(a10*a13);
-  a18=(a18-a13);
-  a11=(a11-a18);
+  a11=(a11-a05);
   a11=(a11*a16);
-  a14=(a05*a14);
-  a06=(a10*a06);
-  a14=(a14-a06);
-  a14=(a14*a02);
-  a05=(a05*a01);
-  a10=(a10*a09);
-  a05=(a05-a10);
-  a05=(a05*a15);
-  a14=(a14+a05);
-  a11=(a11-a14);
+  a19=(a10*a19);
+  a17=(a13*a17);
+  a19=(a19-a17);
+  a19=(a19*a02);
+  a10=(a10*a04);
+  a13=(a13*a20);
+  a10=(a10-a13);
+  a10=(a10*a15);
+  a19=(a19+a10);
+  a11=(a11-a19);
   a03=(a03*a11);
   if (res[0]!=0) res[0][10]=a03;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f17(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_nso_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_nso_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_nso_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_nso_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_nso_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_nso_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_nso_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -4904,14 +4902,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_nso_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -4921,14 +4919,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -4936,7 +4934,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);

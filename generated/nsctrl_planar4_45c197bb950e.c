@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 1ae94b816384ce5ebd9369097e1129efe6d7cbd27bf55f22643cfb170a10e1e2
+ * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -118,7 +118,7 @@ static const casadi_int casadi_s5[3] = {2, 4, 1};
 static const casadi_int casadi_s6[3] = {5, 2, 1};
 static const casadi_int casadi_s7[3] = {14, 1, 1};
 static const casadi_int casadi_s8[3] = {45, 1, 1};
-static const casadi_int casadi_s9[3] = {27, 1, 1};
+static const casadi_int casadi_s9[3] = {29, 1, 1};
 static const casadi_int casadi_s10[3] = {42, 1, 1};
 static const casadi_int casadi_s11[3] = {12, 1, 1};
 static const casadi_int casadi_s12[3] = {10, 1, 1};
@@ -5481,14 +5481,14 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_rk4_work_bytes(casadi_int *
   return 0;
 }
 
-/* nsctrl_planar4_45c197bb950e_pid_step:(t,q[4],dq[4],s[14],p[17],c[45])->(tau[4],s_next[14],y[27]) */
+/* nsctrl_planar4_45c197bb950e_pid_position_step:(t,q[4],dq[4],s[14],p[17],c[45])->(tau[4],s_next[14],y[29]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
-  casadi_real a60, a61, a62;
+  casadi_real a60, a61, a62, a63, a64;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -5619,14 +5619,10 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a17=(a10*a09);
   a21=(a21-a17);
   a09=(a09/a21);
-  a17=(a04*a09);
-  a23=(a23/a21);
-  a22=(a01*a23);
-  a17=(a17-a22);
-  a22=arg[5]? arg[5][4] : 0;
-  a20=arg[5]? arg[5][0] : 0;
-  a20=(a20-a04);
-  a22=(a22*a20);
+  a17=arg[5]? arg[5][4] : 0;
+  a22=arg[5]? arg[5][0] : 0;
+  a22=(a22-a04);
+  a17=(a17*a22);
   a20=arg[5]? arg[5][6] : 0;
   a24=arg[5]? arg[5][2] : 0;
   a25=5.0000000000000000e-01;
@@ -5671,47 +5667,51 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a31=(a31+a30);
   a24=(a24+a31);
   a20=(a20*a24);
-  a22=(a22+a20);
+  a17=(a17+a20);
   a20=arg[5]? arg[5][9] : 0;
   a24=arg[3]? arg[3][4] : 0;
   a30=arg[5]? arg[5][8] : 0;
   a40=(a30*a31);
   a41=(a24+a40);
   a41=(a20*a41);
-  a22=(a22+a41);
-  a17=(a17*a22);
+  a17=(a17+a41);
+  a09=(a09*a17);
   a03=(a03/a21);
-  a42=(a04*a03);
-  a10=(a10/a21);
-  a21=(a01*a10);
-  a42=(a42-a21);
-  a21=arg[5]? arg[5][5] : 0;
+  a42=arg[5]? arg[5][5] : 0;
   a43=arg[5]? arg[5][1] : 0;
   a43=(a43-a01);
-  a21=(a21*a43);
-  a43=arg[5]? arg[5][7] : 0;
-  a44=arg[5]? arg[5][3] : 0;
-  a45=(a04*a29);
-  a46=(a08*a34);
-  a45=(a45+a46);
-  a46=(a16*a37);
-  a45=(a45+a46);
-  a46=(a13*a25);
-  a45=(a45+a46);
-  a44=(a44-a45);
-  a43=(a43*a44);
-  a21=(a21+a43);
-  a43=arg[3]? arg[3][5] : 0;
-  a44=(a30*a45);
-  a46=(a43-a44);
-  a20=(a20*a46);
-  a21=(a21+a20);
-  a42=(a42*a21);
-  a17=(a17+a42);
-  a42=arg[5]? arg[5][33] : 0;
-  a46=arg[5]? arg[5][15] : 0;
+  a42=(a42*a43);
+  a44=arg[5]? arg[5][7] : 0;
+  a45=arg[5]? arg[5][3] : 0;
+  a46=(a04*a29);
+  a47=(a08*a34);
+  a46=(a46+a47);
+  a47=(a16*a37);
+  a46=(a46+a47);
+  a47=(a13*a25);
+  a46=(a46+a47);
+  a45=(a45-a46);
+  a44=(a44*a45);
+  a42=(a42+a44);
+  a44=arg[3]? arg[3][5] : 0;
+  a45=(a30*a46);
+  a47=(a44-a45);
+  a20=(a20*a47);
+  a42=(a42+a20);
+  a03=(a03*a42);
+  a09=(a09+a03);
+  a03=(a04*a09);
+  a23=(a23/a21);
+  a23=(a23*a17);
+  a10=(a10/a21);
+  a10=(a10*a42);
+  a23=(a23+a10);
+  a10=(a01*a23);
+  a03=(a03-a10);
+  a10=arg[5]? arg[5][33] : 0;
+  a21=arg[5]? arg[5][15] : 0;
   a47=arg[5]? arg[5][19] : 0;
-  a47=(a47-a46);
+  a47=(a47-a21);
   a48=10.;
   a49=arg[5]? arg[5][23] : 0;
   a50=(a07<a49);
@@ -5737,17 +5737,17 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a50=(a50*a51);
   a48=(a48+a50);
   a47=(a47*a48);
-  a46=(a46+a47);
-  a02=(a46-a02);
-  a42=(a42*a02);
+  a21=(a21+a47);
+  a02=(a21-a02);
+  a10=(a10*a02);
   a47=arg[5]? arg[5][37] : 0;
   a50=arg[3]? arg[3][10] : 0;
   a47=(a47*a50);
-  a42=(a42+a47);
+  a10=(a10+a47);
   a47=arg[5]? arg[5][41] : 0;
   a47=(a47*a29);
-  a42=(a42-a47);
-  a47=(a17+a42);
+  a10=(a10-a47);
+  a47=(a03+a10);
   a47=(a00*a47);
   a51=arg[3]? arg[3][6] : 0;
   a49=arg[5]? arg[5][10] : 0;
@@ -5761,31 +5761,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a47=casadi_fmin(a47,a14);
   if (res[0]!=0) res[0][0]=a47;
   a14=arg[5]? arg[5][12] : 0;
-  a52=(a08*a09);
-  a53=(a05*a23);
-  a52=(a52-a53);
-  a52=(a52*a22);
-  a08=(a08*a03);
-  a05=(a05*a10);
+  a08=(a08*a09);
+  a05=(a05*a23);
   a08=(a08-a05);
-  a08=(a08*a21);
-  a52=(a52+a08);
-  a08=arg[5]? arg[5][34] : 0;
-  a05=arg[5]? arg[5][16] : 0;
+  a05=arg[5]? arg[5][34] : 0;
+  a52=arg[5]? arg[5][16] : 0;
   a53=arg[5]? arg[5][20] : 0;
-  a53=(a53-a05);
+  a53=(a53-a52);
   a53=(a53*a48);
-  a05=(a05+a53);
-  a06=(a05-a06);
-  a08=(a08*a06);
+  a52=(a52+a53);
+  a06=(a52-a06);
+  a05=(a05*a06);
   a53=arg[5]? arg[5][38] : 0;
   a54=arg[3]? arg[3][11] : 0;
   a53=(a53*a54);
-  a08=(a08+a53);
+  a05=(a05+a53);
   a53=arg[5]? arg[5][42] : 0;
   a53=(a53*a34);
-  a08=(a08-a53);
-  a53=(a52+a08);
+  a05=(a05-a53);
+  a53=(a08+a05);
   a53=(a14*a53);
   a55=arg[3]? arg[3][7] : 0;
   a14=(a14*a34);
@@ -5798,31 +5792,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a53=casadi_fmin(a53,a56);
   if (res[0]!=0) res[0][1]=a53;
   a56=arg[5]? arg[5][13] : 0;
-  a57=(a16*a09);
-  a58=(a11*a23);
-  a57=(a57-a58);
-  a57=(a57*a22);
-  a16=(a16*a03);
-  a11=(a11*a10);
+  a16=(a16*a09);
+  a11=(a11*a23);
   a16=(a16-a11);
-  a16=(a16*a21);
-  a57=(a57+a16);
-  a16=arg[5]? arg[5][35] : 0;
-  a11=arg[5]? arg[5][17] : 0;
+  a11=arg[5]? arg[5][35] : 0;
+  a57=arg[5]? arg[5][17] : 0;
   a58=arg[5]? arg[5][21] : 0;
-  a58=(a58-a11);
+  a58=(a58-a57);
   a58=(a58*a48);
-  a11=(a11+a58);
-  a12=(a11-a12);
-  a16=(a16*a12);
+  a57=(a57+a58);
+  a12=(a57-a12);
+  a11=(a11*a12);
   a58=arg[5]? arg[5][39] : 0;
   a59=arg[3]? arg[3][12] : 0;
   a58=(a58*a59);
-  a16=(a16+a58);
+  a11=(a11+a58);
   a58=arg[5]? arg[5][43] : 0;
   a58=(a58*a37);
-  a16=(a16-a58);
-  a58=(a57+a16);
+  a11=(a11-a58);
+  a58=(a16+a11);
   a58=(a56*a58);
   a60=arg[3]? arg[3][8] : 0;
   a56=(a56*a37);
@@ -5835,44 +5823,38 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a58=casadi_fmin(a58,a61);
   if (res[0]!=0) res[0][2]=a58;
   a61=arg[5]? arg[5][14] : 0;
-  a09=(a13*a09);
-  a23=(a18*a23);
-  a09=(a09-a23);
-  a09=(a09*a22);
-  a13=(a13*a03);
-  a18=(a18*a10);
+  a13=(a13*a09);
+  a18=(a18*a23);
   a13=(a13-a18);
-  a13=(a13*a21);
-  a09=(a09+a13);
-  a13=arg[5]? arg[5][36] : 0;
-  a18=arg[5]? arg[5][18] : 0;
-  a10=arg[5]? arg[5][22] : 0;
-  a10=(a10-a18);
-  a10=(a10*a48);
-  a18=(a18+a10);
-  a19=(a18-a19);
-  a13=(a13*a19);
-  a10=arg[5]? arg[5][40] : 0;
+  a18=arg[5]? arg[5][36] : 0;
+  a23=arg[5]? arg[5][18] : 0;
+  a09=arg[5]? arg[5][22] : 0;
+  a09=(a09-a23);
+  a09=(a09*a48);
+  a23=(a23+a09);
+  a19=(a23-a19);
+  a18=(a18*a19);
+  a09=arg[5]? arg[5][40] : 0;
   a48=arg[3]? arg[3][13] : 0;
-  a10=(a10*a48);
-  a13=(a13+a10);
-  a10=arg[5]? arg[5][44] : 0;
-  a10=(a10*a25);
-  a13=(a13-a10);
-  a10=(a09+a13);
-  a10=(a61*a10);
-  a03=arg[3]? arg[3][9] : 0;
+  a09=(a09*a48);
+  a18=(a18+a09);
+  a09=arg[5]? arg[5][44] : 0;
+  a09=(a09*a25);
+  a18=(a18-a09);
+  a09=(a13+a18);
+  a09=(a61*a09);
+  a62=arg[3]? arg[3][9] : 0;
   a61=(a61*a25);
   a61=(a49*a61);
-  a25=(a03-a61);
-  a10=(a10+a25);
-  a23=arg[5]? arg[5][29] : 0;
-  a62=(-a23);
-  a10=casadi_fmax(a10,a62);
-  a10=casadi_fmin(a10,a23);
-  if (res[0]!=0) res[0][3]=a10;
-  a23=arg[5]? arg[5][30] : 0;
-  a26=(a23*a26);
+  a25=(a62-a61);
+  a09=(a09+a25);
+  a63=arg[5]? arg[5][29] : 0;
+  a64=(-a63);
+  a09=casadi_fmax(a09,a64);
+  a09=casadi_fmin(a09,a63);
+  if (res[0]!=0) res[0][3]=a09;
+  a63=arg[5]? arg[5][30] : 0;
+  a26=(a63*a26);
   a28=(a26*a28);
   a27=(a27+a28);
   if (res[1]!=0) res[1][0]=a27;
@@ -5885,18 +5867,18 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a26=(a26*a39);
   a38=(a38+a26);
   if (res[1]!=0) res[1][3]=a38;
-  a30=(a23*a30);
-  a22=(a22-a40);
-  a22=(a22-a24);
-  a22=(a30*a22);
-  a24=(a24+a22);
+  a30=(a63*a30);
+  a17=(a17-a40);
+  a17=(a17-a24);
+  a17=(a30*a17);
+  a24=(a24+a17);
   if (res[1]!=0) res[1][4]=a24;
-  a21=(a21+a44);
-  a21=(a21-a43);
-  a30=(a30*a21);
-  a43=(a43+a30);
-  if (res[1]!=0) res[1][5]=a43;
-  a49=(a23*a49);
+  a42=(a42+a45);
+  a42=(a42-a44);
+  a30=(a30*a42);
+  a44=(a44+a30);
+  if (res[1]!=0) res[1][5]=a44;
+  a49=(a63*a49);
   a47=(a47+a00);
   a47=(a47-a51);
   a47=(a49*a47);
@@ -5912,82 +5894,84 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a58=(a49*a58);
   a60=(a60+a58);
   if (res[1]!=0) res[1][8]=a60;
-  a10=(a10+a61);
-  a10=(a10-a03);
-  a49=(a49*a10);
-  a03=(a03+a49);
-  if (res[1]!=0) res[1][9]=a03;
-  a02=(a23*a02);
+  a09=(a09+a61);
+  a09=(a09-a62);
+  a49=(a49*a09);
+  a62=(a62+a49);
+  if (res[1]!=0) res[1][9]=a62;
+  a02=(a63*a02);
   a50=(a50+a02);
   if (res[1]!=0) res[1][10]=a50;
-  a06=(a23*a06);
+  a06=(a63*a06);
   a54=(a54+a06);
   if (res[1]!=0) res[1][11]=a54;
-  a12=(a23*a12);
+  a12=(a63*a12);
   a59=(a59+a12);
   if (res[1]!=0) res[1][12]=a59;
-  a23=(a23*a19);
-  a48=(a48+a23);
+  a63=(a63*a19);
+  a48=(a48+a63);
   if (res[1]!=0) res[1][13]=a48;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a22;
+  if (res[2]!=0) res[2][3]=a43;
   a31=(-a31);
-  if (res[2]!=0) res[2][2]=a31;
-  if (res[2]!=0) res[2][3]=a45;
-  if (res[2]!=0) res[2][4]=a46;
-  if (res[2]!=0) res[2][5]=a05;
-  if (res[2]!=0) res[2][6]=a11;
-  if (res[2]!=0) res[2][7]=a18;
-  if (res[2]!=0) res[2][8]=a41;
-  if (res[2]!=0) res[2][9]=a20;
-  if (res[2]!=0) res[2][10]=a29;
-  if (res[2]!=0) res[2][11]=a34;
-  if (res[2]!=0) res[2][12]=a37;
-  if (res[2]!=0) res[2][13]=a25;
-  if (res[2]!=0) res[2][14]=a17;
-  if (res[2]!=0) res[2][15]=a52;
-  if (res[2]!=0) res[2][16]=a57;
-  if (res[2]!=0) res[2][17]=a09;
-  if (res[2]!=0) res[2][18]=a42;
-  if (res[2]!=0) res[2][19]=a08;
-  if (res[2]!=0) res[2][20]=a16;
-  if (res[2]!=0) res[2][21]=a13;
-  if (res[2]!=0) res[2][22]=a07;
-  if (res[2]!=0) res[2][23]=a07;
+  if (res[2]!=0) res[2][4]=a31;
+  if (res[2]!=0) res[2][5]=a46;
+  if (res[2]!=0) res[2][6]=a21;
+  if (res[2]!=0) res[2][7]=a52;
+  if (res[2]!=0) res[2][8]=a57;
+  if (res[2]!=0) res[2][9]=a23;
+  if (res[2]!=0) res[2][10]=a41;
+  if (res[2]!=0) res[2][11]=a20;
+  if (res[2]!=0) res[2][12]=a29;
+  if (res[2]!=0) res[2][13]=a34;
+  if (res[2]!=0) res[2][14]=a37;
+  if (res[2]!=0) res[2][15]=a25;
+  if (res[2]!=0) res[2][16]=a03;
+  if (res[2]!=0) res[2][17]=a08;
+  if (res[2]!=0) res[2][18]=a16;
+  if (res[2]!=0) res[2][19]=a13;
+  if (res[2]!=0) res[2][20]=a10;
+  if (res[2]!=0) res[2][21]=a05;
+  if (res[2]!=0) res[2][22]=a11;
+  if (res[2]!=0) res[2][23]=a18;
   if (res[2]!=0) res[2][24]=a07;
   if (res[2]!=0) res[2][25]=a07;
-  if (res[2]!=0) res[2][26]=a15;
+  if (res[2]!=0) res[2][26]=a07;
+  if (res[2]!=0) res[2][27]=a07;
+  if (res[2]!=0) res[2][28]=a15;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f14(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_pid_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_pid_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_pid_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_pid_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_pid_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_pid_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -5999,7 +5983,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -6008,7 +5992,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -6020,7 +6004,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -6029,7 +6013,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -6037,7 +6021,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -6045,7 +6029,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar4_45c197bb950e_pid_init:(q[4],dq[4],p[17],c[45])->(s[14]) */
+/* nsctrl_planar4_45c197bb950e_pid_position_init:(q[4],dq[4],p[17],c[45])->(s[14]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -6230,34 +6214,34 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f15(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_pid_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_pid_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_pid_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_pid_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_pid_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_pid_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_pid_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -6267,14 +6251,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_pid_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -6284,14 +6268,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -6299,7 +6283,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -6307,7 +6291,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_init_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar4_45c197bb950e_nso_step:(t,q[4],dq[4],s[14],p[17],c[42])->(tau[4],s_next[14],y[27]) */
+/* nsctrl_planar4_45c197bb950e_nso_position_step:(t,q[4],dq[4],s[14],p[17],c[42])->(tau[4],s_next[14],y[29]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -6316,7 +6300,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
   casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
-  casadi_real a84, a85, a86;
+  casadi_real a84, a85, a86, a87, a88, a89, a90;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -6447,14 +6431,10 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a17=(a10*a09);
   a21=(a21-a17);
   a09=(a09/a21);
-  a17=(a04*a09);
-  a23=(a23/a21);
-  a22=(a01*a23);
-  a17=(a17-a22);
-  a22=arg[5]? arg[5][4] : 0;
-  a20=arg[5]? arg[5][0] : 0;
-  a20=(a20-a04);
-  a22=(a22*a20);
+  a17=arg[5]? arg[5][4] : 0;
+  a22=arg[5]? arg[5][0] : 0;
+  a22=(a22-a04);
+  a17=(a17*a22);
   a20=arg[5]? arg[5][6] : 0;
   a24=arg[5]? arg[5][2] : 0;
   a25=5.0000000000000000e-01;
@@ -6499,289 +6479,299 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a31=(a31+a30);
   a24=(a24+a31);
   a20=(a20*a24);
-  a22=(a22+a20);
+  a17=(a17+a20);
   a20=arg[5]? arg[5][9] : 0;
   a24=arg[3]? arg[3][4] : 0;
   a30=arg[5]? arg[5][8] : 0;
   a40=(a30*a31);
   a41=(a24+a40);
   a41=(a20*a41);
-  a22=(a22+a41);
-  a42=(a17*a22);
+  a17=(a17+a41);
+  a42=(a09*a17);
   a03=(a03/a21);
-  a43=(a04*a03);
-  a10=(a10/a21);
-  a21=(a01*a10);
-  a43=(a43-a21);
-  a21=arg[5]? arg[5][5] : 0;
+  a43=arg[5]? arg[5][5] : 0;
   a44=arg[5]? arg[5][1] : 0;
   a44=(a44-a01);
-  a21=(a21*a44);
-  a44=arg[5]? arg[5][7] : 0;
-  a45=arg[5]? arg[5][3] : 0;
-  a46=(a04*a29);
-  a47=(a08*a34);
-  a46=(a46+a47);
-  a47=(a16*a37);
-  a46=(a46+a47);
-  a47=(a13*a25);
-  a46=(a46+a47);
-  a45=(a45-a46);
-  a44=(a44*a45);
-  a21=(a21+a44);
-  a44=arg[3]? arg[3][5] : 0;
-  a45=(a30*a46);
-  a47=(a44-a45);
-  a20=(a20*a47);
-  a21=(a21+a20);
-  a47=(a43*a21);
-  a42=(a42+a47);
-  a47=arg[5]? arg[5][33] : 0;
-  a48=arg[5]? arg[5][15] : 0;
-  a49=arg[5]? arg[5][19] : 0;
-  a49=(a49-a48);
-  a50=10.;
-  a51=arg[5]? arg[5][23] : 0;
-  a52=(a07<a51);
-  a53=arg[0]? arg[0][0] : 0;
-  a51=casadi_fmax(a51,a14);
-  a53=(a53/a51);
-  a53=(a52?a53:0);
-  a52=(!a52);
-  a51=1.;
-  a52=(a52?a51:0);
-  a53=(a53+a52);
-  a53=casadi_fmax(a53,a07);
-  a53=casadi_fmin(a53,a51);
-  a07=casadi_sq(a53);
-  a52=(a53*a07);
-  a50=(a50*a52);
-  a52=15.;
+  a43=(a43*a44);
+  a45=arg[5]? arg[5][7] : 0;
+  a46=arg[5]? arg[5][3] : 0;
+  a47=(a04*a29);
+  a48=(a08*a34);
+  a47=(a47+a48);
+  a48=(a16*a37);
+  a47=(a47+a48);
+  a48=(a13*a25);
+  a47=(a47+a48);
+  a46=(a46-a47);
+  a45=(a45*a46);
+  a43=(a43+a45);
+  a45=arg[3]? arg[3][5] : 0;
+  a46=(a30*a47);
+  a48=(a45-a46);
+  a20=(a20*a48);
+  a43=(a43+a20);
+  a48=(a03*a43);
+  a42=(a42+a48);
+  a48=(a04*a42);
+  a23=(a23/a21);
+  a49=(a23*a17);
+  a10=(a10/a21);
+  a21=(a10*a43);
+  a49=(a49+a21);
+  a21=(a01*a49);
+  a48=(a48-a21);
+  a21=arg[5]? arg[5][33] : 0;
+  a50=arg[5]? arg[5][15] : 0;
+  a51=arg[5]? arg[5][19] : 0;
+  a51=(a51-a50);
+  a52=10.;
+  a53=arg[5]? arg[5][23] : 0;
+  a54=(a07<a53);
+  a55=arg[0]? arg[0][0] : 0;
+  a53=casadi_fmax(a53,a14);
+  a55=(a55/a53);
+  a55=(a54?a55:0);
+  a54=(!a54);
+  a53=1.;
+  a54=(a54?a53:0);
+  a55=(a55+a54);
+  a55=casadi_fmax(a55,a07);
+  a55=casadi_fmin(a55,a53);
+  a07=casadi_sq(a55);
+  a54=(a55*a07);
+  a52=(a52*a54);
+  a54=15.;
   a07=casadi_sq(a07);
-  a52=(a52*a07);
-  a50=(a50-a52);
-  a52=6.;
-  a53=(a53*a07);
-  a52=(a52*a53);
-  a50=(a50+a52);
-  a49=(a49*a50);
-  a48=(a48+a49);
-  a02=(a48-a02);
-  a47=(a47*a02);
+  a54=(a54*a07);
+  a52=(a52-a54);
+  a54=6.;
+  a55=(a55*a07);
+  a54=(a54*a55);
+  a52=(a52+a54);
+  a51=(a51*a52);
+  a50=(a50+a51);
+  a02=(a50-a02);
+  a21=(a21*a02);
   a02=arg[5]? arg[5][37] : 0;
   a02=(a02*a29);
-  a47=(a47-a02);
+  a21=(a21-a02);
   a02=arg[3]? arg[3][10] : 0;
-  a49=arg[5]? arg[5][41] : 0;
-  a52=(a43*a04);
-  a53=(a17*a01);
-  a52=(a52-a53);
-  a52=(a51-a52);
-  a53=(a52*a29);
-  a07=(a43*a08);
-  a14=(a17*a05);
+  a51=arg[5]? arg[5][41] : 0;
+  a54=(a03*a04);
+  a55=(a09*a01);
+  a54=(a54-a55);
+  a55=(a04*a54);
+  a07=(a10*a04);
+  a14=(a23*a01);
   a07=(a07-a14);
-  a14=(a07*a34);
-  a53=(a53-a14);
-  a14=(a43*a16);
-  a54=(a17*a11);
-  a14=(a14-a54);
-  a54=(a14*a37);
-  a53=(a53-a54);
-  a43=(a43*a13);
-  a17=(a17*a18);
-  a43=(a43-a17);
-  a17=(a43*a25);
-  a53=(a53-a17);
-  a53=(a49*a53);
-  a17=(a02-a53);
-  a47=(a47+a17);
-  a54=(a42+a47);
-  a54=(a00*a54);
-  a55=arg[3]? arg[3][6] : 0;
-  a56=arg[5]? arg[5][10] : 0;
-  a00=(a00*a29);
-  a00=(a56*a00);
-  a57=(a55-a00);
-  a54=(a54+a57);
-  a58=arg[5]? arg[5][26] : 0;
-  a59=(-a58);
-  a54=casadi_fmax(a54,a59);
-  a54=casadi_fmin(a54,a58);
-  if (res[0]!=0) res[0][0]=a54;
-  a58=arg[5]? arg[5][12] : 0;
-  a59=(a08*a09);
-  a60=(a05*a23);
+  a14=(a01*a07);
+  a55=(a55-a14);
+  a55=(a53-a55);
+  a14=(a55*a29);
+  a56=(a03*a08);
+  a57=(a09*a05);
+  a56=(a56-a57);
+  a57=(a04*a56);
+  a58=(a10*a08);
+  a59=(a23*a05);
+  a58=(a58-a59);
+  a59=(a01*a58);
+  a57=(a57-a59);
+  a59=(a57*a34);
+  a14=(a14-a59);
+  a59=(a03*a16);
+  a60=(a09*a11);
   a59=(a59-a60);
-  a60=(a59*a22);
-  a61=(a08*a03);
-  a62=(a05*a10);
+  a60=(a04*a59);
+  a61=(a10*a16);
+  a62=(a23*a11);
   a61=(a61-a62);
-  a62=(a61*a21);
-  a60=(a60+a62);
-  a62=arg[5]? arg[5][34] : 0;
-  a63=arg[5]? arg[5][16] : 0;
-  a64=arg[5]? arg[5][20] : 0;
-  a64=(a64-a63);
-  a64=(a64*a50);
-  a63=(a63+a64);
-  a06=(a63-a06);
-  a62=(a62*a06);
+  a62=(a01*a61);
+  a60=(a60-a62);
+  a62=(a60*a37);
+  a14=(a14-a62);
+  a03=(a03*a13);
+  a09=(a09*a18);
+  a03=(a03-a09);
+  a09=(a04*a03);
+  a10=(a10*a13);
+  a23=(a23*a18);
+  a10=(a10-a23);
+  a23=(a01*a10);
+  a09=(a09-a23);
+  a23=(a09*a25);
+  a14=(a14-a23);
+  a14=(a51*a14);
+  a23=(a02-a14);
+  a21=(a21+a23);
+  a62=(a48+a21);
+  a62=(a00*a62);
+  a63=arg[3]? arg[3][6] : 0;
+  a64=arg[5]? arg[5][10] : 0;
+  a00=(a00*a29);
+  a00=(a64*a00);
+  a65=(a63-a00);
+  a62=(a62+a65);
+  a66=arg[5]? arg[5][26] : 0;
+  a67=(-a66);
+  a62=casadi_fmax(a62,a67);
+  a62=casadi_fmin(a62,a66);
+  if (res[0]!=0) res[0][0]=a62;
+  a66=arg[5]? arg[5][12] : 0;
+  a67=(a08*a42);
+  a68=(a05*a49);
+  a67=(a67-a68);
+  a68=arg[5]? arg[5][34] : 0;
+  a69=arg[5]? arg[5][16] : 0;
+  a70=arg[5]? arg[5][20] : 0;
+  a70=(a70-a69);
+  a70=(a70*a52);
+  a69=(a69+a70);
+  a06=(a69-a06);
+  a68=(a68*a06);
   a06=arg[5]? arg[5][38] : 0;
   a06=(a06*a34);
-  a62=(a62-a06);
+  a68=(a68-a06);
   a06=arg[3]? arg[3][11] : 0;
-  a64=(a61*a08);
-  a65=(a59*a05);
-  a64=(a64-a65);
-  a64=(a51-a64);
-  a65=(a64*a34);
-  a66=(a61*a04);
-  a67=(a59*a01);
-  a66=(a66-a67);
-  a67=(a66*a29);
-  a65=(a65-a67);
-  a67=(a61*a16);
-  a68=(a59*a11);
-  a67=(a67-a68);
-  a68=(a67*a37);
-  a65=(a65-a68);
-  a61=(a61*a13);
-  a59=(a59*a18);
-  a61=(a61-a59);
-  a59=(a61*a25);
-  a65=(a65-a59);
-  a65=(a49*a65);
-  a59=(a06-a65);
-  a62=(a62+a59);
-  a68=(a60+a62);
-  a68=(a58*a68);
-  a69=arg[3]? arg[3][7] : 0;
-  a58=(a58*a34);
-  a58=(a56*a58);
-  a70=(a69-a58);
-  a68=(a68+a70);
-  a71=arg[5]? arg[5][27] : 0;
-  a72=(-a71);
-  a68=casadi_fmax(a68,a72);
-  a68=casadi_fmin(a68,a71);
-  if (res[0]!=0) res[0][1]=a68;
-  a71=arg[5]? arg[5][13] : 0;
-  a72=(a16*a09);
-  a73=(a11*a23);
+  a70=(a08*a56);
+  a71=(a05*a58);
+  a70=(a70-a71);
+  a70=(a53-a70);
+  a71=(a70*a34);
+  a72=(a08*a54);
+  a73=(a05*a07);
   a72=(a72-a73);
-  a73=(a72*a22);
-  a74=(a16*a03);
-  a75=(a11*a10);
-  a74=(a74-a75);
-  a75=(a74*a21);
-  a73=(a73+a75);
-  a75=arg[5]? arg[5][35] : 0;
-  a76=arg[5]? arg[5][17] : 0;
-  a77=arg[5]? arg[5][21] : 0;
-  a77=(a77-a76);
-  a77=(a77*a50);
-  a76=(a76+a77);
-  a12=(a76-a12);
-  a75=(a75*a12);
+  a73=(a72*a29);
+  a71=(a71-a73);
+  a73=(a08*a59);
+  a74=(a05*a61);
+  a73=(a73-a74);
+  a74=(a73*a37);
+  a71=(a71-a74);
+  a08=(a08*a03);
+  a05=(a05*a10);
+  a08=(a08-a05);
+  a05=(a08*a25);
+  a71=(a71-a05);
+  a71=(a51*a71);
+  a05=(a06-a71);
+  a68=(a68+a05);
+  a74=(a67+a68);
+  a74=(a66*a74);
+  a75=arg[3]? arg[3][7] : 0;
+  a66=(a66*a34);
+  a66=(a64*a66);
+  a76=(a75-a66);
+  a74=(a74+a76);
+  a77=arg[5]? arg[5][27] : 0;
+  a78=(-a77);
+  a74=casadi_fmax(a74,a78);
+  a74=casadi_fmin(a74,a77);
+  if (res[0]!=0) res[0][1]=a74;
+  a77=arg[5]? arg[5][13] : 0;
+  a78=(a16*a42);
+  a79=(a11*a49);
+  a78=(a78-a79);
+  a79=arg[5]? arg[5][35] : 0;
+  a80=arg[5]? arg[5][17] : 0;
+  a81=arg[5]? arg[5][21] : 0;
+  a81=(a81-a80);
+  a81=(a81*a52);
+  a80=(a80+a81);
+  a12=(a80-a12);
+  a79=(a79*a12);
   a12=arg[5]? arg[5][39] : 0;
   a12=(a12*a37);
-  a75=(a75-a12);
+  a79=(a79-a12);
   a12=arg[3]? arg[3][12] : 0;
-  a77=(a74*a16);
-  a78=(a72*a11);
-  a77=(a77-a78);
-  a77=(a51-a77);
-  a78=(a77*a37);
-  a79=(a74*a04);
-  a80=(a72*a01);
-  a79=(a79-a80);
-  a80=(a79*a29);
-  a81=(a74*a08);
-  a82=(a72*a05);
+  a81=(a16*a59);
+  a82=(a11*a61);
   a81=(a81-a82);
-  a82=(a81*a34);
-  a80=(a80+a82);
-  a78=(a78-a80);
-  a74=(a74*a13);
-  a72=(a72*a18);
-  a74=(a74-a72);
-  a72=(a74*a25);
-  a78=(a78-a72);
-  a78=(a49*a78);
-  a72=(a12-a78);
-  a75=(a75+a72);
-  a80=(a73+a75);
-  a80=(a71*a80);
-  a82=arg[3]? arg[3][8] : 0;
-  a71=(a71*a37);
-  a71=(a56*a71);
-  a83=(a82-a71);
-  a80=(a80+a83);
-  a84=arg[5]? arg[5][28] : 0;
-  a85=(-a84);
-  a80=casadi_fmax(a80,a85);
-  a80=casadi_fmin(a80,a84);
-  if (res[0]!=0) res[0][2]=a80;
-  a84=arg[5]? arg[5][14] : 0;
-  a09=(a13*a09);
-  a23=(a18*a23);
-  a09=(a09-a23);
-  a23=(a09*a22);
+  a81=(a53-a81);
+  a82=(a81*a37);
+  a83=(a16*a54);
+  a84=(a11*a07);
+  a83=(a83-a84);
+  a84=(a83*a29);
+  a85=(a16*a56);
+  a86=(a11*a58);
+  a85=(a85-a86);
+  a86=(a85*a34);
+  a84=(a84+a86);
+  a82=(a82-a84);
+  a16=(a16*a03);
+  a11=(a11*a10);
+  a16=(a16-a11);
+  a11=(a16*a25);
+  a82=(a82-a11);
+  a82=(a51*a82);
+  a11=(a12-a82);
+  a79=(a79+a11);
+  a84=(a78+a79);
+  a84=(a77*a84);
+  a86=arg[3]? arg[3][8] : 0;
+  a77=(a77*a37);
+  a77=(a64*a77);
+  a87=(a86-a77);
+  a84=(a84+a87);
+  a88=arg[5]? arg[5][28] : 0;
+  a89=(-a88);
+  a84=casadi_fmax(a84,a89);
+  a84=casadi_fmin(a84,a88);
+  if (res[0]!=0) res[0][2]=a84;
+  a88=arg[5]? arg[5][14] : 0;
+  a42=(a13*a42);
+  a49=(a18*a49);
+  a42=(a42-a49);
+  a49=arg[5]? arg[5][36] : 0;
+  a89=arg[5]? arg[5][18] : 0;
+  a90=arg[5]? arg[5][22] : 0;
+  a90=(a90-a89);
+  a90=(a90*a52);
+  a89=(a89+a90);
+  a19=(a89-a19);
+  a49=(a49*a19);
+  a19=arg[5]? arg[5][40] : 0;
+  a19=(a19*a25);
+  a49=(a49-a19);
+  a19=arg[3]? arg[3][13] : 0;
   a03=(a13*a03);
   a10=(a18*a10);
   a03=(a03-a10);
-  a10=(a03*a21);
-  a23=(a23+a10);
-  a10=arg[5]? arg[5][36] : 0;
-  a85=arg[5]? arg[5][18] : 0;
-  a86=arg[5]? arg[5][22] : 0;
-  a86=(a86-a85);
-  a86=(a86*a50);
-  a85=(a85+a86);
-  a19=(a85-a19);
-  a10=(a10*a19);
-  a19=arg[5]? arg[5][40] : 0;
-  a19=(a19*a25);
-  a10=(a10-a19);
-  a19=arg[3]? arg[3][13] : 0;
-  a13=(a03*a13);
-  a18=(a09*a18);
-  a13=(a13-a18);
-  a51=(a51-a13);
-  a13=(a51*a25);
-  a18=(a03*a04);
-  a86=(a09*a01);
-  a18=(a18-a86);
-  a29=(a18*a29);
-  a08=(a03*a08);
-  a05=(a09*a05);
-  a08=(a08-a05);
-  a34=(a08*a34);
+  a53=(a53-a03);
+  a03=(a53*a25);
+  a54=(a13*a54);
+  a07=(a18*a07);
+  a54=(a54-a07);
+  a29=(a54*a29);
+  a56=(a13*a56);
+  a58=(a18*a58);
+  a56=(a56-a58);
+  a34=(a56*a34);
   a29=(a29+a34);
-  a03=(a03*a16);
-  a09=(a09*a11);
-  a03=(a03-a09);
-  a37=(a03*a37);
+  a13=(a13*a59);
+  a18=(a18*a61);
+  a13=(a13-a18);
+  a37=(a13*a37);
   a29=(a29+a37);
-  a13=(a13-a29);
-  a13=(a49*a13);
-  a29=(a19-a13);
-  a10=(a10+a29);
-  a37=(a23+a10);
-  a37=(a84*a37);
-  a09=arg[3]? arg[3][9] : 0;
-  a84=(a84*a25);
-  a84=(a56*a84);
-  a25=(a09-a84);
+  a03=(a03-a29);
+  a03=(a51*a03);
+  a29=(a19-a03);
+  a49=(a49+a29);
+  a37=(a42+a49);
+  a37=(a88*a37);
+  a18=arg[3]? arg[3][9] : 0;
+  a88=(a88*a25);
+  a88=(a64*a88);
+  a25=(a18-a88);
   a37=(a37+a25);
-  a11=arg[5]? arg[5][29] : 0;
-  a16=(-a11);
-  a37=casadi_fmax(a37,a16);
-  a37=casadi_fmin(a37,a11);
+  a61=arg[5]? arg[5][29] : 0;
+  a59=(-a61);
+  a37=casadi_fmax(a37,a59);
+  a37=casadi_fmin(a37,a61);
   if (res[0]!=0) res[0][3]=a37;
-  a11=arg[5]? arg[5][30] : 0;
-  a26=(a11*a26);
+  a61=arg[5]? arg[5][30] : 0;
+  a26=(a61*a26);
   a28=(a26*a28);
   a27=(a27+a28);
   if (res[1]!=0) res[1][0]=a27;
@@ -6794,146 +6784,148 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a26=(a26*a39);
   a38=(a38+a26);
   if (res[1]!=0) res[1][3]=a38;
-  a30=(a11*a30);
-  a22=(a22-a40);
-  a22=(a22-a24);
-  a22=(a30*a22);
-  a24=(a24+a22);
+  a30=(a61*a30);
+  a17=(a17-a40);
+  a17=(a17-a24);
+  a17=(a30*a17);
+  a24=(a24+a17);
   if (res[1]!=0) res[1][4]=a24;
-  a21=(a21+a45);
-  a21=(a21-a44);
-  a30=(a30*a21);
-  a44=(a44+a30);
-  if (res[1]!=0) res[1][5]=a44;
-  a56=(a11*a56);
-  a54=(a54+a00);
-  a54=(a54-a55);
-  a54=(a56*a54);
-  a55=(a55+a54);
-  if (res[1]!=0) res[1][6]=a55;
-  a68=(a68+a58);
-  a68=(a68-a69);
-  a68=(a56*a68);
-  a69=(a69+a68);
-  if (res[1]!=0) res[1][7]=a69;
-  a80=(a80+a71);
-  a80=(a80-a82);
-  a80=(a56*a80);
-  a82=(a82+a80);
-  if (res[1]!=0) res[1][8]=a82;
-  a37=(a37+a84);
-  a37=(a37-a09);
-  a56=(a56*a37);
-  a09=(a09+a56);
-  if (res[1]!=0) res[1][9]=a09;
-  a11=(a11*a49);
-  a52=(a52*a47);
-  a07=(a07*a62);
-  a52=(a52-a07);
-  a14=(a14*a75);
-  a52=(a52-a14);
-  a43=(a43*a10);
-  a52=(a52-a43);
-  a52=(a52+a53);
-  a52=(a52-a02);
-  a52=(a11*a52);
-  a02=(a02+a52);
+  a43=(a43+a46);
+  a43=(a43-a45);
+  a30=(a30*a43);
+  a45=(a45+a30);
+  if (res[1]!=0) res[1][5]=a45;
+  a64=(a61*a64);
+  a62=(a62+a00);
+  a62=(a62-a63);
+  a62=(a64*a62);
+  a63=(a63+a62);
+  if (res[1]!=0) res[1][6]=a63;
+  a74=(a74+a66);
+  a74=(a74-a75);
+  a74=(a64*a74);
+  a75=(a75+a74);
+  if (res[1]!=0) res[1][7]=a75;
+  a84=(a84+a77);
+  a84=(a84-a86);
+  a84=(a64*a84);
+  a86=(a86+a84);
+  if (res[1]!=0) res[1][8]=a86;
+  a37=(a37+a88);
+  a37=(a37-a18);
+  a64=(a64*a37);
+  a18=(a18+a64);
+  if (res[1]!=0) res[1][9]=a18;
+  a61=(a61*a51);
+  a55=(a55*a21);
+  a57=(a57*a68);
+  a55=(a55-a57);
+  a60=(a60*a79);
+  a55=(a55-a60);
+  a09=(a09*a49);
+  a55=(a55-a09);
+  a55=(a55+a14);
+  a55=(a55-a02);
+  a55=(a61*a55);
+  a02=(a02+a55);
   if (res[1]!=0) res[1][10]=a02;
-  a64=(a64*a62);
-  a66=(a66*a47);
-  a64=(a64-a66);
-  a67=(a67*a75);
-  a64=(a64-a67);
-  a61=(a61*a10);
-  a64=(a64-a61);
-  a64=(a64+a65);
-  a64=(a64-a06);
-  a64=(a11*a64);
-  a06=(a06+a64);
+  a70=(a70*a68);
+  a72=(a72*a21);
+  a70=(a70-a72);
+  a73=(a73*a79);
+  a70=(a70-a73);
+  a08=(a08*a49);
+  a70=(a70-a08);
+  a70=(a70+a71);
+  a70=(a70-a06);
+  a70=(a61*a70);
+  a06=(a06+a70);
   if (res[1]!=0) res[1][11]=a06;
-  a77=(a77*a75);
-  a79=(a79*a47);
-  a81=(a81*a62);
-  a79=(a79+a81);
-  a77=(a77-a79);
-  a74=(a74*a10);
-  a77=(a77-a74);
-  a77=(a77+a78);
-  a77=(a77-a12);
-  a77=(a11*a77);
-  a12=(a12+a77);
+  a81=(a81*a79);
+  a83=(a83*a21);
+  a85=(a85*a68);
+  a83=(a83+a85);
+  a81=(a81-a83);
+  a16=(a16*a49);
+  a81=(a81-a16);
+  a81=(a81+a82);
+  a81=(a81-a12);
+  a81=(a61*a81);
+  a12=(a12+a81);
   if (res[1]!=0) res[1][12]=a12;
-  a51=(a51*a10);
-  a18=(a18*a47);
-  a08=(a08*a62);
-  a18=(a18+a08);
-  a03=(a03*a75);
-  a18=(a18+a03);
-  a51=(a51-a18);
-  a51=(a51+a13);
-  a51=(a51-a19);
-  a11=(a11*a51);
-  a19=(a19+a11);
+  a53=(a53*a49);
+  a54=(a54*a21);
+  a56=(a56*a68);
+  a54=(a54+a56);
+  a13=(a13*a79);
+  a54=(a54+a13);
+  a53=(a53-a54);
+  a53=(a53+a03);
+  a53=(a53-a19);
+  a61=(a61*a53);
+  a19=(a19+a61);
   if (res[1]!=0) res[1][13]=a19;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a22;
+  if (res[2]!=0) res[2][3]=a44;
   a31=(-a31);
-  if (res[2]!=0) res[2][2]=a31;
-  if (res[2]!=0) res[2][3]=a46;
-  if (res[2]!=0) res[2][4]=a48;
-  if (res[2]!=0) res[2][5]=a63;
-  if (res[2]!=0) res[2][6]=a76;
-  if (res[2]!=0) res[2][7]=a85;
-  if (res[2]!=0) res[2][8]=a41;
-  if (res[2]!=0) res[2][9]=a20;
-  if (res[2]!=0) res[2][10]=a57;
-  if (res[2]!=0) res[2][11]=a70;
-  if (res[2]!=0) res[2][12]=a83;
-  if (res[2]!=0) res[2][13]=a25;
-  if (res[2]!=0) res[2][14]=a42;
-  if (res[2]!=0) res[2][15]=a60;
-  if (res[2]!=0) res[2][16]=a73;
-  if (res[2]!=0) res[2][17]=a23;
-  if (res[2]!=0) res[2][18]=a47;
-  if (res[2]!=0) res[2][19]=a62;
-  if (res[2]!=0) res[2][20]=a75;
-  if (res[2]!=0) res[2][21]=a10;
-  if (res[2]!=0) res[2][22]=a17;
-  if (res[2]!=0) res[2][23]=a59;
-  if (res[2]!=0) res[2][24]=a72;
-  if (res[2]!=0) res[2][25]=a29;
-  if (res[2]!=0) res[2][26]=a15;
+  if (res[2]!=0) res[2][4]=a31;
+  if (res[2]!=0) res[2][5]=a47;
+  if (res[2]!=0) res[2][6]=a50;
+  if (res[2]!=0) res[2][7]=a69;
+  if (res[2]!=0) res[2][8]=a80;
+  if (res[2]!=0) res[2][9]=a89;
+  if (res[2]!=0) res[2][10]=a41;
+  if (res[2]!=0) res[2][11]=a20;
+  if (res[2]!=0) res[2][12]=a65;
+  if (res[2]!=0) res[2][13]=a76;
+  if (res[2]!=0) res[2][14]=a87;
+  if (res[2]!=0) res[2][15]=a25;
+  if (res[2]!=0) res[2][16]=a48;
+  if (res[2]!=0) res[2][17]=a67;
+  if (res[2]!=0) res[2][18]=a78;
+  if (res[2]!=0) res[2][19]=a42;
+  if (res[2]!=0) res[2][20]=a21;
+  if (res[2]!=0) res[2][21]=a68;
+  if (res[2]!=0) res[2][22]=a79;
+  if (res[2]!=0) res[2][23]=a49;
+  if (res[2]!=0) res[2][24]=a23;
+  if (res[2]!=0) res[2][25]=a05;
+  if (res[2]!=0) res[2][26]=a11;
+  if (res[2]!=0) res[2][27]=a29;
+  if (res[2]!=0) res[2][28]=a15;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f16(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_nso_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_nso_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_nso_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_nso_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_nso_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_nso_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -6945,7 +6937,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -6954,7 +6946,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -6966,7 +6958,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -6975,7 +6967,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -6983,7 +6975,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -6991,7 +6983,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar4_45c197bb950e_nso_init:(q[4],dq[4],p[17],c[42])->(s[14]) */
+/* nsctrl_planar4_45c197bb950e_nso_position_init:(q[4],dq[4],p[17],c[42])->(s[14]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -7203,152 +7195,152 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a05*a26);
   a09=(a09-a08);
   a06=(a06/a09);
-  a08=(a03*a06);
-  a05=(a05/a09);
-  a23=(a07*a05);
-  a08=(a08-a23);
-  a23=(a08*a03);
+  a08=(a06*a03);
   a26=(a26/a09);
-  a19=(a03*a26);
+  a23=(a26*a07);
+  a08=(a08-a23);
+  a23=(a03*a08);
+  a05=(a05/a09);
+  a19=(a05*a03);
   a11=(a11/a09);
-  a09=(a07*a11);
+  a09=(a11*a07);
   a19=(a19-a09);
-  a09=(a19*a07);
+  a09=(a07*a19);
   a23=(a23-a09);
   a23=(a18-a23);
   a23=(a23*a02);
-  a09=(a08*a01);
-  a25=(a19*a10);
+  a09=(a06*a01);
+  a25=(a26*a10);
   a09=(a09-a25);
-  a09=(a09*a17);
-  a23=(a23-a09);
-  a09=(a08*a15);
-  a25=(a19*a14);
-  a09=(a09-a25);
-  a09=(a09*a20);
-  a23=(a23-a09);
-  a08=(a08*a16);
-  a19=(a19*a12);
-  a08=(a08-a19);
-  a08=(a08*a21);
-  a23=(a23-a08);
+  a25=(a03*a09);
+  a13=(a05*a01);
+  a24=(a11*a10);
+  a13=(a13-a24);
+  a24=(a07*a13);
+  a25=(a25-a24);
+  a25=(a25*a17);
+  a23=(a23-a25);
+  a25=(a06*a15);
+  a24=(a26*a14);
+  a25=(a25-a24);
+  a24=(a03*a25);
+  a22=(a05*a15);
+  a00=(a11*a14);
+  a22=(a22-a00);
+  a00=(a07*a22);
+  a24=(a24-a00);
+  a24=(a24*a20);
+  a23=(a23-a24);
+  a06=(a06*a16);
+  a26=(a26*a12);
+  a06=(a06-a26);
+  a03=(a03*a06);
+  a05=(a05*a16);
+  a11=(a11*a12);
+  a05=(a05-a11);
+  a07=(a07*a05);
+  a03=(a03-a07);
+  a03=(a03*a21);
+  a23=(a23-a03);
   a23=(a04*a23);
   if (res[0]!=0) res[0][10]=a23;
-  a23=(a01*a06);
-  a08=(a10*a05);
-  a23=(a23-a08);
-  a08=(a23*a01);
-  a19=(a01*a26);
-  a09=(a10*a11);
-  a19=(a19-a09);
-  a09=(a19*a10);
-  a08=(a08-a09);
-  a08=(a18-a08);
-  a08=(a08*a17);
-  a09=(a23*a03);
-  a25=(a19*a07);
-  a09=(a09-a25);
-  a09=(a09*a02);
-  a08=(a08-a09);
-  a09=(a23*a15);
-  a25=(a19*a14);
-  a09=(a09-a25);
-  a09=(a09*a20);
-  a08=(a08-a09);
-  a23=(a23*a16);
-  a19=(a19*a12);
-  a23=(a23-a19);
-  a23=(a23*a21);
-  a08=(a08-a23);
-  a08=(a04*a08);
-  if (res[0]!=0) res[0][11]=a08;
-  a08=(a15*a06);
-  a23=(a14*a05);
-  a08=(a08-a23);
-  a23=(a08*a15);
-  a19=(a15*a26);
-  a09=(a14*a11);
-  a19=(a19-a09);
-  a09=(a19*a14);
-  a23=(a23-a09);
+  a23=(a01*a09);
+  a03=(a10*a13);
+  a23=(a23-a03);
+  a23=(a18-a23);
+  a23=(a23*a17);
+  a03=(a01*a08);
+  a07=(a10*a19);
+  a03=(a03-a07);
+  a03=(a03*a02);
+  a23=(a23-a03);
+  a03=(a01*a25);
+  a07=(a10*a22);
+  a03=(a03-a07);
+  a03=(a03*a20);
+  a23=(a23-a03);
+  a01=(a01*a06);
+  a10=(a10*a05);
+  a01=(a01-a10);
+  a01=(a01*a21);
+  a23=(a23-a01);
+  a23=(a04*a23);
+  if (res[0]!=0) res[0][11]=a23;
+  a23=(a15*a25);
+  a01=(a14*a22);
+  a23=(a23-a01);
   a23=(a18-a23);
   a23=(a23*a20);
-  a09=(a08*a03);
-  a25=(a19*a07);
-  a09=(a09-a25);
-  a09=(a09*a02);
-  a25=(a08*a01);
-  a13=(a19*a10);
-  a25=(a25-a13);
-  a25=(a25*a17);
-  a09=(a09+a25);
-  a23=(a23-a09);
-  a08=(a08*a16);
-  a19=(a19*a12);
-  a08=(a08-a19);
-  a08=(a08*a21);
-  a23=(a23-a08);
+  a01=(a15*a08);
+  a10=(a14*a19);
+  a01=(a01-a10);
+  a01=(a01*a02);
+  a10=(a15*a09);
+  a03=(a14*a13);
+  a10=(a10-a03);
+  a10=(a10*a17);
+  a01=(a01+a10);
+  a23=(a23-a01);
+  a15=(a15*a06);
+  a14=(a14*a05);
+  a15=(a15-a14);
+  a15=(a15*a21);
+  a23=(a23-a15);
   a23=(a04*a23);
   if (res[0]!=0) res[0][12]=a23;
   a06=(a16*a06);
   a05=(a12*a05);
   a06=(a06-a05);
-  a05=(a06*a16);
-  a16=(a16*a26);
-  a11=(a12*a11);
-  a16=(a16-a11);
-  a12=(a16*a12);
-  a05=(a05-a12);
-  a18=(a18-a05);
+  a18=(a18-a06);
   a18=(a18*a21);
-  a03=(a06*a03);
-  a07=(a16*a07);
-  a03=(a03-a07);
-  a03=(a03*a02);
-  a01=(a06*a01);
-  a10=(a16*a10);
-  a01=(a01-a10);
-  a01=(a01*a17);
-  a03=(a03+a01);
-  a06=(a06*a15);
-  a16=(a16*a14);
-  a06=(a06-a16);
-  a06=(a06*a20);
-  a03=(a03+a06);
-  a18=(a18-a03);
+  a08=(a16*a08);
+  a19=(a12*a19);
+  a08=(a08-a19);
+  a08=(a08*a02);
+  a09=(a16*a09);
+  a13=(a12*a13);
+  a09=(a09-a13);
+  a09=(a09*a17);
+  a08=(a08+a09);
+  a16=(a16*a25);
+  a12=(a12*a22);
+  a16=(a16-a12);
+  a16=(a16*a20);
+  a08=(a08+a16);
+  a18=(a18-a08);
   a04=(a04*a18);
   if (res[0]!=0) res[0][13]=a04;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f17(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_nso_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_nso_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_nso_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_nso_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_nso_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_nso_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_nso_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -7358,14 +7350,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_nso_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -7375,14 +7367,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -7390,7 +7382,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 1ae94b816384ce5ebd9369097e1129efe6d7cbd27bf55f22643cfb170a10e1e2
+ * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -118,7 +118,7 @@ static const casadi_int casadi_s5[3] = {2, 5, 1};
 static const casadi_int casadi_s6[3] = {6, 2, 1};
 static const casadi_int casadi_s7[3] = {17, 1, 1};
 static const casadi_int casadi_s8[3] = {52, 1, 1};
-static const casadi_int casadi_s9[3] = {32, 1, 1};
+static const casadi_int casadi_s9[3] = {34, 1, 1};
 static const casadi_int casadi_s10[3] = {48, 1, 1};
 static const casadi_int casadi_s11[3] = {15, 1, 1};
 static const casadi_int casadi_s12[3] = {11, 1, 1};
@@ -8862,7 +8862,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_rk4_work_bytes(casadi_int *
   return 0;
 }
 
-/* nsctrl_planar5_42c466171b5b_pid_step:(t,q[5],dq[5],s[17],p[21],c[52])->(tau[5],s_next[17],y[32]) */
+/* nsctrl_planar5_42c466171b5b_pid_position_step:(t,q[5],dq[5],s[17],p[21],c[52])->(tau[5],s_next[17],y[34]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -8870,7 +8870,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
-  casadi_real a72, a73;
+  casadi_real a72, a73, a74, a75;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -9047,14 +9047,10 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a21=(a17*a09);
   a30=(a30-a21);
   a09=(a09/a30);
-  a21=(a04*a09);
-  a20=(a20/a30);
-  a10=(a01*a20);
-  a21=(a21-a10);
-  a10=arg[5]? arg[5][4] : 0;
-  a15=arg[5]? arg[5][0] : 0;
-  a15=(a15-a04);
-  a10=(a10*a15);
+  a21=arg[5]? arg[5][4] : 0;
+  a10=arg[5]? arg[5][0] : 0;
+  a10=(a10-a04);
+  a21=(a21*a10);
   a15=arg[5]? arg[5][6] : 0;
   a22=arg[5]? arg[5][2] : 0;
   a28=5.0000000000000000e-01;
@@ -9108,49 +9104,53 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a34=(a34+a33);
   a22=(a22+a34);
   a15=(a15*a22);
-  a10=(a10+a15);
+  a21=(a21+a15);
   a15=arg[5]? arg[5][9] : 0;
   a22=arg[3]? arg[3][5] : 0;
   a33=arg[5]? arg[5][8] : 0;
   a46=(a33*a34);
   a47=(a22+a46);
   a47=(a15*a47);
-  a10=(a10+a47);
-  a21=(a21*a10);
+  a21=(a21+a47);
+  a09=(a09*a21);
   a03=(a03/a30);
-  a48=(a04*a03);
-  a17=(a17/a30);
-  a30=(a01*a17);
-  a48=(a48-a30);
-  a30=arg[5]? arg[5][5] : 0;
+  a48=arg[5]? arg[5][5] : 0;
   a49=arg[5]? arg[5][1] : 0;
   a49=(a49-a01);
-  a30=(a30*a49);
-  a49=arg[5]? arg[5][7] : 0;
-  a50=arg[5]? arg[5][3] : 0;
-  a51=(a04*a32);
-  a52=(a08*a37);
-  a51=(a51+a52);
-  a52=(a16*a40);
-  a51=(a51+a52);
-  a52=(a25*a43);
-  a51=(a51+a52);
-  a52=(a13*a28);
-  a51=(a51+a52);
-  a50=(a50-a51);
-  a49=(a49*a50);
-  a30=(a30+a49);
-  a49=arg[3]? arg[3][6] : 0;
-  a50=(a33*a51);
-  a52=(a49-a50);
-  a15=(a15*a52);
-  a30=(a30+a15);
-  a48=(a48*a30);
-  a21=(a21+a48);
-  a48=arg[5]? arg[5][37] : 0;
-  a52=arg[5]? arg[5][16] : 0;
+  a48=(a48*a49);
+  a50=arg[5]? arg[5][7] : 0;
+  a51=arg[5]? arg[5][3] : 0;
+  a52=(a04*a32);
+  a53=(a08*a37);
+  a52=(a52+a53);
+  a53=(a16*a40);
+  a52=(a52+a53);
+  a53=(a25*a43);
+  a52=(a52+a53);
+  a53=(a13*a28);
+  a52=(a52+a53);
+  a51=(a51-a52);
+  a50=(a50*a51);
+  a48=(a48+a50);
+  a50=arg[3]? arg[3][6] : 0;
+  a51=(a33*a52);
+  a53=(a50-a51);
+  a15=(a15*a53);
+  a48=(a48+a15);
+  a03=(a03*a48);
+  a09=(a09+a03);
+  a03=(a04*a09);
+  a20=(a20/a30);
+  a20=(a20*a21);
+  a17=(a17/a30);
+  a17=(a17*a48);
+  a20=(a20+a17);
+  a17=(a01*a20);
+  a03=(a03-a17);
+  a17=arg[5]? arg[5][37] : 0;
+  a30=arg[5]? arg[5][16] : 0;
   a53=arg[5]? arg[5][21] : 0;
-  a53=(a53-a52);
+  a53=(a53-a30);
   a54=10.;
   a55=arg[5]? arg[5][26] : 0;
   a56=(a14<a55);
@@ -9176,17 +9176,17 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a56=(a56*a57);
   a54=(a54+a56);
   a53=(a53*a54);
-  a52=(a52+a53);
-  a02=(a52-a02);
-  a48=(a48*a02);
+  a30=(a30+a53);
+  a02=(a30-a02);
+  a17=(a17*a02);
   a53=arg[5]? arg[5][42] : 0;
   a56=arg[3]? arg[3][12] : 0;
   a53=(a53*a56);
-  a48=(a48+a53);
+  a17=(a17+a53);
   a53=arg[5]? arg[5][47] : 0;
   a53=(a53*a32);
-  a48=(a48-a53);
-  a53=(a21+a48);
+  a17=(a17-a53);
+  a53=(a03+a17);
   a53=(a00*a53);
   a57=arg[3]? arg[3][7] : 0;
   a55=arg[5]? arg[5][10] : 0;
@@ -9200,31 +9200,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a53=casadi_fmin(a53,a23);
   if (res[0]!=0) res[0][0]=a53;
   a23=arg[5]? arg[5][12] : 0;
-  a58=(a08*a09);
-  a59=(a05*a20);
-  a58=(a58-a59);
-  a58=(a58*a10);
-  a08=(a08*a03);
-  a05=(a05*a17);
+  a08=(a08*a09);
+  a05=(a05*a20);
   a08=(a08-a05);
-  a08=(a08*a30);
-  a58=(a58+a08);
-  a08=arg[5]? arg[5][38] : 0;
-  a05=arg[5]? arg[5][17] : 0;
+  a05=arg[5]? arg[5][38] : 0;
+  a58=arg[5]? arg[5][17] : 0;
   a59=arg[5]? arg[5][22] : 0;
-  a59=(a59-a05);
+  a59=(a59-a58);
   a59=(a59*a54);
-  a05=(a05+a59);
-  a06=(a05-a06);
-  a08=(a08*a06);
+  a58=(a58+a59);
+  a06=(a58-a06);
+  a05=(a05*a06);
   a59=arg[5]? arg[5][43] : 0;
   a60=arg[3]? arg[3][13] : 0;
   a59=(a59*a60);
-  a08=(a08+a59);
+  a05=(a05+a59);
   a59=arg[5]? arg[5][48] : 0;
   a59=(a59*a37);
-  a08=(a08-a59);
-  a59=(a58+a08);
+  a05=(a05-a59);
+  a59=(a08+a05);
   a59=(a23*a59);
   a61=arg[3]? arg[3][8] : 0;
   a23=(a23*a37);
@@ -9237,31 +9231,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a59=casadi_fmin(a59,a62);
   if (res[0]!=0) res[0][1]=a59;
   a62=arg[5]? arg[5][13] : 0;
-  a63=(a16*a09);
-  a64=(a11*a20);
-  a63=(a63-a64);
-  a63=(a63*a10);
-  a16=(a16*a03);
-  a11=(a11*a17);
+  a16=(a16*a09);
+  a11=(a11*a20);
   a16=(a16-a11);
-  a16=(a16*a30);
-  a63=(a63+a16);
-  a16=arg[5]? arg[5][39] : 0;
-  a11=arg[5]? arg[5][18] : 0;
+  a11=arg[5]? arg[5][39] : 0;
+  a63=arg[5]? arg[5][18] : 0;
   a64=arg[5]? arg[5][23] : 0;
-  a64=(a64-a11);
+  a64=(a64-a63);
   a64=(a64*a54);
-  a11=(a11+a64);
-  a12=(a11-a12);
-  a16=(a16*a12);
+  a63=(a63+a64);
+  a12=(a63-a12);
+  a11=(a11*a12);
   a64=arg[5]? arg[5][44] : 0;
   a65=arg[3]? arg[3][14] : 0;
   a64=(a64*a65);
-  a16=(a16+a64);
+  a11=(a11+a64);
   a64=arg[5]? arg[5][49] : 0;
   a64=(a64*a40);
-  a16=(a16-a64);
-  a64=(a63+a16);
+  a11=(a11-a64);
+  a64=(a16+a11);
   a64=(a62*a64);
   a66=arg[3]? arg[3][9] : 0;
   a62=(a62*a40);
@@ -9274,31 +9262,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a64=casadi_fmin(a64,a67);
   if (res[0]!=0) res[0][2]=a64;
   a67=arg[5]? arg[5][14] : 0;
-  a68=(a25*a09);
-  a69=(a18*a20);
-  a68=(a68-a69);
-  a68=(a68*a10);
-  a25=(a25*a03);
-  a18=(a18*a17);
+  a25=(a25*a09);
+  a18=(a18*a20);
   a25=(a25-a18);
-  a25=(a25*a30);
-  a68=(a68+a25);
-  a25=arg[5]? arg[5][40] : 0;
-  a18=arg[5]? arg[5][19] : 0;
+  a18=arg[5]? arg[5][40] : 0;
+  a68=arg[5]? arg[5][19] : 0;
   a69=arg[5]? arg[5][24] : 0;
-  a69=(a69-a18);
+  a69=(a69-a68);
   a69=(a69*a54);
-  a18=(a18+a69);
-  a19=(a18-a19);
-  a25=(a25*a19);
+  a68=(a68+a69);
+  a19=(a68-a19);
+  a18=(a18*a19);
   a69=arg[5]? arg[5][45] : 0;
   a70=arg[3]? arg[3][15] : 0;
   a69=(a69*a70);
-  a25=(a25+a69);
+  a18=(a18+a69);
   a69=arg[5]? arg[5][50] : 0;
   a69=(a69*a43);
-  a25=(a25-a69);
-  a69=(a68+a25);
+  a18=(a18-a69);
+  a69=(a25+a18);
   a69=(a67*a69);
   a71=arg[3]? arg[3][10] : 0;
   a67=(a67*a43);
@@ -9311,44 +9293,38 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a69=casadi_fmin(a69,a72);
   if (res[0]!=0) res[0][3]=a69;
   a72=arg[5]? arg[5][15] : 0;
-  a09=(a13*a09);
-  a20=(a24*a20);
-  a09=(a09-a20);
-  a09=(a09*a10);
-  a13=(a13*a03);
-  a24=(a24*a17);
+  a13=(a13*a09);
+  a24=(a24*a20);
   a13=(a13-a24);
-  a13=(a13*a30);
-  a09=(a09+a13);
-  a13=arg[5]? arg[5][41] : 0;
-  a24=arg[5]? arg[5][20] : 0;
-  a17=arg[5]? arg[5][25] : 0;
-  a17=(a17-a24);
-  a17=(a17*a54);
-  a24=(a24+a17);
-  a26=(a24-a26);
-  a13=(a13*a26);
-  a17=arg[5]? arg[5][46] : 0;
+  a24=arg[5]? arg[5][41] : 0;
+  a20=arg[5]? arg[5][20] : 0;
+  a09=arg[5]? arg[5][25] : 0;
+  a09=(a09-a20);
+  a09=(a09*a54);
+  a20=(a20+a09);
+  a26=(a20-a26);
+  a24=(a24*a26);
+  a09=arg[5]? arg[5][46] : 0;
   a54=arg[3]? arg[3][16] : 0;
-  a17=(a17*a54);
-  a13=(a13+a17);
-  a17=arg[5]? arg[5][51] : 0;
-  a17=(a17*a28);
-  a13=(a13-a17);
-  a17=(a09+a13);
-  a17=(a72*a17);
-  a03=arg[3]? arg[3][11] : 0;
+  a09=(a09*a54);
+  a24=(a24+a09);
+  a09=arg[5]? arg[5][51] : 0;
+  a09=(a09*a28);
+  a24=(a24-a09);
+  a09=(a13+a24);
+  a09=(a72*a09);
+  a73=arg[3]? arg[3][11] : 0;
   a72=(a72*a28);
   a72=(a55*a72);
-  a28=(a03-a72);
-  a17=(a17+a28);
-  a20=arg[5]? arg[5][33] : 0;
-  a73=(-a20);
-  a17=casadi_fmax(a17,a73);
-  a17=casadi_fmin(a17,a20);
-  if (res[0]!=0) res[0][4]=a17;
-  a20=arg[5]? arg[5][34] : 0;
-  a29=(a20*a29);
+  a28=(a73-a72);
+  a09=(a09+a28);
+  a74=arg[5]? arg[5][33] : 0;
+  a75=(-a74);
+  a09=casadi_fmax(a09,a75);
+  a09=casadi_fmin(a09,a74);
+  if (res[0]!=0) res[0][4]=a09;
+  a74=arg[5]? arg[5][34] : 0;
+  a29=(a74*a29);
   a31=(a29*a31);
   a27=(a27+a31);
   if (res[1]!=0) res[1][0]=a27;
@@ -9364,18 +9340,18 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a29=(a29*a45);
   a44=(a44+a29);
   if (res[1]!=0) res[1][4]=a44;
-  a33=(a20*a33);
-  a10=(a10-a46);
-  a10=(a10-a22);
-  a10=(a33*a10);
-  a22=(a22+a10);
+  a33=(a74*a33);
+  a21=(a21-a46);
+  a21=(a21-a22);
+  a21=(a33*a21);
+  a22=(a22+a21);
   if (res[1]!=0) res[1][5]=a22;
-  a30=(a30+a50);
-  a30=(a30-a49);
-  a33=(a33*a30);
-  a49=(a49+a33);
-  if (res[1]!=0) res[1][6]=a49;
-  a55=(a20*a55);
+  a48=(a48+a51);
+  a48=(a48-a50);
+  a33=(a33*a48);
+  a50=(a50+a33);
+  if (res[1]!=0) res[1][6]=a50;
+  a55=(a74*a55);
   a53=(a53+a00);
   a53=(a53-a57);
   a53=(a55*a53);
@@ -9396,90 +9372,92 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a69=(a55*a69);
   a71=(a71+a69);
   if (res[1]!=0) res[1][10]=a71;
-  a17=(a17+a72);
-  a17=(a17-a03);
-  a55=(a55*a17);
-  a03=(a03+a55);
-  if (res[1]!=0) res[1][11]=a03;
-  a02=(a20*a02);
+  a09=(a09+a72);
+  a09=(a09-a73);
+  a55=(a55*a09);
+  a73=(a73+a55);
+  if (res[1]!=0) res[1][11]=a73;
+  a02=(a74*a02);
   a56=(a56+a02);
   if (res[1]!=0) res[1][12]=a56;
-  a06=(a20*a06);
+  a06=(a74*a06);
   a60=(a60+a06);
   if (res[1]!=0) res[1][13]=a60;
-  a12=(a20*a12);
+  a12=(a74*a12);
   a65=(a65+a12);
   if (res[1]!=0) res[1][14]=a65;
-  a19=(a20*a19);
+  a19=(a74*a19);
   a70=(a70+a19);
   if (res[1]!=0) res[1][15]=a70;
-  a20=(a20*a26);
-  a54=(a54+a20);
+  a74=(a74*a26);
+  a54=(a54+a74);
   if (res[1]!=0) res[1][16]=a54;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a10;
+  if (res[2]!=0) res[2][3]=a49;
   a34=(-a34);
-  if (res[2]!=0) res[2][2]=a34;
-  if (res[2]!=0) res[2][3]=a51;
-  if (res[2]!=0) res[2][4]=a52;
-  if (res[2]!=0) res[2][5]=a05;
-  if (res[2]!=0) res[2][6]=a11;
-  if (res[2]!=0) res[2][7]=a18;
-  if (res[2]!=0) res[2][8]=a24;
-  if (res[2]!=0) res[2][9]=a47;
-  if (res[2]!=0) res[2][10]=a15;
-  if (res[2]!=0) res[2][11]=a32;
-  if (res[2]!=0) res[2][12]=a37;
-  if (res[2]!=0) res[2][13]=a40;
-  if (res[2]!=0) res[2][14]=a43;
-  if (res[2]!=0) res[2][15]=a28;
-  if (res[2]!=0) res[2][16]=a21;
-  if (res[2]!=0) res[2][17]=a58;
-  if (res[2]!=0) res[2][18]=a63;
-  if (res[2]!=0) res[2][19]=a68;
-  if (res[2]!=0) res[2][20]=a09;
-  if (res[2]!=0) res[2][21]=a48;
-  if (res[2]!=0) res[2][22]=a08;
-  if (res[2]!=0) res[2][23]=a16;
-  if (res[2]!=0) res[2][24]=a25;
-  if (res[2]!=0) res[2][25]=a13;
-  if (res[2]!=0) res[2][26]=a14;
-  if (res[2]!=0) res[2][27]=a14;
+  if (res[2]!=0) res[2][4]=a34;
+  if (res[2]!=0) res[2][5]=a52;
+  if (res[2]!=0) res[2][6]=a30;
+  if (res[2]!=0) res[2][7]=a58;
+  if (res[2]!=0) res[2][8]=a63;
+  if (res[2]!=0) res[2][9]=a68;
+  if (res[2]!=0) res[2][10]=a20;
+  if (res[2]!=0) res[2][11]=a47;
+  if (res[2]!=0) res[2][12]=a15;
+  if (res[2]!=0) res[2][13]=a32;
+  if (res[2]!=0) res[2][14]=a37;
+  if (res[2]!=0) res[2][15]=a40;
+  if (res[2]!=0) res[2][16]=a43;
+  if (res[2]!=0) res[2][17]=a28;
+  if (res[2]!=0) res[2][18]=a03;
+  if (res[2]!=0) res[2][19]=a08;
+  if (res[2]!=0) res[2][20]=a16;
+  if (res[2]!=0) res[2][21]=a25;
+  if (res[2]!=0) res[2][22]=a13;
+  if (res[2]!=0) res[2][23]=a17;
+  if (res[2]!=0) res[2][24]=a05;
+  if (res[2]!=0) res[2][25]=a11;
+  if (res[2]!=0) res[2][26]=a18;
+  if (res[2]!=0) res[2][27]=a24;
   if (res[2]!=0) res[2][28]=a14;
   if (res[2]!=0) res[2][29]=a14;
   if (res[2]!=0) res[2][30]=a14;
-  if (res[2]!=0) res[2][31]=a07;
+  if (res[2]!=0) res[2][31]=a14;
+  if (res[2]!=0) res[2][32]=a14;
+  if (res[2]!=0) res[2][33]=a07;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f14(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_pid_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_pid_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_pid_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_pid_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar5_42c466171b5b_pid_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar5_42c466171b5b_pid_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -9491,7 +9469,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -9500,7 +9478,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -9512,7 +9490,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -9521,7 +9499,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -9529,7 +9507,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -9537,7 +9515,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar5_42c466171b5b_pid_init:(q[5],dq[5],p[21],c[52])->(s[17]) */
+/* nsctrl_planar5_42c466171b5b_pid_position_init:(q[5],dq[5],p[21],c[52])->(s[17]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -9801,34 +9779,34 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f15(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_pid_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_pid_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_pid_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_pid_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_pid_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar5_42c466171b5b_pid_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar5_42c466171b5b_pid_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -9838,14 +9816,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_pid_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -9855,14 +9833,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -9870,7 +9848,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -9878,7 +9856,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_init_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar5_42c466171b5b_nso_step:(t,q[5],dq[5],s[17],p[21],c[48])->(tau[5],s_next[17],y[32]) */
+/* nsctrl_planar5_42c466171b5b_nso_position_step:(t,q[5],dq[5],s[17],p[21],c[48])->(tau[5],s_next[17],y[34]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -9889,7 +9867,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
   casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
   casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
-  casadi_real a108, a109;
+  casadi_real a108, a109, a110, a111, a112, a113;
   a000=arg[5]? arg[5][11] : 0;
   a001=arg[4]? arg[4][0] : 0;
   a002=arg[1]? arg[1][0] : 0;
@@ -10066,14 +10044,10 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a021=(a017*a009);
   a030=(a030-a021);
   a009=(a009/a030);
-  a021=(a004*a009);
-  a020=(a020/a030);
-  a010=(a001*a020);
-  a021=(a021-a010);
-  a010=arg[5]? arg[5][4] : 0;
-  a015=arg[5]? arg[5][0] : 0;
-  a015=(a015-a004);
-  a010=(a010*a015);
+  a021=arg[5]? arg[5][4] : 0;
+  a010=arg[5]? arg[5][0] : 0;
+  a010=(a010-a004);
+  a021=(a021*a010);
   a015=arg[5]? arg[5][6] : 0;
   a022=arg[5]? arg[5][2] : 0;
   a028=5.0000000000000000e-01;
@@ -10127,373 +10101,383 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a034=(a034+a033);
   a022=(a022+a034);
   a015=(a015*a022);
-  a010=(a010+a015);
+  a021=(a021+a015);
   a015=arg[5]? arg[5][9] : 0;
   a022=arg[3]? arg[3][5] : 0;
   a033=arg[5]? arg[5][8] : 0;
   a046=(a033*a034);
   a047=(a022+a046);
   a047=(a015*a047);
-  a010=(a010+a047);
-  a048=(a021*a010);
+  a021=(a021+a047);
+  a048=(a009*a021);
   a003=(a003/a030);
-  a049=(a004*a003);
-  a017=(a017/a030);
-  a030=(a001*a017);
-  a049=(a049-a030);
-  a030=arg[5]? arg[5][5] : 0;
+  a049=arg[5]? arg[5][5] : 0;
   a050=arg[5]? arg[5][1] : 0;
   a050=(a050-a001);
-  a030=(a030*a050);
-  a050=arg[5]? arg[5][7] : 0;
-  a051=arg[5]? arg[5][3] : 0;
-  a052=(a004*a032);
-  a053=(a008*a037);
-  a052=(a052+a053);
-  a053=(a016*a040);
-  a052=(a052+a053);
-  a053=(a025*a043);
-  a052=(a052+a053);
-  a053=(a013*a028);
-  a052=(a052+a053);
-  a051=(a051-a052);
-  a050=(a050*a051);
-  a030=(a030+a050);
-  a050=arg[3]? arg[3][6] : 0;
-  a051=(a033*a052);
-  a053=(a050-a051);
-  a015=(a015*a053);
-  a030=(a030+a015);
-  a053=(a049*a030);
-  a048=(a048+a053);
-  a053=arg[5]? arg[5][37] : 0;
-  a054=arg[5]? arg[5][16] : 0;
-  a055=arg[5]? arg[5][21] : 0;
-  a055=(a055-a054);
-  a056=10.;
-  a057=arg[5]? arg[5][26] : 0;
-  a058=(a014<a057);
-  a059=arg[0]? arg[0][0] : 0;
-  a057=casadi_fmax(a057,a023);
-  a059=(a059/a057);
-  a059=(a058?a059:0);
-  a058=(!a058);
-  a057=1.;
-  a058=(a058?a057:0);
-  a059=(a059+a058);
-  a059=casadi_fmax(a059,a014);
-  a059=casadi_fmin(a059,a057);
-  a014=casadi_sq(a059);
-  a058=(a059*a014);
-  a056=(a056*a058);
-  a058=15.;
+  a049=(a049*a050);
+  a051=arg[5]? arg[5][7] : 0;
+  a052=arg[5]? arg[5][3] : 0;
+  a053=(a004*a032);
+  a054=(a008*a037);
+  a053=(a053+a054);
+  a054=(a016*a040);
+  a053=(a053+a054);
+  a054=(a025*a043);
+  a053=(a053+a054);
+  a054=(a013*a028);
+  a053=(a053+a054);
+  a052=(a052-a053);
+  a051=(a051*a052);
+  a049=(a049+a051);
+  a051=arg[3]? arg[3][6] : 0;
+  a052=(a033*a053);
+  a054=(a051-a052);
+  a015=(a015*a054);
+  a049=(a049+a015);
+  a054=(a003*a049);
+  a048=(a048+a054);
+  a054=(a004*a048);
+  a020=(a020/a030);
+  a055=(a020*a021);
+  a017=(a017/a030);
+  a030=(a017*a049);
+  a055=(a055+a030);
+  a030=(a001*a055);
+  a054=(a054-a030);
+  a030=arg[5]? arg[5][37] : 0;
+  a056=arg[5]? arg[5][16] : 0;
+  a057=arg[5]? arg[5][21] : 0;
+  a057=(a057-a056);
+  a058=10.;
+  a059=arg[5]? arg[5][26] : 0;
+  a060=(a014<a059);
+  a061=arg[0]? arg[0][0] : 0;
+  a059=casadi_fmax(a059,a023);
+  a061=(a061/a059);
+  a061=(a060?a061:0);
+  a060=(!a060);
+  a059=1.;
+  a060=(a060?a059:0);
+  a061=(a061+a060);
+  a061=casadi_fmax(a061,a014);
+  a061=casadi_fmin(a061,a059);
+  a014=casadi_sq(a061);
+  a060=(a061*a014);
+  a058=(a058*a060);
+  a060=15.;
   a014=casadi_sq(a014);
-  a058=(a058*a014);
-  a056=(a056-a058);
-  a058=6.;
-  a059=(a059*a014);
-  a058=(a058*a059);
-  a056=(a056+a058);
-  a055=(a055*a056);
-  a054=(a054+a055);
-  a002=(a054-a002);
-  a053=(a053*a002);
+  a060=(a060*a014);
+  a058=(a058-a060);
+  a060=6.;
+  a061=(a061*a014);
+  a060=(a060*a061);
+  a058=(a058+a060);
+  a057=(a057*a058);
+  a056=(a056+a057);
+  a002=(a056-a002);
+  a030=(a030*a002);
   a002=arg[5]? arg[5][42] : 0;
   a002=(a002*a032);
-  a053=(a053-a002);
+  a030=(a030-a002);
   a002=arg[3]? arg[3][12] : 0;
-  a055=arg[5]? arg[5][47] : 0;
-  a058=(a049*a004);
-  a059=(a021*a001);
-  a058=(a058-a059);
-  a058=(a057-a058);
-  a059=(a058*a032);
-  a014=(a049*a008);
-  a023=(a021*a005);
-  a014=(a014-a023);
-  a023=(a014*a037);
-  a059=(a059-a023);
-  a023=(a049*a016);
-  a060=(a021*a011);
-  a023=(a023-a060);
-  a060=(a023*a040);
-  a059=(a059-a060);
-  a060=(a049*a025);
-  a061=(a021*a018);
+  a057=arg[5]? arg[5][47] : 0;
+  a060=(a003*a004);
+  a061=(a009*a001);
   a060=(a060-a061);
-  a061=(a060*a043);
-  a059=(a059-a061);
-  a049=(a049*a013);
-  a021=(a021*a024);
-  a049=(a049-a021);
-  a021=(a049*a028);
-  a059=(a059-a021);
-  a059=(a055*a059);
-  a021=(a002-a059);
-  a053=(a053+a021);
-  a061=(a048+a053);
-  a061=(a000*a061);
-  a062=arg[3]? arg[3][7] : 0;
-  a063=arg[5]? arg[5][10] : 0;
-  a000=(a000*a032);
-  a000=(a063*a000);
-  a064=(a062-a000);
-  a061=(a061+a064);
-  a065=arg[5]? arg[5][29] : 0;
-  a066=(-a065);
-  a061=casadi_fmax(a061,a066);
-  a061=casadi_fmin(a061,a065);
-  if (res[0]!=0) res[0][0]=a061;
-  a065=arg[5]? arg[5][12] : 0;
-  a066=(a008*a009);
-  a067=(a005*a020);
-  a066=(a066-a067);
-  a067=(a066*a010);
-  a068=(a008*a003);
-  a069=(a005*a017);
+  a061=(a004*a060);
+  a014=(a017*a004);
+  a023=(a020*a001);
+  a014=(a014-a023);
+  a023=(a001*a014);
+  a061=(a061-a023);
+  a061=(a059-a061);
+  a023=(a061*a032);
+  a062=(a003*a008);
+  a063=(a009*a005);
+  a062=(a062-a063);
+  a063=(a004*a062);
+  a064=(a017*a008);
+  a065=(a020*a005);
+  a064=(a064-a065);
+  a065=(a001*a064);
+  a063=(a063-a065);
+  a065=(a063*a037);
+  a023=(a023-a065);
+  a065=(a003*a016);
+  a066=(a009*a011);
+  a065=(a065-a066);
+  a066=(a004*a065);
+  a067=(a017*a016);
+  a068=(a020*a011);
+  a067=(a067-a068);
+  a068=(a001*a067);
+  a066=(a066-a068);
+  a068=(a066*a040);
+  a023=(a023-a068);
+  a068=(a003*a025);
+  a069=(a009*a018);
   a068=(a068-a069);
-  a069=(a068*a030);
-  a067=(a067+a069);
-  a069=arg[5]? arg[5][38] : 0;
-  a070=arg[5]? arg[5][17] : 0;
-  a071=arg[5]? arg[5][22] : 0;
-  a071=(a071-a070);
-  a071=(a071*a056);
-  a070=(a070+a071);
-  a006=(a070-a006);
-  a069=(a069*a006);
+  a069=(a004*a068);
+  a070=(a017*a025);
+  a071=(a020*a018);
+  a070=(a070-a071);
+  a071=(a001*a070);
+  a069=(a069-a071);
+  a071=(a069*a043);
+  a023=(a023-a071);
+  a003=(a003*a013);
+  a009=(a009*a024);
+  a003=(a003-a009);
+  a009=(a004*a003);
+  a017=(a017*a013);
+  a020=(a020*a024);
+  a017=(a017-a020);
+  a020=(a001*a017);
+  a009=(a009-a020);
+  a020=(a009*a028);
+  a023=(a023-a020);
+  a023=(a057*a023);
+  a020=(a002-a023);
+  a030=(a030+a020);
+  a071=(a054+a030);
+  a071=(a000*a071);
+  a072=arg[3]? arg[3][7] : 0;
+  a073=arg[5]? arg[5][10] : 0;
+  a000=(a000*a032);
+  a000=(a073*a000);
+  a074=(a072-a000);
+  a071=(a071+a074);
+  a075=arg[5]? arg[5][29] : 0;
+  a076=(-a075);
+  a071=casadi_fmax(a071,a076);
+  a071=casadi_fmin(a071,a075);
+  if (res[0]!=0) res[0][0]=a071;
+  a075=arg[5]? arg[5][12] : 0;
+  a076=(a008*a048);
+  a077=(a005*a055);
+  a076=(a076-a077);
+  a077=arg[5]? arg[5][38] : 0;
+  a078=arg[5]? arg[5][17] : 0;
+  a079=arg[5]? arg[5][22] : 0;
+  a079=(a079-a078);
+  a079=(a079*a058);
+  a078=(a078+a079);
+  a006=(a078-a006);
+  a077=(a077*a006);
   a006=arg[5]? arg[5][43] : 0;
   a006=(a006*a037);
-  a069=(a069-a006);
+  a077=(a077-a006);
   a006=arg[3]? arg[3][13] : 0;
-  a071=(a068*a008);
-  a072=(a066*a005);
-  a071=(a071-a072);
-  a071=(a057-a071);
-  a072=(a071*a037);
-  a073=(a068*a004);
-  a074=(a066*a001);
-  a073=(a073-a074);
-  a074=(a073*a032);
-  a072=(a072-a074);
-  a074=(a068*a016);
-  a075=(a066*a011);
-  a074=(a074-a075);
-  a075=(a074*a040);
-  a072=(a072-a075);
-  a075=(a068*a025);
-  a076=(a066*a018);
-  a075=(a075-a076);
-  a076=(a075*a043);
-  a072=(a072-a076);
-  a068=(a068*a013);
-  a066=(a066*a024);
-  a068=(a068-a066);
-  a066=(a068*a028);
-  a072=(a072-a066);
-  a072=(a055*a072);
-  a066=(a006-a072);
-  a069=(a069+a066);
-  a076=(a067+a069);
-  a076=(a065*a076);
-  a077=arg[3]? arg[3][8] : 0;
-  a065=(a065*a037);
-  a065=(a063*a065);
-  a078=(a077-a065);
-  a076=(a076+a078);
-  a079=arg[5]? arg[5][30] : 0;
-  a080=(-a079);
-  a076=casadi_fmax(a076,a080);
-  a076=casadi_fmin(a076,a079);
-  if (res[0]!=0) res[0][1]=a076;
-  a079=arg[5]? arg[5][13] : 0;
-  a080=(a016*a009);
-  a081=(a011*a020);
-  a080=(a080-a081);
-  a081=(a080*a010);
-  a082=(a016*a003);
-  a083=(a011*a017);
+  a079=(a008*a062);
+  a080=(a005*a064);
+  a079=(a079-a080);
+  a079=(a059-a079);
+  a080=(a079*a037);
+  a081=(a008*a060);
+  a082=(a005*a014);
+  a081=(a081-a082);
+  a082=(a081*a032);
+  a080=(a080-a082);
+  a082=(a008*a065);
+  a083=(a005*a067);
   a082=(a082-a083);
-  a083=(a082*a030);
-  a081=(a081+a083);
-  a083=arg[5]? arg[5][39] : 0;
-  a084=arg[5]? arg[5][18] : 0;
-  a085=arg[5]? arg[5][23] : 0;
-  a085=(a085-a084);
-  a085=(a085*a056);
-  a084=(a084+a085);
-  a012=(a084-a012);
-  a083=(a083*a012);
+  a083=(a082*a040);
+  a080=(a080-a083);
+  a083=(a008*a068);
+  a084=(a005*a070);
+  a083=(a083-a084);
+  a084=(a083*a043);
+  a080=(a080-a084);
+  a008=(a008*a003);
+  a005=(a005*a017);
+  a008=(a008-a005);
+  a005=(a008*a028);
+  a080=(a080-a005);
+  a080=(a057*a080);
+  a005=(a006-a080);
+  a077=(a077+a005);
+  a084=(a076+a077);
+  a084=(a075*a084);
+  a085=arg[3]? arg[3][8] : 0;
+  a075=(a075*a037);
+  a075=(a073*a075);
+  a086=(a085-a075);
+  a084=(a084+a086);
+  a087=arg[5]? arg[5][30] : 0;
+  a088=(-a087);
+  a084=casadi_fmax(a084,a088);
+  a084=casadi_fmin(a084,a087);
+  if (res[0]!=0) res[0][1]=a084;
+  a087=arg[5]? arg[5][13] : 0;
+  a088=(a016*a048);
+  a089=(a011*a055);
+  a088=(a088-a089);
+  a089=arg[5]? arg[5][39] : 0;
+  a090=arg[5]? arg[5][18] : 0;
+  a091=arg[5]? arg[5][23] : 0;
+  a091=(a091-a090);
+  a091=(a091*a058);
+  a090=(a090+a091);
+  a012=(a090-a012);
+  a089=(a089*a012);
   a012=arg[5]? arg[5][44] : 0;
   a012=(a012*a040);
-  a083=(a083-a012);
+  a089=(a089-a012);
   a012=arg[3]? arg[3][14] : 0;
-  a085=(a082*a016);
-  a086=(a080*a011);
-  a085=(a085-a086);
-  a085=(a057-a085);
-  a086=(a085*a040);
-  a087=(a082*a004);
-  a088=(a080*a001);
-  a087=(a087-a088);
-  a088=(a087*a032);
-  a089=(a082*a008);
-  a090=(a080*a005);
-  a089=(a089-a090);
-  a090=(a089*a037);
-  a088=(a088+a090);
-  a086=(a086-a088);
-  a088=(a082*a025);
-  a090=(a080*a018);
-  a088=(a088-a090);
-  a090=(a088*a043);
-  a086=(a086-a090);
-  a082=(a082*a013);
-  a080=(a080*a024);
-  a082=(a082-a080);
-  a080=(a082*a028);
-  a086=(a086-a080);
-  a086=(a055*a086);
-  a080=(a012-a086);
-  a083=(a083+a080);
-  a090=(a081+a083);
-  a090=(a079*a090);
-  a091=arg[3]? arg[3][9] : 0;
-  a079=(a079*a040);
-  a079=(a063*a079);
-  a092=(a091-a079);
-  a090=(a090+a092);
-  a093=arg[5]? arg[5][31] : 0;
-  a094=(-a093);
-  a090=casadi_fmax(a090,a094);
-  a090=casadi_fmin(a090,a093);
-  if (res[0]!=0) res[0][2]=a090;
-  a093=arg[5]? arg[5][14] : 0;
-  a094=(a025*a009);
-  a095=(a018*a020);
-  a094=(a094-a095);
-  a095=(a094*a010);
-  a096=(a025*a003);
-  a097=(a018*a017);
-  a096=(a096-a097);
-  a097=(a096*a030);
-  a095=(a095+a097);
-  a097=arg[5]? arg[5][40] : 0;
-  a098=arg[5]? arg[5][19] : 0;
-  a099=arg[5]? arg[5][24] : 0;
-  a099=(a099-a098);
-  a099=(a099*a056);
-  a098=(a098+a099);
-  a019=(a098-a019);
-  a097=(a097*a019);
+  a091=(a016*a065);
+  a092=(a011*a067);
+  a091=(a091-a092);
+  a091=(a059-a091);
+  a092=(a091*a040);
+  a093=(a016*a060);
+  a094=(a011*a014);
+  a093=(a093-a094);
+  a094=(a093*a032);
+  a095=(a016*a062);
+  a096=(a011*a064);
+  a095=(a095-a096);
+  a096=(a095*a037);
+  a094=(a094+a096);
+  a092=(a092-a094);
+  a094=(a016*a068);
+  a096=(a011*a070);
+  a094=(a094-a096);
+  a096=(a094*a043);
+  a092=(a092-a096);
+  a016=(a016*a003);
+  a011=(a011*a017);
+  a016=(a016-a011);
+  a011=(a016*a028);
+  a092=(a092-a011);
+  a092=(a057*a092);
+  a011=(a012-a092);
+  a089=(a089+a011);
+  a096=(a088+a089);
+  a096=(a087*a096);
+  a097=arg[3]? arg[3][9] : 0;
+  a087=(a087*a040);
+  a087=(a073*a087);
+  a098=(a097-a087);
+  a096=(a096+a098);
+  a099=arg[5]? arg[5][31] : 0;
+  a100=(-a099);
+  a096=casadi_fmax(a096,a100);
+  a096=casadi_fmin(a096,a099);
+  if (res[0]!=0) res[0][2]=a096;
+  a099=arg[5]? arg[5][14] : 0;
+  a100=(a025*a048);
+  a101=(a018*a055);
+  a100=(a100-a101);
+  a101=arg[5]? arg[5][40] : 0;
+  a102=arg[5]? arg[5][19] : 0;
+  a103=arg[5]? arg[5][24] : 0;
+  a103=(a103-a102);
+  a103=(a103*a058);
+  a102=(a102+a103);
+  a019=(a102-a019);
+  a101=(a101*a019);
   a019=arg[5]? arg[5][45] : 0;
   a019=(a019*a043);
-  a097=(a097-a019);
+  a101=(a101-a019);
   a019=arg[3]? arg[3][15] : 0;
-  a099=(a096*a025);
-  a100=(a094*a018);
-  a099=(a099-a100);
-  a099=(a057-a099);
-  a100=(a099*a043);
-  a101=(a096*a004);
-  a102=(a094*a001);
-  a101=(a101-a102);
-  a102=(a101*a032);
-  a103=(a096*a008);
-  a104=(a094*a005);
+  a103=(a025*a068);
+  a104=(a018*a070);
   a103=(a103-a104);
-  a104=(a103*a037);
-  a102=(a102+a104);
-  a104=(a096*a016);
-  a105=(a094*a011);
-  a104=(a104-a105);
-  a105=(a104*a040);
-  a102=(a102+a105);
-  a100=(a100-a102);
-  a096=(a096*a013);
-  a094=(a094*a024);
-  a096=(a096-a094);
-  a094=(a096*a028);
-  a100=(a100-a094);
-  a100=(a055*a100);
-  a094=(a019-a100);
-  a097=(a097+a094);
-  a102=(a095+a097);
-  a102=(a093*a102);
-  a105=arg[3]? arg[3][10] : 0;
-  a093=(a093*a043);
-  a093=(a063*a093);
-  a106=(a105-a093);
-  a102=(a102+a106);
-  a107=arg[5]? arg[5][32] : 0;
-  a108=(-a107);
-  a102=casadi_fmax(a102,a108);
-  a102=casadi_fmin(a102,a107);
-  if (res[0]!=0) res[0][3]=a102;
-  a107=arg[5]? arg[5][15] : 0;
-  a009=(a013*a009);
-  a020=(a024*a020);
-  a009=(a009-a020);
-  a020=(a009*a010);
+  a103=(a059-a103);
+  a104=(a103*a043);
+  a105=(a025*a060);
+  a106=(a018*a014);
+  a105=(a105-a106);
+  a106=(a105*a032);
+  a107=(a025*a062);
+  a108=(a018*a064);
+  a107=(a107-a108);
+  a108=(a107*a037);
+  a106=(a106+a108);
+  a108=(a025*a065);
+  a109=(a018*a067);
+  a108=(a108-a109);
+  a109=(a108*a040);
+  a106=(a106+a109);
+  a104=(a104-a106);
+  a025=(a025*a003);
+  a018=(a018*a017);
+  a025=(a025-a018);
+  a018=(a025*a028);
+  a104=(a104-a018);
+  a104=(a057*a104);
+  a018=(a019-a104);
+  a101=(a101+a018);
+  a106=(a100+a101);
+  a106=(a099*a106);
+  a109=arg[3]? arg[3][10] : 0;
+  a099=(a099*a043);
+  a099=(a073*a099);
+  a110=(a109-a099);
+  a106=(a106+a110);
+  a111=arg[5]? arg[5][32] : 0;
+  a112=(-a111);
+  a106=casadi_fmax(a106,a112);
+  a106=casadi_fmin(a106,a111);
+  if (res[0]!=0) res[0][3]=a106;
+  a111=arg[5]? arg[5][15] : 0;
+  a048=(a013*a048);
+  a055=(a024*a055);
+  a048=(a048-a055);
+  a055=arg[5]? arg[5][41] : 0;
+  a112=arg[5]? arg[5][20] : 0;
+  a113=arg[5]? arg[5][25] : 0;
+  a113=(a113-a112);
+  a113=(a113*a058);
+  a112=(a112+a113);
+  a026=(a112-a026);
+  a055=(a055*a026);
+  a026=arg[5]? arg[5][46] : 0;
+  a026=(a026*a028);
+  a055=(a055-a026);
+  a026=arg[3]? arg[3][16] : 0;
   a003=(a013*a003);
   a017=(a024*a017);
   a003=(a003-a017);
-  a017=(a003*a030);
-  a020=(a020+a017);
-  a017=arg[5]? arg[5][41] : 0;
-  a108=arg[5]? arg[5][20] : 0;
-  a109=arg[5]? arg[5][25] : 0;
-  a109=(a109-a108);
-  a109=(a109*a056);
-  a108=(a108+a109);
-  a026=(a108-a026);
-  a017=(a017*a026);
-  a026=arg[5]? arg[5][46] : 0;
-  a026=(a026*a028);
-  a017=(a017-a026);
-  a026=arg[3]? arg[3][16] : 0;
-  a013=(a003*a013);
-  a024=(a009*a024);
-  a013=(a013-a024);
-  a057=(a057-a013);
-  a013=(a057*a028);
-  a024=(a003*a004);
-  a109=(a009*a001);
-  a024=(a024-a109);
-  a032=(a024*a032);
-  a008=(a003*a008);
-  a005=(a009*a005);
-  a008=(a008-a005);
-  a037=(a008*a037);
+  a059=(a059-a003);
+  a003=(a059*a028);
+  a060=(a013*a060);
+  a014=(a024*a014);
+  a060=(a060-a014);
+  a032=(a060*a032);
+  a062=(a013*a062);
+  a064=(a024*a064);
+  a062=(a062-a064);
+  a037=(a062*a037);
   a032=(a032+a037);
-  a016=(a003*a016);
-  a011=(a009*a011);
-  a016=(a016-a011);
-  a040=(a016*a040);
+  a065=(a013*a065);
+  a067=(a024*a067);
+  a065=(a065-a067);
+  a040=(a065*a040);
   a032=(a032+a040);
-  a003=(a003*a025);
-  a009=(a009*a018);
-  a003=(a003-a009);
-  a043=(a003*a043);
+  a013=(a013*a068);
+  a024=(a024*a070);
+  a013=(a013-a024);
+  a043=(a013*a043);
   a032=(a032+a043);
-  a013=(a013-a032);
-  a013=(a055*a013);
-  a032=(a026-a013);
-  a017=(a017+a032);
-  a043=(a020+a017);
-  a043=(a107*a043);
-  a009=arg[3]? arg[3][11] : 0;
-  a107=(a107*a028);
-  a107=(a063*a107);
-  a028=(a009-a107);
+  a003=(a003-a032);
+  a003=(a057*a003);
+  a032=(a026-a003);
+  a055=(a055+a032);
+  a043=(a048+a055);
+  a043=(a111*a043);
+  a024=arg[3]? arg[3][11] : 0;
+  a111=(a111*a028);
+  a111=(a073*a111);
+  a028=(a024-a111);
   a043=(a043+a028);
-  a018=arg[5]? arg[5][33] : 0;
-  a025=(-a018);
-  a043=casadi_fmax(a043,a025);
-  a043=casadi_fmin(a043,a018);
+  a070=arg[5]? arg[5][33] : 0;
+  a068=(-a070);
+  a043=casadi_fmax(a043,a068);
+  a043=casadi_fmin(a043,a070);
   if (res[0]!=0) res[0][4]=a043;
-  a018=arg[5]? arg[5][34] : 0;
-  a029=(a018*a029);
+  a070=arg[5]? arg[5][34] : 0;
+  a029=(a070*a029);
   a031=(a029*a031);
   a027=(a027+a031);
   if (res[1]!=0) res[1][0]=a027;
@@ -10509,178 +10493,180 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a029=(a029*a045);
   a044=(a044+a029);
   if (res[1]!=0) res[1][4]=a044;
-  a033=(a018*a033);
-  a010=(a010-a046);
-  a010=(a010-a022);
-  a010=(a033*a010);
-  a022=(a022+a010);
+  a033=(a070*a033);
+  a021=(a021-a046);
+  a021=(a021-a022);
+  a021=(a033*a021);
+  a022=(a022+a021);
   if (res[1]!=0) res[1][5]=a022;
-  a030=(a030+a051);
-  a030=(a030-a050);
-  a033=(a033*a030);
-  a050=(a050+a033);
-  if (res[1]!=0) res[1][6]=a050;
-  a063=(a018*a063);
-  a061=(a061+a000);
-  a061=(a061-a062);
-  a061=(a063*a061);
-  a062=(a062+a061);
-  if (res[1]!=0) res[1][7]=a062;
-  a076=(a076+a065);
-  a076=(a076-a077);
-  a076=(a063*a076);
-  a077=(a077+a076);
-  if (res[1]!=0) res[1][8]=a077;
-  a090=(a090+a079);
-  a090=(a090-a091);
-  a090=(a063*a090);
-  a091=(a091+a090);
-  if (res[1]!=0) res[1][9]=a091;
-  a102=(a102+a093);
-  a102=(a102-a105);
-  a102=(a063*a102);
-  a105=(a105+a102);
-  if (res[1]!=0) res[1][10]=a105;
-  a043=(a043+a107);
-  a043=(a043-a009);
-  a063=(a063*a043);
-  a009=(a009+a063);
-  if (res[1]!=0) res[1][11]=a009;
-  a018=(a018*a055);
-  a058=(a058*a053);
-  a014=(a014*a069);
-  a058=(a058-a014);
-  a023=(a023*a083);
-  a058=(a058-a023);
-  a060=(a060*a097);
-  a058=(a058-a060);
-  a049=(a049*a017);
-  a058=(a058-a049);
-  a058=(a058+a059);
-  a058=(a058-a002);
-  a058=(a018*a058);
-  a002=(a002+a058);
+  a049=(a049+a052);
+  a049=(a049-a051);
+  a033=(a033*a049);
+  a051=(a051+a033);
+  if (res[1]!=0) res[1][6]=a051;
+  a073=(a070*a073);
+  a071=(a071+a000);
+  a071=(a071-a072);
+  a071=(a073*a071);
+  a072=(a072+a071);
+  if (res[1]!=0) res[1][7]=a072;
+  a084=(a084+a075);
+  a084=(a084-a085);
+  a084=(a073*a084);
+  a085=(a085+a084);
+  if (res[1]!=0) res[1][8]=a085;
+  a096=(a096+a087);
+  a096=(a096-a097);
+  a096=(a073*a096);
+  a097=(a097+a096);
+  if (res[1]!=0) res[1][9]=a097;
+  a106=(a106+a099);
+  a106=(a106-a109);
+  a106=(a073*a106);
+  a109=(a109+a106);
+  if (res[1]!=0) res[1][10]=a109;
+  a043=(a043+a111);
+  a043=(a043-a024);
+  a073=(a073*a043);
+  a024=(a024+a073);
+  if (res[1]!=0) res[1][11]=a024;
+  a070=(a070*a057);
+  a061=(a061*a030);
+  a063=(a063*a077);
+  a061=(a061-a063);
+  a066=(a066*a089);
+  a061=(a061-a066);
+  a069=(a069*a101);
+  a061=(a061-a069);
+  a009=(a009*a055);
+  a061=(a061-a009);
+  a061=(a061+a023);
+  a061=(a061-a002);
+  a061=(a070*a061);
+  a002=(a002+a061);
   if (res[1]!=0) res[1][12]=a002;
-  a071=(a071*a069);
-  a073=(a073*a053);
-  a071=(a071-a073);
-  a074=(a074*a083);
-  a071=(a071-a074);
-  a075=(a075*a097);
-  a071=(a071-a075);
-  a068=(a068*a017);
-  a071=(a071-a068);
-  a071=(a071+a072);
-  a071=(a071-a006);
-  a071=(a018*a071);
-  a006=(a006+a071);
+  a079=(a079*a077);
+  a081=(a081*a030);
+  a079=(a079-a081);
+  a082=(a082*a089);
+  a079=(a079-a082);
+  a083=(a083*a101);
+  a079=(a079-a083);
+  a008=(a008*a055);
+  a079=(a079-a008);
+  a079=(a079+a080);
+  a079=(a079-a006);
+  a079=(a070*a079);
+  a006=(a006+a079);
   if (res[1]!=0) res[1][13]=a006;
-  a085=(a085*a083);
-  a087=(a087*a053);
-  a089=(a089*a069);
-  a087=(a087+a089);
-  a085=(a085-a087);
-  a088=(a088*a097);
-  a085=(a085-a088);
-  a082=(a082*a017);
-  a085=(a085-a082);
-  a085=(a085+a086);
-  a085=(a085-a012);
-  a085=(a018*a085);
-  a012=(a012+a085);
+  a091=(a091*a089);
+  a093=(a093*a030);
+  a095=(a095*a077);
+  a093=(a093+a095);
+  a091=(a091-a093);
+  a094=(a094*a101);
+  a091=(a091-a094);
+  a016=(a016*a055);
+  a091=(a091-a016);
+  a091=(a091+a092);
+  a091=(a091-a012);
+  a091=(a070*a091);
+  a012=(a012+a091);
   if (res[1]!=0) res[1][14]=a012;
-  a099=(a099*a097);
-  a101=(a101*a053);
-  a103=(a103*a069);
-  a101=(a101+a103);
-  a104=(a104*a083);
-  a101=(a101+a104);
-  a099=(a099-a101);
-  a096=(a096*a017);
-  a099=(a099-a096);
-  a099=(a099+a100);
-  a099=(a099-a019);
-  a099=(a018*a099);
-  a019=(a019+a099);
+  a103=(a103*a101);
+  a105=(a105*a030);
+  a107=(a107*a077);
+  a105=(a105+a107);
+  a108=(a108*a089);
+  a105=(a105+a108);
+  a103=(a103-a105);
+  a025=(a025*a055);
+  a103=(a103-a025);
+  a103=(a103+a104);
+  a103=(a103-a019);
+  a103=(a070*a103);
+  a019=(a019+a103);
   if (res[1]!=0) res[1][15]=a019;
-  a057=(a057*a017);
-  a024=(a024*a053);
-  a008=(a008*a069);
-  a024=(a024+a008);
-  a016=(a016*a083);
-  a024=(a024+a016);
-  a003=(a003*a097);
-  a024=(a024+a003);
-  a057=(a057-a024);
-  a057=(a057+a013);
-  a057=(a057-a026);
-  a018=(a018*a057);
-  a026=(a026+a018);
+  a059=(a059*a055);
+  a060=(a060*a030);
+  a062=(a062*a077);
+  a060=(a060+a062);
+  a065=(a065*a089);
+  a060=(a060+a065);
+  a013=(a013*a101);
+  a060=(a060+a013);
+  a059=(a059-a060);
+  a059=(a059+a003);
+  a059=(a059-a026);
+  a070=(a070*a059);
+  a026=(a026+a070);
   if (res[1]!=0) res[1][16]=a026;
   if (res[2]!=0) res[2][0]=a004;
   if (res[2]!=0) res[2][1]=a001;
+  if (res[2]!=0) res[2][2]=a010;
+  if (res[2]!=0) res[2][3]=a050;
   a034=(-a034);
-  if (res[2]!=0) res[2][2]=a034;
-  if (res[2]!=0) res[2][3]=a052;
-  if (res[2]!=0) res[2][4]=a054;
-  if (res[2]!=0) res[2][5]=a070;
-  if (res[2]!=0) res[2][6]=a084;
-  if (res[2]!=0) res[2][7]=a098;
-  if (res[2]!=0) res[2][8]=a108;
-  if (res[2]!=0) res[2][9]=a047;
-  if (res[2]!=0) res[2][10]=a015;
-  if (res[2]!=0) res[2][11]=a064;
-  if (res[2]!=0) res[2][12]=a078;
-  if (res[2]!=0) res[2][13]=a092;
-  if (res[2]!=0) res[2][14]=a106;
-  if (res[2]!=0) res[2][15]=a028;
-  if (res[2]!=0) res[2][16]=a048;
-  if (res[2]!=0) res[2][17]=a067;
-  if (res[2]!=0) res[2][18]=a081;
-  if (res[2]!=0) res[2][19]=a095;
-  if (res[2]!=0) res[2][20]=a020;
-  if (res[2]!=0) res[2][21]=a053;
-  if (res[2]!=0) res[2][22]=a069;
-  if (res[2]!=0) res[2][23]=a083;
-  if (res[2]!=0) res[2][24]=a097;
-  if (res[2]!=0) res[2][25]=a017;
-  if (res[2]!=0) res[2][26]=a021;
-  if (res[2]!=0) res[2][27]=a066;
-  if (res[2]!=0) res[2][28]=a080;
-  if (res[2]!=0) res[2][29]=a094;
-  if (res[2]!=0) res[2][30]=a032;
-  if (res[2]!=0) res[2][31]=a007;
+  if (res[2]!=0) res[2][4]=a034;
+  if (res[2]!=0) res[2][5]=a053;
+  if (res[2]!=0) res[2][6]=a056;
+  if (res[2]!=0) res[2][7]=a078;
+  if (res[2]!=0) res[2][8]=a090;
+  if (res[2]!=0) res[2][9]=a102;
+  if (res[2]!=0) res[2][10]=a112;
+  if (res[2]!=0) res[2][11]=a047;
+  if (res[2]!=0) res[2][12]=a015;
+  if (res[2]!=0) res[2][13]=a074;
+  if (res[2]!=0) res[2][14]=a086;
+  if (res[2]!=0) res[2][15]=a098;
+  if (res[2]!=0) res[2][16]=a110;
+  if (res[2]!=0) res[2][17]=a028;
+  if (res[2]!=0) res[2][18]=a054;
+  if (res[2]!=0) res[2][19]=a076;
+  if (res[2]!=0) res[2][20]=a088;
+  if (res[2]!=0) res[2][21]=a100;
+  if (res[2]!=0) res[2][22]=a048;
+  if (res[2]!=0) res[2][23]=a030;
+  if (res[2]!=0) res[2][24]=a077;
+  if (res[2]!=0) res[2][25]=a089;
+  if (res[2]!=0) res[2][26]=a101;
+  if (res[2]!=0) res[2][27]=a055;
+  if (res[2]!=0) res[2][28]=a020;
+  if (res[2]!=0) res[2][29]=a005;
+  if (res[2]!=0) res[2][30]=a011;
+  if (res[2]!=0) res[2][31]=a018;
+  if (res[2]!=0) res[2][32]=a032;
+  if (res[2]!=0) res[2][33]=a007;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f16(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_nso_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_nso_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_nso_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_nso_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar5_42c466171b5b_nso_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar5_42c466171b5b_nso_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -10692,7 +10678,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -10701,7 +10687,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -10713,7 +10699,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -10722,7 +10708,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -10730,7 +10716,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -10738,7 +10724,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar5_42c466171b5b_nso_init:(q[5],dq[5],p[21],c[48])->(s[17]) */
+/* nsctrl_planar5_42c466171b5b_nso_position_init:(q[5],dq[5],p[21],c[48])->(s[17]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -11035,205 +11021,205 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a33*a10);
   a14=(a14-a12);
   a07=(a07/a14);
-  a12=(a03*a07);
-  a33=(a33/a14);
-  a06=(a08*a33);
-  a12=(a12-a06);
-  a06=(a12*a03);
+  a12=(a07*a03);
   a10=(a10/a14);
-  a34=(a03*a10);
+  a06=(a10*a08);
+  a12=(a12-a06);
+  a06=(a03*a12);
+  a33=(a33/a14);
+  a34=(a33*a03);
   a17=(a17/a14);
-  a14=(a08*a17);
+  a14=(a17*a08);
   a34=(a34-a14);
-  a14=(a34*a08);
+  a14=(a08*a34);
   a06=(a06-a14);
   a06=(a25-a06);
   a06=(a06*a02);
-  a14=(a12*a01);
-  a09=(a34*a11);
+  a14=(a07*a01);
+  a09=(a10*a11);
   a14=(a14-a09);
-  a14=(a14*a24);
-  a06=(a06-a14);
-  a14=(a12*a16);
-  a09=(a34*a15);
-  a14=(a14-a09);
-  a14=(a14*a04);
-  a06=(a06-a14);
-  a14=(a12*a19);
-  a09=(a34*a22);
-  a14=(a14-a09);
-  a14=(a14*a23);
-  a06=(a06-a14);
-  a12=(a12*a21);
-  a34=(a34*a13);
-  a12=(a12-a34);
-  a12=(a12*a26);
-  a06=(a06-a12);
+  a09=(a03*a14);
+  a32=(a33*a01);
+  a28=(a17*a11);
+  a32=(a32-a28);
+  a28=(a08*a32);
+  a09=(a09-a28);
+  a09=(a09*a24);
+  a06=(a06-a09);
+  a09=(a07*a16);
+  a28=(a10*a15);
+  a09=(a09-a28);
+  a28=(a03*a09);
+  a18=(a33*a16);
+  a31=(a17*a15);
+  a18=(a18-a31);
+  a31=(a08*a18);
+  a28=(a28-a31);
+  a28=(a28*a04);
+  a06=(a06-a28);
+  a28=(a07*a19);
+  a31=(a10*a22);
+  a28=(a28-a31);
+  a31=(a03*a28);
+  a20=(a33*a19);
+  a30=(a17*a22);
+  a20=(a20-a30);
+  a30=(a08*a20);
+  a31=(a31-a30);
+  a31=(a31*a23);
+  a06=(a06-a31);
+  a07=(a07*a21);
+  a10=(a10*a13);
+  a07=(a07-a10);
+  a03=(a03*a07);
+  a33=(a33*a21);
+  a17=(a17*a13);
+  a33=(a33-a17);
+  a08=(a08*a33);
+  a03=(a03-a08);
+  a03=(a03*a26);
+  a06=(a06-a03);
   a06=(a05*a06);
   if (res[0]!=0) res[0][12]=a06;
-  a06=(a01*a07);
-  a12=(a11*a33);
-  a06=(a06-a12);
-  a12=(a06*a01);
-  a34=(a01*a10);
-  a14=(a11*a17);
-  a34=(a34-a14);
-  a14=(a34*a11);
-  a12=(a12-a14);
-  a12=(a25-a12);
-  a12=(a12*a24);
-  a14=(a06*a03);
-  a09=(a34*a08);
-  a14=(a14-a09);
-  a14=(a14*a02);
-  a12=(a12-a14);
-  a14=(a06*a16);
-  a09=(a34*a15);
-  a14=(a14-a09);
-  a14=(a14*a04);
-  a12=(a12-a14);
-  a14=(a06*a19);
-  a09=(a34*a22);
-  a14=(a14-a09);
-  a14=(a14*a23);
-  a12=(a12-a14);
-  a06=(a06*a21);
-  a34=(a34*a13);
-  a06=(a06-a34);
-  a06=(a06*a26);
-  a12=(a12-a06);
-  a12=(a05*a12);
-  if (res[0]!=0) res[0][13]=a12;
-  a12=(a16*a07);
-  a06=(a15*a33);
-  a12=(a12-a06);
-  a06=(a12*a16);
-  a34=(a16*a10);
-  a14=(a15*a17);
-  a34=(a34-a14);
-  a14=(a34*a15);
-  a06=(a06-a14);
+  a06=(a01*a14);
+  a03=(a11*a32);
+  a06=(a06-a03);
+  a06=(a25-a06);
+  a06=(a06*a24);
+  a03=(a01*a12);
+  a08=(a11*a34);
+  a03=(a03-a08);
+  a03=(a03*a02);
+  a06=(a06-a03);
+  a03=(a01*a09);
+  a08=(a11*a18);
+  a03=(a03-a08);
+  a03=(a03*a04);
+  a06=(a06-a03);
+  a03=(a01*a28);
+  a08=(a11*a20);
+  a03=(a03-a08);
+  a03=(a03*a23);
+  a06=(a06-a03);
+  a01=(a01*a07);
+  a11=(a11*a33);
+  a01=(a01-a11);
+  a01=(a01*a26);
+  a06=(a06-a01);
+  a06=(a05*a06);
+  if (res[0]!=0) res[0][13]=a06;
+  a06=(a16*a09);
+  a01=(a15*a18);
+  a06=(a06-a01);
   a06=(a25-a06);
   a06=(a06*a04);
-  a14=(a12*a03);
-  a09=(a34*a08);
-  a14=(a14-a09);
-  a14=(a14*a02);
-  a09=(a12*a01);
-  a32=(a34*a11);
-  a09=(a09-a32);
-  a09=(a09*a24);
-  a14=(a14+a09);
-  a06=(a06-a14);
-  a14=(a12*a19);
-  a09=(a34*a22);
-  a14=(a14-a09);
-  a14=(a14*a23);
-  a06=(a06-a14);
-  a12=(a12*a21);
-  a34=(a34*a13);
-  a12=(a12-a34);
-  a12=(a12*a26);
-  a06=(a06-a12);
+  a01=(a16*a12);
+  a11=(a15*a34);
+  a01=(a01-a11);
+  a01=(a01*a02);
+  a11=(a16*a14);
+  a03=(a15*a32);
+  a11=(a11-a03);
+  a11=(a11*a24);
+  a01=(a01+a11);
+  a06=(a06-a01);
+  a01=(a16*a28);
+  a11=(a15*a20);
+  a01=(a01-a11);
+  a01=(a01*a23);
+  a06=(a06-a01);
+  a16=(a16*a07);
+  a15=(a15*a33);
+  a16=(a16-a15);
+  a16=(a16*a26);
+  a06=(a06-a16);
   a06=(a05*a06);
   if (res[0]!=0) res[0][14]=a06;
-  a06=(a19*a07);
-  a12=(a22*a33);
-  a06=(a06-a12);
-  a12=(a06*a19);
-  a34=(a19*a10);
-  a14=(a22*a17);
-  a34=(a34-a14);
-  a14=(a34*a22);
-  a12=(a12-a14);
-  a12=(a25-a12);
-  a12=(a12*a23);
-  a14=(a06*a03);
-  a09=(a34*a08);
-  a14=(a14-a09);
-  a14=(a14*a02);
-  a09=(a06*a01);
-  a32=(a34*a11);
-  a09=(a09-a32);
-  a09=(a09*a24);
-  a14=(a14+a09);
-  a09=(a06*a16);
-  a32=(a34*a15);
-  a09=(a09-a32);
-  a09=(a09*a04);
-  a14=(a14+a09);
-  a12=(a12-a14);
-  a06=(a06*a21);
-  a34=(a34*a13);
-  a06=(a06-a34);
-  a06=(a06*a26);
-  a12=(a12-a06);
-  a12=(a05*a12);
-  if (res[0]!=0) res[0][15]=a12;
+  a06=(a19*a28);
+  a16=(a22*a20);
+  a06=(a06-a16);
+  a06=(a25-a06);
+  a06=(a06*a23);
+  a16=(a19*a12);
+  a15=(a22*a34);
+  a16=(a16-a15);
+  a16=(a16*a02);
+  a15=(a19*a14);
+  a01=(a22*a32);
+  a15=(a15-a01);
+  a15=(a15*a24);
+  a16=(a16+a15);
+  a15=(a19*a09);
+  a01=(a22*a18);
+  a15=(a15-a01);
+  a15=(a15*a04);
+  a16=(a16+a15);
+  a06=(a06-a16);
+  a19=(a19*a07);
+  a22=(a22*a33);
+  a19=(a19-a22);
+  a19=(a19*a26);
+  a06=(a06-a19);
+  a06=(a05*a06);
+  if (res[0]!=0) res[0][15]=a06;
   a07=(a21*a07);
   a33=(a13*a33);
   a07=(a07-a33);
-  a33=(a07*a21);
-  a21=(a21*a10);
-  a17=(a13*a17);
-  a21=(a21-a17);
-  a13=(a21*a13);
-  a33=(a33-a13);
-  a25=(a25-a33);
+  a25=(a25-a07);
   a25=(a25*a26);
-  a03=(a07*a03);
-  a08=(a21*a08);
-  a03=(a03-a08);
-  a03=(a03*a02);
-  a01=(a07*a01);
-  a11=(a21*a11);
-  a01=(a01-a11);
-  a01=(a01*a24);
-  a03=(a03+a01);
-  a16=(a07*a16);
-  a15=(a21*a15);
-  a16=(a16-a15);
-  a16=(a16*a04);
-  a03=(a03+a16);
-  a07=(a07*a19);
-  a21=(a21*a22);
-  a07=(a07-a21);
-  a07=(a07*a23);
-  a03=(a03+a07);
-  a25=(a25-a03);
+  a12=(a21*a12);
+  a34=(a13*a34);
+  a12=(a12-a34);
+  a12=(a12*a02);
+  a14=(a21*a14);
+  a32=(a13*a32);
+  a14=(a14-a32);
+  a14=(a14*a24);
+  a12=(a12+a14);
+  a09=(a21*a09);
+  a18=(a13*a18);
+  a09=(a09-a18);
+  a09=(a09*a04);
+  a12=(a12+a09);
+  a21=(a21*a28);
+  a13=(a13*a20);
+  a21=(a21-a13);
+  a21=(a21*a23);
+  a12=(a12+a21);
+  a25=(a25-a12);
   a05=(a05*a25);
   if (res[0]!=0) res[0][16]=a05;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f17(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_nso_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_nso_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_nso_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_nso_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar5_42c466171b5b_nso_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar5_42c466171b5b_nso_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar5_42c466171b5b_nso_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -11243,14 +11229,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar5_42c466171b5b_nso_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -11260,14 +11246,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar5_42c466171b5b_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -11275,7 +11261,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);

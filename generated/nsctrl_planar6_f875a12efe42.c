@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 1ae94b816384ce5ebd9369097e1129efe6d7cbd27bf55f22643cfb170a10e1e2
+ * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -118,7 +118,7 @@ static const casadi_int casadi_s5[3] = {2, 6, 1};
 static const casadi_int casadi_s6[3] = {7, 2, 1};
 static const casadi_int casadi_s7[3] = {20, 1, 1};
 static const casadi_int casadi_s8[3] = {59, 1, 1};
-static const casadi_int casadi_s9[3] = {37, 1, 1};
+static const casadi_int casadi_s9[3] = {39, 1, 1};
 static const casadi_int casadi_s10[3] = {54, 1, 1};
 static const casadi_int casadi_s11[3] = {18, 1, 1};
 static const casadi_int casadi_s12[3] = {12, 1, 1};
@@ -14427,7 +14427,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_rk4_work_bytes(casadi_int *
   return 0;
 }
 
-/* nsctrl_planar6_f875a12efe42_pid_step:(t,q[6],dq[6],s[20],p[25],c[59])->(tau[6],s_next[20],y[37]) */
+/* nsctrl_planar6_f875a12efe42_pid_position_step:(t,q[6],dq[6],s[20],p[25],c[59])->(tau[6],s_next[20],y[39]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -14436,7 +14436,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
   casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
-  casadi_real a84;
+  casadi_real a84, a85, a86;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -14667,14 +14667,10 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a30=(a21*a09);
   a27=(a27-a30);
   a09=(a09/a27);
-  a30=(a04*a09);
-  a20=(a20/a27);
-  a17=(a01*a20);
-  a30=(a30-a17);
-  a17=arg[5]? arg[5][4] : 0;
-  a07=arg[5]? arg[5][0] : 0;
-  a07=(a07-a04);
-  a17=(a17*a07);
+  a30=arg[5]? arg[5][4] : 0;
+  a17=arg[5]? arg[5][0] : 0;
+  a17=(a17-a04);
+  a30=(a30*a17);
   a07=arg[5]? arg[5][6] : 0;
   a10=arg[5]? arg[5][2] : 0;
   a15=5.0000000000000000e-01;
@@ -14737,51 +14733,55 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a34=(a34+a36);
   a10=(a10+a34);
   a07=(a07*a10);
-  a17=(a17+a07);
+  a30=(a30+a07);
   a07=arg[5]? arg[5][9] : 0;
   a10=arg[3]? arg[3][6] : 0;
   a36=arg[5]? arg[5][8] : 0;
   a52=(a36*a34);
   a53=(a10+a52);
   a53=(a07*a53);
-  a17=(a17+a53);
-  a30=(a30*a17);
+  a30=(a30+a53);
+  a09=(a09*a30);
   a03=(a03/a27);
-  a54=(a04*a03);
-  a21=(a21/a27);
-  a27=(a01*a21);
-  a54=(a54-a27);
-  a27=arg[5]? arg[5][5] : 0;
+  a54=arg[5]? arg[5][5] : 0;
   a55=arg[5]? arg[5][1] : 0;
   a55=(a55-a01);
-  a27=(a27*a55);
-  a55=arg[5]? arg[5][7] : 0;
-  a56=arg[5]? arg[5][3] : 0;
-  a57=(a04*a35);
-  a58=(a08*a40);
-  a57=(a57+a58);
-  a58=(a16*a43);
-  a57=(a57+a58);
-  a58=(a25*a46);
-  a57=(a57+a58);
-  a58=(a31*a49);
-  a57=(a57+a58);
-  a58=(a13*a15);
-  a57=(a57+a58);
-  a56=(a56-a57);
-  a55=(a55*a56);
-  a27=(a27+a55);
-  a55=arg[3]? arg[3][7] : 0;
-  a56=(a36*a57);
-  a58=(a55-a56);
-  a07=(a07*a58);
-  a27=(a27+a07);
-  a54=(a54*a27);
-  a30=(a30+a54);
-  a54=arg[5]? arg[5][41] : 0;
-  a58=arg[5]? arg[5][17] : 0;
+  a54=(a54*a55);
+  a56=arg[5]? arg[5][7] : 0;
+  a57=arg[5]? arg[5][3] : 0;
+  a58=(a04*a35);
+  a59=(a08*a40);
+  a58=(a58+a59);
+  a59=(a16*a43);
+  a58=(a58+a59);
+  a59=(a25*a46);
+  a58=(a58+a59);
+  a59=(a31*a49);
+  a58=(a58+a59);
+  a59=(a13*a15);
+  a58=(a58+a59);
+  a57=(a57-a58);
+  a56=(a56*a57);
+  a54=(a54+a56);
+  a56=arg[3]? arg[3][7] : 0;
+  a57=(a36*a58);
+  a59=(a56-a57);
+  a07=(a07*a59);
+  a54=(a54+a07);
+  a03=(a03*a54);
+  a09=(a09+a03);
+  a03=(a04*a09);
+  a20=(a20/a27);
+  a20=(a20*a30);
+  a21=(a21/a27);
+  a21=(a21*a54);
+  a20=(a20+a21);
+  a21=(a01*a20);
+  a03=(a03-a21);
+  a21=arg[5]? arg[5][41] : 0;
+  a27=arg[5]? arg[5][17] : 0;
   a59=arg[5]? arg[5][23] : 0;
-  a59=(a59-a58);
+  a59=(a59-a27);
   a60=10.;
   a61=arg[5]? arg[5][29] : 0;
   a62=(a23<a61);
@@ -14807,17 +14807,17 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a62=(a62*a63);
   a60=(a60+a62);
   a59=(a59*a60);
-  a58=(a58+a59);
-  a02=(a58-a02);
-  a54=(a54*a02);
+  a27=(a27+a59);
+  a02=(a27-a02);
+  a21=(a21*a02);
   a59=arg[5]? arg[5][47] : 0;
   a62=arg[3]? arg[3][14] : 0;
   a59=(a59*a62);
-  a54=(a54+a59);
+  a21=(a21+a59);
   a59=arg[5]? arg[5][53] : 0;
   a59=(a59*a35);
-  a54=(a54-a59);
-  a59=(a30+a54);
+  a21=(a21-a59);
+  a59=(a03+a21);
   a59=(a00*a59);
   a63=arg[3]? arg[3][8] : 0;
   a61=arg[5]? arg[5][10] : 0;
@@ -14831,31 +14831,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a59=casadi_fmin(a59,a32);
   if (res[0]!=0) res[0][0]=a59;
   a32=arg[5]? arg[5][12] : 0;
-  a64=(a08*a09);
-  a65=(a05*a20);
-  a64=(a64-a65);
-  a64=(a64*a17);
-  a08=(a08*a03);
-  a05=(a05*a21);
+  a08=(a08*a09);
+  a05=(a05*a20);
   a08=(a08-a05);
-  a08=(a08*a27);
-  a64=(a64+a08);
-  a08=arg[5]? arg[5][42] : 0;
-  a05=arg[5]? arg[5][18] : 0;
+  a05=arg[5]? arg[5][42] : 0;
+  a64=arg[5]? arg[5][18] : 0;
   a65=arg[5]? arg[5][24] : 0;
-  a65=(a65-a05);
+  a65=(a65-a64);
   a65=(a65*a60);
-  a05=(a05+a65);
-  a06=(a05-a06);
-  a08=(a08*a06);
+  a64=(a64+a65);
+  a06=(a64-a06);
+  a05=(a05*a06);
   a65=arg[5]? arg[5][48] : 0;
   a66=arg[3]? arg[3][15] : 0;
   a65=(a65*a66);
-  a08=(a08+a65);
+  a05=(a05+a65);
   a65=arg[5]? arg[5][54] : 0;
   a65=(a65*a40);
-  a08=(a08-a65);
-  a65=(a64+a08);
+  a05=(a05-a65);
+  a65=(a08+a05);
   a65=(a32*a65);
   a67=arg[3]? arg[3][9] : 0;
   a32=(a32*a40);
@@ -14868,31 +14862,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a65=casadi_fmin(a65,a68);
   if (res[0]!=0) res[0][1]=a65;
   a68=arg[5]? arg[5][13] : 0;
-  a69=(a16*a09);
-  a70=(a11*a20);
-  a69=(a69-a70);
-  a69=(a69*a17);
-  a16=(a16*a03);
-  a11=(a11*a21);
+  a16=(a16*a09);
+  a11=(a11*a20);
   a16=(a16-a11);
-  a16=(a16*a27);
-  a69=(a69+a16);
-  a16=arg[5]? arg[5][43] : 0;
-  a11=arg[5]? arg[5][19] : 0;
+  a11=arg[5]? arg[5][43] : 0;
+  a69=arg[5]? arg[5][19] : 0;
   a70=arg[5]? arg[5][25] : 0;
-  a70=(a70-a11);
+  a70=(a70-a69);
   a70=(a70*a60);
-  a11=(a11+a70);
-  a12=(a11-a12);
-  a16=(a16*a12);
+  a69=(a69+a70);
+  a12=(a69-a12);
+  a11=(a11*a12);
   a70=arg[5]? arg[5][49] : 0;
   a71=arg[3]? arg[3][16] : 0;
   a70=(a70*a71);
-  a16=(a16+a70);
+  a11=(a11+a70);
   a70=arg[5]? arg[5][55] : 0;
   a70=(a70*a43);
-  a16=(a16-a70);
-  a70=(a69+a16);
+  a11=(a11-a70);
+  a70=(a16+a11);
   a70=(a68*a70);
   a72=arg[3]? arg[3][10] : 0;
   a68=(a68*a43);
@@ -14905,31 +14893,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a70=casadi_fmin(a70,a73);
   if (res[0]!=0) res[0][2]=a70;
   a73=arg[5]? arg[5][14] : 0;
-  a74=(a25*a09);
-  a75=(a18*a20);
-  a74=(a74-a75);
-  a74=(a74*a17);
-  a25=(a25*a03);
-  a18=(a18*a21);
+  a25=(a25*a09);
+  a18=(a18*a20);
   a25=(a25-a18);
-  a25=(a25*a27);
-  a74=(a74+a25);
-  a25=arg[5]? arg[5][44] : 0;
-  a18=arg[5]? arg[5][20] : 0;
+  a18=arg[5]? arg[5][44] : 0;
+  a74=arg[5]? arg[5][20] : 0;
   a75=arg[5]? arg[5][26] : 0;
-  a75=(a75-a18);
+  a75=(a75-a74);
   a75=(a75*a60);
-  a18=(a18+a75);
-  a19=(a18-a19);
-  a25=(a25*a19);
+  a74=(a74+a75);
+  a19=(a74-a19);
+  a18=(a18*a19);
   a75=arg[5]? arg[5][50] : 0;
   a76=arg[3]? arg[3][17] : 0;
   a75=(a75*a76);
-  a25=(a25+a75);
+  a18=(a18+a75);
   a75=arg[5]? arg[5][56] : 0;
   a75=(a75*a46);
-  a25=(a25-a75);
-  a75=(a74+a25);
+  a18=(a18-a75);
+  a75=(a25+a18);
   a75=(a73*a75);
   a77=arg[3]? arg[3][11] : 0;
   a73=(a73*a46);
@@ -14942,31 +14924,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a75=casadi_fmin(a75,a78);
   if (res[0]!=0) res[0][3]=a75;
   a78=arg[5]? arg[5][15] : 0;
-  a79=(a31*a09);
-  a80=(a24*a20);
-  a79=(a79-a80);
-  a79=(a79*a17);
-  a31=(a31*a03);
-  a24=(a24*a21);
+  a31=(a31*a09);
+  a24=(a24*a20);
   a31=(a31-a24);
-  a31=(a31*a27);
-  a79=(a79+a31);
-  a31=arg[5]? arg[5][45] : 0;
-  a24=arg[5]? arg[5][21] : 0;
+  a24=arg[5]? arg[5][45] : 0;
+  a79=arg[5]? arg[5][21] : 0;
   a80=arg[5]? arg[5][27] : 0;
-  a80=(a80-a24);
+  a80=(a80-a79);
   a80=(a80*a60);
-  a24=(a24+a80);
-  a26=(a24-a26);
-  a31=(a31*a26);
+  a79=(a79+a80);
+  a26=(a79-a26);
+  a24=(a24*a26);
   a80=arg[5]? arg[5][51] : 0;
   a81=arg[3]? arg[3][18] : 0;
   a80=(a80*a81);
-  a31=(a31+a80);
+  a24=(a24+a80);
   a80=arg[5]? arg[5][57] : 0;
   a80=(a80*a49);
-  a31=(a31-a80);
-  a80=(a79+a31);
+  a24=(a24-a80);
+  a80=(a31+a24);
   a80=(a78*a80);
   a82=arg[3]? arg[3][12] : 0;
   a78=(a78*a49);
@@ -14979,44 +14955,38 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a80=casadi_fmin(a80,a83);
   if (res[0]!=0) res[0][4]=a80;
   a83=arg[5]? arg[5][16] : 0;
-  a09=(a13*a09);
-  a20=(a28*a20);
-  a09=(a09-a20);
-  a09=(a09*a17);
-  a13=(a13*a03);
-  a28=(a28*a21);
+  a13=(a13*a09);
+  a28=(a28*a20);
   a13=(a13-a28);
-  a13=(a13*a27);
-  a09=(a09+a13);
-  a13=arg[5]? arg[5][46] : 0;
-  a28=arg[5]? arg[5][22] : 0;
-  a21=arg[5]? arg[5][28] : 0;
-  a21=(a21-a28);
-  a21=(a21*a60);
-  a28=(a28+a21);
-  a33=(a28-a33);
-  a13=(a13*a33);
-  a21=arg[5]? arg[5][52] : 0;
+  a28=arg[5]? arg[5][46] : 0;
+  a20=arg[5]? arg[5][22] : 0;
+  a09=arg[5]? arg[5][28] : 0;
+  a09=(a09-a20);
+  a09=(a09*a60);
+  a20=(a20+a09);
+  a33=(a20-a33);
+  a28=(a28*a33);
+  a09=arg[5]? arg[5][52] : 0;
   a60=arg[3]? arg[3][19] : 0;
-  a21=(a21*a60);
-  a13=(a13+a21);
-  a21=arg[5]? arg[5][58] : 0;
-  a21=(a21*a15);
-  a13=(a13-a21);
-  a21=(a09+a13);
-  a21=(a83*a21);
-  a03=arg[3]? arg[3][13] : 0;
+  a09=(a09*a60);
+  a28=(a28+a09);
+  a09=arg[5]? arg[5][58] : 0;
+  a09=(a09*a15);
+  a28=(a28-a09);
+  a09=(a13+a28);
+  a09=(a83*a09);
+  a84=arg[3]? arg[3][13] : 0;
   a83=(a83*a15);
   a83=(a61*a83);
-  a15=(a03-a83);
-  a21=(a21+a15);
-  a20=arg[5]? arg[5][37] : 0;
-  a84=(-a20);
-  a21=casadi_fmax(a21,a84);
-  a21=casadi_fmin(a21,a20);
-  if (res[0]!=0) res[0][5]=a21;
-  a20=arg[5]? arg[5][38] : 0;
-  a22=(a20*a22);
+  a15=(a84-a83);
+  a09=(a09+a15);
+  a85=arg[5]? arg[5][37] : 0;
+  a86=(-a85);
+  a09=casadi_fmax(a09,a86);
+  a09=casadi_fmin(a09,a85);
+  if (res[0]!=0) res[0][5]=a09;
+  a85=arg[5]? arg[5][38] : 0;
+  a22=(a85*a22);
   a29=(a22*a29);
   a37=(a37+a29);
   if (res[1]!=0) res[1][0]=a37;
@@ -15035,18 +15005,18 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a22=(a22*a51);
   a50=(a50+a22);
   if (res[1]!=0) res[1][5]=a50;
-  a36=(a20*a36);
-  a17=(a17-a52);
-  a17=(a17-a10);
-  a17=(a36*a17);
-  a10=(a10+a17);
+  a36=(a85*a36);
+  a30=(a30-a52);
+  a30=(a30-a10);
+  a30=(a36*a30);
+  a10=(a10+a30);
   if (res[1]!=0) res[1][6]=a10;
-  a27=(a27+a56);
-  a27=(a27-a55);
-  a36=(a36*a27);
-  a55=(a55+a36);
-  if (res[1]!=0) res[1][7]=a55;
-  a61=(a20*a61);
+  a54=(a54+a57);
+  a54=(a54-a56);
+  a36=(a36*a54);
+  a56=(a56+a36);
+  if (res[1]!=0) res[1][7]=a56;
+  a61=(a85*a61);
   a59=(a59+a00);
   a59=(a59-a63);
   a59=(a61*a59);
@@ -15072,98 +15042,100 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a80=(a61*a80);
   a82=(a82+a80);
   if (res[1]!=0) res[1][12]=a82;
-  a21=(a21+a83);
-  a21=(a21-a03);
-  a61=(a61*a21);
-  a03=(a03+a61);
-  if (res[1]!=0) res[1][13]=a03;
-  a02=(a20*a02);
+  a09=(a09+a83);
+  a09=(a09-a84);
+  a61=(a61*a09);
+  a84=(a84+a61);
+  if (res[1]!=0) res[1][13]=a84;
+  a02=(a85*a02);
   a62=(a62+a02);
   if (res[1]!=0) res[1][14]=a62;
-  a06=(a20*a06);
+  a06=(a85*a06);
   a66=(a66+a06);
   if (res[1]!=0) res[1][15]=a66;
-  a12=(a20*a12);
+  a12=(a85*a12);
   a71=(a71+a12);
   if (res[1]!=0) res[1][16]=a71;
-  a19=(a20*a19);
+  a19=(a85*a19);
   a76=(a76+a19);
   if (res[1]!=0) res[1][17]=a76;
-  a26=(a20*a26);
+  a26=(a85*a26);
   a81=(a81+a26);
   if (res[1]!=0) res[1][18]=a81;
-  a20=(a20*a33);
-  a60=(a60+a20);
+  a85=(a85*a33);
+  a60=(a60+a85);
   if (res[1]!=0) res[1][19]=a60;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a17;
+  if (res[2]!=0) res[2][3]=a55;
   a34=(-a34);
-  if (res[2]!=0) res[2][2]=a34;
-  if (res[2]!=0) res[2][3]=a57;
-  if (res[2]!=0) res[2][4]=a58;
-  if (res[2]!=0) res[2][5]=a05;
-  if (res[2]!=0) res[2][6]=a11;
-  if (res[2]!=0) res[2][7]=a18;
-  if (res[2]!=0) res[2][8]=a24;
-  if (res[2]!=0) res[2][9]=a28;
-  if (res[2]!=0) res[2][10]=a53;
-  if (res[2]!=0) res[2][11]=a07;
-  if (res[2]!=0) res[2][12]=a35;
-  if (res[2]!=0) res[2][13]=a40;
-  if (res[2]!=0) res[2][14]=a43;
-  if (res[2]!=0) res[2][15]=a46;
-  if (res[2]!=0) res[2][16]=a49;
-  if (res[2]!=0) res[2][17]=a15;
-  if (res[2]!=0) res[2][18]=a30;
-  if (res[2]!=0) res[2][19]=a64;
-  if (res[2]!=0) res[2][20]=a69;
-  if (res[2]!=0) res[2][21]=a74;
-  if (res[2]!=0) res[2][22]=a79;
-  if (res[2]!=0) res[2][23]=a09;
-  if (res[2]!=0) res[2][24]=a54;
-  if (res[2]!=0) res[2][25]=a08;
-  if (res[2]!=0) res[2][26]=a16;
-  if (res[2]!=0) res[2][27]=a25;
-  if (res[2]!=0) res[2][28]=a31;
-  if (res[2]!=0) res[2][29]=a13;
-  if (res[2]!=0) res[2][30]=a23;
-  if (res[2]!=0) res[2][31]=a23;
+  if (res[2]!=0) res[2][4]=a34;
+  if (res[2]!=0) res[2][5]=a58;
+  if (res[2]!=0) res[2][6]=a27;
+  if (res[2]!=0) res[2][7]=a64;
+  if (res[2]!=0) res[2][8]=a69;
+  if (res[2]!=0) res[2][9]=a74;
+  if (res[2]!=0) res[2][10]=a79;
+  if (res[2]!=0) res[2][11]=a20;
+  if (res[2]!=0) res[2][12]=a53;
+  if (res[2]!=0) res[2][13]=a07;
+  if (res[2]!=0) res[2][14]=a35;
+  if (res[2]!=0) res[2][15]=a40;
+  if (res[2]!=0) res[2][16]=a43;
+  if (res[2]!=0) res[2][17]=a46;
+  if (res[2]!=0) res[2][18]=a49;
+  if (res[2]!=0) res[2][19]=a15;
+  if (res[2]!=0) res[2][20]=a03;
+  if (res[2]!=0) res[2][21]=a08;
+  if (res[2]!=0) res[2][22]=a16;
+  if (res[2]!=0) res[2][23]=a25;
+  if (res[2]!=0) res[2][24]=a31;
+  if (res[2]!=0) res[2][25]=a13;
+  if (res[2]!=0) res[2][26]=a21;
+  if (res[2]!=0) res[2][27]=a05;
+  if (res[2]!=0) res[2][28]=a11;
+  if (res[2]!=0) res[2][29]=a18;
+  if (res[2]!=0) res[2][30]=a24;
+  if (res[2]!=0) res[2][31]=a28;
   if (res[2]!=0) res[2][32]=a23;
   if (res[2]!=0) res[2][33]=a23;
   if (res[2]!=0) res[2][34]=a23;
   if (res[2]!=0) res[2][35]=a23;
-  if (res[2]!=0) res[2][36]=a14;
+  if (res[2]!=0) res[2][36]=a23;
+  if (res[2]!=0) res[2][37]=a23;
+  if (res[2]!=0) res[2][38]=a14;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f14(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_pid_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_pid_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_pid_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_pid_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_pid_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_pid_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -15175,7 +15147,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -15184,7 +15156,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -15196,7 +15168,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -15205,7 +15177,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -15213,7 +15185,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -15221,7 +15193,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar6_f875a12efe42_pid_init:(q[6],dq[6],p[25],c[59])->(s[20]) */
+/* nsctrl_planar6_f875a12efe42_pid_position_init:(q[6],dq[6],p[25],c[59])->(s[20]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -15579,34 +15551,34 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f15(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_pid_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_pid_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_pid_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_pid_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_pid_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_pid_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_pid_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -15616,14 +15588,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_pid_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -15633,14 +15605,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -15648,7 +15620,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -15656,7 +15628,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_init_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar6_f875a12efe42_nso_step:(t,q[6],dq[6],s[20],p[25],c[54])->(tau[6],s_next[20],y[37]) */
+/* nsctrl_planar6_f875a12efe42_nso_position_step:(t,q[6],dq[6],s[20],p[25],c[54])->(tau[6],s_next[20],y[39]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -15669,7 +15641,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
   casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
-  casadi_real a132, a133, a134;
+  casadi_real a132, a133, a134, a135, a136, a137, a138;
   a000=arg[5]? arg[5][11] : 0;
   a001=arg[4]? arg[4][0] : 0;
   a002=arg[1]? arg[1][0] : 0;
@@ -15900,14 +15872,10 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a030=(a021*a009);
   a027=(a027-a030);
   a009=(a009/a027);
-  a030=(a004*a009);
-  a020=(a020/a027);
-  a017=(a001*a020);
-  a030=(a030-a017);
-  a017=arg[5]? arg[5][4] : 0;
-  a007=arg[5]? arg[5][0] : 0;
-  a007=(a007-a004);
-  a017=(a017*a007);
+  a030=arg[5]? arg[5][4] : 0;
+  a017=arg[5]? arg[5][0] : 0;
+  a017=(a017-a004);
+  a030=(a030*a017);
   a007=arg[5]? arg[5][6] : 0;
   a010=arg[5]? arg[5][2] : 0;
   a015=5.0000000000000000e-01;
@@ -15970,467 +15938,477 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a034=(a034+a036);
   a010=(a010+a034);
   a007=(a007*a010);
-  a017=(a017+a007);
+  a030=(a030+a007);
   a007=arg[5]? arg[5][9] : 0;
   a010=arg[3]? arg[3][6] : 0;
   a036=arg[5]? arg[5][8] : 0;
   a052=(a036*a034);
   a053=(a010+a052);
   a053=(a007*a053);
-  a017=(a017+a053);
-  a054=(a030*a017);
+  a030=(a030+a053);
+  a054=(a009*a030);
   a003=(a003/a027);
-  a055=(a004*a003);
-  a021=(a021/a027);
-  a027=(a001*a021);
-  a055=(a055-a027);
-  a027=arg[5]? arg[5][5] : 0;
+  a055=arg[5]? arg[5][5] : 0;
   a056=arg[5]? arg[5][1] : 0;
   a056=(a056-a001);
-  a027=(a027*a056);
-  a056=arg[5]? arg[5][7] : 0;
-  a057=arg[5]? arg[5][3] : 0;
-  a058=(a004*a035);
-  a059=(a008*a040);
-  a058=(a058+a059);
-  a059=(a016*a043);
-  a058=(a058+a059);
-  a059=(a025*a046);
-  a058=(a058+a059);
-  a059=(a031*a049);
-  a058=(a058+a059);
-  a059=(a013*a015);
-  a058=(a058+a059);
-  a057=(a057-a058);
-  a056=(a056*a057);
-  a027=(a027+a056);
-  a056=arg[3]? arg[3][7] : 0;
-  a057=(a036*a058);
-  a059=(a056-a057);
-  a007=(a007*a059);
-  a027=(a027+a007);
-  a059=(a055*a027);
-  a054=(a054+a059);
-  a059=arg[5]? arg[5][41] : 0;
-  a060=arg[5]? arg[5][17] : 0;
-  a061=arg[5]? arg[5][23] : 0;
-  a061=(a061-a060);
-  a062=10.;
-  a063=arg[5]? arg[5][29] : 0;
-  a064=(a023<a063);
-  a065=arg[0]? arg[0][0] : 0;
-  a063=casadi_fmax(a063,a032);
-  a065=(a065/a063);
-  a065=(a064?a065:0);
-  a064=(!a064);
-  a063=1.;
-  a064=(a064?a063:0);
-  a065=(a065+a064);
-  a065=casadi_fmax(a065,a023);
-  a065=casadi_fmin(a065,a063);
-  a023=casadi_sq(a065);
-  a064=(a065*a023);
-  a062=(a062*a064);
-  a064=15.;
+  a055=(a055*a056);
+  a057=arg[5]? arg[5][7] : 0;
+  a058=arg[5]? arg[5][3] : 0;
+  a059=(a004*a035);
+  a060=(a008*a040);
+  a059=(a059+a060);
+  a060=(a016*a043);
+  a059=(a059+a060);
+  a060=(a025*a046);
+  a059=(a059+a060);
+  a060=(a031*a049);
+  a059=(a059+a060);
+  a060=(a013*a015);
+  a059=(a059+a060);
+  a058=(a058-a059);
+  a057=(a057*a058);
+  a055=(a055+a057);
+  a057=arg[3]? arg[3][7] : 0;
+  a058=(a036*a059);
+  a060=(a057-a058);
+  a007=(a007*a060);
+  a055=(a055+a007);
+  a060=(a003*a055);
+  a054=(a054+a060);
+  a060=(a004*a054);
+  a020=(a020/a027);
+  a061=(a020*a030);
+  a021=(a021/a027);
+  a027=(a021*a055);
+  a061=(a061+a027);
+  a027=(a001*a061);
+  a060=(a060-a027);
+  a027=arg[5]? arg[5][41] : 0;
+  a062=arg[5]? arg[5][17] : 0;
+  a063=arg[5]? arg[5][23] : 0;
+  a063=(a063-a062);
+  a064=10.;
+  a065=arg[5]? arg[5][29] : 0;
+  a066=(a023<a065);
+  a067=arg[0]? arg[0][0] : 0;
+  a065=casadi_fmax(a065,a032);
+  a067=(a067/a065);
+  a067=(a066?a067:0);
+  a066=(!a066);
+  a065=1.;
+  a066=(a066?a065:0);
+  a067=(a067+a066);
+  a067=casadi_fmax(a067,a023);
+  a067=casadi_fmin(a067,a065);
+  a023=casadi_sq(a067);
+  a066=(a067*a023);
+  a064=(a064*a066);
+  a066=15.;
   a023=casadi_sq(a023);
-  a064=(a064*a023);
-  a062=(a062-a064);
-  a064=6.;
-  a065=(a065*a023);
-  a064=(a064*a065);
-  a062=(a062+a064);
-  a061=(a061*a062);
-  a060=(a060+a061);
-  a002=(a060-a002);
-  a059=(a059*a002);
+  a066=(a066*a023);
+  a064=(a064-a066);
+  a066=6.;
+  a067=(a067*a023);
+  a066=(a066*a067);
+  a064=(a064+a066);
+  a063=(a063*a064);
+  a062=(a062+a063);
+  a002=(a062-a002);
+  a027=(a027*a002);
   a002=arg[5]? arg[5][47] : 0;
   a002=(a002*a035);
-  a059=(a059-a002);
+  a027=(a027-a002);
   a002=arg[3]? arg[3][14] : 0;
-  a061=arg[5]? arg[5][53] : 0;
-  a064=(a055*a004);
-  a065=(a030*a001);
-  a064=(a064-a065);
-  a064=(a063-a064);
-  a065=(a064*a035);
-  a023=(a055*a008);
-  a032=(a030*a005);
-  a023=(a023-a032);
-  a032=(a023*a040);
-  a065=(a065-a032);
-  a032=(a055*a016);
-  a066=(a030*a011);
-  a032=(a032-a066);
-  a066=(a032*a043);
-  a065=(a065-a066);
-  a066=(a055*a025);
-  a067=(a030*a018);
+  a063=arg[5]? arg[5][53] : 0;
+  a066=(a003*a004);
+  a067=(a009*a001);
   a066=(a066-a067);
-  a067=(a066*a046);
-  a065=(a065-a067);
-  a067=(a055*a031);
-  a068=(a030*a024);
-  a067=(a067-a068);
-  a068=(a067*a049);
-  a065=(a065-a068);
-  a055=(a055*a013);
-  a030=(a030*a028);
-  a055=(a055-a030);
-  a030=(a055*a015);
-  a065=(a065-a030);
-  a065=(a061*a065);
-  a030=(a002-a065);
-  a059=(a059+a030);
-  a068=(a054+a059);
-  a068=(a000*a068);
-  a069=arg[3]? arg[3][8] : 0;
-  a070=arg[5]? arg[5][10] : 0;
-  a000=(a000*a035);
-  a000=(a070*a000);
-  a071=(a069-a000);
-  a068=(a068+a071);
-  a072=arg[5]? arg[5][32] : 0;
-  a073=(-a072);
-  a068=casadi_fmax(a068,a073);
-  a068=casadi_fmin(a068,a072);
-  if (res[0]!=0) res[0][0]=a068;
-  a072=arg[5]? arg[5][12] : 0;
-  a073=(a008*a009);
-  a074=(a005*a020);
+  a067=(a004*a066);
+  a023=(a021*a004);
+  a032=(a020*a001);
+  a023=(a023-a032);
+  a032=(a001*a023);
+  a067=(a067-a032);
+  a067=(a065-a067);
+  a032=(a067*a035);
+  a068=(a003*a008);
+  a069=(a009*a005);
+  a068=(a068-a069);
+  a069=(a004*a068);
+  a070=(a021*a008);
+  a071=(a020*a005);
+  a070=(a070-a071);
+  a071=(a001*a070);
+  a069=(a069-a071);
+  a071=(a069*a040);
+  a032=(a032-a071);
+  a071=(a003*a016);
+  a072=(a009*a011);
+  a071=(a071-a072);
+  a072=(a004*a071);
+  a073=(a021*a016);
+  a074=(a020*a011);
   a073=(a073-a074);
-  a074=(a073*a017);
-  a075=(a008*a003);
-  a076=(a005*a021);
-  a075=(a075-a076);
-  a076=(a075*a027);
-  a074=(a074+a076);
-  a076=arg[5]? arg[5][42] : 0;
-  a077=arg[5]? arg[5][18] : 0;
-  a078=arg[5]? arg[5][24] : 0;
-  a078=(a078-a077);
-  a078=(a078*a062);
-  a077=(a077+a078);
-  a006=(a077-a006);
-  a076=(a076*a006);
+  a074=(a001*a073);
+  a072=(a072-a074);
+  a074=(a072*a043);
+  a032=(a032-a074);
+  a074=(a003*a025);
+  a075=(a009*a018);
+  a074=(a074-a075);
+  a075=(a004*a074);
+  a076=(a021*a025);
+  a077=(a020*a018);
+  a076=(a076-a077);
+  a077=(a001*a076);
+  a075=(a075-a077);
+  a077=(a075*a046);
+  a032=(a032-a077);
+  a077=(a003*a031);
+  a078=(a009*a024);
+  a077=(a077-a078);
+  a078=(a004*a077);
+  a079=(a021*a031);
+  a080=(a020*a024);
+  a079=(a079-a080);
+  a080=(a001*a079);
+  a078=(a078-a080);
+  a080=(a078*a049);
+  a032=(a032-a080);
+  a003=(a003*a013);
+  a009=(a009*a028);
+  a003=(a003-a009);
+  a009=(a004*a003);
+  a021=(a021*a013);
+  a020=(a020*a028);
+  a021=(a021-a020);
+  a020=(a001*a021);
+  a009=(a009-a020);
+  a020=(a009*a015);
+  a032=(a032-a020);
+  a032=(a063*a032);
+  a020=(a002-a032);
+  a027=(a027+a020);
+  a080=(a060+a027);
+  a080=(a000*a080);
+  a081=arg[3]? arg[3][8] : 0;
+  a082=arg[5]? arg[5][10] : 0;
+  a000=(a000*a035);
+  a000=(a082*a000);
+  a083=(a081-a000);
+  a080=(a080+a083);
+  a084=arg[5]? arg[5][32] : 0;
+  a085=(-a084);
+  a080=casadi_fmax(a080,a085);
+  a080=casadi_fmin(a080,a084);
+  if (res[0]!=0) res[0][0]=a080;
+  a084=arg[5]? arg[5][12] : 0;
+  a085=(a008*a054);
+  a086=(a005*a061);
+  a085=(a085-a086);
+  a086=arg[5]? arg[5][42] : 0;
+  a087=arg[5]? arg[5][18] : 0;
+  a088=arg[5]? arg[5][24] : 0;
+  a088=(a088-a087);
+  a088=(a088*a064);
+  a087=(a087+a088);
+  a006=(a087-a006);
+  a086=(a086*a006);
   a006=arg[5]? arg[5][48] : 0;
   a006=(a006*a040);
-  a076=(a076-a006);
+  a086=(a086-a006);
   a006=arg[3]? arg[3][15] : 0;
-  a078=(a075*a008);
-  a079=(a073*a005);
-  a078=(a078-a079);
-  a078=(a063-a078);
-  a079=(a078*a040);
-  a080=(a075*a004);
-  a081=(a073*a001);
-  a080=(a080-a081);
-  a081=(a080*a035);
-  a079=(a079-a081);
-  a081=(a075*a016);
-  a082=(a073*a011);
-  a081=(a081-a082);
-  a082=(a081*a043);
-  a079=(a079-a082);
-  a082=(a075*a025);
-  a083=(a073*a018);
-  a082=(a082-a083);
-  a083=(a082*a046);
-  a079=(a079-a083);
-  a083=(a075*a031);
-  a084=(a073*a024);
-  a083=(a083-a084);
-  a084=(a083*a049);
-  a079=(a079-a084);
-  a075=(a075*a013);
-  a073=(a073*a028);
-  a075=(a075-a073);
-  a073=(a075*a015);
-  a079=(a079-a073);
-  a079=(a061*a079);
-  a073=(a006-a079);
-  a076=(a076+a073);
-  a084=(a074+a076);
-  a084=(a072*a084);
-  a085=arg[3]? arg[3][9] : 0;
-  a072=(a072*a040);
-  a072=(a070*a072);
-  a086=(a085-a072);
-  a084=(a084+a086);
-  a087=arg[5]? arg[5][33] : 0;
-  a088=(-a087);
-  a084=casadi_fmax(a084,a088);
-  a084=casadi_fmin(a084,a087);
-  if (res[0]!=0) res[0][1]=a084;
-  a087=arg[5]? arg[5][13] : 0;
-  a088=(a016*a009);
-  a089=(a011*a020);
+  a088=(a008*a068);
+  a089=(a005*a070);
   a088=(a088-a089);
-  a089=(a088*a017);
-  a090=(a016*a003);
-  a091=(a011*a021);
+  a088=(a065-a088);
+  a089=(a088*a040);
+  a090=(a008*a066);
+  a091=(a005*a023);
   a090=(a090-a091);
-  a091=(a090*a027);
-  a089=(a089+a091);
-  a091=arg[5]? arg[5][43] : 0;
-  a092=arg[5]? arg[5][19] : 0;
-  a093=arg[5]? arg[5][25] : 0;
-  a093=(a093-a092);
-  a093=(a093*a062);
-  a092=(a092+a093);
-  a012=(a092-a012);
-  a091=(a091*a012);
+  a091=(a090*a035);
+  a089=(a089-a091);
+  a091=(a008*a071);
+  a092=(a005*a073);
+  a091=(a091-a092);
+  a092=(a091*a043);
+  a089=(a089-a092);
+  a092=(a008*a074);
+  a093=(a005*a076);
+  a092=(a092-a093);
+  a093=(a092*a046);
+  a089=(a089-a093);
+  a093=(a008*a077);
+  a094=(a005*a079);
+  a093=(a093-a094);
+  a094=(a093*a049);
+  a089=(a089-a094);
+  a008=(a008*a003);
+  a005=(a005*a021);
+  a008=(a008-a005);
+  a005=(a008*a015);
+  a089=(a089-a005);
+  a089=(a063*a089);
+  a005=(a006-a089);
+  a086=(a086+a005);
+  a094=(a085+a086);
+  a094=(a084*a094);
+  a095=arg[3]? arg[3][9] : 0;
+  a084=(a084*a040);
+  a084=(a082*a084);
+  a096=(a095-a084);
+  a094=(a094+a096);
+  a097=arg[5]? arg[5][33] : 0;
+  a098=(-a097);
+  a094=casadi_fmax(a094,a098);
+  a094=casadi_fmin(a094,a097);
+  if (res[0]!=0) res[0][1]=a094;
+  a097=arg[5]? arg[5][13] : 0;
+  a098=(a016*a054);
+  a099=(a011*a061);
+  a098=(a098-a099);
+  a099=arg[5]? arg[5][43] : 0;
+  a100=arg[5]? arg[5][19] : 0;
+  a101=arg[5]? arg[5][25] : 0;
+  a101=(a101-a100);
+  a101=(a101*a064);
+  a100=(a100+a101);
+  a012=(a100-a012);
+  a099=(a099*a012);
   a012=arg[5]? arg[5][49] : 0;
   a012=(a012*a043);
-  a091=(a091-a012);
+  a099=(a099-a012);
   a012=arg[3]? arg[3][16] : 0;
-  a093=(a090*a016);
-  a094=(a088*a011);
-  a093=(a093-a094);
-  a093=(a063-a093);
-  a094=(a093*a043);
-  a095=(a090*a004);
-  a096=(a088*a001);
-  a095=(a095-a096);
-  a096=(a095*a035);
-  a097=(a090*a008);
-  a098=(a088*a005);
-  a097=(a097-a098);
-  a098=(a097*a040);
-  a096=(a096+a098);
-  a094=(a094-a096);
-  a096=(a090*a025);
-  a098=(a088*a018);
-  a096=(a096-a098);
-  a098=(a096*a046);
-  a094=(a094-a098);
-  a098=(a090*a031);
-  a099=(a088*a024);
-  a098=(a098-a099);
-  a099=(a098*a049);
-  a094=(a094-a099);
-  a090=(a090*a013);
-  a088=(a088*a028);
-  a090=(a090-a088);
-  a088=(a090*a015);
-  a094=(a094-a088);
-  a094=(a061*a094);
-  a088=(a012-a094);
-  a091=(a091+a088);
-  a099=(a089+a091);
-  a099=(a087*a099);
-  a100=arg[3]? arg[3][10] : 0;
-  a087=(a087*a043);
-  a087=(a070*a087);
-  a101=(a100-a087);
-  a099=(a099+a101);
-  a102=arg[5]? arg[5][34] : 0;
-  a103=(-a102);
-  a099=casadi_fmax(a099,a103);
-  a099=casadi_fmin(a099,a102);
-  if (res[0]!=0) res[0][2]=a099;
-  a102=arg[5]? arg[5][14] : 0;
-  a103=(a025*a009);
-  a104=(a018*a020);
+  a101=(a016*a071);
+  a102=(a011*a073);
+  a101=(a101-a102);
+  a101=(a065-a101);
+  a102=(a101*a043);
+  a103=(a016*a066);
+  a104=(a011*a023);
   a103=(a103-a104);
-  a104=(a103*a017);
-  a105=(a025*a003);
-  a106=(a018*a021);
+  a104=(a103*a035);
+  a105=(a016*a068);
+  a106=(a011*a070);
   a105=(a105-a106);
-  a106=(a105*a027);
+  a106=(a105*a040);
   a104=(a104+a106);
-  a106=arg[5]? arg[5][44] : 0;
-  a107=arg[5]? arg[5][20] : 0;
-  a108=arg[5]? arg[5][26] : 0;
-  a108=(a108-a107);
-  a108=(a108*a062);
-  a107=(a107+a108);
-  a019=(a107-a019);
-  a106=(a106*a019);
+  a102=(a102-a104);
+  a104=(a016*a074);
+  a106=(a011*a076);
+  a104=(a104-a106);
+  a106=(a104*a046);
+  a102=(a102-a106);
+  a106=(a016*a077);
+  a107=(a011*a079);
+  a106=(a106-a107);
+  a107=(a106*a049);
+  a102=(a102-a107);
+  a016=(a016*a003);
+  a011=(a011*a021);
+  a016=(a016-a011);
+  a011=(a016*a015);
+  a102=(a102-a011);
+  a102=(a063*a102);
+  a011=(a012-a102);
+  a099=(a099+a011);
+  a107=(a098+a099);
+  a107=(a097*a107);
+  a108=arg[3]? arg[3][10] : 0;
+  a097=(a097*a043);
+  a097=(a082*a097);
+  a109=(a108-a097);
+  a107=(a107+a109);
+  a110=arg[5]? arg[5][34] : 0;
+  a111=(-a110);
+  a107=casadi_fmax(a107,a111);
+  a107=casadi_fmin(a107,a110);
+  if (res[0]!=0) res[0][2]=a107;
+  a110=arg[5]? arg[5][14] : 0;
+  a111=(a025*a054);
+  a112=(a018*a061);
+  a111=(a111-a112);
+  a112=arg[5]? arg[5][44] : 0;
+  a113=arg[5]? arg[5][20] : 0;
+  a114=arg[5]? arg[5][26] : 0;
+  a114=(a114-a113);
+  a114=(a114*a064);
+  a113=(a113+a114);
+  a019=(a113-a019);
+  a112=(a112*a019);
   a019=arg[5]? arg[5][50] : 0;
   a019=(a019*a046);
-  a106=(a106-a019);
+  a112=(a112-a019);
   a019=arg[3]? arg[3][17] : 0;
-  a108=(a105*a025);
-  a109=(a103*a018);
-  a108=(a108-a109);
-  a108=(a063-a108);
-  a109=(a108*a046);
-  a110=(a105*a004);
-  a111=(a103*a001);
-  a110=(a110-a111);
-  a111=(a110*a035);
-  a112=(a105*a008);
-  a113=(a103*a005);
-  a112=(a112-a113);
-  a113=(a112*a040);
-  a111=(a111+a113);
-  a113=(a105*a016);
-  a114=(a103*a011);
-  a113=(a113-a114);
-  a114=(a113*a043);
-  a111=(a111+a114);
-  a109=(a109-a111);
-  a111=(a105*a031);
-  a114=(a103*a024);
-  a111=(a111-a114);
-  a114=(a111*a049);
-  a109=(a109-a114);
-  a105=(a105*a013);
-  a103=(a103*a028);
-  a105=(a105-a103);
-  a103=(a105*a015);
-  a109=(a109-a103);
-  a109=(a061*a109);
-  a103=(a019-a109);
-  a106=(a106+a103);
-  a114=(a104+a106);
-  a114=(a102*a114);
-  a115=arg[3]? arg[3][11] : 0;
-  a102=(a102*a046);
-  a102=(a070*a102);
-  a116=(a115-a102);
-  a114=(a114+a116);
-  a117=arg[5]? arg[5][35] : 0;
-  a118=(-a117);
-  a114=casadi_fmax(a114,a118);
-  a114=casadi_fmin(a114,a117);
-  if (res[0]!=0) res[0][3]=a114;
-  a117=arg[5]? arg[5][15] : 0;
-  a118=(a031*a009);
-  a119=(a024*a020);
+  a114=(a025*a074);
+  a115=(a018*a076);
+  a114=(a114-a115);
+  a114=(a065-a114);
+  a115=(a114*a046);
+  a116=(a025*a066);
+  a117=(a018*a023);
+  a116=(a116-a117);
+  a117=(a116*a035);
+  a118=(a025*a068);
+  a119=(a018*a070);
   a118=(a118-a119);
-  a119=(a118*a017);
-  a120=(a031*a003);
-  a121=(a024*a021);
-  a120=(a120-a121);
-  a121=(a120*a027);
-  a119=(a119+a121);
-  a121=arg[5]? arg[5][45] : 0;
-  a122=arg[5]? arg[5][21] : 0;
-  a123=arg[5]? arg[5][27] : 0;
-  a123=(a123-a122);
-  a123=(a123*a062);
-  a122=(a122+a123);
-  a026=(a122-a026);
-  a121=(a121*a026);
+  a119=(a118*a040);
+  a117=(a117+a119);
+  a119=(a025*a071);
+  a120=(a018*a073);
+  a119=(a119-a120);
+  a120=(a119*a043);
+  a117=(a117+a120);
+  a115=(a115-a117);
+  a117=(a025*a077);
+  a120=(a018*a079);
+  a117=(a117-a120);
+  a120=(a117*a049);
+  a115=(a115-a120);
+  a025=(a025*a003);
+  a018=(a018*a021);
+  a025=(a025-a018);
+  a018=(a025*a015);
+  a115=(a115-a018);
+  a115=(a063*a115);
+  a018=(a019-a115);
+  a112=(a112+a018);
+  a120=(a111+a112);
+  a120=(a110*a120);
+  a121=arg[3]? arg[3][11] : 0;
+  a110=(a110*a046);
+  a110=(a082*a110);
+  a122=(a121-a110);
+  a120=(a120+a122);
+  a123=arg[5]? arg[5][35] : 0;
+  a124=(-a123);
+  a120=casadi_fmax(a120,a124);
+  a120=casadi_fmin(a120,a123);
+  if (res[0]!=0) res[0][3]=a120;
+  a123=arg[5]? arg[5][15] : 0;
+  a124=(a031*a054);
+  a125=(a024*a061);
+  a124=(a124-a125);
+  a125=arg[5]? arg[5][45] : 0;
+  a126=arg[5]? arg[5][21] : 0;
+  a127=arg[5]? arg[5][27] : 0;
+  a127=(a127-a126);
+  a127=(a127*a064);
+  a126=(a126+a127);
+  a026=(a126-a026);
+  a125=(a125*a026);
   a026=arg[5]? arg[5][51] : 0;
   a026=(a026*a049);
-  a121=(a121-a026);
+  a125=(a125-a026);
   a026=arg[3]? arg[3][18] : 0;
-  a123=(a120*a031);
-  a124=(a118*a024);
-  a123=(a123-a124);
-  a123=(a063-a123);
-  a124=(a123*a049);
-  a125=(a120*a004);
-  a126=(a118*a001);
-  a125=(a125-a126);
-  a126=(a125*a035);
-  a127=(a120*a008);
-  a128=(a118*a005);
+  a127=(a031*a077);
+  a128=(a024*a079);
   a127=(a127-a128);
-  a128=(a127*a040);
-  a126=(a126+a128);
-  a128=(a120*a016);
-  a129=(a118*a011);
-  a128=(a128-a129);
-  a129=(a128*a043);
-  a126=(a126+a129);
-  a129=(a120*a025);
-  a130=(a118*a018);
+  a127=(a065-a127);
+  a128=(a127*a049);
+  a129=(a031*a066);
+  a130=(a024*a023);
   a129=(a129-a130);
-  a130=(a129*a046);
-  a126=(a126+a130);
-  a124=(a124-a126);
-  a120=(a120*a013);
-  a118=(a118*a028);
-  a120=(a120-a118);
-  a118=(a120*a015);
-  a124=(a124-a118);
-  a124=(a061*a124);
-  a118=(a026-a124);
-  a121=(a121+a118);
-  a126=(a119+a121);
-  a126=(a117*a126);
-  a130=arg[3]? arg[3][12] : 0;
-  a117=(a117*a049);
-  a117=(a070*a117);
-  a131=(a130-a117);
-  a126=(a126+a131);
-  a132=arg[5]? arg[5][36] : 0;
-  a133=(-a132);
-  a126=casadi_fmax(a126,a133);
-  a126=casadi_fmin(a126,a132);
-  if (res[0]!=0) res[0][4]=a126;
-  a132=arg[5]? arg[5][16] : 0;
-  a009=(a013*a009);
-  a020=(a028*a020);
-  a009=(a009-a020);
-  a020=(a009*a017);
+  a130=(a129*a035);
+  a131=(a031*a068);
+  a132=(a024*a070);
+  a131=(a131-a132);
+  a132=(a131*a040);
+  a130=(a130+a132);
+  a132=(a031*a071);
+  a133=(a024*a073);
+  a132=(a132-a133);
+  a133=(a132*a043);
+  a130=(a130+a133);
+  a133=(a031*a074);
+  a134=(a024*a076);
+  a133=(a133-a134);
+  a134=(a133*a046);
+  a130=(a130+a134);
+  a128=(a128-a130);
+  a031=(a031*a003);
+  a024=(a024*a021);
+  a031=(a031-a024);
+  a024=(a031*a015);
+  a128=(a128-a024);
+  a128=(a063*a128);
+  a024=(a026-a128);
+  a125=(a125+a024);
+  a130=(a124+a125);
+  a130=(a123*a130);
+  a134=arg[3]? arg[3][12] : 0;
+  a123=(a123*a049);
+  a123=(a082*a123);
+  a135=(a134-a123);
+  a130=(a130+a135);
+  a136=arg[5]? arg[5][36] : 0;
+  a137=(-a136);
+  a130=casadi_fmax(a130,a137);
+  a130=casadi_fmin(a130,a136);
+  if (res[0]!=0) res[0][4]=a130;
+  a136=arg[5]? arg[5][16] : 0;
+  a054=(a013*a054);
+  a061=(a028*a061);
+  a054=(a054-a061);
+  a061=arg[5]? arg[5][46] : 0;
+  a137=arg[5]? arg[5][22] : 0;
+  a138=arg[5]? arg[5][28] : 0;
+  a138=(a138-a137);
+  a138=(a138*a064);
+  a137=(a137+a138);
+  a033=(a137-a033);
+  a061=(a061*a033);
+  a033=arg[5]? arg[5][52] : 0;
+  a033=(a033*a015);
+  a061=(a061-a033);
+  a033=arg[3]? arg[3][19] : 0;
   a003=(a013*a003);
   a021=(a028*a021);
   a003=(a003-a021);
-  a021=(a003*a027);
-  a020=(a020+a021);
-  a021=arg[5]? arg[5][46] : 0;
-  a133=arg[5]? arg[5][22] : 0;
-  a134=arg[5]? arg[5][28] : 0;
-  a134=(a134-a133);
-  a134=(a134*a062);
-  a133=(a133+a134);
-  a033=(a133-a033);
-  a021=(a021*a033);
-  a033=arg[5]? arg[5][52] : 0;
-  a033=(a033*a015);
-  a021=(a021-a033);
-  a033=arg[3]? arg[3][19] : 0;
-  a013=(a003*a013);
-  a028=(a009*a028);
-  a013=(a013-a028);
-  a063=(a063-a013);
-  a013=(a063*a015);
-  a028=(a003*a004);
-  a134=(a009*a001);
-  a028=(a028-a134);
-  a035=(a028*a035);
-  a008=(a003*a008);
-  a005=(a009*a005);
-  a008=(a008-a005);
-  a040=(a008*a040);
+  a065=(a065-a003);
+  a003=(a065*a015);
+  a066=(a013*a066);
+  a023=(a028*a023);
+  a066=(a066-a023);
+  a035=(a066*a035);
+  a068=(a013*a068);
+  a070=(a028*a070);
+  a068=(a068-a070);
+  a040=(a068*a040);
   a035=(a035+a040);
-  a016=(a003*a016);
-  a011=(a009*a011);
-  a016=(a016-a011);
-  a043=(a016*a043);
+  a071=(a013*a071);
+  a073=(a028*a073);
+  a071=(a071-a073);
+  a043=(a071*a043);
   a035=(a035+a043);
-  a025=(a003*a025);
-  a018=(a009*a018);
-  a025=(a025-a018);
-  a046=(a025*a046);
+  a074=(a013*a074);
+  a076=(a028*a076);
+  a074=(a074-a076);
+  a046=(a074*a046);
   a035=(a035+a046);
-  a003=(a003*a031);
-  a009=(a009*a024);
-  a003=(a003-a009);
-  a049=(a003*a049);
+  a013=(a013*a077);
+  a028=(a028*a079);
+  a013=(a013-a028);
+  a049=(a013*a049);
   a035=(a035+a049);
-  a013=(a013-a035);
-  a013=(a061*a013);
-  a035=(a033-a013);
-  a021=(a021+a035);
-  a049=(a020+a021);
-  a049=(a132*a049);
-  a009=arg[3]? arg[3][13] : 0;
-  a132=(a132*a015);
-  a132=(a070*a132);
-  a015=(a009-a132);
+  a003=(a003-a035);
+  a003=(a063*a003);
+  a035=(a033-a003);
+  a061=(a061+a035);
+  a049=(a054+a061);
+  a049=(a136*a049);
+  a028=arg[3]? arg[3][13] : 0;
+  a136=(a136*a015);
+  a136=(a082*a136);
+  a015=(a028-a136);
   a049=(a049+a015);
-  a024=arg[5]? arg[5][37] : 0;
-  a031=(-a024);
-  a049=casadi_fmax(a049,a031);
-  a049=casadi_fmin(a049,a024);
+  a079=arg[5]? arg[5][37] : 0;
+  a077=(-a079);
+  a049=casadi_fmax(a049,a077);
+  a049=casadi_fmin(a049,a079);
   if (res[0]!=0) res[0][5]=a049;
-  a024=arg[5]? arg[5][38] : 0;
-  a022=(a024*a022);
+  a079=arg[5]? arg[5][38] : 0;
+  a022=(a079*a022);
   a029=(a022*a029);
   a037=(a037+a029);
   if (res[1]!=0) res[1][0]=a037;
@@ -16449,214 +16427,216 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a022=(a022*a051);
   a050=(a050+a022);
   if (res[1]!=0) res[1][5]=a050;
-  a036=(a024*a036);
-  a017=(a017-a052);
-  a017=(a017-a010);
-  a017=(a036*a017);
-  a010=(a010+a017);
+  a036=(a079*a036);
+  a030=(a030-a052);
+  a030=(a030-a010);
+  a030=(a036*a030);
+  a010=(a010+a030);
   if (res[1]!=0) res[1][6]=a010;
-  a027=(a027+a057);
-  a027=(a027-a056);
-  a036=(a036*a027);
-  a056=(a056+a036);
-  if (res[1]!=0) res[1][7]=a056;
-  a070=(a024*a070);
-  a068=(a068+a000);
-  a068=(a068-a069);
-  a068=(a070*a068);
-  a069=(a069+a068);
-  if (res[1]!=0) res[1][8]=a069;
-  a084=(a084+a072);
-  a084=(a084-a085);
-  a084=(a070*a084);
-  a085=(a085+a084);
-  if (res[1]!=0) res[1][9]=a085;
-  a099=(a099+a087);
-  a099=(a099-a100);
-  a099=(a070*a099);
-  a100=(a100+a099);
-  if (res[1]!=0) res[1][10]=a100;
-  a114=(a114+a102);
-  a114=(a114-a115);
-  a114=(a070*a114);
-  a115=(a115+a114);
-  if (res[1]!=0) res[1][11]=a115;
-  a126=(a126+a117);
-  a126=(a126-a130);
-  a126=(a070*a126);
-  a130=(a130+a126);
-  if (res[1]!=0) res[1][12]=a130;
-  a049=(a049+a132);
-  a049=(a049-a009);
-  a070=(a070*a049);
-  a009=(a009+a070);
-  if (res[1]!=0) res[1][13]=a009;
-  a024=(a024*a061);
-  a064=(a064*a059);
-  a023=(a023*a076);
-  a064=(a064-a023);
-  a032=(a032*a091);
-  a064=(a064-a032);
-  a066=(a066*a106);
-  a064=(a064-a066);
-  a067=(a067*a121);
-  a064=(a064-a067);
-  a055=(a055*a021);
-  a064=(a064-a055);
-  a064=(a064+a065);
-  a064=(a064-a002);
-  a064=(a024*a064);
-  a002=(a002+a064);
+  a055=(a055+a058);
+  a055=(a055-a057);
+  a036=(a036*a055);
+  a057=(a057+a036);
+  if (res[1]!=0) res[1][7]=a057;
+  a082=(a079*a082);
+  a080=(a080+a000);
+  a080=(a080-a081);
+  a080=(a082*a080);
+  a081=(a081+a080);
+  if (res[1]!=0) res[1][8]=a081;
+  a094=(a094+a084);
+  a094=(a094-a095);
+  a094=(a082*a094);
+  a095=(a095+a094);
+  if (res[1]!=0) res[1][9]=a095;
+  a107=(a107+a097);
+  a107=(a107-a108);
+  a107=(a082*a107);
+  a108=(a108+a107);
+  if (res[1]!=0) res[1][10]=a108;
+  a120=(a120+a110);
+  a120=(a120-a121);
+  a120=(a082*a120);
+  a121=(a121+a120);
+  if (res[1]!=0) res[1][11]=a121;
+  a130=(a130+a123);
+  a130=(a130-a134);
+  a130=(a082*a130);
+  a134=(a134+a130);
+  if (res[1]!=0) res[1][12]=a134;
+  a049=(a049+a136);
+  a049=(a049-a028);
+  a082=(a082*a049);
+  a028=(a028+a082);
+  if (res[1]!=0) res[1][13]=a028;
+  a079=(a079*a063);
+  a067=(a067*a027);
+  a069=(a069*a086);
+  a067=(a067-a069);
+  a072=(a072*a099);
+  a067=(a067-a072);
+  a075=(a075*a112);
+  a067=(a067-a075);
+  a078=(a078*a125);
+  a067=(a067-a078);
+  a009=(a009*a061);
+  a067=(a067-a009);
+  a067=(a067+a032);
+  a067=(a067-a002);
+  a067=(a079*a067);
+  a002=(a002+a067);
   if (res[1]!=0) res[1][14]=a002;
-  a078=(a078*a076);
-  a080=(a080*a059);
-  a078=(a078-a080);
-  a081=(a081*a091);
-  a078=(a078-a081);
-  a082=(a082*a106);
-  a078=(a078-a082);
-  a083=(a083*a121);
-  a078=(a078-a083);
-  a075=(a075*a021);
-  a078=(a078-a075);
-  a078=(a078+a079);
-  a078=(a078-a006);
-  a078=(a024*a078);
-  a006=(a006+a078);
+  a088=(a088*a086);
+  a090=(a090*a027);
+  a088=(a088-a090);
+  a091=(a091*a099);
+  a088=(a088-a091);
+  a092=(a092*a112);
+  a088=(a088-a092);
+  a093=(a093*a125);
+  a088=(a088-a093);
+  a008=(a008*a061);
+  a088=(a088-a008);
+  a088=(a088+a089);
+  a088=(a088-a006);
+  a088=(a079*a088);
+  a006=(a006+a088);
   if (res[1]!=0) res[1][15]=a006;
-  a093=(a093*a091);
-  a095=(a095*a059);
-  a097=(a097*a076);
-  a095=(a095+a097);
-  a093=(a093-a095);
-  a096=(a096*a106);
-  a093=(a093-a096);
-  a098=(a098*a121);
-  a093=(a093-a098);
-  a090=(a090*a021);
-  a093=(a093-a090);
-  a093=(a093+a094);
-  a093=(a093-a012);
-  a093=(a024*a093);
-  a012=(a012+a093);
+  a101=(a101*a099);
+  a103=(a103*a027);
+  a105=(a105*a086);
+  a103=(a103+a105);
+  a101=(a101-a103);
+  a104=(a104*a112);
+  a101=(a101-a104);
+  a106=(a106*a125);
+  a101=(a101-a106);
+  a016=(a016*a061);
+  a101=(a101-a016);
+  a101=(a101+a102);
+  a101=(a101-a012);
+  a101=(a079*a101);
+  a012=(a012+a101);
   if (res[1]!=0) res[1][16]=a012;
-  a108=(a108*a106);
-  a110=(a110*a059);
-  a112=(a112*a076);
-  a110=(a110+a112);
-  a113=(a113*a091);
-  a110=(a110+a113);
-  a108=(a108-a110);
-  a111=(a111*a121);
-  a108=(a108-a111);
-  a105=(a105*a021);
-  a108=(a108-a105);
-  a108=(a108+a109);
-  a108=(a108-a019);
-  a108=(a024*a108);
-  a019=(a019+a108);
+  a114=(a114*a112);
+  a116=(a116*a027);
+  a118=(a118*a086);
+  a116=(a116+a118);
+  a119=(a119*a099);
+  a116=(a116+a119);
+  a114=(a114-a116);
+  a117=(a117*a125);
+  a114=(a114-a117);
+  a025=(a025*a061);
+  a114=(a114-a025);
+  a114=(a114+a115);
+  a114=(a114-a019);
+  a114=(a079*a114);
+  a019=(a019+a114);
   if (res[1]!=0) res[1][17]=a019;
-  a123=(a123*a121);
-  a125=(a125*a059);
-  a127=(a127*a076);
-  a125=(a125+a127);
-  a128=(a128*a091);
-  a125=(a125+a128);
-  a129=(a129*a106);
-  a125=(a125+a129);
-  a123=(a123-a125);
-  a120=(a120*a021);
-  a123=(a123-a120);
-  a123=(a123+a124);
-  a123=(a123-a026);
-  a123=(a024*a123);
-  a026=(a026+a123);
+  a127=(a127*a125);
+  a129=(a129*a027);
+  a131=(a131*a086);
+  a129=(a129+a131);
+  a132=(a132*a099);
+  a129=(a129+a132);
+  a133=(a133*a112);
+  a129=(a129+a133);
+  a127=(a127-a129);
+  a031=(a031*a061);
+  a127=(a127-a031);
+  a127=(a127+a128);
+  a127=(a127-a026);
+  a127=(a079*a127);
+  a026=(a026+a127);
   if (res[1]!=0) res[1][18]=a026;
-  a063=(a063*a021);
-  a028=(a028*a059);
-  a008=(a008*a076);
-  a028=(a028+a008);
-  a016=(a016*a091);
-  a028=(a028+a016);
-  a025=(a025*a106);
-  a028=(a028+a025);
-  a003=(a003*a121);
-  a028=(a028+a003);
-  a063=(a063-a028);
-  a063=(a063+a013);
-  a063=(a063-a033);
-  a024=(a024*a063);
-  a033=(a033+a024);
+  a065=(a065*a061);
+  a066=(a066*a027);
+  a068=(a068*a086);
+  a066=(a066+a068);
+  a071=(a071*a099);
+  a066=(a066+a071);
+  a074=(a074*a112);
+  a066=(a066+a074);
+  a013=(a013*a125);
+  a066=(a066+a013);
+  a065=(a065-a066);
+  a065=(a065+a003);
+  a065=(a065-a033);
+  a079=(a079*a065);
+  a033=(a033+a079);
   if (res[1]!=0) res[1][19]=a033;
   if (res[2]!=0) res[2][0]=a004;
   if (res[2]!=0) res[2][1]=a001;
+  if (res[2]!=0) res[2][2]=a017;
+  if (res[2]!=0) res[2][3]=a056;
   a034=(-a034);
-  if (res[2]!=0) res[2][2]=a034;
-  if (res[2]!=0) res[2][3]=a058;
-  if (res[2]!=0) res[2][4]=a060;
-  if (res[2]!=0) res[2][5]=a077;
-  if (res[2]!=0) res[2][6]=a092;
-  if (res[2]!=0) res[2][7]=a107;
-  if (res[2]!=0) res[2][8]=a122;
-  if (res[2]!=0) res[2][9]=a133;
-  if (res[2]!=0) res[2][10]=a053;
-  if (res[2]!=0) res[2][11]=a007;
-  if (res[2]!=0) res[2][12]=a071;
-  if (res[2]!=0) res[2][13]=a086;
-  if (res[2]!=0) res[2][14]=a101;
-  if (res[2]!=0) res[2][15]=a116;
-  if (res[2]!=0) res[2][16]=a131;
-  if (res[2]!=0) res[2][17]=a015;
-  if (res[2]!=0) res[2][18]=a054;
-  if (res[2]!=0) res[2][19]=a074;
-  if (res[2]!=0) res[2][20]=a089;
-  if (res[2]!=0) res[2][21]=a104;
-  if (res[2]!=0) res[2][22]=a119;
-  if (res[2]!=0) res[2][23]=a020;
-  if (res[2]!=0) res[2][24]=a059;
-  if (res[2]!=0) res[2][25]=a076;
-  if (res[2]!=0) res[2][26]=a091;
-  if (res[2]!=0) res[2][27]=a106;
-  if (res[2]!=0) res[2][28]=a121;
-  if (res[2]!=0) res[2][29]=a021;
-  if (res[2]!=0) res[2][30]=a030;
-  if (res[2]!=0) res[2][31]=a073;
-  if (res[2]!=0) res[2][32]=a088;
-  if (res[2]!=0) res[2][33]=a103;
-  if (res[2]!=0) res[2][34]=a118;
-  if (res[2]!=0) res[2][35]=a035;
-  if (res[2]!=0) res[2][36]=a014;
+  if (res[2]!=0) res[2][4]=a034;
+  if (res[2]!=0) res[2][5]=a059;
+  if (res[2]!=0) res[2][6]=a062;
+  if (res[2]!=0) res[2][7]=a087;
+  if (res[2]!=0) res[2][8]=a100;
+  if (res[2]!=0) res[2][9]=a113;
+  if (res[2]!=0) res[2][10]=a126;
+  if (res[2]!=0) res[2][11]=a137;
+  if (res[2]!=0) res[2][12]=a053;
+  if (res[2]!=0) res[2][13]=a007;
+  if (res[2]!=0) res[2][14]=a083;
+  if (res[2]!=0) res[2][15]=a096;
+  if (res[2]!=0) res[2][16]=a109;
+  if (res[2]!=0) res[2][17]=a122;
+  if (res[2]!=0) res[2][18]=a135;
+  if (res[2]!=0) res[2][19]=a015;
+  if (res[2]!=0) res[2][20]=a060;
+  if (res[2]!=0) res[2][21]=a085;
+  if (res[2]!=0) res[2][22]=a098;
+  if (res[2]!=0) res[2][23]=a111;
+  if (res[2]!=0) res[2][24]=a124;
+  if (res[2]!=0) res[2][25]=a054;
+  if (res[2]!=0) res[2][26]=a027;
+  if (res[2]!=0) res[2][27]=a086;
+  if (res[2]!=0) res[2][28]=a099;
+  if (res[2]!=0) res[2][29]=a112;
+  if (res[2]!=0) res[2][30]=a125;
+  if (res[2]!=0) res[2][31]=a061;
+  if (res[2]!=0) res[2][32]=a020;
+  if (res[2]!=0) res[2][33]=a005;
+  if (res[2]!=0) res[2][34]=a011;
+  if (res[2]!=0) res[2][35]=a018;
+  if (res[2]!=0) res[2][36]=a024;
+  if (res[2]!=0) res[2][37]=a035;
+  if (res[2]!=0) res[2][38]=a014;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f16(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_nso_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_nso_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_nso_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_nso_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_nso_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_nso_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -16668,7 +16648,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -16677,7 +16657,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -16689,7 +16669,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -16698,7 +16678,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -16706,7 +16686,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -16714,7 +16694,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar6_f875a12efe42_nso_init:(q[6],dq[6],p[25],c[54])->(s[20]) */
+/* nsctrl_planar6_f875a12efe42_nso_position_init:(q[6],dq[6],p[25],c[54])->(s[20]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -17113,268 +17093,268 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a18=(a42*a15);
   a21=(a21-a18);
   a08=(a08/a21);
-  a18=(a03*a08);
-  a42=(a42/a21);
-  a40=(a09*a42);
-  a18=(a18-a40);
-  a40=(a18*a03);
+  a18=(a08*a03);
   a15=(a15/a21);
-  a11=(a03*a15);
+  a40=(a15*a09);
+  a18=(a18-a40);
+  a40=(a03*a18);
+  a42=(a42/a21);
+  a11=(a42*a03);
   a22=(a22/a21);
-  a21=(a09*a22);
+  a21=(a22*a09);
   a11=(a11-a21);
-  a21=(a11*a09);
+  a21=(a09*a11);
   a40=(a40-a21);
   a40=(a24-a40);
   a40=(a40*a02);
-  a21=(a18*a01);
-  a13=(a11*a12);
+  a21=(a08*a01);
+  a13=(a15*a12);
   a21=(a21-a13);
-  a21=(a21*a31);
-  a40=(a40-a21);
-  a21=(a18*a17);
-  a13=(a11*a16);
-  a21=(a21-a13);
-  a21=(a21*a04);
-  a40=(a40-a21);
-  a21=(a18*a20);
-  a13=(a11*a23);
-  a21=(a21-a13);
-  a21=(a21*a30);
-  a40=(a40-a21);
-  a21=(a18*a26);
-  a13=(a11*a27);
-  a21=(a21-a13);
-  a21=(a21*a05);
-  a40=(a40-a21);
-  a18=(a18*a25);
-  a11=(a11*a14);
-  a18=(a18-a11);
-  a18=(a18*a29);
-  a40=(a40-a18);
+  a13=(a03*a21);
+  a41=(a42*a01);
+  a07=(a22*a12);
+  a41=(a41-a07);
+  a07=(a09*a41);
+  a13=(a13-a07);
+  a13=(a13*a31);
+  a40=(a40-a13);
+  a13=(a08*a17);
+  a07=(a15*a16);
+  a13=(a13-a07);
+  a07=(a03*a13);
+  a43=(a42*a17);
+  a10=(a22*a16);
+  a43=(a43-a10);
+  a10=(a09*a43);
+  a07=(a07-a10);
+  a07=(a07*a04);
+  a40=(a40-a07);
+  a07=(a08*a20);
+  a10=(a15*a23);
+  a07=(a07-a10);
+  a10=(a03*a07);
+  a39=(a42*a20);
+  a38=(a22*a23);
+  a39=(a39-a38);
+  a38=(a09*a39);
+  a10=(a10-a38);
+  a10=(a10*a30);
+  a40=(a40-a10);
+  a10=(a08*a26);
+  a38=(a15*a27);
+  a10=(a10-a38);
+  a38=(a03*a10);
+  a33=(a42*a26);
+  a19=(a22*a27);
+  a33=(a33-a19);
+  a19=(a09*a33);
+  a38=(a38-a19);
+  a38=(a38*a05);
+  a40=(a40-a38);
+  a08=(a08*a25);
+  a15=(a15*a14);
+  a08=(a08-a15);
+  a03=(a03*a08);
+  a42=(a42*a25);
+  a22=(a22*a14);
+  a42=(a42-a22);
+  a09=(a09*a42);
+  a03=(a03-a09);
+  a03=(a03*a29);
+  a40=(a40-a03);
   a40=(a06*a40);
   if (res[0]!=0) res[0][14]=a40;
-  a40=(a01*a08);
-  a18=(a12*a42);
-  a40=(a40-a18);
-  a18=(a40*a01);
-  a11=(a01*a15);
-  a21=(a12*a22);
-  a11=(a11-a21);
-  a21=(a11*a12);
-  a18=(a18-a21);
-  a18=(a24-a18);
-  a18=(a18*a31);
-  a21=(a40*a03);
-  a13=(a11*a09);
-  a21=(a21-a13);
-  a21=(a21*a02);
-  a18=(a18-a21);
-  a21=(a40*a17);
-  a13=(a11*a16);
-  a21=(a21-a13);
-  a21=(a21*a04);
-  a18=(a18-a21);
-  a21=(a40*a20);
-  a13=(a11*a23);
-  a21=(a21-a13);
-  a21=(a21*a30);
-  a18=(a18-a21);
-  a21=(a40*a26);
-  a13=(a11*a27);
-  a21=(a21-a13);
-  a21=(a21*a05);
-  a18=(a18-a21);
-  a40=(a40*a25);
-  a11=(a11*a14);
-  a40=(a40-a11);
-  a40=(a40*a29);
-  a18=(a18-a40);
-  a18=(a06*a18);
-  if (res[0]!=0) res[0][15]=a18;
-  a18=(a17*a08);
-  a40=(a16*a42);
-  a18=(a18-a40);
-  a40=(a18*a17);
-  a11=(a17*a15);
-  a21=(a16*a22);
-  a11=(a11-a21);
-  a21=(a11*a16);
-  a40=(a40-a21);
+  a40=(a01*a21);
+  a03=(a12*a41);
+  a40=(a40-a03);
+  a40=(a24-a40);
+  a40=(a40*a31);
+  a03=(a01*a18);
+  a09=(a12*a11);
+  a03=(a03-a09);
+  a03=(a03*a02);
+  a40=(a40-a03);
+  a03=(a01*a13);
+  a09=(a12*a43);
+  a03=(a03-a09);
+  a03=(a03*a04);
+  a40=(a40-a03);
+  a03=(a01*a07);
+  a09=(a12*a39);
+  a03=(a03-a09);
+  a03=(a03*a30);
+  a40=(a40-a03);
+  a03=(a01*a10);
+  a09=(a12*a33);
+  a03=(a03-a09);
+  a03=(a03*a05);
+  a40=(a40-a03);
+  a01=(a01*a08);
+  a12=(a12*a42);
+  a01=(a01-a12);
+  a01=(a01*a29);
+  a40=(a40-a01);
+  a40=(a06*a40);
+  if (res[0]!=0) res[0][15]=a40;
+  a40=(a17*a13);
+  a01=(a16*a43);
+  a40=(a40-a01);
   a40=(a24-a40);
   a40=(a40*a04);
-  a21=(a18*a03);
-  a13=(a11*a09);
-  a21=(a21-a13);
-  a21=(a21*a02);
-  a13=(a18*a01);
-  a41=(a11*a12);
-  a13=(a13-a41);
-  a13=(a13*a31);
-  a21=(a21+a13);
-  a40=(a40-a21);
-  a21=(a18*a20);
-  a13=(a11*a23);
-  a21=(a21-a13);
-  a21=(a21*a30);
-  a40=(a40-a21);
-  a21=(a18*a26);
-  a13=(a11*a27);
-  a21=(a21-a13);
-  a21=(a21*a05);
-  a40=(a40-a21);
-  a18=(a18*a25);
-  a11=(a11*a14);
-  a18=(a18-a11);
-  a18=(a18*a29);
-  a40=(a40-a18);
+  a01=(a17*a18);
+  a12=(a16*a11);
+  a01=(a01-a12);
+  a01=(a01*a02);
+  a12=(a17*a21);
+  a03=(a16*a41);
+  a12=(a12-a03);
+  a12=(a12*a31);
+  a01=(a01+a12);
+  a40=(a40-a01);
+  a01=(a17*a07);
+  a12=(a16*a39);
+  a01=(a01-a12);
+  a01=(a01*a30);
+  a40=(a40-a01);
+  a01=(a17*a10);
+  a12=(a16*a33);
+  a01=(a01-a12);
+  a01=(a01*a05);
+  a40=(a40-a01);
+  a17=(a17*a08);
+  a16=(a16*a42);
+  a17=(a17-a16);
+  a17=(a17*a29);
+  a40=(a40-a17);
   a40=(a06*a40);
   if (res[0]!=0) res[0][16]=a40;
-  a40=(a20*a08);
-  a18=(a23*a42);
-  a40=(a40-a18);
-  a18=(a40*a20);
-  a11=(a20*a15);
-  a21=(a23*a22);
-  a11=(a11-a21);
-  a21=(a11*a23);
-  a18=(a18-a21);
-  a18=(a24-a18);
-  a18=(a18*a30);
-  a21=(a40*a03);
-  a13=(a11*a09);
-  a21=(a21-a13);
-  a21=(a21*a02);
-  a13=(a40*a01);
-  a41=(a11*a12);
-  a13=(a13-a41);
-  a13=(a13*a31);
-  a21=(a21+a13);
-  a13=(a40*a17);
-  a41=(a11*a16);
-  a13=(a13-a41);
-  a13=(a13*a04);
-  a21=(a21+a13);
-  a18=(a18-a21);
-  a21=(a40*a26);
-  a13=(a11*a27);
-  a21=(a21-a13);
-  a21=(a21*a05);
-  a18=(a18-a21);
-  a40=(a40*a25);
-  a11=(a11*a14);
-  a40=(a40-a11);
-  a40=(a40*a29);
-  a18=(a18-a40);
-  a18=(a06*a18);
-  if (res[0]!=0) res[0][17]=a18;
-  a18=(a26*a08);
-  a40=(a27*a42);
-  a18=(a18-a40);
-  a40=(a18*a26);
-  a11=(a26*a15);
-  a21=(a27*a22);
-  a11=(a11-a21);
-  a21=(a11*a27);
-  a40=(a40-a21);
+  a40=(a20*a07);
+  a17=(a23*a39);
+  a40=(a40-a17);
+  a40=(a24-a40);
+  a40=(a40*a30);
+  a17=(a20*a18);
+  a16=(a23*a11);
+  a17=(a17-a16);
+  a17=(a17*a02);
+  a16=(a20*a21);
+  a01=(a23*a41);
+  a16=(a16-a01);
+  a16=(a16*a31);
+  a17=(a17+a16);
+  a16=(a20*a13);
+  a01=(a23*a43);
+  a16=(a16-a01);
+  a16=(a16*a04);
+  a17=(a17+a16);
+  a40=(a40-a17);
+  a17=(a20*a10);
+  a16=(a23*a33);
+  a17=(a17-a16);
+  a17=(a17*a05);
+  a40=(a40-a17);
+  a20=(a20*a08);
+  a23=(a23*a42);
+  a20=(a20-a23);
+  a20=(a20*a29);
+  a40=(a40-a20);
+  a40=(a06*a40);
+  if (res[0]!=0) res[0][17]=a40;
+  a40=(a26*a10);
+  a20=(a27*a33);
+  a40=(a40-a20);
   a40=(a24-a40);
   a40=(a40*a05);
-  a21=(a18*a03);
-  a13=(a11*a09);
-  a21=(a21-a13);
-  a21=(a21*a02);
-  a13=(a18*a01);
-  a41=(a11*a12);
-  a13=(a13-a41);
-  a13=(a13*a31);
-  a21=(a21+a13);
-  a13=(a18*a17);
-  a41=(a11*a16);
-  a13=(a13-a41);
-  a13=(a13*a04);
-  a21=(a21+a13);
-  a13=(a18*a20);
-  a41=(a11*a23);
-  a13=(a13-a41);
-  a13=(a13*a30);
-  a21=(a21+a13);
-  a40=(a40-a21);
-  a18=(a18*a25);
-  a11=(a11*a14);
-  a18=(a18-a11);
-  a18=(a18*a29);
-  a40=(a40-a18);
+  a20=(a26*a18);
+  a23=(a27*a11);
+  a20=(a20-a23);
+  a20=(a20*a02);
+  a23=(a26*a21);
+  a17=(a27*a41);
+  a23=(a23-a17);
+  a23=(a23*a31);
+  a20=(a20+a23);
+  a23=(a26*a13);
+  a17=(a27*a43);
+  a23=(a23-a17);
+  a23=(a23*a04);
+  a20=(a20+a23);
+  a23=(a26*a07);
+  a17=(a27*a39);
+  a23=(a23-a17);
+  a23=(a23*a30);
+  a20=(a20+a23);
+  a40=(a40-a20);
+  a26=(a26*a08);
+  a27=(a27*a42);
+  a26=(a26-a27);
+  a26=(a26*a29);
+  a40=(a40-a26);
   a40=(a06*a40);
   if (res[0]!=0) res[0][18]=a40;
   a08=(a25*a08);
   a42=(a14*a42);
   a08=(a08-a42);
-  a42=(a08*a25);
-  a25=(a25*a15);
-  a22=(a14*a22);
-  a25=(a25-a22);
-  a14=(a25*a14);
-  a42=(a42-a14);
-  a24=(a24-a42);
+  a24=(a24-a08);
   a24=(a24*a29);
-  a03=(a08*a03);
-  a09=(a25*a09);
-  a03=(a03-a09);
-  a03=(a03*a02);
-  a01=(a08*a01);
-  a12=(a25*a12);
-  a01=(a01-a12);
-  a01=(a01*a31);
-  a03=(a03+a01);
-  a17=(a08*a17);
-  a16=(a25*a16);
-  a17=(a17-a16);
-  a17=(a17*a04);
-  a03=(a03+a17);
-  a20=(a08*a20);
-  a23=(a25*a23);
-  a20=(a20-a23);
-  a20=(a20*a30);
-  a03=(a03+a20);
-  a08=(a08*a26);
-  a25=(a25*a27);
-  a08=(a08-a25);
-  a08=(a08*a05);
-  a03=(a03+a08);
-  a24=(a24-a03);
+  a18=(a25*a18);
+  a11=(a14*a11);
+  a18=(a18-a11);
+  a18=(a18*a02);
+  a21=(a25*a21);
+  a41=(a14*a41);
+  a21=(a21-a41);
+  a21=(a21*a31);
+  a18=(a18+a21);
+  a13=(a25*a13);
+  a43=(a14*a43);
+  a13=(a13-a43);
+  a13=(a13*a04);
+  a18=(a18+a13);
+  a07=(a25*a07);
+  a39=(a14*a39);
+  a07=(a07-a39);
+  a07=(a07*a30);
+  a18=(a18+a07);
+  a25=(a25*a10);
+  a14=(a14*a33);
+  a25=(a25-a14);
+  a25=(a25*a05);
+  a18=(a18+a25);
+  a24=(a24-a18);
   a06=(a06*a24);
   if (res[0]!=0) res[0][19]=a06;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f17(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_nso_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_nso_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_nso_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_nso_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_nso_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_nso_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_nso_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -17384,14 +17364,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_nso_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -17401,14 +17381,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -17416,7 +17396,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);

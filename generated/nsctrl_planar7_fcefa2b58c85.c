@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 1ae94b816384ce5ebd9369097e1129efe6d7cbd27bf55f22643cfb170a10e1e2
+ * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -118,7 +118,7 @@ static const casadi_int casadi_s5[3] = {2, 7, 1};
 static const casadi_int casadi_s6[3] = {8, 2, 1};
 static const casadi_int casadi_s7[3] = {23, 1, 1};
 static const casadi_int casadi_s8[3] = {66, 1, 1};
-static const casadi_int casadi_s9[3] = {42, 1, 1};
+static const casadi_int casadi_s9[3] = {44, 1, 1};
 static const casadi_int casadi_s10[3] = {60, 1, 1};
 static const casadi_int casadi_s11[3] = {21, 1, 1};
 static const casadi_int casadi_s12[3] = {13, 1, 1};
@@ -23375,7 +23375,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_rk4_work_bytes(casadi_int *
   return 0;
 }
 
-/* nsctrl_planar7_fcefa2b58c85_pid_step:(t,q[7],dq[7],s[23],p[29],c[66])->(tau[7],s_next[23],y[42]) */
+/* nsctrl_planar7_fcefa2b58c85_pid_position_step:(t,q[7],dq[7],s[23],p[29],c[66])->(tau[7],s_next[23],y[44]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -23385,6 +23385,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
   casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
   casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94, a95;
+  casadi_real a96, a97;
   a00=arg[5]? arg[5][11] : 0;
   a01=arg[4]? arg[4][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
@@ -23677,14 +23678,10 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a39=(a30*a09);
   a27=(a27-a39);
   a09=(a09/a27);
-  a39=(a04*a09);
-  a20=(a20/a27);
-  a21=(a01*a20);
-  a39=(a39-a21);
-  a21=arg[5]? arg[5][4] : 0;
-  a14=arg[5]? arg[5][0] : 0;
-  a14=(a14-a04);
-  a21=(a21*a14);
+  a39=arg[5]? arg[5][4] : 0;
+  a21=arg[5]? arg[5][0] : 0;
+  a21=(a21-a04);
+  a39=(a39*a21);
   a14=arg[5]? arg[5][6] : 0;
   a17=arg[5]? arg[5][2] : 0;
   a07=5.0000000000000000e-01;
@@ -23756,53 +23753,57 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a44=(a44+a29);
   a17=(a17+a44);
   a14=(a14*a17);
-  a21=(a21+a14);
+  a39=(a39+a14);
   a14=arg[5]? arg[5][9] : 0;
   a17=arg[3]? arg[3][7] : 0;
   a29=arg[5]? arg[5][8] : 0;
   a58=(a29*a44);
   a59=(a17+a58);
   a59=(a14*a59);
-  a21=(a21+a59);
-  a39=(a39*a21);
+  a39=(a39+a59);
+  a09=(a09*a39);
   a03=(a03/a27);
-  a60=(a04*a03);
-  a30=(a30/a27);
-  a27=(a01*a30);
-  a60=(a60-a27);
-  a27=arg[5]? arg[5][5] : 0;
+  a60=arg[5]? arg[5][5] : 0;
   a61=arg[5]? arg[5][1] : 0;
   a61=(a61-a01);
-  a27=(a27*a61);
-  a61=arg[5]? arg[5][7] : 0;
-  a62=arg[5]? arg[5][3] : 0;
-  a63=(a04*a34);
-  a64=(a08*a43);
-  a63=(a63+a64);
-  a64=(a16*a46);
-  a63=(a63+a64);
-  a64=(a25*a49);
-  a63=(a63+a64);
-  a64=(a31*a52);
-  a63=(a63+a64);
-  a64=(a35*a55);
-  a63=(a63+a64);
-  a64=(a13*a07);
-  a63=(a63+a64);
-  a62=(a62-a63);
-  a61=(a61*a62);
-  a27=(a27+a61);
-  a61=arg[3]? arg[3][8] : 0;
-  a62=(a29*a63);
-  a64=(a61-a62);
-  a14=(a14*a64);
-  a27=(a27+a14);
-  a60=(a60*a27);
-  a39=(a39+a60);
-  a60=arg[5]? arg[5][45] : 0;
-  a64=arg[5]? arg[5][18] : 0;
+  a60=(a60*a61);
+  a62=arg[5]? arg[5][7] : 0;
+  a63=arg[5]? arg[5][3] : 0;
+  a64=(a04*a34);
+  a65=(a08*a43);
+  a64=(a64+a65);
+  a65=(a16*a46);
+  a64=(a64+a65);
+  a65=(a25*a49);
+  a64=(a64+a65);
+  a65=(a31*a52);
+  a64=(a64+a65);
+  a65=(a35*a55);
+  a64=(a64+a65);
+  a65=(a13*a07);
+  a64=(a64+a65);
+  a63=(a63-a64);
+  a62=(a62*a63);
+  a60=(a60+a62);
+  a62=arg[3]? arg[3][8] : 0;
+  a63=(a29*a64);
+  a65=(a62-a63);
+  a14=(a14*a65);
+  a60=(a60+a14);
+  a03=(a03*a60);
+  a09=(a09+a03);
+  a03=(a04*a09);
+  a20=(a20/a27);
+  a20=(a20*a39);
+  a30=(a30/a27);
+  a30=(a30*a60);
+  a20=(a20+a30);
+  a30=(a01*a20);
+  a03=(a03-a30);
+  a30=arg[5]? arg[5][45] : 0;
+  a27=arg[5]? arg[5][18] : 0;
   a65=arg[5]? arg[5][25] : 0;
-  a65=(a65-a64);
+  a65=(a65-a27);
   a66=10.;
   a67=arg[5]? arg[5][32] : 0;
   a68=(a32<a67);
@@ -23828,17 +23829,17 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a68=(a68*a69);
   a66=(a66+a68);
   a65=(a65*a66);
-  a64=(a64+a65);
-  a02=(a64-a02);
-  a60=(a60*a02);
+  a27=(a27+a65);
+  a02=(a27-a02);
+  a30=(a30*a02);
   a65=arg[5]? arg[5][52] : 0;
   a68=arg[3]? arg[3][16] : 0;
   a65=(a65*a68);
-  a60=(a60+a65);
+  a30=(a30+a65);
   a65=arg[5]? arg[5][59] : 0;
   a65=(a65*a34);
-  a60=(a60-a65);
-  a65=(a39+a60);
+  a30=(a30-a65);
+  a65=(a03+a30);
   a65=(a00*a65);
   a69=arg[3]? arg[3][9] : 0;
   a67=arg[5]? arg[5][10] : 0;
@@ -23852,31 +23853,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a65=casadi_fmin(a65,a38);
   if (res[0]!=0) res[0][0]=a65;
   a38=arg[5]? arg[5][12] : 0;
-  a70=(a08*a09);
-  a71=(a05*a20);
-  a70=(a70-a71);
-  a70=(a70*a21);
-  a08=(a08*a03);
-  a05=(a05*a30);
+  a08=(a08*a09);
+  a05=(a05*a20);
   a08=(a08-a05);
-  a08=(a08*a27);
-  a70=(a70+a08);
-  a08=arg[5]? arg[5][46] : 0;
-  a05=arg[5]? arg[5][19] : 0;
+  a05=arg[5]? arg[5][46] : 0;
+  a70=arg[5]? arg[5][19] : 0;
   a71=arg[5]? arg[5][26] : 0;
-  a71=(a71-a05);
+  a71=(a71-a70);
   a71=(a71*a66);
-  a05=(a05+a71);
-  a06=(a05-a06);
-  a08=(a08*a06);
+  a70=(a70+a71);
+  a06=(a70-a06);
+  a05=(a05*a06);
   a71=arg[5]? arg[5][53] : 0;
   a72=arg[3]? arg[3][17] : 0;
   a71=(a71*a72);
-  a08=(a08+a71);
+  a05=(a05+a71);
   a71=arg[5]? arg[5][60] : 0;
   a71=(a71*a43);
-  a08=(a08-a71);
-  a71=(a70+a08);
+  a05=(a05-a71);
+  a71=(a08+a05);
   a71=(a38*a71);
   a73=arg[3]? arg[3][10] : 0;
   a38=(a38*a43);
@@ -23889,31 +23884,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a71=casadi_fmin(a71,a74);
   if (res[0]!=0) res[0][1]=a71;
   a74=arg[5]? arg[5][13] : 0;
-  a75=(a16*a09);
-  a76=(a11*a20);
-  a75=(a75-a76);
-  a75=(a75*a21);
-  a16=(a16*a03);
-  a11=(a11*a30);
+  a16=(a16*a09);
+  a11=(a11*a20);
   a16=(a16-a11);
-  a16=(a16*a27);
-  a75=(a75+a16);
-  a16=arg[5]? arg[5][47] : 0;
-  a11=arg[5]? arg[5][20] : 0;
+  a11=arg[5]? arg[5][47] : 0;
+  a75=arg[5]? arg[5][20] : 0;
   a76=arg[5]? arg[5][27] : 0;
-  a76=(a76-a11);
+  a76=(a76-a75);
   a76=(a76*a66);
-  a11=(a11+a76);
-  a12=(a11-a12);
-  a16=(a16*a12);
+  a75=(a75+a76);
+  a12=(a75-a12);
+  a11=(a11*a12);
   a76=arg[5]? arg[5][54] : 0;
   a77=arg[3]? arg[3][18] : 0;
   a76=(a76*a77);
-  a16=(a16+a76);
+  a11=(a11+a76);
   a76=arg[5]? arg[5][61] : 0;
   a76=(a76*a46);
-  a16=(a16-a76);
-  a76=(a75+a16);
+  a11=(a11-a76);
+  a76=(a16+a11);
   a76=(a74*a76);
   a78=arg[3]? arg[3][11] : 0;
   a74=(a74*a46);
@@ -23926,31 +23915,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a76=casadi_fmin(a76,a79);
   if (res[0]!=0) res[0][2]=a76;
   a79=arg[5]? arg[5][14] : 0;
-  a80=(a25*a09);
-  a81=(a18*a20);
-  a80=(a80-a81);
-  a80=(a80*a21);
-  a25=(a25*a03);
-  a18=(a18*a30);
+  a25=(a25*a09);
+  a18=(a18*a20);
   a25=(a25-a18);
-  a25=(a25*a27);
-  a80=(a80+a25);
-  a25=arg[5]? arg[5][48] : 0;
-  a18=arg[5]? arg[5][21] : 0;
+  a18=arg[5]? arg[5][48] : 0;
+  a80=arg[5]? arg[5][21] : 0;
   a81=arg[5]? arg[5][28] : 0;
-  a81=(a81-a18);
+  a81=(a81-a80);
   a81=(a81*a66);
-  a18=(a18+a81);
-  a19=(a18-a19);
-  a25=(a25*a19);
+  a80=(a80+a81);
+  a19=(a80-a19);
+  a18=(a18*a19);
   a81=arg[5]? arg[5][55] : 0;
   a82=arg[3]? arg[3][19] : 0;
   a81=(a81*a82);
-  a25=(a25+a81);
+  a18=(a18+a81);
   a81=arg[5]? arg[5][62] : 0;
   a81=(a81*a49);
-  a25=(a25-a81);
-  a81=(a80+a25);
+  a18=(a18-a81);
+  a81=(a25+a18);
   a81=(a79*a81);
   a83=arg[3]? arg[3][12] : 0;
   a79=(a79*a49);
@@ -23963,31 +23946,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a81=casadi_fmin(a81,a84);
   if (res[0]!=0) res[0][3]=a81;
   a84=arg[5]? arg[5][15] : 0;
-  a85=(a31*a09);
-  a86=(a24*a20);
-  a85=(a85-a86);
-  a85=(a85*a21);
-  a31=(a31*a03);
-  a24=(a24*a30);
+  a31=(a31*a09);
+  a24=(a24*a20);
   a31=(a31-a24);
-  a31=(a31*a27);
-  a85=(a85+a31);
-  a31=arg[5]? arg[5][49] : 0;
-  a24=arg[5]? arg[5][22] : 0;
+  a24=arg[5]? arg[5][49] : 0;
+  a85=arg[5]? arg[5][22] : 0;
   a86=arg[5]? arg[5][29] : 0;
-  a86=(a86-a24);
+  a86=(a86-a85);
   a86=(a86*a66);
-  a24=(a24+a86);
-  a26=(a24-a26);
-  a31=(a31*a26);
+  a85=(a85+a86);
+  a26=(a85-a26);
+  a24=(a24*a26);
   a86=arg[5]? arg[5][56] : 0;
   a87=arg[3]? arg[3][20] : 0;
   a86=(a86*a87);
-  a31=(a31+a86);
+  a24=(a24+a86);
   a86=arg[5]? arg[5][63] : 0;
   a86=(a86*a52);
-  a31=(a31-a86);
-  a86=(a85+a31);
+  a24=(a24-a86);
+  a86=(a31+a24);
   a86=(a84*a86);
   a88=arg[3]? arg[3][13] : 0;
   a84=(a84*a52);
@@ -24000,31 +23977,25 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a86=casadi_fmin(a86,a89);
   if (res[0]!=0) res[0][4]=a86;
   a89=arg[5]? arg[5][16] : 0;
-  a90=(a35*a09);
-  a91=(a28*a20);
-  a90=(a90-a91);
-  a90=(a90*a21);
-  a35=(a35*a03);
-  a28=(a28*a30);
+  a35=(a35*a09);
+  a28=(a28*a20);
   a35=(a35-a28);
-  a35=(a35*a27);
-  a90=(a90+a35);
-  a35=arg[5]? arg[5][50] : 0;
-  a28=arg[5]? arg[5][23] : 0;
+  a28=arg[5]? arg[5][50] : 0;
+  a90=arg[5]? arg[5][23] : 0;
   a91=arg[5]? arg[5][30] : 0;
-  a91=(a91-a28);
+  a91=(a91-a90);
   a91=(a91*a66);
-  a28=(a28+a91);
-  a33=(a28-a33);
-  a35=(a35*a33);
+  a90=(a90+a91);
+  a33=(a90-a33);
+  a28=(a28*a33);
   a91=arg[5]? arg[5][57] : 0;
   a92=arg[3]? arg[3][21] : 0;
   a91=(a91*a92);
-  a35=(a35+a91);
+  a28=(a28+a91);
   a91=arg[5]? arg[5][64] : 0;
   a91=(a91*a55);
-  a35=(a35-a91);
-  a91=(a90+a35);
+  a28=(a28-a91);
+  a91=(a35+a28);
   a91=(a89*a91);
   a93=arg[3]? arg[3][14] : 0;
   a89=(a89*a55);
@@ -24037,44 +24008,38 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a91=casadi_fmin(a91,a94);
   if (res[0]!=0) res[0][5]=a91;
   a94=arg[5]? arg[5][17] : 0;
-  a09=(a13*a09);
-  a20=(a37*a20);
-  a09=(a09-a20);
-  a09=(a09*a21);
-  a13=(a13*a03);
-  a37=(a37*a30);
+  a13=(a13*a09);
+  a37=(a37*a20);
   a13=(a13-a37);
-  a13=(a13*a27);
-  a09=(a09+a13);
-  a13=arg[5]? arg[5][51] : 0;
-  a37=arg[5]? arg[5][24] : 0;
-  a30=arg[5]? arg[5][31] : 0;
-  a30=(a30-a37);
-  a30=(a30*a66);
-  a37=(a37+a30);
-  a40=(a37-a40);
-  a13=(a13*a40);
-  a30=arg[5]? arg[5][58] : 0;
+  a37=arg[5]? arg[5][51] : 0;
+  a20=arg[5]? arg[5][24] : 0;
+  a09=arg[5]? arg[5][31] : 0;
+  a09=(a09-a20);
+  a09=(a09*a66);
+  a20=(a20+a09);
+  a40=(a20-a40);
+  a37=(a37*a40);
+  a09=arg[5]? arg[5][58] : 0;
   a66=arg[3]? arg[3][22] : 0;
-  a30=(a30*a66);
-  a13=(a13+a30);
-  a30=arg[5]? arg[5][65] : 0;
-  a30=(a30*a07);
-  a13=(a13-a30);
-  a30=(a09+a13);
-  a30=(a94*a30);
-  a03=arg[3]? arg[3][15] : 0;
+  a09=(a09*a66);
+  a37=(a37+a09);
+  a09=arg[5]? arg[5][65] : 0;
+  a09=(a09*a07);
+  a37=(a37-a09);
+  a09=(a13+a37);
+  a09=(a94*a09);
+  a95=arg[3]? arg[3][15] : 0;
   a94=(a94*a07);
   a94=(a67*a94);
-  a07=(a03-a94);
-  a30=(a30+a07);
-  a20=arg[5]? arg[5][41] : 0;
-  a95=(-a20);
-  a30=casadi_fmax(a30,a95);
-  a30=casadi_fmin(a30,a20);
-  if (res[0]!=0) res[0][6]=a30;
-  a20=arg[5]? arg[5][42] : 0;
-  a10=(a20*a10);
+  a07=(a95-a94);
+  a09=(a09+a07);
+  a96=arg[5]? arg[5][41] : 0;
+  a97=(-a96);
+  a09=casadi_fmax(a09,a97);
+  a09=casadi_fmin(a09,a96);
+  if (res[0]!=0) res[0][6]=a09;
+  a96=arg[5]? arg[5][42] : 0;
+  a10=(a96*a10);
   a22=(a10*a22);
   a15=(a15+a22);
   if (res[1]!=0) res[1][0]=a15;
@@ -24096,18 +24061,18 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a10*a57);
   a56=(a56+a10);
   if (res[1]!=0) res[1][6]=a56;
-  a29=(a20*a29);
-  a21=(a21-a58);
-  a21=(a21-a17);
-  a21=(a29*a21);
-  a17=(a17+a21);
+  a29=(a96*a29);
+  a39=(a39-a58);
+  a39=(a39-a17);
+  a39=(a29*a39);
+  a17=(a17+a39);
   if (res[1]!=0) res[1][7]=a17;
-  a27=(a27+a62);
-  a27=(a27-a61);
-  a29=(a29*a27);
-  a61=(a61+a29);
-  if (res[1]!=0) res[1][8]=a61;
-  a67=(a20*a67);
+  a60=(a60+a63);
+  a60=(a60-a62);
+  a29=(a29*a60);
+  a62=(a62+a29);
+  if (res[1]!=0) res[1][8]=a62;
+  a67=(a96*a67);
   a65=(a65+a00);
   a65=(a65-a69);
   a65=(a67*a65);
@@ -24138,106 +24103,108 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a91=(a67*a91);
   a93=(a93+a91);
   if (res[1]!=0) res[1][14]=a93;
-  a30=(a30+a94);
-  a30=(a30-a03);
-  a67=(a67*a30);
-  a03=(a03+a67);
-  if (res[1]!=0) res[1][15]=a03;
-  a02=(a20*a02);
+  a09=(a09+a94);
+  a09=(a09-a95);
+  a67=(a67*a09);
+  a95=(a95+a67);
+  if (res[1]!=0) res[1][15]=a95;
+  a02=(a96*a02);
   a68=(a68+a02);
   if (res[1]!=0) res[1][16]=a68;
-  a06=(a20*a06);
+  a06=(a96*a06);
   a72=(a72+a06);
   if (res[1]!=0) res[1][17]=a72;
-  a12=(a20*a12);
+  a12=(a96*a12);
   a77=(a77+a12);
   if (res[1]!=0) res[1][18]=a77;
-  a19=(a20*a19);
+  a19=(a96*a19);
   a82=(a82+a19);
   if (res[1]!=0) res[1][19]=a82;
-  a26=(a20*a26);
+  a26=(a96*a26);
   a87=(a87+a26);
   if (res[1]!=0) res[1][20]=a87;
-  a33=(a20*a33);
+  a33=(a96*a33);
   a92=(a92+a33);
   if (res[1]!=0) res[1][21]=a92;
-  a20=(a20*a40);
-  a66=(a66+a20);
+  a96=(a96*a40);
+  a66=(a66+a96);
   if (res[1]!=0) res[1][22]=a66;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
+  if (res[2]!=0) res[2][2]=a21;
+  if (res[2]!=0) res[2][3]=a61;
   a44=(-a44);
-  if (res[2]!=0) res[2][2]=a44;
-  if (res[2]!=0) res[2][3]=a63;
-  if (res[2]!=0) res[2][4]=a64;
-  if (res[2]!=0) res[2][5]=a05;
-  if (res[2]!=0) res[2][6]=a11;
-  if (res[2]!=0) res[2][7]=a18;
-  if (res[2]!=0) res[2][8]=a24;
-  if (res[2]!=0) res[2][9]=a28;
-  if (res[2]!=0) res[2][10]=a37;
-  if (res[2]!=0) res[2][11]=a59;
-  if (res[2]!=0) res[2][12]=a14;
-  if (res[2]!=0) res[2][13]=a34;
-  if (res[2]!=0) res[2][14]=a43;
-  if (res[2]!=0) res[2][15]=a46;
-  if (res[2]!=0) res[2][16]=a49;
-  if (res[2]!=0) res[2][17]=a52;
-  if (res[2]!=0) res[2][18]=a55;
-  if (res[2]!=0) res[2][19]=a07;
-  if (res[2]!=0) res[2][20]=a39;
-  if (res[2]!=0) res[2][21]=a70;
-  if (res[2]!=0) res[2][22]=a75;
-  if (res[2]!=0) res[2][23]=a80;
-  if (res[2]!=0) res[2][24]=a85;
-  if (res[2]!=0) res[2][25]=a90;
-  if (res[2]!=0) res[2][26]=a09;
-  if (res[2]!=0) res[2][27]=a60;
-  if (res[2]!=0) res[2][28]=a08;
-  if (res[2]!=0) res[2][29]=a16;
-  if (res[2]!=0) res[2][30]=a25;
-  if (res[2]!=0) res[2][31]=a31;
-  if (res[2]!=0) res[2][32]=a35;
-  if (res[2]!=0) res[2][33]=a13;
-  if (res[2]!=0) res[2][34]=a32;
-  if (res[2]!=0) res[2][35]=a32;
+  if (res[2]!=0) res[2][4]=a44;
+  if (res[2]!=0) res[2][5]=a64;
+  if (res[2]!=0) res[2][6]=a27;
+  if (res[2]!=0) res[2][7]=a70;
+  if (res[2]!=0) res[2][8]=a75;
+  if (res[2]!=0) res[2][9]=a80;
+  if (res[2]!=0) res[2][10]=a85;
+  if (res[2]!=0) res[2][11]=a90;
+  if (res[2]!=0) res[2][12]=a20;
+  if (res[2]!=0) res[2][13]=a59;
+  if (res[2]!=0) res[2][14]=a14;
+  if (res[2]!=0) res[2][15]=a34;
+  if (res[2]!=0) res[2][16]=a43;
+  if (res[2]!=0) res[2][17]=a46;
+  if (res[2]!=0) res[2][18]=a49;
+  if (res[2]!=0) res[2][19]=a52;
+  if (res[2]!=0) res[2][20]=a55;
+  if (res[2]!=0) res[2][21]=a07;
+  if (res[2]!=0) res[2][22]=a03;
+  if (res[2]!=0) res[2][23]=a08;
+  if (res[2]!=0) res[2][24]=a16;
+  if (res[2]!=0) res[2][25]=a25;
+  if (res[2]!=0) res[2][26]=a31;
+  if (res[2]!=0) res[2][27]=a35;
+  if (res[2]!=0) res[2][28]=a13;
+  if (res[2]!=0) res[2][29]=a30;
+  if (res[2]!=0) res[2][30]=a05;
+  if (res[2]!=0) res[2][31]=a11;
+  if (res[2]!=0) res[2][32]=a18;
+  if (res[2]!=0) res[2][33]=a24;
+  if (res[2]!=0) res[2][34]=a28;
+  if (res[2]!=0) res[2][35]=a37;
   if (res[2]!=0) res[2][36]=a32;
   if (res[2]!=0) res[2][37]=a32;
   if (res[2]!=0) res[2][38]=a32;
   if (res[2]!=0) res[2][39]=a32;
   if (res[2]!=0) res[2][40]=a32;
-  if (res[2]!=0) res[2][41]=a23;
+  if (res[2]!=0) res[2][41]=a32;
+  if (res[2]!=0) res[2][42]=a32;
+  if (res[2]!=0) res[2][43]=a23;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f14(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_pid_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_pid_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_pid_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_pid_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar7_fcefa2b58c85_pid_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar7_fcefa2b58c85_pid_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -24249,7 +24216,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -24258,7 +24225,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -24270,7 +24237,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -24279,7 +24246,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -24287,7 +24254,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -24295,7 +24262,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar7_fcefa2b58c85_pid_init:(q[7],dq[7],p[29],c[66])->(s[23]) */
+/* nsctrl_planar7_fcefa2b58c85_pid_position_init:(q[7],dq[7],p[29],c[66])->(s[23]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -24765,34 +24732,34 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f15(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_pid_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_pid_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_pid_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_pid_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_pid_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar7_fcefa2b58c85_pid_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar7_fcefa2b58c85_pid_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -24802,14 +24769,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_pid_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -24819,14 +24786,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -24834,7 +24801,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -24842,7 +24809,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_init_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar7_fcefa2b58c85_nso_step:(t,q[7],dq[7],s[23],p[29],c[60])->(tau[7],s_next[23],y[42]) */
+/* nsctrl_planar7_fcefa2b58c85_nso_position_step:(t,q[7],dq[7],s[23],p[29],c[60])->(tau[7],s_next[23],y[44]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -24857,7 +24824,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
   casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
   casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
-  casadi_real a156, a157, a158, a159, a160, a161;
+  casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165;
   a000=arg[5]? arg[5][11] : 0;
   a001=arg[4]? arg[4][0] : 0;
   a002=arg[1]? arg[1][0] : 0;
@@ -25150,14 +25117,10 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a039=(a030*a009);
   a027=(a027-a039);
   a009=(a009/a027);
-  a039=(a004*a009);
-  a020=(a020/a027);
-  a021=(a001*a020);
-  a039=(a039-a021);
-  a021=arg[5]? arg[5][4] : 0;
-  a014=arg[5]? arg[5][0] : 0;
-  a014=(a014-a004);
-  a021=(a021*a014);
+  a039=arg[5]? arg[5][4] : 0;
+  a021=arg[5]? arg[5][0] : 0;
+  a021=(a021-a004);
+  a039=(a039*a021);
   a014=arg[5]? arg[5][6] : 0;
   a017=arg[5]? arg[5][2] : 0;
   a007=5.0000000000000000e-01;
@@ -25229,571 +25192,581 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a044=(a044+a029);
   a017=(a017+a044);
   a014=(a014*a017);
-  a021=(a021+a014);
+  a039=(a039+a014);
   a014=arg[5]? arg[5][9] : 0;
   a017=arg[3]? arg[3][7] : 0;
   a029=arg[5]? arg[5][8] : 0;
   a058=(a029*a044);
   a059=(a017+a058);
   a059=(a014*a059);
-  a021=(a021+a059);
-  a060=(a039*a021);
+  a039=(a039+a059);
+  a060=(a009*a039);
   a003=(a003/a027);
-  a061=(a004*a003);
-  a030=(a030/a027);
-  a027=(a001*a030);
-  a061=(a061-a027);
-  a027=arg[5]? arg[5][5] : 0;
+  a061=arg[5]? arg[5][5] : 0;
   a062=arg[5]? arg[5][1] : 0;
   a062=(a062-a001);
-  a027=(a027*a062);
-  a062=arg[5]? arg[5][7] : 0;
-  a063=arg[5]? arg[5][3] : 0;
-  a064=(a004*a034);
-  a065=(a008*a043);
-  a064=(a064+a065);
-  a065=(a016*a046);
-  a064=(a064+a065);
-  a065=(a025*a049);
-  a064=(a064+a065);
-  a065=(a031*a052);
-  a064=(a064+a065);
-  a065=(a035*a055);
-  a064=(a064+a065);
-  a065=(a013*a007);
-  a064=(a064+a065);
-  a063=(a063-a064);
-  a062=(a062*a063);
-  a027=(a027+a062);
-  a062=arg[3]? arg[3][8] : 0;
-  a063=(a029*a064);
-  a065=(a062-a063);
-  a014=(a014*a065);
-  a027=(a027+a014);
-  a065=(a061*a027);
-  a060=(a060+a065);
-  a065=arg[5]? arg[5][45] : 0;
-  a066=arg[5]? arg[5][18] : 0;
-  a067=arg[5]? arg[5][25] : 0;
-  a067=(a067-a066);
-  a068=10.;
-  a069=arg[5]? arg[5][32] : 0;
-  a070=(a032<a069);
-  a071=arg[0]? arg[0][0] : 0;
-  a069=casadi_fmax(a069,a038);
-  a071=(a071/a069);
-  a071=(a070?a071:0);
-  a070=(!a070);
-  a069=1.;
-  a070=(a070?a069:0);
-  a071=(a071+a070);
-  a071=casadi_fmax(a071,a032);
-  a071=casadi_fmin(a071,a069);
-  a032=casadi_sq(a071);
-  a070=(a071*a032);
-  a068=(a068*a070);
-  a070=15.;
+  a061=(a061*a062);
+  a063=arg[5]? arg[5][7] : 0;
+  a064=arg[5]? arg[5][3] : 0;
+  a065=(a004*a034);
+  a066=(a008*a043);
+  a065=(a065+a066);
+  a066=(a016*a046);
+  a065=(a065+a066);
+  a066=(a025*a049);
+  a065=(a065+a066);
+  a066=(a031*a052);
+  a065=(a065+a066);
+  a066=(a035*a055);
+  a065=(a065+a066);
+  a066=(a013*a007);
+  a065=(a065+a066);
+  a064=(a064-a065);
+  a063=(a063*a064);
+  a061=(a061+a063);
+  a063=arg[3]? arg[3][8] : 0;
+  a064=(a029*a065);
+  a066=(a063-a064);
+  a014=(a014*a066);
+  a061=(a061+a014);
+  a066=(a003*a061);
+  a060=(a060+a066);
+  a066=(a004*a060);
+  a020=(a020/a027);
+  a067=(a020*a039);
+  a030=(a030/a027);
+  a027=(a030*a061);
+  a067=(a067+a027);
+  a027=(a001*a067);
+  a066=(a066-a027);
+  a027=arg[5]? arg[5][45] : 0;
+  a068=arg[5]? arg[5][18] : 0;
+  a069=arg[5]? arg[5][25] : 0;
+  a069=(a069-a068);
+  a070=10.;
+  a071=arg[5]? arg[5][32] : 0;
+  a072=(a032<a071);
+  a073=arg[0]? arg[0][0] : 0;
+  a071=casadi_fmax(a071,a038);
+  a073=(a073/a071);
+  a073=(a072?a073:0);
+  a072=(!a072);
+  a071=1.;
+  a072=(a072?a071:0);
+  a073=(a073+a072);
+  a073=casadi_fmax(a073,a032);
+  a073=casadi_fmin(a073,a071);
+  a032=casadi_sq(a073);
+  a072=(a073*a032);
+  a070=(a070*a072);
+  a072=15.;
   a032=casadi_sq(a032);
-  a070=(a070*a032);
-  a068=(a068-a070);
-  a070=6.;
-  a071=(a071*a032);
-  a070=(a070*a071);
-  a068=(a068+a070);
-  a067=(a067*a068);
-  a066=(a066+a067);
-  a002=(a066-a002);
-  a065=(a065*a002);
+  a072=(a072*a032);
+  a070=(a070-a072);
+  a072=6.;
+  a073=(a073*a032);
+  a072=(a072*a073);
+  a070=(a070+a072);
+  a069=(a069*a070);
+  a068=(a068+a069);
+  a002=(a068-a002);
+  a027=(a027*a002);
   a002=arg[5]? arg[5][52] : 0;
   a002=(a002*a034);
-  a065=(a065-a002);
+  a027=(a027-a002);
   a002=arg[3]? arg[3][16] : 0;
-  a067=arg[5]? arg[5][59] : 0;
-  a070=(a061*a004);
-  a071=(a039*a001);
-  a070=(a070-a071);
-  a070=(a069-a070);
-  a071=(a070*a034);
-  a032=(a061*a008);
-  a038=(a039*a005);
-  a032=(a032-a038);
-  a038=(a032*a043);
-  a071=(a071-a038);
-  a038=(a061*a016);
-  a072=(a039*a011);
-  a038=(a038-a072);
-  a072=(a038*a046);
-  a071=(a071-a072);
-  a072=(a061*a025);
-  a073=(a039*a018);
+  a069=arg[5]? arg[5][59] : 0;
+  a072=(a003*a004);
+  a073=(a009*a001);
   a072=(a072-a073);
-  a073=(a072*a049);
-  a071=(a071-a073);
-  a073=(a061*a031);
-  a074=(a039*a024);
-  a073=(a073-a074);
-  a074=(a073*a052);
-  a071=(a071-a074);
-  a074=(a061*a035);
-  a075=(a039*a028);
+  a073=(a004*a072);
+  a032=(a030*a004);
+  a038=(a020*a001);
+  a032=(a032-a038);
+  a038=(a001*a032);
+  a073=(a073-a038);
+  a073=(a071-a073);
+  a038=(a073*a034);
+  a074=(a003*a008);
+  a075=(a009*a005);
   a074=(a074-a075);
-  a075=(a074*a055);
-  a071=(a071-a075);
-  a061=(a061*a013);
-  a039=(a039*a037);
-  a061=(a061-a039);
-  a039=(a061*a007);
-  a071=(a071-a039);
-  a071=(a067*a071);
-  a039=(a002-a071);
-  a065=(a065+a039);
-  a075=(a060+a065);
-  a075=(a000*a075);
-  a076=arg[3]? arg[3][9] : 0;
-  a077=arg[5]? arg[5][10] : 0;
-  a000=(a000*a034);
-  a000=(a077*a000);
-  a078=(a076-a000);
-  a075=(a075+a078);
-  a079=arg[5]? arg[5][35] : 0;
-  a080=(-a079);
-  a075=casadi_fmax(a075,a080);
-  a075=casadi_fmin(a075,a079);
-  if (res[0]!=0) res[0][0]=a075;
-  a079=arg[5]? arg[5][12] : 0;
-  a080=(a008*a009);
-  a081=(a005*a020);
+  a075=(a004*a074);
+  a076=(a030*a008);
+  a077=(a020*a005);
+  a076=(a076-a077);
+  a077=(a001*a076);
+  a075=(a075-a077);
+  a077=(a075*a043);
+  a038=(a038-a077);
+  a077=(a003*a016);
+  a078=(a009*a011);
+  a077=(a077-a078);
+  a078=(a004*a077);
+  a079=(a030*a016);
+  a080=(a020*a011);
+  a079=(a079-a080);
+  a080=(a001*a079);
+  a078=(a078-a080);
+  a080=(a078*a046);
+  a038=(a038-a080);
+  a080=(a003*a025);
+  a081=(a009*a018);
   a080=(a080-a081);
-  a081=(a080*a021);
-  a082=(a008*a003);
-  a083=(a005*a030);
+  a081=(a004*a080);
+  a082=(a030*a025);
+  a083=(a020*a018);
   a082=(a082-a083);
-  a083=(a082*a027);
-  a081=(a081+a083);
-  a083=arg[5]? arg[5][46] : 0;
-  a084=arg[5]? arg[5][19] : 0;
-  a085=arg[5]? arg[5][26] : 0;
-  a085=(a085-a084);
-  a085=(a085*a068);
-  a084=(a084+a085);
-  a006=(a084-a006);
-  a083=(a083*a006);
+  a083=(a001*a082);
+  a081=(a081-a083);
+  a083=(a081*a049);
+  a038=(a038-a083);
+  a083=(a003*a031);
+  a084=(a009*a024);
+  a083=(a083-a084);
+  a084=(a004*a083);
+  a085=(a030*a031);
+  a086=(a020*a024);
+  a085=(a085-a086);
+  a086=(a001*a085);
+  a084=(a084-a086);
+  a086=(a084*a052);
+  a038=(a038-a086);
+  a086=(a003*a035);
+  a087=(a009*a028);
+  a086=(a086-a087);
+  a087=(a004*a086);
+  a088=(a030*a035);
+  a089=(a020*a028);
+  a088=(a088-a089);
+  a089=(a001*a088);
+  a087=(a087-a089);
+  a089=(a087*a055);
+  a038=(a038-a089);
+  a003=(a003*a013);
+  a009=(a009*a037);
+  a003=(a003-a009);
+  a009=(a004*a003);
+  a030=(a030*a013);
+  a020=(a020*a037);
+  a030=(a030-a020);
+  a020=(a001*a030);
+  a009=(a009-a020);
+  a020=(a009*a007);
+  a038=(a038-a020);
+  a038=(a069*a038);
+  a020=(a002-a038);
+  a027=(a027+a020);
+  a089=(a066+a027);
+  a089=(a000*a089);
+  a090=arg[3]? arg[3][9] : 0;
+  a091=arg[5]? arg[5][10] : 0;
+  a000=(a000*a034);
+  a000=(a091*a000);
+  a092=(a090-a000);
+  a089=(a089+a092);
+  a093=arg[5]? arg[5][35] : 0;
+  a094=(-a093);
+  a089=casadi_fmax(a089,a094);
+  a089=casadi_fmin(a089,a093);
+  if (res[0]!=0) res[0][0]=a089;
+  a093=arg[5]? arg[5][12] : 0;
+  a094=(a008*a060);
+  a095=(a005*a067);
+  a094=(a094-a095);
+  a095=arg[5]? arg[5][46] : 0;
+  a096=arg[5]? arg[5][19] : 0;
+  a097=arg[5]? arg[5][26] : 0;
+  a097=(a097-a096);
+  a097=(a097*a070);
+  a096=(a096+a097);
+  a006=(a096-a006);
+  a095=(a095*a006);
   a006=arg[5]? arg[5][53] : 0;
   a006=(a006*a043);
-  a083=(a083-a006);
+  a095=(a095-a006);
   a006=arg[3]? arg[3][17] : 0;
-  a085=(a082*a008);
-  a086=(a080*a005);
-  a085=(a085-a086);
-  a085=(a069-a085);
-  a086=(a085*a043);
-  a087=(a082*a004);
-  a088=(a080*a001);
-  a087=(a087-a088);
-  a088=(a087*a034);
-  a086=(a086-a088);
-  a088=(a082*a016);
-  a089=(a080*a011);
-  a088=(a088-a089);
-  a089=(a088*a046);
-  a086=(a086-a089);
-  a089=(a082*a025);
-  a090=(a080*a018);
-  a089=(a089-a090);
-  a090=(a089*a049);
-  a086=(a086-a090);
-  a090=(a082*a031);
-  a091=(a080*a024);
-  a090=(a090-a091);
-  a091=(a090*a052);
-  a086=(a086-a091);
-  a091=(a082*a035);
-  a092=(a080*a028);
-  a091=(a091-a092);
-  a092=(a091*a055);
-  a086=(a086-a092);
-  a082=(a082*a013);
-  a080=(a080*a037);
-  a082=(a082-a080);
-  a080=(a082*a007);
-  a086=(a086-a080);
-  a086=(a067*a086);
-  a080=(a006-a086);
-  a083=(a083+a080);
-  a092=(a081+a083);
-  a092=(a079*a092);
-  a093=arg[3]? arg[3][10] : 0;
-  a079=(a079*a043);
-  a079=(a077*a079);
-  a094=(a093-a079);
-  a092=(a092+a094);
-  a095=arg[5]? arg[5][36] : 0;
-  a096=(-a095);
-  a092=casadi_fmax(a092,a096);
-  a092=casadi_fmin(a092,a095);
-  if (res[0]!=0) res[0][1]=a092;
-  a095=arg[5]? arg[5][13] : 0;
-  a096=(a016*a009);
-  a097=(a011*a020);
-  a096=(a096-a097);
-  a097=(a096*a021);
-  a098=(a016*a003);
-  a099=(a011*a030);
-  a098=(a098-a099);
-  a099=(a098*a027);
-  a097=(a097+a099);
-  a099=arg[5]? arg[5][47] : 0;
-  a100=arg[5]? arg[5][20] : 0;
-  a101=arg[5]? arg[5][27] : 0;
-  a101=(a101-a100);
-  a101=(a101*a068);
-  a100=(a100+a101);
-  a012=(a100-a012);
-  a099=(a099*a012);
+  a097=(a008*a074);
+  a098=(a005*a076);
+  a097=(a097-a098);
+  a097=(a071-a097);
+  a098=(a097*a043);
+  a099=(a008*a072);
+  a100=(a005*a032);
+  a099=(a099-a100);
+  a100=(a099*a034);
+  a098=(a098-a100);
+  a100=(a008*a077);
+  a101=(a005*a079);
+  a100=(a100-a101);
+  a101=(a100*a046);
+  a098=(a098-a101);
+  a101=(a008*a080);
+  a102=(a005*a082);
+  a101=(a101-a102);
+  a102=(a101*a049);
+  a098=(a098-a102);
+  a102=(a008*a083);
+  a103=(a005*a085);
+  a102=(a102-a103);
+  a103=(a102*a052);
+  a098=(a098-a103);
+  a103=(a008*a086);
+  a104=(a005*a088);
+  a103=(a103-a104);
+  a104=(a103*a055);
+  a098=(a098-a104);
+  a008=(a008*a003);
+  a005=(a005*a030);
+  a008=(a008-a005);
+  a005=(a008*a007);
+  a098=(a098-a005);
+  a098=(a069*a098);
+  a005=(a006-a098);
+  a095=(a095+a005);
+  a104=(a094+a095);
+  a104=(a093*a104);
+  a105=arg[3]? arg[3][10] : 0;
+  a093=(a093*a043);
+  a093=(a091*a093);
+  a106=(a105-a093);
+  a104=(a104+a106);
+  a107=arg[5]? arg[5][36] : 0;
+  a108=(-a107);
+  a104=casadi_fmax(a104,a108);
+  a104=casadi_fmin(a104,a107);
+  if (res[0]!=0) res[0][1]=a104;
+  a107=arg[5]? arg[5][13] : 0;
+  a108=(a016*a060);
+  a109=(a011*a067);
+  a108=(a108-a109);
+  a109=arg[5]? arg[5][47] : 0;
+  a110=arg[5]? arg[5][20] : 0;
+  a111=arg[5]? arg[5][27] : 0;
+  a111=(a111-a110);
+  a111=(a111*a070);
+  a110=(a110+a111);
+  a012=(a110-a012);
+  a109=(a109*a012);
   a012=arg[5]? arg[5][54] : 0;
   a012=(a012*a046);
-  a099=(a099-a012);
+  a109=(a109-a012);
   a012=arg[3]? arg[3][18] : 0;
-  a101=(a098*a016);
-  a102=(a096*a011);
-  a101=(a101-a102);
-  a101=(a069-a101);
-  a102=(a101*a046);
-  a103=(a098*a004);
-  a104=(a096*a001);
-  a103=(a103-a104);
-  a104=(a103*a034);
-  a105=(a098*a008);
-  a106=(a096*a005);
-  a105=(a105-a106);
-  a106=(a105*a043);
-  a104=(a104+a106);
-  a102=(a102-a104);
-  a104=(a098*a025);
-  a106=(a096*a018);
-  a104=(a104-a106);
-  a106=(a104*a049);
-  a102=(a102-a106);
-  a106=(a098*a031);
-  a107=(a096*a024);
-  a106=(a106-a107);
-  a107=(a106*a052);
-  a102=(a102-a107);
-  a107=(a098*a035);
-  a108=(a096*a028);
-  a107=(a107-a108);
-  a108=(a107*a055);
-  a102=(a102-a108);
-  a098=(a098*a013);
-  a096=(a096*a037);
-  a098=(a098-a096);
-  a096=(a098*a007);
-  a102=(a102-a096);
-  a102=(a067*a102);
-  a096=(a012-a102);
-  a099=(a099+a096);
-  a108=(a097+a099);
-  a108=(a095*a108);
-  a109=arg[3]? arg[3][11] : 0;
-  a095=(a095*a046);
-  a095=(a077*a095);
-  a110=(a109-a095);
-  a108=(a108+a110);
-  a111=arg[5]? arg[5][37] : 0;
-  a112=(-a111);
-  a108=casadi_fmax(a108,a112);
-  a108=casadi_fmin(a108,a111);
-  if (res[0]!=0) res[0][2]=a108;
-  a111=arg[5]? arg[5][14] : 0;
-  a112=(a025*a009);
-  a113=(a018*a020);
-  a112=(a112-a113);
-  a113=(a112*a021);
-  a114=(a025*a003);
-  a115=(a018*a030);
-  a114=(a114-a115);
-  a115=(a114*a027);
-  a113=(a113+a115);
-  a115=arg[5]? arg[5][48] : 0;
-  a116=arg[5]? arg[5][21] : 0;
-  a117=arg[5]? arg[5][28] : 0;
-  a117=(a117-a116);
-  a117=(a117*a068);
-  a116=(a116+a117);
-  a019=(a116-a019);
-  a115=(a115*a019);
+  a111=(a016*a077);
+  a112=(a011*a079);
+  a111=(a111-a112);
+  a111=(a071-a111);
+  a112=(a111*a046);
+  a113=(a016*a072);
+  a114=(a011*a032);
+  a113=(a113-a114);
+  a114=(a113*a034);
+  a115=(a016*a074);
+  a116=(a011*a076);
+  a115=(a115-a116);
+  a116=(a115*a043);
+  a114=(a114+a116);
+  a112=(a112-a114);
+  a114=(a016*a080);
+  a116=(a011*a082);
+  a114=(a114-a116);
+  a116=(a114*a049);
+  a112=(a112-a116);
+  a116=(a016*a083);
+  a117=(a011*a085);
+  a116=(a116-a117);
+  a117=(a116*a052);
+  a112=(a112-a117);
+  a117=(a016*a086);
+  a118=(a011*a088);
+  a117=(a117-a118);
+  a118=(a117*a055);
+  a112=(a112-a118);
+  a016=(a016*a003);
+  a011=(a011*a030);
+  a016=(a016-a011);
+  a011=(a016*a007);
+  a112=(a112-a011);
+  a112=(a069*a112);
+  a011=(a012-a112);
+  a109=(a109+a011);
+  a118=(a108+a109);
+  a118=(a107*a118);
+  a119=arg[3]? arg[3][11] : 0;
+  a107=(a107*a046);
+  a107=(a091*a107);
+  a120=(a119-a107);
+  a118=(a118+a120);
+  a121=arg[5]? arg[5][37] : 0;
+  a122=(-a121);
+  a118=casadi_fmax(a118,a122);
+  a118=casadi_fmin(a118,a121);
+  if (res[0]!=0) res[0][2]=a118;
+  a121=arg[5]? arg[5][14] : 0;
+  a122=(a025*a060);
+  a123=(a018*a067);
+  a122=(a122-a123);
+  a123=arg[5]? arg[5][48] : 0;
+  a124=arg[5]? arg[5][21] : 0;
+  a125=arg[5]? arg[5][28] : 0;
+  a125=(a125-a124);
+  a125=(a125*a070);
+  a124=(a124+a125);
+  a019=(a124-a019);
+  a123=(a123*a019);
   a019=arg[5]? arg[5][55] : 0;
   a019=(a019*a049);
-  a115=(a115-a019);
+  a123=(a123-a019);
   a019=arg[3]? arg[3][19] : 0;
-  a117=(a114*a025);
-  a118=(a112*a018);
-  a117=(a117-a118);
-  a117=(a069-a117);
-  a118=(a117*a049);
-  a119=(a114*a004);
-  a120=(a112*a001);
-  a119=(a119-a120);
-  a120=(a119*a034);
-  a121=(a114*a008);
-  a122=(a112*a005);
-  a121=(a121-a122);
-  a122=(a121*a043);
-  a120=(a120+a122);
-  a122=(a114*a016);
-  a123=(a112*a011);
-  a122=(a122-a123);
-  a123=(a122*a046);
-  a120=(a120+a123);
-  a118=(a118-a120);
-  a120=(a114*a031);
-  a123=(a112*a024);
-  a120=(a120-a123);
-  a123=(a120*a052);
-  a118=(a118-a123);
-  a123=(a114*a035);
-  a124=(a112*a028);
-  a123=(a123-a124);
-  a124=(a123*a055);
-  a118=(a118-a124);
-  a114=(a114*a013);
-  a112=(a112*a037);
-  a114=(a114-a112);
-  a112=(a114*a007);
-  a118=(a118-a112);
-  a118=(a067*a118);
-  a112=(a019-a118);
-  a115=(a115+a112);
-  a124=(a113+a115);
-  a124=(a111*a124);
-  a125=arg[3]? arg[3][12] : 0;
-  a111=(a111*a049);
-  a111=(a077*a111);
-  a126=(a125-a111);
-  a124=(a124+a126);
-  a127=arg[5]? arg[5][38] : 0;
-  a128=(-a127);
-  a124=casadi_fmax(a124,a128);
-  a124=casadi_fmin(a124,a127);
-  if (res[0]!=0) res[0][3]=a124;
-  a127=arg[5]? arg[5][15] : 0;
-  a128=(a031*a009);
-  a129=(a024*a020);
-  a128=(a128-a129);
-  a129=(a128*a021);
-  a130=(a031*a003);
-  a131=(a024*a030);
+  a125=(a025*a080);
+  a126=(a018*a082);
+  a125=(a125-a126);
+  a125=(a071-a125);
+  a126=(a125*a049);
+  a127=(a025*a072);
+  a128=(a018*a032);
+  a127=(a127-a128);
+  a128=(a127*a034);
+  a129=(a025*a074);
+  a130=(a018*a076);
+  a129=(a129-a130);
+  a130=(a129*a043);
+  a128=(a128+a130);
+  a130=(a025*a077);
+  a131=(a018*a079);
   a130=(a130-a131);
-  a131=(a130*a027);
-  a129=(a129+a131);
-  a131=arg[5]? arg[5][49] : 0;
-  a132=arg[5]? arg[5][22] : 0;
-  a133=arg[5]? arg[5][29] : 0;
-  a133=(a133-a132);
-  a133=(a133*a068);
-  a132=(a132+a133);
-  a026=(a132-a026);
-  a131=(a131*a026);
+  a131=(a130*a046);
+  a128=(a128+a131);
+  a126=(a126-a128);
+  a128=(a025*a083);
+  a131=(a018*a085);
+  a128=(a128-a131);
+  a131=(a128*a052);
+  a126=(a126-a131);
+  a131=(a025*a086);
+  a132=(a018*a088);
+  a131=(a131-a132);
+  a132=(a131*a055);
+  a126=(a126-a132);
+  a025=(a025*a003);
+  a018=(a018*a030);
+  a025=(a025-a018);
+  a018=(a025*a007);
+  a126=(a126-a018);
+  a126=(a069*a126);
+  a018=(a019-a126);
+  a123=(a123+a018);
+  a132=(a122+a123);
+  a132=(a121*a132);
+  a133=arg[3]? arg[3][12] : 0;
+  a121=(a121*a049);
+  a121=(a091*a121);
+  a134=(a133-a121);
+  a132=(a132+a134);
+  a135=arg[5]? arg[5][38] : 0;
+  a136=(-a135);
+  a132=casadi_fmax(a132,a136);
+  a132=casadi_fmin(a132,a135);
+  if (res[0]!=0) res[0][3]=a132;
+  a135=arg[5]? arg[5][15] : 0;
+  a136=(a031*a060);
+  a137=(a024*a067);
+  a136=(a136-a137);
+  a137=arg[5]? arg[5][49] : 0;
+  a138=arg[5]? arg[5][22] : 0;
+  a139=arg[5]? arg[5][29] : 0;
+  a139=(a139-a138);
+  a139=(a139*a070);
+  a138=(a138+a139);
+  a026=(a138-a026);
+  a137=(a137*a026);
   a026=arg[5]? arg[5][56] : 0;
   a026=(a026*a052);
-  a131=(a131-a026);
+  a137=(a137-a026);
   a026=arg[3]? arg[3][20] : 0;
-  a133=(a130*a031);
-  a134=(a128*a024);
-  a133=(a133-a134);
-  a133=(a069-a133);
-  a134=(a133*a052);
-  a135=(a130*a004);
-  a136=(a128*a001);
-  a135=(a135-a136);
-  a136=(a135*a034);
-  a137=(a130*a008);
-  a138=(a128*a005);
-  a137=(a137-a138);
-  a138=(a137*a043);
-  a136=(a136+a138);
-  a138=(a130*a016);
-  a139=(a128*a011);
-  a138=(a138-a139);
-  a139=(a138*a046);
-  a136=(a136+a139);
-  a139=(a130*a025);
-  a140=(a128*a018);
+  a139=(a031*a083);
+  a140=(a024*a085);
   a139=(a139-a140);
-  a140=(a139*a049);
-  a136=(a136+a140);
-  a134=(a134-a136);
-  a136=(a130*a035);
-  a140=(a128*a028);
-  a136=(a136-a140);
-  a140=(a136*a055);
-  a134=(a134-a140);
-  a130=(a130*a013);
-  a128=(a128*a037);
-  a130=(a130-a128);
-  a128=(a130*a007);
-  a134=(a134-a128);
-  a134=(a067*a134);
-  a128=(a026-a134);
-  a131=(a131+a128);
-  a140=(a129+a131);
-  a140=(a127*a140);
-  a141=arg[3]? arg[3][13] : 0;
-  a127=(a127*a052);
-  a127=(a077*a127);
-  a142=(a141-a127);
-  a140=(a140+a142);
-  a143=arg[5]? arg[5][39] : 0;
-  a144=(-a143);
-  a140=casadi_fmax(a140,a144);
-  a140=casadi_fmin(a140,a143);
-  if (res[0]!=0) res[0][4]=a140;
-  a143=arg[5]? arg[5][16] : 0;
-  a144=(a035*a009);
-  a145=(a028*a020);
+  a139=(a071-a139);
+  a140=(a139*a052);
+  a141=(a031*a072);
+  a142=(a024*a032);
+  a141=(a141-a142);
+  a142=(a141*a034);
+  a143=(a031*a074);
+  a144=(a024*a076);
+  a143=(a143-a144);
+  a144=(a143*a043);
+  a142=(a142+a144);
+  a144=(a031*a077);
+  a145=(a024*a079);
   a144=(a144-a145);
-  a145=(a144*a021);
-  a146=(a035*a003);
-  a147=(a028*a030);
-  a146=(a146-a147);
-  a147=(a146*a027);
-  a145=(a145+a147);
-  a147=arg[5]? arg[5][50] : 0;
-  a148=arg[5]? arg[5][23] : 0;
-  a149=arg[5]? arg[5][30] : 0;
-  a149=(a149-a148);
-  a149=(a149*a068);
-  a148=(a148+a149);
-  a033=(a148-a033);
-  a147=(a147*a033);
+  a145=(a144*a046);
+  a142=(a142+a145);
+  a145=(a031*a080);
+  a146=(a024*a082);
+  a145=(a145-a146);
+  a146=(a145*a049);
+  a142=(a142+a146);
+  a140=(a140-a142);
+  a142=(a031*a086);
+  a146=(a024*a088);
+  a142=(a142-a146);
+  a146=(a142*a055);
+  a140=(a140-a146);
+  a031=(a031*a003);
+  a024=(a024*a030);
+  a031=(a031-a024);
+  a024=(a031*a007);
+  a140=(a140-a024);
+  a140=(a069*a140);
+  a024=(a026-a140);
+  a137=(a137+a024);
+  a146=(a136+a137);
+  a146=(a135*a146);
+  a147=arg[3]? arg[3][13] : 0;
+  a135=(a135*a052);
+  a135=(a091*a135);
+  a148=(a147-a135);
+  a146=(a146+a148);
+  a149=arg[5]? arg[5][39] : 0;
+  a150=(-a149);
+  a146=casadi_fmax(a146,a150);
+  a146=casadi_fmin(a146,a149);
+  if (res[0]!=0) res[0][4]=a146;
+  a149=arg[5]? arg[5][16] : 0;
+  a150=(a035*a060);
+  a151=(a028*a067);
+  a150=(a150-a151);
+  a151=arg[5]? arg[5][50] : 0;
+  a152=arg[5]? arg[5][23] : 0;
+  a153=arg[5]? arg[5][30] : 0;
+  a153=(a153-a152);
+  a153=(a153*a070);
+  a152=(a152+a153);
+  a033=(a152-a033);
+  a151=(a151*a033);
   a033=arg[5]? arg[5][57] : 0;
   a033=(a033*a055);
-  a147=(a147-a033);
+  a151=(a151-a033);
   a033=arg[3]? arg[3][21] : 0;
-  a149=(a146*a035);
-  a150=(a144*a028);
-  a149=(a149-a150);
-  a149=(a069-a149);
-  a150=(a149*a055);
-  a151=(a146*a004);
-  a152=(a144*a001);
-  a151=(a151-a152);
-  a152=(a151*a034);
-  a153=(a146*a008);
-  a154=(a144*a005);
+  a153=(a035*a086);
+  a154=(a028*a088);
   a153=(a153-a154);
-  a154=(a153*a043);
-  a152=(a152+a154);
-  a154=(a146*a016);
-  a155=(a144*a011);
-  a154=(a154-a155);
-  a155=(a154*a046);
-  a152=(a152+a155);
-  a155=(a146*a025);
-  a156=(a144*a018);
+  a153=(a071-a153);
+  a154=(a153*a055);
+  a155=(a035*a072);
+  a156=(a028*a032);
   a155=(a155-a156);
-  a156=(a155*a049);
-  a152=(a152+a156);
-  a156=(a146*a031);
-  a157=(a144*a024);
-  a156=(a156-a157);
-  a157=(a156*a052);
-  a152=(a152+a157);
-  a150=(a150-a152);
-  a146=(a146*a013);
-  a144=(a144*a037);
-  a146=(a146-a144);
-  a144=(a146*a007);
-  a150=(a150-a144);
-  a150=(a067*a150);
-  a144=(a033-a150);
-  a147=(a147+a144);
-  a152=(a145+a147);
-  a152=(a143*a152);
-  a157=arg[3]? arg[3][14] : 0;
-  a143=(a143*a055);
-  a143=(a077*a143);
-  a158=(a157-a143);
-  a152=(a152+a158);
-  a159=arg[5]? arg[5][40] : 0;
-  a160=(-a159);
-  a152=casadi_fmax(a152,a160);
-  a152=casadi_fmin(a152,a159);
-  if (res[0]!=0) res[0][5]=a152;
-  a159=arg[5]? arg[5][17] : 0;
-  a009=(a013*a009);
-  a020=(a037*a020);
-  a009=(a009-a020);
-  a020=(a009*a021);
+  a156=(a155*a034);
+  a157=(a035*a074);
+  a158=(a028*a076);
+  a157=(a157-a158);
+  a158=(a157*a043);
+  a156=(a156+a158);
+  a158=(a035*a077);
+  a159=(a028*a079);
+  a158=(a158-a159);
+  a159=(a158*a046);
+  a156=(a156+a159);
+  a159=(a035*a080);
+  a160=(a028*a082);
+  a159=(a159-a160);
+  a160=(a159*a049);
+  a156=(a156+a160);
+  a160=(a035*a083);
+  a161=(a028*a085);
+  a160=(a160-a161);
+  a161=(a160*a052);
+  a156=(a156+a161);
+  a154=(a154-a156);
+  a035=(a035*a003);
+  a028=(a028*a030);
+  a035=(a035-a028);
+  a028=(a035*a007);
+  a154=(a154-a028);
+  a154=(a069*a154);
+  a028=(a033-a154);
+  a151=(a151+a028);
+  a156=(a150+a151);
+  a156=(a149*a156);
+  a161=arg[3]? arg[3][14] : 0;
+  a149=(a149*a055);
+  a149=(a091*a149);
+  a162=(a161-a149);
+  a156=(a156+a162);
+  a163=arg[5]? arg[5][40] : 0;
+  a164=(-a163);
+  a156=casadi_fmax(a156,a164);
+  a156=casadi_fmin(a156,a163);
+  if (res[0]!=0) res[0][5]=a156;
+  a163=arg[5]? arg[5][17] : 0;
+  a060=(a013*a060);
+  a067=(a037*a067);
+  a060=(a060-a067);
+  a067=arg[5]? arg[5][51] : 0;
+  a164=arg[5]? arg[5][24] : 0;
+  a165=arg[5]? arg[5][31] : 0;
+  a165=(a165-a164);
+  a165=(a165*a070);
+  a164=(a164+a165);
+  a040=(a164-a040);
+  a067=(a067*a040);
+  a040=arg[5]? arg[5][58] : 0;
+  a040=(a040*a007);
+  a067=(a067-a040);
+  a040=arg[3]? arg[3][22] : 0;
   a003=(a013*a003);
   a030=(a037*a030);
   a003=(a003-a030);
-  a030=(a003*a027);
-  a020=(a020+a030);
-  a030=arg[5]? arg[5][51] : 0;
-  a160=arg[5]? arg[5][24] : 0;
-  a161=arg[5]? arg[5][31] : 0;
-  a161=(a161-a160);
-  a161=(a161*a068);
-  a160=(a160+a161);
-  a040=(a160-a040);
-  a030=(a030*a040);
-  a040=arg[5]? arg[5][58] : 0;
-  a040=(a040*a007);
-  a030=(a030-a040);
-  a040=arg[3]? arg[3][22] : 0;
-  a013=(a003*a013);
-  a037=(a009*a037);
-  a013=(a013-a037);
-  a069=(a069-a013);
-  a013=(a069*a007);
-  a037=(a003*a004);
-  a161=(a009*a001);
-  a037=(a037-a161);
-  a034=(a037*a034);
-  a008=(a003*a008);
-  a005=(a009*a005);
-  a008=(a008-a005);
-  a043=(a008*a043);
+  a071=(a071-a003);
+  a003=(a071*a007);
+  a072=(a013*a072);
+  a032=(a037*a032);
+  a072=(a072-a032);
+  a034=(a072*a034);
+  a074=(a013*a074);
+  a076=(a037*a076);
+  a074=(a074-a076);
+  a043=(a074*a043);
   a034=(a034+a043);
-  a016=(a003*a016);
-  a011=(a009*a011);
-  a016=(a016-a011);
-  a046=(a016*a046);
+  a077=(a013*a077);
+  a079=(a037*a079);
+  a077=(a077-a079);
+  a046=(a077*a046);
   a034=(a034+a046);
-  a025=(a003*a025);
-  a018=(a009*a018);
-  a025=(a025-a018);
-  a049=(a025*a049);
+  a080=(a013*a080);
+  a082=(a037*a082);
+  a080=(a080-a082);
+  a049=(a080*a049);
   a034=(a034+a049);
-  a031=(a003*a031);
-  a024=(a009*a024);
-  a031=(a031-a024);
-  a052=(a031*a052);
+  a083=(a013*a083);
+  a085=(a037*a085);
+  a083=(a083-a085);
+  a052=(a083*a052);
   a034=(a034+a052);
-  a003=(a003*a035);
-  a009=(a009*a028);
-  a003=(a003-a009);
-  a055=(a003*a055);
+  a013=(a013*a086);
+  a037=(a037*a088);
+  a013=(a013-a037);
+  a055=(a013*a055);
   a034=(a034+a055);
-  a013=(a013-a034);
-  a013=(a067*a013);
-  a034=(a040-a013);
-  a030=(a030+a034);
-  a055=(a020+a030);
-  a055=(a159*a055);
-  a009=arg[3]? arg[3][15] : 0;
-  a159=(a159*a007);
-  a159=(a077*a159);
-  a007=(a009-a159);
+  a003=(a003-a034);
+  a003=(a069*a003);
+  a034=(a040-a003);
+  a067=(a067+a034);
+  a055=(a060+a067);
+  a055=(a163*a055);
+  a037=arg[3]? arg[3][15] : 0;
+  a163=(a163*a007);
+  a163=(a091*a163);
+  a007=(a037-a163);
   a055=(a055+a007);
-  a028=arg[5]? arg[5][41] : 0;
-  a035=(-a028);
-  a055=casadi_fmax(a055,a035);
-  a055=casadi_fmin(a055,a028);
+  a088=arg[5]? arg[5][41] : 0;
+  a086=(-a088);
+  a055=casadi_fmax(a055,a086);
+  a055=casadi_fmin(a055,a088);
   if (res[0]!=0) res[0][6]=a055;
-  a028=arg[5]? arg[5][42] : 0;
-  a010=(a028*a010);
+  a088=arg[5]? arg[5][42] : 0;
+  a010=(a088*a010);
   a022=(a010*a022);
   a015=(a015+a022);
   if (res[1]!=0) res[1][0]=a015;
@@ -25815,254 +25788,256 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a010=(a010*a057);
   a056=(a056+a010);
   if (res[1]!=0) res[1][6]=a056;
-  a029=(a028*a029);
-  a021=(a021-a058);
-  a021=(a021-a017);
-  a021=(a029*a021);
-  a017=(a017+a021);
+  a029=(a088*a029);
+  a039=(a039-a058);
+  a039=(a039-a017);
+  a039=(a029*a039);
+  a017=(a017+a039);
   if (res[1]!=0) res[1][7]=a017;
-  a027=(a027+a063);
-  a027=(a027-a062);
-  a029=(a029*a027);
-  a062=(a062+a029);
-  if (res[1]!=0) res[1][8]=a062;
-  a077=(a028*a077);
-  a075=(a075+a000);
-  a075=(a075-a076);
-  a075=(a077*a075);
-  a076=(a076+a075);
-  if (res[1]!=0) res[1][9]=a076;
-  a092=(a092+a079);
-  a092=(a092-a093);
-  a092=(a077*a092);
-  a093=(a093+a092);
-  if (res[1]!=0) res[1][10]=a093;
-  a108=(a108+a095);
-  a108=(a108-a109);
-  a108=(a077*a108);
-  a109=(a109+a108);
-  if (res[1]!=0) res[1][11]=a109;
-  a124=(a124+a111);
-  a124=(a124-a125);
-  a124=(a077*a124);
-  a125=(a125+a124);
-  if (res[1]!=0) res[1][12]=a125;
-  a140=(a140+a127);
-  a140=(a140-a141);
-  a140=(a077*a140);
-  a141=(a141+a140);
-  if (res[1]!=0) res[1][13]=a141;
-  a152=(a152+a143);
-  a152=(a152-a157);
-  a152=(a077*a152);
-  a157=(a157+a152);
-  if (res[1]!=0) res[1][14]=a157;
-  a055=(a055+a159);
-  a055=(a055-a009);
-  a077=(a077*a055);
-  a009=(a009+a077);
-  if (res[1]!=0) res[1][15]=a009;
-  a028=(a028*a067);
-  a070=(a070*a065);
-  a032=(a032*a083);
-  a070=(a070-a032);
-  a038=(a038*a099);
-  a070=(a070-a038);
-  a072=(a072*a115);
-  a070=(a070-a072);
-  a073=(a073*a131);
-  a070=(a070-a073);
-  a074=(a074*a147);
-  a070=(a070-a074);
-  a061=(a061*a030);
-  a070=(a070-a061);
-  a070=(a070+a071);
-  a070=(a070-a002);
-  a070=(a028*a070);
-  a002=(a002+a070);
+  a061=(a061+a064);
+  a061=(a061-a063);
+  a029=(a029*a061);
+  a063=(a063+a029);
+  if (res[1]!=0) res[1][8]=a063;
+  a091=(a088*a091);
+  a089=(a089+a000);
+  a089=(a089-a090);
+  a089=(a091*a089);
+  a090=(a090+a089);
+  if (res[1]!=0) res[1][9]=a090;
+  a104=(a104+a093);
+  a104=(a104-a105);
+  a104=(a091*a104);
+  a105=(a105+a104);
+  if (res[1]!=0) res[1][10]=a105;
+  a118=(a118+a107);
+  a118=(a118-a119);
+  a118=(a091*a118);
+  a119=(a119+a118);
+  if (res[1]!=0) res[1][11]=a119;
+  a132=(a132+a121);
+  a132=(a132-a133);
+  a132=(a091*a132);
+  a133=(a133+a132);
+  if (res[1]!=0) res[1][12]=a133;
+  a146=(a146+a135);
+  a146=(a146-a147);
+  a146=(a091*a146);
+  a147=(a147+a146);
+  if (res[1]!=0) res[1][13]=a147;
+  a156=(a156+a149);
+  a156=(a156-a161);
+  a156=(a091*a156);
+  a161=(a161+a156);
+  if (res[1]!=0) res[1][14]=a161;
+  a055=(a055+a163);
+  a055=(a055-a037);
+  a091=(a091*a055);
+  a037=(a037+a091);
+  if (res[1]!=0) res[1][15]=a037;
+  a088=(a088*a069);
+  a073=(a073*a027);
+  a075=(a075*a095);
+  a073=(a073-a075);
+  a078=(a078*a109);
+  a073=(a073-a078);
+  a081=(a081*a123);
+  a073=(a073-a081);
+  a084=(a084*a137);
+  a073=(a073-a084);
+  a087=(a087*a151);
+  a073=(a073-a087);
+  a009=(a009*a067);
+  a073=(a073-a009);
+  a073=(a073+a038);
+  a073=(a073-a002);
+  a073=(a088*a073);
+  a002=(a002+a073);
   if (res[1]!=0) res[1][16]=a002;
-  a085=(a085*a083);
-  a087=(a087*a065);
-  a085=(a085-a087);
-  a088=(a088*a099);
-  a085=(a085-a088);
-  a089=(a089*a115);
-  a085=(a085-a089);
-  a090=(a090*a131);
-  a085=(a085-a090);
-  a091=(a091*a147);
-  a085=(a085-a091);
-  a082=(a082*a030);
-  a085=(a085-a082);
-  a085=(a085+a086);
-  a085=(a085-a006);
-  a085=(a028*a085);
-  a006=(a006+a085);
+  a097=(a097*a095);
+  a099=(a099*a027);
+  a097=(a097-a099);
+  a100=(a100*a109);
+  a097=(a097-a100);
+  a101=(a101*a123);
+  a097=(a097-a101);
+  a102=(a102*a137);
+  a097=(a097-a102);
+  a103=(a103*a151);
+  a097=(a097-a103);
+  a008=(a008*a067);
+  a097=(a097-a008);
+  a097=(a097+a098);
+  a097=(a097-a006);
+  a097=(a088*a097);
+  a006=(a006+a097);
   if (res[1]!=0) res[1][17]=a006;
-  a101=(a101*a099);
-  a103=(a103*a065);
-  a105=(a105*a083);
-  a103=(a103+a105);
-  a101=(a101-a103);
-  a104=(a104*a115);
-  a101=(a101-a104);
-  a106=(a106*a131);
-  a101=(a101-a106);
-  a107=(a107*a147);
-  a101=(a101-a107);
-  a098=(a098*a030);
-  a101=(a101-a098);
-  a101=(a101+a102);
-  a101=(a101-a012);
-  a101=(a028*a101);
-  a012=(a012+a101);
+  a111=(a111*a109);
+  a113=(a113*a027);
+  a115=(a115*a095);
+  a113=(a113+a115);
+  a111=(a111-a113);
+  a114=(a114*a123);
+  a111=(a111-a114);
+  a116=(a116*a137);
+  a111=(a111-a116);
+  a117=(a117*a151);
+  a111=(a111-a117);
+  a016=(a016*a067);
+  a111=(a111-a016);
+  a111=(a111+a112);
+  a111=(a111-a012);
+  a111=(a088*a111);
+  a012=(a012+a111);
   if (res[1]!=0) res[1][18]=a012;
-  a117=(a117*a115);
-  a119=(a119*a065);
-  a121=(a121*a083);
-  a119=(a119+a121);
-  a122=(a122*a099);
-  a119=(a119+a122);
-  a117=(a117-a119);
-  a120=(a120*a131);
-  a117=(a117-a120);
-  a123=(a123*a147);
-  a117=(a117-a123);
-  a114=(a114*a030);
-  a117=(a117-a114);
-  a117=(a117+a118);
-  a117=(a117-a019);
-  a117=(a028*a117);
-  a019=(a019+a117);
+  a125=(a125*a123);
+  a127=(a127*a027);
+  a129=(a129*a095);
+  a127=(a127+a129);
+  a130=(a130*a109);
+  a127=(a127+a130);
+  a125=(a125-a127);
+  a128=(a128*a137);
+  a125=(a125-a128);
+  a131=(a131*a151);
+  a125=(a125-a131);
+  a025=(a025*a067);
+  a125=(a125-a025);
+  a125=(a125+a126);
+  a125=(a125-a019);
+  a125=(a088*a125);
+  a019=(a019+a125);
   if (res[1]!=0) res[1][19]=a019;
-  a133=(a133*a131);
-  a135=(a135*a065);
-  a137=(a137*a083);
-  a135=(a135+a137);
-  a138=(a138*a099);
-  a135=(a135+a138);
-  a139=(a139*a115);
-  a135=(a135+a139);
-  a133=(a133-a135);
-  a136=(a136*a147);
-  a133=(a133-a136);
-  a130=(a130*a030);
-  a133=(a133-a130);
-  a133=(a133+a134);
-  a133=(a133-a026);
-  a133=(a028*a133);
-  a026=(a026+a133);
+  a139=(a139*a137);
+  a141=(a141*a027);
+  a143=(a143*a095);
+  a141=(a141+a143);
+  a144=(a144*a109);
+  a141=(a141+a144);
+  a145=(a145*a123);
+  a141=(a141+a145);
+  a139=(a139-a141);
+  a142=(a142*a151);
+  a139=(a139-a142);
+  a031=(a031*a067);
+  a139=(a139-a031);
+  a139=(a139+a140);
+  a139=(a139-a026);
+  a139=(a088*a139);
+  a026=(a026+a139);
   if (res[1]!=0) res[1][20]=a026;
-  a149=(a149*a147);
-  a151=(a151*a065);
-  a153=(a153*a083);
-  a151=(a151+a153);
-  a154=(a154*a099);
-  a151=(a151+a154);
-  a155=(a155*a115);
-  a151=(a151+a155);
-  a156=(a156*a131);
-  a151=(a151+a156);
-  a149=(a149-a151);
-  a146=(a146*a030);
-  a149=(a149-a146);
-  a149=(a149+a150);
-  a149=(a149-a033);
-  a149=(a028*a149);
-  a033=(a033+a149);
+  a153=(a153*a151);
+  a155=(a155*a027);
+  a157=(a157*a095);
+  a155=(a155+a157);
+  a158=(a158*a109);
+  a155=(a155+a158);
+  a159=(a159*a123);
+  a155=(a155+a159);
+  a160=(a160*a137);
+  a155=(a155+a160);
+  a153=(a153-a155);
+  a035=(a035*a067);
+  a153=(a153-a035);
+  a153=(a153+a154);
+  a153=(a153-a033);
+  a153=(a088*a153);
+  a033=(a033+a153);
   if (res[1]!=0) res[1][21]=a033;
-  a069=(a069*a030);
-  a037=(a037*a065);
-  a008=(a008*a083);
-  a037=(a037+a008);
-  a016=(a016*a099);
-  a037=(a037+a016);
-  a025=(a025*a115);
-  a037=(a037+a025);
-  a031=(a031*a131);
-  a037=(a037+a031);
-  a003=(a003*a147);
-  a037=(a037+a003);
-  a069=(a069-a037);
-  a069=(a069+a013);
-  a069=(a069-a040);
-  a028=(a028*a069);
-  a040=(a040+a028);
+  a071=(a071*a067);
+  a072=(a072*a027);
+  a074=(a074*a095);
+  a072=(a072+a074);
+  a077=(a077*a109);
+  a072=(a072+a077);
+  a080=(a080*a123);
+  a072=(a072+a080);
+  a083=(a083*a137);
+  a072=(a072+a083);
+  a013=(a013*a151);
+  a072=(a072+a013);
+  a071=(a071-a072);
+  a071=(a071+a003);
+  a071=(a071-a040);
+  a088=(a088*a071);
+  a040=(a040+a088);
   if (res[1]!=0) res[1][22]=a040;
   if (res[2]!=0) res[2][0]=a004;
   if (res[2]!=0) res[2][1]=a001;
+  if (res[2]!=0) res[2][2]=a021;
+  if (res[2]!=0) res[2][3]=a062;
   a044=(-a044);
-  if (res[2]!=0) res[2][2]=a044;
-  if (res[2]!=0) res[2][3]=a064;
-  if (res[2]!=0) res[2][4]=a066;
-  if (res[2]!=0) res[2][5]=a084;
-  if (res[2]!=0) res[2][6]=a100;
-  if (res[2]!=0) res[2][7]=a116;
-  if (res[2]!=0) res[2][8]=a132;
-  if (res[2]!=0) res[2][9]=a148;
-  if (res[2]!=0) res[2][10]=a160;
-  if (res[2]!=0) res[2][11]=a059;
-  if (res[2]!=0) res[2][12]=a014;
-  if (res[2]!=0) res[2][13]=a078;
-  if (res[2]!=0) res[2][14]=a094;
-  if (res[2]!=0) res[2][15]=a110;
-  if (res[2]!=0) res[2][16]=a126;
-  if (res[2]!=0) res[2][17]=a142;
-  if (res[2]!=0) res[2][18]=a158;
-  if (res[2]!=0) res[2][19]=a007;
-  if (res[2]!=0) res[2][20]=a060;
-  if (res[2]!=0) res[2][21]=a081;
-  if (res[2]!=0) res[2][22]=a097;
-  if (res[2]!=0) res[2][23]=a113;
-  if (res[2]!=0) res[2][24]=a129;
-  if (res[2]!=0) res[2][25]=a145;
-  if (res[2]!=0) res[2][26]=a020;
-  if (res[2]!=0) res[2][27]=a065;
-  if (res[2]!=0) res[2][28]=a083;
-  if (res[2]!=0) res[2][29]=a099;
-  if (res[2]!=0) res[2][30]=a115;
-  if (res[2]!=0) res[2][31]=a131;
-  if (res[2]!=0) res[2][32]=a147;
-  if (res[2]!=0) res[2][33]=a030;
-  if (res[2]!=0) res[2][34]=a039;
-  if (res[2]!=0) res[2][35]=a080;
-  if (res[2]!=0) res[2][36]=a096;
-  if (res[2]!=0) res[2][37]=a112;
-  if (res[2]!=0) res[2][38]=a128;
-  if (res[2]!=0) res[2][39]=a144;
-  if (res[2]!=0) res[2][40]=a034;
-  if (res[2]!=0) res[2][41]=a023;
+  if (res[2]!=0) res[2][4]=a044;
+  if (res[2]!=0) res[2][5]=a065;
+  if (res[2]!=0) res[2][6]=a068;
+  if (res[2]!=0) res[2][7]=a096;
+  if (res[2]!=0) res[2][8]=a110;
+  if (res[2]!=0) res[2][9]=a124;
+  if (res[2]!=0) res[2][10]=a138;
+  if (res[2]!=0) res[2][11]=a152;
+  if (res[2]!=0) res[2][12]=a164;
+  if (res[2]!=0) res[2][13]=a059;
+  if (res[2]!=0) res[2][14]=a014;
+  if (res[2]!=0) res[2][15]=a092;
+  if (res[2]!=0) res[2][16]=a106;
+  if (res[2]!=0) res[2][17]=a120;
+  if (res[2]!=0) res[2][18]=a134;
+  if (res[2]!=0) res[2][19]=a148;
+  if (res[2]!=0) res[2][20]=a162;
+  if (res[2]!=0) res[2][21]=a007;
+  if (res[2]!=0) res[2][22]=a066;
+  if (res[2]!=0) res[2][23]=a094;
+  if (res[2]!=0) res[2][24]=a108;
+  if (res[2]!=0) res[2][25]=a122;
+  if (res[2]!=0) res[2][26]=a136;
+  if (res[2]!=0) res[2][27]=a150;
+  if (res[2]!=0) res[2][28]=a060;
+  if (res[2]!=0) res[2][29]=a027;
+  if (res[2]!=0) res[2][30]=a095;
+  if (res[2]!=0) res[2][31]=a109;
+  if (res[2]!=0) res[2][32]=a123;
+  if (res[2]!=0) res[2][33]=a137;
+  if (res[2]!=0) res[2][34]=a151;
+  if (res[2]!=0) res[2][35]=a067;
+  if (res[2]!=0) res[2][36]=a020;
+  if (res[2]!=0) res[2][37]=a005;
+  if (res[2]!=0) res[2][38]=a011;
+  if (res[2]!=0) res[2][39]=a018;
+  if (res[2]!=0) res[2][40]=a024;
+  if (res[2]!=0) res[2][41]=a028;
+  if (res[2]!=0) res[2][42]=a034;
+  if (res[2]!=0) res[2][43]=a023;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f16(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_step_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_step_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_step_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_position_step_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_step_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_position_step_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_step_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_nso_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_nso_position_step_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_nso_step_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_nso_position_step_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar7_fcefa2b58c85_nso_step_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar7_fcefa2b58c85_nso_position_step_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_step_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_position_step_name_in(casadi_int i) {
   switch (i) {
     case 0: return "t";
     case 1: return "q";
@@ -26074,7 +26049,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_step_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_step_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_position_step_name_out(casadi_int i) {
   switch (i) {
     case 0: return "tau";
     case 1: return "s_next";
@@ -26083,7 +26058,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_step_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_step_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_position_step_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s0;
@@ -26095,7 +26070,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_step_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s7;
@@ -26104,7 +26079,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_step_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -26112,7 +26087,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_step_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -26120,7 +26095,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_step_work_bytes(casadi_
   return 0;
 }
 
-/* nsctrl_planar7_fcefa2b58c85_nso_init:(q[7],dq[7],p[29],c[60])->(s[23]) */
+/* nsctrl_planar7_fcefa2b58c85_nso_position_init:(q[7],dq[7],p[29],c[60])->(s[23]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -26638,341 +26613,341 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a23=(a52*a22);
   a29=(a29-a23);
   a09=(a09/a29);
-  a23=(a03*a09);
-  a52=(a52/a29);
-  a50=(a10*a52);
-  a23=(a23-a50);
-  a50=(a23*a03);
+  a23=(a09*a03);
   a22=(a22/a29);
-  a16=(a03*a22);
+  a50=(a22*a10);
+  a23=(a23-a50);
+  a50=(a03*a23);
+  a52=(a52/a29);
+  a16=(a52*a03);
   a26=(a26/a29);
-  a29=(a10*a26);
+  a29=(a26*a10);
   a16=(a16-a29);
-  a29=(a16*a10);
+  a29=(a10*a16);
   a50=(a50-a29);
   a50=(a25-a50);
   a50=(a50*a02);
-  a29=(a23*a01);
-  a19=(a16*a13);
+  a29=(a09*a01);
+  a19=(a22*a13);
   a29=(a29-a19);
-  a29=(a29*a30);
-  a50=(a50-a29);
-  a29=(a23*a18);
-  a19=(a16*a17);
-  a29=(a29-a19);
-  a29=(a29*a04);
-  a50=(a50-a29);
-  a29=(a23*a21);
-  a19=(a16*a24);
-  a29=(a29-a19);
-  a29=(a29*a37);
-  a50=(a50-a29);
-  a29=(a23*a27);
-  a19=(a16*a28);
-  a29=(a29-a19);
-  a29=(a29*a05);
-  a50=(a50-a29);
-  a29=(a23*a34);
-  a19=(a16*a31);
-  a29=(a29-a19);
-  a29=(a29*a36);
-  a50=(a50-a29);
-  a23=(a23*a32);
-  a16=(a16*a15);
-  a23=(a23-a16);
-  a23=(a23*a06);
-  a50=(a50-a23);
+  a19=(a03*a29);
+  a51=(a52*a01);
+  a47=(a26*a13);
+  a51=(a51-a47);
+  a47=(a10*a51);
+  a19=(a19-a47);
+  a19=(a19*a30);
+  a50=(a50-a19);
+  a19=(a09*a18);
+  a47=(a22*a17);
+  a19=(a19-a47);
+  a47=(a03*a19);
+  a12=(a52*a18);
+  a14=(a26*a17);
+  a12=(a12-a14);
+  a14=(a10*a12);
+  a47=(a47-a14);
+  a47=(a47*a04);
+  a50=(a50-a47);
+  a47=(a09*a21);
+  a14=(a22*a24);
+  a47=(a47-a14);
+  a14=(a03*a47);
+  a49=(a52*a21);
+  a48=(a26*a24);
+  a49=(a49-a48);
+  a48=(a10*a49);
+  a14=(a14-a48);
+  a14=(a14*a37);
+  a50=(a50-a14);
+  a14=(a09*a27);
+  a48=(a22*a28);
+  a14=(a14-a48);
+  a48=(a03*a14);
+  a08=(a52*a27);
+  a53=(a26*a28);
+  a08=(a08-a53);
+  a53=(a10*a08);
+  a48=(a48-a53);
+  a48=(a48*a05);
+  a50=(a50-a48);
+  a48=(a09*a34);
+  a53=(a22*a31);
+  a48=(a48-a53);
+  a53=(a03*a48);
+  a11=(a52*a34);
+  a46=(a26*a31);
+  a11=(a11-a46);
+  a46=(a10*a11);
+  a53=(a53-a46);
+  a53=(a53*a36);
+  a50=(a50-a53);
+  a09=(a09*a32);
+  a22=(a22*a15);
+  a09=(a09-a22);
+  a03=(a03*a09);
+  a52=(a52*a32);
+  a26=(a26*a15);
+  a52=(a52-a26);
+  a10=(a10*a52);
+  a03=(a03-a10);
+  a03=(a03*a06);
+  a50=(a50-a03);
   a50=(a07*a50);
   if (res[0]!=0) res[0][16]=a50;
-  a50=(a01*a09);
-  a23=(a13*a52);
-  a50=(a50-a23);
-  a23=(a50*a01);
-  a16=(a01*a22);
-  a29=(a13*a26);
-  a16=(a16-a29);
-  a29=(a16*a13);
-  a23=(a23-a29);
-  a23=(a25-a23);
-  a23=(a23*a30);
-  a29=(a50*a03);
-  a19=(a16*a10);
-  a29=(a29-a19);
-  a29=(a29*a02);
-  a23=(a23-a29);
-  a29=(a50*a18);
-  a19=(a16*a17);
-  a29=(a29-a19);
-  a29=(a29*a04);
-  a23=(a23-a29);
-  a29=(a50*a21);
-  a19=(a16*a24);
-  a29=(a29-a19);
-  a29=(a29*a37);
-  a23=(a23-a29);
-  a29=(a50*a27);
-  a19=(a16*a28);
-  a29=(a29-a19);
-  a29=(a29*a05);
-  a23=(a23-a29);
-  a29=(a50*a34);
-  a19=(a16*a31);
-  a29=(a29-a19);
-  a29=(a29*a36);
-  a23=(a23-a29);
-  a50=(a50*a32);
-  a16=(a16*a15);
-  a50=(a50-a16);
-  a50=(a50*a06);
-  a23=(a23-a50);
-  a23=(a07*a23);
-  if (res[0]!=0) res[0][17]=a23;
-  a23=(a18*a09);
-  a50=(a17*a52);
-  a23=(a23-a50);
-  a50=(a23*a18);
-  a16=(a18*a22);
-  a29=(a17*a26);
-  a16=(a16-a29);
-  a29=(a16*a17);
-  a50=(a50-a29);
+  a50=(a01*a29);
+  a03=(a13*a51);
+  a50=(a50-a03);
+  a50=(a25-a50);
+  a50=(a50*a30);
+  a03=(a01*a23);
+  a10=(a13*a16);
+  a03=(a03-a10);
+  a03=(a03*a02);
+  a50=(a50-a03);
+  a03=(a01*a19);
+  a10=(a13*a12);
+  a03=(a03-a10);
+  a03=(a03*a04);
+  a50=(a50-a03);
+  a03=(a01*a47);
+  a10=(a13*a49);
+  a03=(a03-a10);
+  a03=(a03*a37);
+  a50=(a50-a03);
+  a03=(a01*a14);
+  a10=(a13*a08);
+  a03=(a03-a10);
+  a03=(a03*a05);
+  a50=(a50-a03);
+  a03=(a01*a48);
+  a10=(a13*a11);
+  a03=(a03-a10);
+  a03=(a03*a36);
+  a50=(a50-a03);
+  a01=(a01*a09);
+  a13=(a13*a52);
+  a01=(a01-a13);
+  a01=(a01*a06);
+  a50=(a50-a01);
+  a50=(a07*a50);
+  if (res[0]!=0) res[0][17]=a50;
+  a50=(a18*a19);
+  a01=(a17*a12);
+  a50=(a50-a01);
   a50=(a25-a50);
   a50=(a50*a04);
-  a29=(a23*a03);
-  a19=(a16*a10);
-  a29=(a29-a19);
-  a29=(a29*a02);
-  a19=(a23*a01);
-  a51=(a16*a13);
-  a19=(a19-a51);
-  a19=(a19*a30);
-  a29=(a29+a19);
-  a50=(a50-a29);
-  a29=(a23*a21);
-  a19=(a16*a24);
-  a29=(a29-a19);
-  a29=(a29*a37);
-  a50=(a50-a29);
-  a29=(a23*a27);
-  a19=(a16*a28);
-  a29=(a29-a19);
-  a29=(a29*a05);
-  a50=(a50-a29);
-  a29=(a23*a34);
-  a19=(a16*a31);
-  a29=(a29-a19);
-  a29=(a29*a36);
-  a50=(a50-a29);
-  a23=(a23*a32);
-  a16=(a16*a15);
-  a23=(a23-a16);
-  a23=(a23*a06);
-  a50=(a50-a23);
+  a01=(a18*a23);
+  a13=(a17*a16);
+  a01=(a01-a13);
+  a01=(a01*a02);
+  a13=(a18*a29);
+  a03=(a17*a51);
+  a13=(a13-a03);
+  a13=(a13*a30);
+  a01=(a01+a13);
+  a50=(a50-a01);
+  a01=(a18*a47);
+  a13=(a17*a49);
+  a01=(a01-a13);
+  a01=(a01*a37);
+  a50=(a50-a01);
+  a01=(a18*a14);
+  a13=(a17*a08);
+  a01=(a01-a13);
+  a01=(a01*a05);
+  a50=(a50-a01);
+  a01=(a18*a48);
+  a13=(a17*a11);
+  a01=(a01-a13);
+  a01=(a01*a36);
+  a50=(a50-a01);
+  a18=(a18*a09);
+  a17=(a17*a52);
+  a18=(a18-a17);
+  a18=(a18*a06);
+  a50=(a50-a18);
   a50=(a07*a50);
   if (res[0]!=0) res[0][18]=a50;
-  a50=(a21*a09);
-  a23=(a24*a52);
-  a50=(a50-a23);
-  a23=(a50*a21);
-  a16=(a21*a22);
-  a29=(a24*a26);
-  a16=(a16-a29);
-  a29=(a16*a24);
-  a23=(a23-a29);
-  a23=(a25-a23);
-  a23=(a23*a37);
-  a29=(a50*a03);
-  a19=(a16*a10);
-  a29=(a29-a19);
-  a29=(a29*a02);
-  a19=(a50*a01);
-  a51=(a16*a13);
-  a19=(a19-a51);
-  a19=(a19*a30);
-  a29=(a29+a19);
-  a19=(a50*a18);
-  a51=(a16*a17);
-  a19=(a19-a51);
-  a19=(a19*a04);
-  a29=(a29+a19);
-  a23=(a23-a29);
-  a29=(a50*a27);
-  a19=(a16*a28);
-  a29=(a29-a19);
-  a29=(a29*a05);
-  a23=(a23-a29);
-  a29=(a50*a34);
-  a19=(a16*a31);
-  a29=(a29-a19);
-  a29=(a29*a36);
-  a23=(a23-a29);
-  a50=(a50*a32);
-  a16=(a16*a15);
-  a50=(a50-a16);
-  a50=(a50*a06);
-  a23=(a23-a50);
-  a23=(a07*a23);
-  if (res[0]!=0) res[0][19]=a23;
-  a23=(a27*a09);
-  a50=(a28*a52);
-  a23=(a23-a50);
-  a50=(a23*a27);
-  a16=(a27*a22);
-  a29=(a28*a26);
-  a16=(a16-a29);
-  a29=(a16*a28);
-  a50=(a50-a29);
+  a50=(a21*a47);
+  a18=(a24*a49);
+  a50=(a50-a18);
+  a50=(a25-a50);
+  a50=(a50*a37);
+  a18=(a21*a23);
+  a17=(a24*a16);
+  a18=(a18-a17);
+  a18=(a18*a02);
+  a17=(a21*a29);
+  a01=(a24*a51);
+  a17=(a17-a01);
+  a17=(a17*a30);
+  a18=(a18+a17);
+  a17=(a21*a19);
+  a01=(a24*a12);
+  a17=(a17-a01);
+  a17=(a17*a04);
+  a18=(a18+a17);
+  a50=(a50-a18);
+  a18=(a21*a14);
+  a17=(a24*a08);
+  a18=(a18-a17);
+  a18=(a18*a05);
+  a50=(a50-a18);
+  a18=(a21*a48);
+  a17=(a24*a11);
+  a18=(a18-a17);
+  a18=(a18*a36);
+  a50=(a50-a18);
+  a21=(a21*a09);
+  a24=(a24*a52);
+  a21=(a21-a24);
+  a21=(a21*a06);
+  a50=(a50-a21);
+  a50=(a07*a50);
+  if (res[0]!=0) res[0][19]=a50;
+  a50=(a27*a14);
+  a21=(a28*a08);
+  a50=(a50-a21);
   a50=(a25-a50);
   a50=(a50*a05);
-  a29=(a23*a03);
-  a19=(a16*a10);
-  a29=(a29-a19);
-  a29=(a29*a02);
-  a19=(a23*a01);
-  a51=(a16*a13);
-  a19=(a19-a51);
-  a19=(a19*a30);
-  a29=(a29+a19);
-  a19=(a23*a18);
-  a51=(a16*a17);
-  a19=(a19-a51);
-  a19=(a19*a04);
-  a29=(a29+a19);
-  a19=(a23*a21);
-  a51=(a16*a24);
-  a19=(a19-a51);
-  a19=(a19*a37);
-  a29=(a29+a19);
-  a50=(a50-a29);
-  a29=(a23*a34);
-  a19=(a16*a31);
-  a29=(a29-a19);
-  a29=(a29*a36);
-  a50=(a50-a29);
-  a23=(a23*a32);
-  a16=(a16*a15);
-  a23=(a23-a16);
-  a23=(a23*a06);
-  a50=(a50-a23);
+  a21=(a27*a23);
+  a24=(a28*a16);
+  a21=(a21-a24);
+  a21=(a21*a02);
+  a24=(a27*a29);
+  a18=(a28*a51);
+  a24=(a24-a18);
+  a24=(a24*a30);
+  a21=(a21+a24);
+  a24=(a27*a19);
+  a18=(a28*a12);
+  a24=(a24-a18);
+  a24=(a24*a04);
+  a21=(a21+a24);
+  a24=(a27*a47);
+  a18=(a28*a49);
+  a24=(a24-a18);
+  a24=(a24*a37);
+  a21=(a21+a24);
+  a50=(a50-a21);
+  a21=(a27*a48);
+  a24=(a28*a11);
+  a21=(a21-a24);
+  a21=(a21*a36);
+  a50=(a50-a21);
+  a27=(a27*a09);
+  a28=(a28*a52);
+  a27=(a27-a28);
+  a27=(a27*a06);
+  a50=(a50-a27);
   a50=(a07*a50);
   if (res[0]!=0) res[0][20]=a50;
-  a50=(a34*a09);
-  a23=(a31*a52);
-  a50=(a50-a23);
-  a23=(a50*a34);
-  a16=(a34*a22);
-  a29=(a31*a26);
-  a16=(a16-a29);
-  a29=(a16*a31);
-  a23=(a23-a29);
-  a23=(a25-a23);
-  a23=(a23*a36);
-  a29=(a50*a03);
-  a19=(a16*a10);
-  a29=(a29-a19);
-  a29=(a29*a02);
-  a19=(a50*a01);
-  a51=(a16*a13);
-  a19=(a19-a51);
-  a19=(a19*a30);
-  a29=(a29+a19);
-  a19=(a50*a18);
-  a51=(a16*a17);
-  a19=(a19-a51);
-  a19=(a19*a04);
-  a29=(a29+a19);
-  a19=(a50*a21);
-  a51=(a16*a24);
-  a19=(a19-a51);
-  a19=(a19*a37);
-  a29=(a29+a19);
-  a19=(a50*a27);
-  a51=(a16*a28);
-  a19=(a19-a51);
-  a19=(a19*a05);
-  a29=(a29+a19);
-  a23=(a23-a29);
-  a50=(a50*a32);
-  a16=(a16*a15);
-  a50=(a50-a16);
-  a50=(a50*a06);
-  a23=(a23-a50);
-  a23=(a07*a23);
-  if (res[0]!=0) res[0][21]=a23;
+  a50=(a34*a48);
+  a27=(a31*a11);
+  a50=(a50-a27);
+  a50=(a25-a50);
+  a50=(a50*a36);
+  a27=(a34*a23);
+  a28=(a31*a16);
+  a27=(a27-a28);
+  a27=(a27*a02);
+  a28=(a34*a29);
+  a21=(a31*a51);
+  a28=(a28-a21);
+  a28=(a28*a30);
+  a27=(a27+a28);
+  a28=(a34*a19);
+  a21=(a31*a12);
+  a28=(a28-a21);
+  a28=(a28*a04);
+  a27=(a27+a28);
+  a28=(a34*a47);
+  a21=(a31*a49);
+  a28=(a28-a21);
+  a28=(a28*a37);
+  a27=(a27+a28);
+  a28=(a34*a14);
+  a21=(a31*a08);
+  a28=(a28-a21);
+  a28=(a28*a05);
+  a27=(a27+a28);
+  a50=(a50-a27);
+  a34=(a34*a09);
+  a31=(a31*a52);
+  a34=(a34-a31);
+  a34=(a34*a06);
+  a50=(a50-a34);
+  a50=(a07*a50);
+  if (res[0]!=0) res[0][21]=a50;
   a09=(a32*a09);
   a52=(a15*a52);
   a09=(a09-a52);
-  a52=(a09*a32);
-  a32=(a32*a22);
-  a26=(a15*a26);
-  a32=(a32-a26);
-  a15=(a32*a15);
-  a52=(a52-a15);
-  a25=(a25-a52);
+  a25=(a25-a09);
   a25=(a25*a06);
-  a03=(a09*a03);
-  a10=(a32*a10);
-  a03=(a03-a10);
-  a03=(a03*a02);
-  a01=(a09*a01);
-  a13=(a32*a13);
-  a01=(a01-a13);
-  a01=(a01*a30);
-  a03=(a03+a01);
-  a18=(a09*a18);
-  a17=(a32*a17);
-  a18=(a18-a17);
-  a18=(a18*a04);
-  a03=(a03+a18);
-  a21=(a09*a21);
-  a24=(a32*a24);
-  a21=(a21-a24);
-  a21=(a21*a37);
-  a03=(a03+a21);
-  a27=(a09*a27);
-  a28=(a32*a28);
-  a27=(a27-a28);
-  a27=(a27*a05);
-  a03=(a03+a27);
-  a09=(a09*a34);
-  a32=(a32*a31);
-  a09=(a09-a32);
-  a09=(a09*a36);
-  a03=(a03+a09);
-  a25=(a25-a03);
+  a23=(a32*a23);
+  a16=(a15*a16);
+  a23=(a23-a16);
+  a23=(a23*a02);
+  a29=(a32*a29);
+  a51=(a15*a51);
+  a29=(a29-a51);
+  a29=(a29*a30);
+  a23=(a23+a29);
+  a19=(a32*a19);
+  a12=(a15*a12);
+  a19=(a19-a12);
+  a19=(a19*a04);
+  a23=(a23+a19);
+  a47=(a32*a47);
+  a49=(a15*a49);
+  a47=(a47-a49);
+  a47=(a47*a37);
+  a23=(a23+a47);
+  a14=(a32*a14);
+  a08=(a15*a08);
+  a14=(a14-a08);
+  a14=(a14*a05);
+  a23=(a23+a14);
+  a32=(a32*a48);
+  a15=(a15*a11);
+  a32=(a32-a15);
+  a32=(a32*a36);
+  a23=(a23+a32);
+  a25=(a25-a23);
   a07=(a07*a25);
   if (res[0]!=0) res[0][22]=a07;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f17(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_init_checkout(void) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_init_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_init_release(int mem) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_position_init_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_init_incref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_position_init_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_init_decref(void) {
+CASADI_SYMBOL_EXPORT void nsctrl_planar7_fcefa2b58c85_nso_position_init_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_nso_init_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_nso_position_init_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_nso_init_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar7_fcefa2b58c85_nso_position_init_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar7_fcefa2b58c85_nso_init_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar7_fcefa2b58c85_nso_position_init_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_init_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_position_init_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "dq";
@@ -26982,14 +26957,14 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_init_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_init_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar7_fcefa2b58c85_nso_position_init_name_out(casadi_int i) {
   switch (i) {
     case 0: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_init_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_position_init_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -26999,14 +26974,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_init_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_init_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar7_fcefa2b58c85_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_init_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -27014,7 +26989,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_init_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_init_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);

@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .config import Scenario
+from .config import Scenario, matrix_rpy
 from .controller import Controller, nominal_inertia
 from .model import Robot
 from .simulation import dob_margin
@@ -497,10 +497,13 @@ def dob_check(robot: Robot, J_n, Ts: float, g_dis: float, region) -> DOBMargin:
 
 
 def hold_scenario(scenario: Scenario, robot: Robot, q) -> Scenario:
-    """The scenario holding the arm at rest at q: x_cmd = f(q), q_cmd = q, no blend."""
+    """The scenario holding the arm at rest at q: x_cmd = f(q) (and the orientation of the
+    tip at q for the pose task), q_cmd = q, no blend."""
     q = tuple(float(v) for v in q)
+    w = scenario.work
+    rpy = matrix_rpy(robot.pose(q)[:3, :3].tolist()) if w.rpy is not None else None
     return replace(scenario, q0=q, dq0=(0.0,) * scenario.n,
-                   work=replace(scenario.work, x_cmd=tuple(robot.fk(q)), xd_cmd=(0.0, 0.0)),
+                   work=replace(w, x_cmd=tuple(robot.fk(q)), xd_cmd=(0.0,) * w.m, rpy=rpy),
                    null=replace(scenario.null, q_cmd=q, blend_time=0.0))
 
 

@@ -1,7 +1,8 @@
 """Robot and scenario files: TOML in, frozen, validated dataclasses out.
 
 A *robot file* (``nsctrl/robots/*.toml``) describes a planar arm (Table 1 of the
-chapter, docs/interpretation.md section 1). A *scenario file* (``nsctrl/scenarios/*.toml``)
+chapter, docs/interpretation.md section 1) or points at a URDF
+(:mod:`nsctrl.robot_urdf`, section 5). A *scenario file* (``nsctrl/scenarios/*.toml``)
 describes one run: the robot, the initial state, the work-space and joint-space
 commands, the observers, sensing/actuation realism and one or more null-space
 controllers (docs/interpretation.md sections 3 and 4, docs/controller.md).
@@ -254,11 +255,6 @@ def _vector(
     if n is not None and len(value) != n:
         raise where.error(value, f"expected {n} entries ({what}), got {len(value)}")
     return tuple(item(v, where.at(i), check=check) for i, v in enumerate(value))
-
-
-def _plane(value: object, where: _Where, check: Check | None = None) -> tuple[float, float]:
-    """A work-space vector (x, y)."""
-    return _vector(value, where, 2, "x, y", check)
 
 
 class _Table:
@@ -518,30 +514,76 @@ def paper_robot() -> RobotSpec:
 
 @dataclass(frozen=True)
 class WorkSpace:
-    """Work-space PD (15) and observer (12).
+    """Work-space PD (15) and observer (12) for a task of dimension m.
 
     Attributes
     ----------
-    x_cmd : (float, float)
-        Commanded end-effector position, m.
-    xd_cmd : (float, float)
-        Commanded end-effector velocity, m/s.
-    K_P : (float, float)
-        Position gains > 0, 1/s^2.
-    K_D : (float, float)
-        Velocity gains > 0, 1/s.
+    x_cmd : tuple of float
+        Commanded end-effector position, m (2 for a planar arm, 3 in the base frame for
+        a URDF arm: the file's ``position``).
+    xd_cmd : tuple of float
+        Commanded task velocity, m entries (m/s, then rad/s for the pose task).
+    K_P : tuple of float
+        Position (and orientation) gains > 0, m entries, 1/s^2.
+    K_D : tuple of float
+        Velocity gains > 0, m entries, 1/s.
     g_W : float
         Observer cut-off > 0, rad/s.
     observer : bool
         Whether the work-space observer is on.
+    task : str
+        ``"position"`` (m = 2 planar, 3 spatial) or ``"pose"`` (m = 6, URDF arms).
+    rpy : tuple of float or None
+        Commanded orientation of the tip frame, roll-pitch-yaw (URDF convention
+        R = Rz(yaw) Ry(pitch) Rx(roll)) in the base frame, rad; pose task only.
     """
 
-    x_cmd: tuple[float, float]
-    xd_cmd: tuple[float, float]
-    K_P: tuple[float, float]
-    K_D: tuple[float, float]
+    x_cmd: tuple[float, ...]
+    xd_cmd: tuple[float, ...]
+    K_P: tuple[float, ...]
+    K_D: tuple[float, ...]
     g_W: float
     observer: bool
+    task: str = "position"
+    rpy: tuple[float, float, float] | None = None
+
+    @property
+    def m(self) -> int:
+        """Task dimension."""
+        return len(self.K_P)
+
+    def R_cmd(self) -> tuple[tuple[float, ...], ...]:
+        """The commanded rotation matrix (rows) from :attr:`rpy`."""
+        return rpy_matrix(self.rpy)
+
+
+def rpy_matrix(rpy) -> tuple[tuple[float, ...], ...]:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) (the URDF convention), rows."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+            (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+            (-sp, cp * sr, cp * cr))
+
+
+def matrix_rpy(R) -> tuple[float, float, float]:
+    """Roll, pitch, yaw of a rotation matrix (rows), the inverse of :func:`rpy_matrix`, rad."""
+    return (math.atan2(R[2][1], R[2][2]), -math.asin(max(-1.0, min(1.0, R[2][0]))),
+            math.atan2(R[1][0], R[0][0]))
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Joint position limits (URDF arms; docs/interpretation.md section 5).
+
+    Attributes
+    ----------
+    action : str
+        ``"stop"``: the run stops (exit 1) once a joint leaves its range, naming the
+        joint and the time; ``"report"``: it goes on, the result records it.
+    """
+
+    action: str = "stop"
 
 
 @dataclass(frozen=True)
@@ -740,6 +782,7 @@ class Scenario:
     sensing : Sensing
     actuation : Actuation
     singularity : Singularity
+    limits : Limits
     controllers : tuple of (str, gains)
         The controller tables in file order.
     controller : str
@@ -764,6 +807,12 @@ class Scenario:
     singularity: Singularity
     controllers: tuple[tuple[str, Gains], ...]
     controller: str
+    limits: Limits = Limits()
+
+    @property
+    def law(self) -> str:
+        """The generated law of the selected controller: ``<kind>_<task>``."""
+        return f"{self.gains.kind}_{self.work.task}"
 
     @property
     def n(self) -> int:
@@ -805,7 +854,32 @@ class Scenario:
 
 _SCENARIO_KEYS = ("name", "description", "duration", "Ts", "substeps", "record_every",
                   "controller", "robot", "initial", "work", "null", "dob", "sensing",
-                  "actuation", "singularity", "controllers")
+                  "actuation", "singularity", "limits", "controllers")
+
+
+def _work(t: _Table, planar: bool) -> WorkSpace:
+    """``[work]``: planar ``x_cmd`` (m = 2); URDF arms ``task``, ``position`` and, for the pose
+    task, ``rpy`` (m = 3 or 6)."""
+    common = ("xd_cmd", "K_P", "K_D", "g_W", "observer", "task")
+    w = t.table("work", ("x_cmd", *common) if planar else ("position", "rpy", *common),
+                required=True)
+    task = w.get("task", _text, default="position" if planar else "pose",
+                 choices=("position",) if planar else ("position", "pose"))
+    p = 2 if planar else 3
+    m = 6 if task == "pose" else p
+    what = "x, y" if planar else ("x, y, z" if m == 3 else "x, y, z, then about x, y, z")
+    if not planar and task == "position" and "rpy" in w:
+        raise (w.where / "rpy").error(w.d["rpy"], 'only for task = "pose"')
+    return WorkSpace(
+        x_cmd=w.get("x_cmd" if planar else "position", _vector, n=p, what="x, y" if planar else "x, y, z"),
+        xd_cmd=w.get("xd_cmd", _vector, default=(0.0,) * m, n=m, what=what),
+        K_P=w.get("K_P", _vector, n=m, what=what, check=_POSITIVE),
+        K_D=w.get("K_D", _vector, n=m, what=what, check=_POSITIVE),
+        g_W=w.get("g_W", _number, check=_POSITIVE),
+        observer=w.get("observer", _flag, default=True),
+        task=task,
+        rpy=w.get("rpy", _vector, n=3, what="roll, pitch, yaw") if task == "pose" else None,
+    )
 
 
 def _select(name: object, controllers: tuple, where: _Where) -> str:
@@ -865,10 +939,6 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
     """
     t = _Table(d, _Where(file), _SCENARIO_KEYS)
     robot = t.get("robot", _scenario_robot, base=Path(file).parent if base is None else base)
-    if not isinstance(robot, RobotSpec):
-        raise (t.where / "robot").error(
-            robot.name, "a URDF arm: the sampled controllers are generated for planar arms only "
-                        "so far (use nsctrl.Robot for its model)")
     n = robot.n
 
     initial = t.table("initial", ("q", "dq"), required=True)
@@ -878,15 +948,7 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
         lambda x: 0 < x <= duration and math.isfinite(duration / x),
         f"must be > 0 and <= duration = {duration!r} (and duration / Ts finite)"))
 
-    w = t.table("work", ("x_cmd", "xd_cmd", "K_P", "K_D", "g_W", "observer"), required=True)
-    work = WorkSpace(
-        x_cmd=w.get("x_cmd", _plane),
-        xd_cmd=w.get("xd_cmd", _plane, default=(0.0, 0.0)),
-        K_P=w.get("K_P", _plane, check=_POSITIVE),
-        K_D=w.get("K_D", _plane, check=_POSITIVE),
-        g_W=w.get("g_W", _number, check=_POSITIVE),
-        observer=w.get("observer", _flag, default=True),
-    )
+    work = _work(t, isinstance(robot, RobotSpec))
     o = t.table("dob", ("g_dis", "J_n"), required=True)
     dob = JointDOB(g_dis=o.get("g_dis", _number, check=_POSITIVE),
                    J_n=o.get("J_n", _vector, default=None, n=n, check=_POSITIVE))
@@ -901,6 +963,8 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
     )
     a = t.table("actuation", ("torque_limit",))
     actuation = Actuation(torque_limit=a.get("torque_limit", _flag, default=False))
+    lim = t.table("limits", ("action",))
+    limits = Limits(action=lim.get("action", _text, default="stop", choices=("stop", "report")))
     g = t.table("singularity", ("cond_max", "action", "damping"))
     singularity = Singularity(
         cond_max=g.get("cond_max", _number, default=1e4,
@@ -910,6 +974,11 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
     )
     for on, where, needs in ((sensing.quantize, s.where / "quantize", ("ratio", "ppr")),
                              (actuation.torque_limit, a.where / "torque_limit", ("K_t", "i_max"))):
+        if not isinstance(robot, RobotSpec):  # a URDF arm: effort limits from the file, no encoders
+            if on and needs[0] == "ratio":
+                raise where.error(True, f"needs encoder data, which the URDF robot {robot.name!r} "
+                                        "does not give")
+            continue
         missing = [k for k in needs if getattr(robot, k) is None]
         if on and missing:
             raise where.error(True, f"needs the robot's actuators.{' and actuators.'.join(missing)}"
@@ -943,6 +1012,7 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
         singularity=singularity,
         controllers=controllers,
         controller=selected,
+        limits=limits,
     )
 
 

@@ -3,7 +3,7 @@
 :class:`Controller` runs one sampling period per :meth:`Controller.step`:
 measurements (q, dq) in, joint torque tau out, so it can drive any plant
 (another simulator, hardware). The law itself is the CasADi-generated
-``<prefix>_<kind>_step``: joint disturbance observer, work-space observer with
+``<prefix>_<kind>_<task>_step``: joint disturbance observer, work-space observer with
 PD (12), (15), and the null-space PID (31) or the null-space observer (32).
 """
 
@@ -54,8 +54,8 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
         raise ValueError(f"controller {scenario.controller!r} of kind {kind!r} is not a sampled "
                          f"null-space controller (one of {', '.join(KINDS)})")
     w, gains = scenario.work, scenario.gains
-    tau_max = (np.asarray(scenario.robot.tau_max(), float) if scenario.actuation.torque_limit
-               else np.full(scenario.n, NO_LIMIT))
+    tau_max = (np.minimum(np.asarray(scenario.robot.tau_max(), float), NO_LIMIT)
+               if scenario.actuation.torque_limit else np.full(scenario.n, NO_LIMIT))
     values = {
         "x_cmd": w.x_cmd, "xd_cmd": w.xd_cmd, "K_Pw": w.K_P, "K_Dw": w.K_D, "g_W": w.g_W,
         "wso_on": float(w.observer), "g_dis": scenario.dob.g_dis,
@@ -69,7 +69,13 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
         values["K_I"] = gains.K_I
     else:
         values["g_N"] = gains.g_N
-    return pack(values, model.manifest["params"][kind]["c"])
+    if w.rpy is not None:
+        values["R_cmd"] = np.array(w.R_cmd()).flatten(order="F")  # column-major, as CasADi
+    layouts = model.manifest["params"].get(scenario.law)
+    if layouts is None:
+        raise ValueError(f"controller {scenario.controller!r}: no generated {scenario.law} law for "
+                         f"robot {model.spec.name!r} (model {model.model_id})")
+    return pack(values, layouts["c"])
 
 
 def layout_offset(layout, name: str) -> int:
@@ -88,8 +94,9 @@ class LoopVectors:
 
     Attributes
     ----------
-    kind : str
-        ``pid`` or ``nso``: the generated ``<kind>_step`` and ``<kind>_init``.
+    law : str
+        ``<kind>_<task>`` (``pid_position``, ``nso_pose``, ...): the generated
+        ``<law>_step`` and ``<law>_init``.
     p_plant, p_ctrl : ndarray
         Robot parameter vectors of the simulated plant and of the controller's model.
     c : ndarray
@@ -100,17 +107,24 @@ class LoopVectors:
         Stop once cond(J J^T) exceeds it (``singularity.action = "stop"``), else no limit.
     cond_index : int
         Position of cond(J J^T) in the diagnostics y.
+    q_lower, q_upper : ndarray
+        Joint position limits of the plant (inf where none), rad or m.
+    limit_stop : bool
+        Stop once a joint leaves its range (``limits.action = "stop"``).
     layouts : dict
         The manifest's layouts of c, s and y for this controller.
     """
 
-    kind: str
+    law: str
     p_plant: np.ndarray
     p_ctrl: np.ndarray
     c: np.ndarray
     quantum: np.ndarray
     cond_stop: float
     cond_index: int
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    limit_stop: bool
     layouts: dict
 
 
@@ -118,14 +132,16 @@ def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -
     """The one translation of a scenario into the vectors of a loop (simulate, Controller,
     export and the analysis all use it); ``model`` is the controller's (default the plant)."""
     model = plant if model is None else model
-    layouts = model.manifest["params"].get(scenario.gains.kind)
     c = controller_params(scenario, model)
+    layouts = model.manifest["params"][scenario.law]
     quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
                else np.zeros(scenario.n))
-    sing = scenario.singularity
-    return LoopVectors(kind=scenario.gains.kind, p_plant=plant.p, p_ctrl=model.p, c=c,
+    sing, lim = scenario.singularity, plant.limits
+    return LoopVectors(law=scenario.law, p_plant=plant.p, p_ctrl=model.p, c=c,
                        quantum=quantum, cond_stop=sing.cond_max if sing.action == "stop" else NO_LIMIT,
-                       cond_index=layout_offset(layouts["y"], "cond_JJT"), layouts=layouts)
+                       cond_index=layout_offset(layouts["y"], "cond_JJT"), q_lower=lim.lower,
+                       q_upper=lim.upper, limit_stop=scenario.limits.action == "stop",
+                       layouts=layouts)
 
 
 class Controller:
@@ -157,13 +173,14 @@ class Controller:
         self.scenario = scenario
         self.model = model if model is not None else Robot(scenario.robot)
         self.vectors = loop_vectors(scenario, self.model)
-        self.kind = self.vectors.kind
+        self.kind = scenario.gains.kind
+        self.law = self.vectors.law
         self.c = self.vectors.c
         self.c.setflags(write=False)
         self.layouts = self.vectors.layouts
         lib = self.model.lib
-        self._step = lib.function(f"{self.kind}_step", self.model.p, self.c)
-        self._init = lib.function(f"{self.kind}_init", self.model.p, self.c)
+        self._step = lib.function(f"{self.law}_step", self.model.p, self.c)
+        self._init = lib.function(f"{self.law}_init", self.model.p, self.c)
         self.Ts = scenario.Ts
         self.reset()
 

@@ -90,7 +90,7 @@ def c_header(scenario: Scenario, command: str | None = None) -> str:
     """
     model = Robot(scenario.robot)
     vec = loop_vectors(scenario, model)  # ValueError for a torque-level controller
-    c, kind, man, quantum = vec.c, vec.kind, model.manifest, vec.quantum
+    c, kind, man, quantum = vec.c, vec.law, model.manifest, vec.quantum
     prefix, n = man["prefix"], scenario.n
     lay, robot_lay = vec.layouts, man["params"]["robot"]
     ns, ny = (sum(size for _, size in lay[v]) for v in ("s", "y"))

@@ -220,6 +220,12 @@ class Robot:
         tip origin in the base frame, linear rows first (6 x n; Pinocchio's LOCAL_WORLD_ALIGNED)."""
         return self._J(q)
 
+    def task_jacobian(self, q, task: str = "position") -> np.ndarray:
+        """The Jacobian of a task: ``position`` the rows of the tip position (2 planar, 3
+        spatial), ``pose`` all six rows of a spatial arm."""
+        J = self._J(q)
+        return J if task == "pose" else J[: self.manifest["task_dim"]]
+
     def Jdot(self, q, dq) -> np.ndarray:
         """Time derivative of J (Jdot dq is the velocity-product term of (5)), same shape as J."""
         return self._Jdot(q, dq)

@@ -99,6 +99,10 @@ class URDFRobotSpec:
     def joint_names(self) -> tuple:
         return self.chain.joint_names
 
+    def tau_max(self) -> tuple[float, ...]:
+        """Effort limit per joint from the URDF, N m (N for a prismatic joint)."""
+        return tuple(j.effort for j in self.chain.joints)
+
 
 def urdf_spec(path, *, base=None, tip=None, gravity=9.81, payload=None, name=None,
               description="") -> URDFRobotSpec:

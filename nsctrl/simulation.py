@@ -35,10 +35,13 @@ class Result:
     """Recorded signals of one run (N samples; every ``record_every``-th period and the last).
 
     Attributes (units): t (s); q, q_cmd (rad); dq (rad/s); tau, tau_dis_hat (N m);
-    x, x_cmd (m); xd (m/s); xdd_dis_hat (m/s^2); qdd_ref_work, qdd_ref_null,
-    qdd_dis_hat (rad/s^2); z (rad s, PID integral, zero for the observer);
-    cond_JJT (condition number of J J^T); state (controller state); points
-    (joint and tip positions, m, N x (n+1) x 2); tracked (joints with a command).
+    x, x_cmd (tip position and its command, m: 2 planar, 3 spatial); e_x (task error:
+    x_cmd - x, then for the pose task the orientation error log(R_cmd R^T), rad); xd
+    (task velocity, m/s then rad/s); xdd_dis_hat (m/s^2, rad/s^2); qdd_ref_work,
+    qdd_ref_null, qdd_dis_hat (rad/s^2); z (rad s, PID integral, zero for the observer);
+    cond_JJT (condition number of J J^T); state (controller state); points (joint and
+    tip positions, m, N x (n+1) x d); tracked (joints with a command); limit_events
+    (joint index, time in s of each first exit from the position limits).
     """
 
     scenario: Scenario
@@ -48,6 +51,7 @@ class Result:
     dq: np.ndarray
     tau: np.ndarray
     x: np.ndarray
+    e_x: np.ndarray
     xd: np.ndarray
     x_cmd: np.ndarray
     q_cmd: np.ndarray
@@ -64,8 +68,8 @@ class Result:
     wall_time: float = 0.0
     completed: bool = True
 
-    SIGNALS = ("t", "q", "dq", "tau", "x", "xd", "x_cmd", "q_cmd", "xdd_dis_hat", "tau_dis_hat",
-               "qdd_ref_work", "qdd_ref_null", "qdd_dis_hat", "z", "cond_JJT")
+    SIGNALS = ("t", "q", "dq", "tau", "x", "e_x", "xd", "x_cmd", "q_cmd", "xdd_dis_hat",
+               "tau_dis_hat", "qdd_ref_work", "qdd_ref_null", "qdd_dis_hat", "z", "cond_JJT")
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The recorded signals by name (what the CLI saves)."""
@@ -82,9 +86,9 @@ def dob_margin(model: Robot, J_n: np.ndarray, q, Ts: float, g_dis: float) -> flo
     return Ts * g_dis * float(np.max(np.abs(np.linalg.eigvals(np.diag(J_n) @ np.linalg.inv(model.R(q))))))
 
 
-def cond_JJT(robot: Robot, q) -> float:
-    """Condition number of J(q) J(q)^T (infinite at a singular configuration)."""
-    J = robot.J(q)
+def cond_JJT(robot: Robot, q, task: str = "position") -> float:
+    """Condition number of J(q) J(q)^T of a task (infinite at a singular configuration)."""
+    J = robot.task_jacobian(q, task)
     return float(np.linalg.cond(J @ J.T))
 
 
@@ -98,7 +102,7 @@ def _likely_cause(ctrl: Controller, q_last) -> str:
                     f"Ts*g_dis*rho(J_n R^-1) = {m:.2f} (the observer alone is stable below 2, the "
                     "whole loop somewhat lower): lower dob.g_dis or Ts (python -m nsctrl.check shows "
                     "the limits)")
-        if cond_JJT(ctrl.model, q_last) > 1e6:
+        if cond_JJT(ctrl.model, q_last, sc.work.task) > 1e6:
             return "likely cause: a singular configuration (J J^T ill-conditioned)"
     return "likely cause: gains too high for Ts, or an unstable null-space loop; check the gains"
 
@@ -106,18 +110,35 @@ def _likely_cause(ctrl: Controller, q_last) -> str:
 def check_feasible(scenario: Scenario, robot: Robot) -> None:
     """Reject, before anything runs, a scenario the arm cannot do.
 
-    Raises :class:`~nsctrl.config.ConfigError` naming the field when x_cmd lies
-    outside the reachable annulus, or when J J^T is singular at q(0)
+    Raises :class:`~nsctrl.config.ConfigError` naming the field when the position
+    command lies outside the reach (planar: the annulus; spatial: the ball about the
+    first joint whose radius is the length of the chain of joint origins at q(0)),
+    when q(0) is outside a joint's position limits, or when J J^T is singular at q(0)
     (condition number above ``singularity.cond_max``).
     """
     file = scenario.path or scenario.name
-    r_min, r_max = robot.reach()
-    r = float(np.hypot(*scenario.work.x_cmd))
-    if not r_min <= r <= r_max:
-        raise ConfigError(file, "work.x_cmd", scenario.work.x_cmd,
-                          f"outside the reachable annulus {r_min:.4g} m <= |x| <= {r_max:.4g} m "
-                          f"(|x_cmd| = {r:.4g} m)")
-    cond = cond_JJT(robot, scenario.q0)
+    x_cmd = scenario.work.x_cmd
+    if len(x_cmd) == 2:
+        r_min, r_max = robot.reach()
+        r = float(np.hypot(*x_cmd))
+        if not r_min <= r <= r_max:
+            raise ConfigError(file, "work.x_cmd", x_cmd,
+                              f"outside the reachable annulus {r_min:.4g} m <= |x| <= {r_max:.4g} m "
+                              f"(|x_cmd| = {r:.4g} m)")
+    else:
+        pts = robot.points(scenario.q0)
+        reach = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+        r = float(np.linalg.norm(np.asarray(x_cmd) - pts[0]))
+        if r > reach:
+            raise ConfigError(file, "work.position", x_cmd,
+                              f"out of reach: {r:.4g} m from the first joint, the arm reaches "
+                              f"{reach:.4g} m")
+    lim = robot.limits
+    for i, (v, lo, hi) in enumerate(zip(scenario.q0, lim.lower, lim.upper)):
+        if not lo <= v <= hi:
+            raise ConfigError(file, f"initial.q[{i}]", v, f"outside the position limits "
+                              f"[{lo:g}, {hi:g}] of {robot.joint_names[i]}")
+    cond = cond_JJT(robot, scenario.q0, scenario.work.task)
     if not cond <= scenario.singularity.cond_max:
         raise ConfigError(file, "initial.q", scenario.q0,
                           f"J J^T is singular there (condition number {cond:.3g} > "
@@ -173,8 +194,9 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         while k <= N and status == 0:
             k1 = min(k + CHUNK, N + 1)
             status, k = plant.lib.simulate(
-                vec.kind, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, vec.cond_stop,
-                vec.cond_index, q, dq, s, vec.p_plant, vec.p_ctrl, vec.c, vec.quantum,
+                vec.law, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, vec.cond_stop,
+                vec.cond_index, vec.limit_stop, q, dq, s, vec.p_plant, vec.p_ctrl, vec.c,
+                vec.quantum, vec.q_lower, vec.q_upper,
                 rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"])
             elapsed = time.perf_counter() - t0
             if progress and elapsed > 1.0:
@@ -188,8 +210,15 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     wall = time.perf_counter() - t0
     kept = R if status == 0 else min(R, (k - 1) // every + 1)
     result = _make_result(scenario, ctrl, plant, rec, kept, wall, status == 0)
+    if status == 4:
+        lim = plant.limits
+        i = int(np.argmax(np.maximum(lim.lower - q, q - lim.upper)))
+        raise SimulationError(
+            f"{scenario.name}/{ctrl.kind}: stopped at t = {k * scenario.Ts:.4f} s: joint "
+            f"{plant.joint_names[i]} left its position limits [{lim.lower[i]:g}, {lim.upper[i]:g}] "
+            f"(q = {q[i]:.4g}) (set limits.action = \"report\" to go on)", result)
     if status == 3:
-        cond = cond_JJT(ctrl.model, q)
+        cond = cond_JJT(ctrl.model, q, scenario.work.task)
         raise SimulationError(
             f"{scenario.name}/{ctrl.kind}: stopped at t = {k * scenario.Ts:.4f} s: near-singular "
             f"configuration, cond(J J^T) = {cond:.6g} > singularity.cond_max = {sing.cond_max:g} "
@@ -206,12 +235,14 @@ def _make_result(scenario, ctrl, plant, rec, kept, wall, completed) -> Result:
     y = unpack(rec["y"][:kept], ctrl.layouts["y"])
     s = unpack(rec["s"][:kept], ctrl.layouts["s"])
     q = rec["q"][:kept]
+    d = len(scenario.work.x_cmd)
     points = plant.points_along(q) if np.all(np.isfinite(q)) else \
-        np.full((kept, scenario.n + 1, 2), np.nan)
-    x_cmd = np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, 2)).copy()
+        np.full((kept, scenario.n + 1, d), np.nan)
+    x_cmd = np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, d)).copy()
     z = s["z"] if "z" in s else np.zeros_like(q)
     return Result(scenario=scenario, controller=ctrl.kind, t=rec["t"][:kept], q=q,
-                  dq=rec["dq"][:kept], tau=rec["tau"][:kept], x=y["x"], xd=y["xd"], x_cmd=x_cmd,
+                  dq=rec["dq"][:kept], tau=rec["tau"][:kept], x=y["x"], e_x=y["e_x"], xd=y["xd"],
+                  x_cmd=x_cmd,
                   q_cmd=y["q_cmd"], xdd_dis_hat=y["xdd_dis_hat"], tau_dis_hat=y["tau_dis_hat"],
                   qdd_ref_work=y["qdd_ref_work"], qdd_ref_null=y["qdd_ref_null"],
                   qdd_dis_hat=y["qdd_dis_hat"], z=z, cond_JJT=y["cond_JJT"][:, 0],

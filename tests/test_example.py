@@ -35,7 +35,7 @@ def test_header_numbers_round_trip(kind):
     assert np.array_equal(_c_array(header, "nsctrl_c"), controller_params(sc, model))
     assert np.array_equal(_c_array(header, "nsctrl_p"), model.p)
     assert np.array_equal(_c_array(header, "nsctrl_q0"), np.array(sc.q0))
-    assert re.search(rf"^#define NSCTRL_STEP +nsctrl_{model.model_id}_{kind}_step$", header, re.M)
+    assert re.search(rf"^#define NSCTRL_STEP +nsctrl_{model.model_id}_{kind}_position_step$", header, re.M)
     assert re.search(r"#define NSCTRL_N_PERIODS\s+100000\b", header)
     assert "scenario 'paper'" in header.splitlines()[1]
 

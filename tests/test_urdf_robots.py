@@ -77,12 +77,12 @@ def test_cli_bad_urdf_is_one_line_and_exit_2(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_cli_urdf_arm_in_a_planar_scenario_is_refused(tmp_path):
+def test_cli_planar_scenario_on_a_urdf_arm_names_the_field(tmp_path):
     shutil.copy(PANDA_URDF, tmp_path / "arm.urdf")
     (tmp_path / "arm.toml").write_text('urdf = "arm.urdf"\ntip = "panda_link8"\n')
     (tmp_path / "sc.toml").write_text(PAPER.replace('preset = "paper"', 'file = "arm.toml"'))
     r = _sim(tmp_path, "sc.toml")
     assert r.returncode == 2
     (line,) = r.stderr.splitlines()
-    assert line.endswith("sc.toml: robot = 'arm': a URDF arm: the sampled controllers are "
-                         "generated for planar arms only so far (use nsctrl.Robot for its model)"), line
+    assert line.endswith("sc.toml: initial.q = ['pi/3', '-pi/6', 'pi/6', 'pi/6']: expected 7 "
+                         "entries (one per joint), got 4"), line

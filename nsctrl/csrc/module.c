@@ -337,7 +337,7 @@ static casadi_int io_rows(const nsctrl_entry *e, int i, int out) {
 }
 
 /* simulate(ctrl_name, k0, k1, n_periods, substeps, Ts, record_every, dq_limit, cond_stop,
- *          cond_index, q, dq, s, p_plant, p_ctrl, c, quantum,
+ *          cond_index, limit_stop, q, dq, s, p_plant, p_ctrl, c, quantum, q_lower, q_upper,
  *          rec_t, rec_q, rec_dq, rec_tau, rec_s, rec_y) -> (status, k)
  *
  * Runs sampling instants k = k0 .. k1-1 (and k = n_periods itself when k1 > n_periods:
@@ -347,15 +347,19 @@ static casadi_int io_rows(const nsctrl_entry *e, int i, int out) {
  * found by name). Samples with k % record_every == 0 or k == n_periods are recorded at
  * row r = ceil(k / record_every).
  * status: 0 ok, 1 non-finite state, 2 |dq| above dq_limit, 3 cond(J J^T) (entry cond_index
- * of y) above cond_stop; k: the instant reached. */
+ * of y) above cond_stop, 4 a joint outside [q_lower, q_upper] (only when limit_stop);
+ * k: the instant reached. */
 static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   const char *cname;
   long long k0, k1, n_periods, substeps, record_every, cond_index;
+  int limit_stop;
   double Ts, dq_limit, cond_stop;
-  PyObject *oq, *odq, *os, *opp, *opc, *oc, *oquant, *ot, *orq, *ordq, *ortau, *ors, *ory;
-  if (!PyArg_ParseTuple(args, "sLLLLdLddLOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods, &substeps,
-                        &Ts, &record_every, &dq_limit, &cond_stop, &cond_index, &oq, &odq, &os,
-                        &opp, &opc, &oc, &oquant, &ot, &orq, &ordq, &ortau, &ors, &ory))
+  PyObject *oq, *odq, *os, *opp, *opc, *oc, *oquant, *olo, *ohi, *ot, *orq, *ordq, *ortau, *ors,
+      *ory;
+  if (!PyArg_ParseTuple(args, "sLLLLdLddLpOOOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods,
+                        &substeps, &Ts, &record_every, &dq_limit, &cond_stop, &cond_index,
+                        &limit_stop, &oq, &odq, &os, &opp, &opc, &oc, &oquant, &olo, &ohi, &ot,
+                        &orq, &ordq, &ortau, &ors, &ory))
     return NULL;
   char step_name[64], rk_name[] = "rk4";
   snprintf(step_name, sizeof step_name, "%s_step", cname);
@@ -380,10 +384,11 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
     return NULL;
   }
   long long n_rec = n_periods / record_every + 1 + (n_periods % record_every != 0);
-  double *q, *dq, *s, *pp, *pc, *c, *quant, *rt, *rq, *rdq, *rtau, *rs, *ry;
+  double *q, *dq, *s, *pp, *pc, *c, *quant, *lo, *hi, *rt, *rq, *rdq, *rtau, *rs, *ry;
   if (check_vec(oq, n, "q!", &q) || check_vec(odq, n, "dq!", &dq) || check_vec(os, ns, "s!", &s) ||
       check_vec(opp, np, "p_plant", &pp) || check_vec(opc, np, "p_ctrl", &pc) ||
       check_vec(oc, nc, "c", &c) || check_vec(oquant, n, "quantum", &quant) ||
+      check_vec(olo, n, "q_lower", &lo) || check_vec(ohi, n, "q_upper", &hi) ||
       check_vec(ot, n_rec, "rec_t!", &rt) || check_vec(orq, n_rec * n, "rec_q!", &rq) ||
       check_vec(ordq, n_rec * n, "rec_dq!", &rdq) || check_vec(ortau, n_rec * n, "rec_tau!", &rtau) ||
       check_vec(ors, n_rec * ns, "rec_s!", &rs) || check_vec(ory, n_rec * ny, "rec_y!", &ry))
@@ -438,6 +443,7 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
     for (casadi_int i = 0; i < n; ++i) {
       if (!isfinite(q[i]) || !isfinite(dq[i])) status = 1;
       else if (fabs(dq[i]) > dq_limit) status = 2;
+      else if (limit_stop && (q[i] < lo[i] || q[i] > hi[i]) && !status) status = 4;
     }
     if (status) {
       ++k;

@@ -1,0 +1,219 @@
+"""The sampled controllers of docs/controller.md, generated for a task of dimension m.
+
+One law for every robot (docs/interpretation.md sections 3 and 5): the joint
+disturbance observer, the work-space observer with PD (12), (15), the resolution
+through an m x m solve, damped near singular configurations, and the null-space PID
+(31) or the null-space observer (32). What changes with the task:
+
+* ``position`` of a planar arm: x = f(q) in the plane, m = 2, the 2 x n Jacobian;
+* ``position`` of a spatial arm: the tip origin in the base frame, m = 3, the
+  linear rows of the geometric Jacobian;
+* ``pose`` of a spatial arm: position and orientation, m = 6, the whole geometric
+  Jacobian; the orientation error is the rotation vector log(R_cmd R(q)^T) in the
+  base frame (:func:`rotation_log`).
+
+The generated functions are ``<kind>_<task>_step`` and ``<kind>_<task>_init``; their
+vector layouts go into the manifest under ``params["<kind>_<task>"]``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from .sx import layout_size, ldl_apply, ldl_factor, split
+
+KINDS = ("pid", "nso")
+NAMES = {"pid": "null-space PID (31)", "nso": "null-space observer (32)"}
+COND_ITERATIONS = 8   # power and inverse iterations of the cond(J J^T) estimate (m > 2)
+LOG_SWITCH = -0.9     # cos(angle) below which rotation_log takes the axis from the symmetric part
+
+
+def tasks(chain) -> dict[str, int]:
+    """Task name -> dimension m for a chain: planar ``position`` (2); spatial ``position`` (3)
+    and ``pose`` (6)."""
+    if chain.m_task == 2:
+        return {"position": 2}
+    return {"position": 3, "pose": 6}
+
+
+def layouts(kind: str, n: int, p: int, m: int) -> dict:
+    """Layouts of c, s and y for a task with p position and m task coordinates."""
+    rot = [("R_cmd", 9)] if m > p else []
+    c = ([("x_cmd", p), *rot, ("xd_cmd", m), ("K_Pw", m), ("K_Dw", m), ("g_W", 1), ("wso_on", 1),
+          ("g_dis", 1), ("J_n", n), ("q_start", n), ("q_final", n), ("T_blend", 1),
+          ("vel_mode", 1), ("g_v", 1), ("tau_max", n), ("Ts", 1), ("cond_max", 1), ("damping", 1)]
+         + ([("K_P", n), ("K_I", n), ("K_D", n)] if kind == "pid" else
+            [("K_P", n), ("K_D", n), ("g_N", 1)]))
+    s = [("w", n), ("eta_W", m), ("xi_d", n), ("z" if kind == "pid" else "xi_N", n)]
+    y = [("x", p), ("e_x", m), ("xd", m), ("q_cmd", n), ("xdd_dis_hat", m), ("tau_dis_hat", n),
+         ("qdd_ref_work", n), ("qdd_ref_null", n), ("qdd_dis_hat", n), ("cond_JJT", 1)]
+    return {"c": c, "s": s, "y": y}
+
+
+# -- orientation ---------------------------------------------------------------------
+def rotation_log(Re):
+    """Rotation vector theta a of a rotation matrix Re (SX 3 x 3), |theta| <= pi.
+
+    Away from pi: theta a = theta / sin(theta) vee(Re - Re^T) / 2, with the series
+    1 + theta^2/6 + 7 theta^4/360 near 0. Near pi (cos theta < LOG_SWITCH) the axis comes
+    from the symmetric part, (Re + Re^T)/2 - cos(theta) I = (1 - cos theta) a a^T (its
+    column with the largest diagonal entry), its sign from vee(Re - Re^T), so the result
+    is the shortest rotation and continuous up to pi itself. No NaN at 0 or at pi.
+    """
+    tr = Re[0, 0] + Re[1, 1] + Re[2, 2]
+    c = ca.fmin(ca.fmax((tr - 1) / 2, -1), 1)
+    v = ca.vertcat(Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]) / 2
+    s = ca.norm_2(v)
+    theta = ca.atan2(s, c)
+    ratio = ca.if_else(theta < 1e-3, 1 + theta**2 / 6 + 7 * theta**4 / 360,
+                       theta / ca.fmax(s, 1e-300))
+    B = (Re + Re.T) / 2 - c * ca.SX.eye(3)
+    k0 = ca.if_else(B[0, 0] >= B[1, 1], 0, 1)
+    d01 = ca.fmax(B[0, 0], B[1, 1])
+    use2 = B[2, 2] > d01
+    col = ca.if_else(use2, B[:, 2], ca.if_else(k0 < 0.5, B[:, 0], B[:, 1]))
+    dkk = ca.if_else(use2, B[2, 2], d01)
+    a = col / ca.sqrt(ca.fmax((1 - c) * dkk, 1e-300))
+    sign = ca.if_else(ca.dot(a, v) < 0, -1, 1)
+    return ca.if_else(c < LOG_SWITCH, theta * sign * a, ratio * v)
+
+
+# -- resolution ----------------------------------------------------------------------------
+def _inv2(A):
+    """Inverse of a 2 x 2 SX matrix (J J^T of a planar arm), by the adjugate."""
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])) / det
+
+
+def condition_number(JJT):
+    """cond(J J^T): exact for m = 2 (closed-form eigenvalues); for m > 2 the ratio of the
+    Rayleigh quotients after COND_ITERATIONS power iterations (largest eigenvalue) and
+    inverse iterations (smallest, through an LDL^T factorisation), from the all-ones vector."""
+    m = JJT.shape[0]
+    if m == 2:
+        tr, det = JJT[0, 0] + JJT[1, 1], JJT[0, 0] * JJT[1, 1] - JJT[0, 1] ** 2
+        disc = ca.sqrt(ca.fmax(tr**2 / 4 - det, 0))
+        return (tr / 2 + disc) / ca.fmax(tr / 2 - disc, 1e-300)
+    tr = sum(JJT[i, i] for i in range(m))
+    factor = ldl_factor(JJT + 1e-15 * tr * ca.SX.eye(m))
+    x = y = ca.SX.ones(m) / m ** 0.5
+    for _ in range(COND_ITERATIONS):
+        x = ca.mtimes(JJT, x)
+        x = x / ca.norm_2(x)
+        y = ldl_apply(factor, y)
+        y = y / ca.norm_2(y)
+    lam_max = ca.mtimes([x.T, JJT, x])
+    lam_min = ca.mtimes([y.T, JJT, y])
+    return lam_max / ca.fmax(lam_min, 1e-300 * lam_max)
+
+
+def resolve(J, JJT, lam2):
+    """The (damped) pseudo-inverse as a function: b -> J^T (J J^T + lam2 I)^-1 b (8)."""
+    m = JJT.shape[0]
+    if m == 2:
+        inv = _inv2(JJT + lam2 * ca.SX.eye(2))
+        return lambda b: ca.mtimes(J.T, ca.mtimes(inv, b))
+    factor = ldl_factor(JJT + lam2 * ca.SX.eye(m))
+    return lambda b: ca.mtimes(J.T, ldl_apply(factor, b))
+
+
+def pinv_times_J(J, solve):
+    """J+ J, column by column through ``solve``."""
+    return ca.horzcat(*[solve(J[:, j]) for j in range(J.shape[1])])
+
+
+# -- the task ----------------------------------------------------------------------------
+def task_map(gen, task: str):
+    """(x, J_t, R) of a task as SX of gen.q: position x (2 or 3), task Jacobian J_t (m x n),
+    tip rotation R (pose) or None."""
+    p = gen.f.shape[0]
+    if task == "position":
+        return gen.f, gen.J[:p, :], None
+    return gen.f, gen.J, gen.sx(gen.chain.pose())[:3, :3]
+
+
+# -- the law -------------------------------------------------------------------------------
+def add_controller(gen, kind: str, task: str) -> None:
+    """The sampled controller of docs/controller.md, steps 1-9, for one task."""
+    n, q, dq, p = gen.n, gen.q, gen.dq, gen.p
+    x_sx, J_sx, R_sx = task_map(gen, task)
+    pm, m = x_sx.shape[0], J_sx.shape[0]
+    fk_f = ca.Function("fk", [q, p], [x_sx])
+    J_f = ca.Function("J", [q, p], [J_sx])
+    R_f = ca.Function("Rt", [q, p], [R_sx]) if R_sx is not None else None
+    g_f = ca.Function("g", [q, p], [gen.g])
+    lay = layouts(kind, n, pm, m)
+    c = ca.SX.sym("c", layout_size(lay["c"]))
+    s = ca.SX.sym("s", layout_size(lay["s"]))
+    t = ca.SX.sym("t")
+    C, X = split(c, lay["c"]), split(s, lay["s"])
+    Ts, I = C["Ts"], ca.SX.eye(n)
+
+    # 1. velocity
+    dq_u = ca.if_else(C["vel_mode"] > 0.5, C["g_v"] * (q - X["w"]), dq)
+    w_next = X["w"] + Ts * C["g_v"] * (q - X["w"])
+    # 2. kinematics (6): task position, task error, task velocity
+    x, J = fk_f(q, p), J_f(q, p)
+    e_x = C["x_cmd"] - x
+    if R_f is not None:
+        R_cmd = ca.reshape(C["R_cmd"], 3, 3)  # column-major
+        e_x = ca.vertcat(e_x, rotation_log(ca.mtimes(R_cmd, R_f(q, p).T)))
+    xd = ca.mtimes(J, dq_u)
+    # 3. joint command (quintic blend)
+    u = ca.if_else(C["T_blend"] > 0, t / ca.fmax(C["T_blend"], 1e-300), 1)
+    u = ca.fmin(ca.fmax(u, 0), 1)
+    sigma = 10 * u**3 - 15 * u**4 + 6 * u**5
+    q_cmd = C["q_start"] + (C["q_final"] - C["q_start"]) * sigma
+    # 4. work-space PD (15)
+    xdd_ref = C["K_Pw"] * e_x + C["K_Dw"] * (C["xd_cmd"] - xd)
+    # 5. work-space observer (12)
+    xdd_dis_hat = C["wso_on"] * (X["eta_W"] - C["g_W"] * xd)
+    u_x = xdd_ref + xdd_dis_hat
+    eta_next = X["eta_W"] + Ts * C["g_W"] * (u_x + C["g_W"] * xd - X["eta_W"])
+    # 6. resolution (8), (12): damped J^T (J J^T + lambda^2 I)^-1 once cond(J J^T) > cond_max
+    JJT = ca.mtimes(J, J.T)
+    cond = condition_number(JJT)
+    lam2 = ca.if_else(cond > C["cond_max"], C["damping"] ** 2, 0)
+    solve = resolve(J, JJT, lam2)
+    qdd_ref_work = solve(u_x)
+    # 7. null space
+    e = q_cmd - q
+    if kind == "pid":  # (31), J_vn = I
+        qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] - C["K_D"] * dq_u
+        null_next = X["z"] + Ts * e
+        qdd_dis_hat = ca.SX.zeros(n)
+    else:  # (32) with the null-space observer
+        N = I - pinv_times_J(J, solve)
+        Ndq = ca.mtimes(N, dq_u)
+        qdd_dis_hat = X["xi_N"] - C["g_N"] * Ndq
+        qdd_ref_null = C["K_P"] * e - C["K_D"] * dq_u + qdd_dis_hat
+        null_next = X["xi_N"] + Ts * C["g_N"] * (
+            ca.mtimes(N, qdd_ref_null) + C["g_N"] * Ndq - X["xi_N"])
+    # 8. (14)
+    qdd_ref = qdd_ref_work + qdd_ref_null
+    # 9. joint disturbance observer
+    Jn_dq = C["J_n"] * dq_u
+    tau_dis_hat = X["xi_d"] - C["g_dis"] * Jn_dq
+    tau = ca.fmin(ca.fmax(C["J_n"] * qdd_ref + tau_dis_hat, -C["tau_max"]), C["tau_max"])
+    xi_d_next = X["xi_d"] + Ts * C["g_dis"] * (tau + C["g_dis"] * Jn_dq - X["xi_d"])
+
+    law = f"{kind}_{task}"
+    s_next = ca.vertcat(w_next, eta_next, xi_d_next, null_next)
+    diag = ca.vertcat(x, e_x, xd, q_cmd, xdd_dis_hat, tau_dis_hat, qdd_ref_work, qdd_ref_null,
+                      qdd_dis_hat, cond)
+    gen.add(f"{law}_step", [("t", t), ("q", q), ("dq", dq), ("s", s), ("p", p), ("c", c)],
+            [("tau", tau), ("s_next", s_next), ("y", diag)],
+            f"one sampling period of the {NAMES[kind]} controller, task {task} (m = {m}; "
+            "docs/controller.md)")
+    # rest-consistent initial state
+    J0 = J_f(q, p)
+    if kind == "pid":
+        null0 = ca.SX.zeros(n)
+    else:
+        JJ0 = ca.mtimes(J0, J0.T)
+        N0 = I - pinv_times_J(J0, resolve(J0, JJ0, 0))
+        null0 = C["g_N"] * ca.mtimes(N0, dq)
+    s0 = ca.vertcat(q, C["g_W"] * ca.mtimes(J0, dq), C["g_dis"] * C["J_n"] * dq + g_f(q, p), null0)
+    gen.add(f"{law}_init", [("q", q), ("dq", dq), ("p", p), ("c", c)], [("s", s0)],
+            f"rest-consistent initial state of the {NAMES[kind]} controller, task {task}")
+    gen.layouts[law] = lay

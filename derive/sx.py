@@ -1,0 +1,64 @@
+"""Small numerical building blocks on CasADi SX, shared by the model and the controllers.
+
+Polynomials by Horner's rule, a symbolic LDL^T solve (no square roots), and the
+named-block layouts of the generated vectors.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+
+def horner(z, coeffs):
+    """coeffs[0] + z coeffs[1] + z^2 coeffs[2] + ..., by Horner's rule."""
+    out = coeffs[-1]
+    for c in reversed(coeffs[:-1]):
+        out = c + z * out
+    return out
+
+
+def ldl_factor(A):
+    """Symbolic LDL^T factorisation of a symmetric positive definite A: (L, 1/D).
+
+    No square roots (unlike Cholesky); the divisions are by the n pivots D only.
+    """
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    d, inv_d = [None] * n, [None] * n
+    for j in range(n):
+        d[j] = A[j, j] - sum((L[j][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))
+        inv_d[j] = 1 / d[j]
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))) * inv_d[j]
+    return L, inv_d
+
+
+def ldl_apply(factor, b):
+    """x = A^-1 b from :func:`ldl_factor` of A (b a column)."""
+    L, inv_d = factor
+    n = len(inv_d)
+    y = [None] * n
+    for i in range(n):
+        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
+    x = [None] * n
+    for i in reversed(range(n)):
+        x[i] = y[i] * inv_d[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
+    return ca.vertcat(*x)
+
+
+def ldl_solve(A, b):
+    """Solve A x = b for symmetric positive definite A by a symbolic LDL^T factorisation."""
+    return ldl_apply(ldl_factor(A), b)
+
+
+def split(v, layout):
+    """Split an SX vector into named blocks by a layout."""
+    out, k = {}, 0
+    for name, size in layout:
+        out[name] = v[k:k + size]
+        k += size
+    return out
+
+
+def layout_size(layout) -> int:
+    return sum(size for _, size in layout)

@@ -1,12 +1,32 @@
-"""A plain NumPy implementation of docs/controller.md (docs/interpretation.md section 3).
+"""A plain NumPy implementation of docs/controller.md (docs/interpretation.md sections 3, 5).
 
 The test oracle for the generated controller: written from the document, not
-from the generator, and using only the robot's kinematics and g(q).
+from the generator, and using only the robot's kinematics and g(q). The
+orientation error of the pose task is Pinocchio's ``log3`` (an implementation of
+the rotation logarithm independent of nsctrl's).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
+
+
+def task(robot, w, q):
+    """(task error e (m), task Jacobian (m x n)) of docs/controller.md step 2."""
+    x, J = robot.fk(q), robot.task_jacobian(q, w.task)
+    e = np.asarray(w.x_cmd) - x
+    if w.task == "pose":
+        R = robot.pose(q)[:3, :3]
+        e = np.concatenate([e, pin.log3(np.array(w.R_cmd()) @ R.T)])
+    return e, J
+
+
+def pinv(J, sc):
+    """J^T (J J^T + lambda^2 I)^-1, damped once cond(J J^T) > cond_max (step 6)."""
+    JJT = J @ J.T
+    lam2 = sc.singularity.damping ** 2 if np.linalg.cond(JJT) > sc.singularity.cond_max else 0.0
+    return J.T @ np.linalg.inv(JJT + lam2 * np.eye(len(JJT)))
 
 
 def quintic(t: float, T: float) -> float:
@@ -22,7 +42,7 @@ class ReferenceController:
         self.gains = scenario.gains
         q0, dq0 = np.asarray(scenario.q0, float), np.asarray(scenario.dq0, float)
         w = scenario.work
-        J0 = robot.J(q0)
+        J0 = robot.task_jacobian(q0, w.task)
         self.w = q0.copy()
         self.eta_W = w.g_W * J0 @ dq0
         self.xi_d = scenario.dob.g_dis * self.J_n * dq0 + robot.g(q0)
@@ -40,19 +60,19 @@ class ReferenceController:
         dq_u = g_v * (q - self.w) if sc.sensing.velocity == "pseudo-diff" else dq
         self.w = self.w + Ts * g_v * (q - self.w)
         # 2
-        x, J = r.fk(q), r.J(q)
+        e_x, J = task(r, w, q)
         xd = J @ dq_u
         # 3
         q0, qf = np.asarray(sc.q0), np.asarray(sc.null.q_cmd)
         q_cmd = q0 + (qf - q0) * quintic(t, sc.null.blend_time)
         # 4 (15)
-        xdd_ref = np.asarray(w.K_P) * (np.asarray(w.x_cmd) - x) + np.asarray(w.K_D) * (np.asarray(w.xd_cmd) - xd)
+        xdd_ref = np.asarray(w.K_P) * e_x + np.asarray(w.K_D) * (np.asarray(w.xd_cmd) - xd)
         # 5 (12)
         xdd_dis_hat = (self.eta_W - w.g_W * xd) * float(w.observer)
         u_x = xdd_ref + xdd_dis_hat
         self.eta_W = self.eta_W + Ts * w.g_W * (u_x + w.g_W * xd - self.eta_W)
         # 6
-        Jp = J.T @ np.linalg.inv(J @ J.T)
+        Jp = pinv(J, sc)
         qdd_work = Jp @ u_x
         # 7
         e = q_cmd - q
@@ -71,7 +91,7 @@ class ReferenceController:
         tau_dis_hat = self.xi_d - g_dis * self.J_n * dq_u
         tau = self.J_n * qdd_ref + tau_dis_hat
         if sc.actuation.torque_limit:
-            lim = np.asarray(sc.robot.tau_max())
+            lim = np.minimum(np.asarray(sc.robot.tau_max(), float), 1e300)
             tau = np.clip(tau, -lim, lim)
         self.xi_d = self.xi_d + Ts * g_dis * (tau + g_dis * self.J_n * dq_u - self.xi_d)
         self.k += 1

@@ -141,3 +141,23 @@ def test_panda_pose_settles(kind):
     assert np.linalg.norm(res.e_x[-1, :3]) < 1e-5
     assert np.linalg.norm(res.e_x[-1, 3:]) < 1e-4
     assert abs(res.q_cmd[-1, 2] - res.q[-1, 2]) < 1e-3
+
+
+def test_check_works_for_the_panda(capsys):
+    """python -m nsctrl.check on a spatial scenario: Assumptions 1-4 with the Panda's R(q),
+    the alpha intervals and both DOB limits over the run."""
+    import json
+
+    from nsctrl import check
+
+    assert check.main(["panda-pose", "--json"]) == 0
+    j = json.loads(capsys.readouterr().out)
+    a = j["assumptions"]
+    # semidefinite gains (PID on joint 3 only) and gravity: 1 and 2 fail, as for the chapter's own
+    assert not a["1"]["holds"] and "positive definite on the span of joints 3" in a["1"]["detail"]
+    assert a["3"]["holds"] and a["4"]["holds"]
+    lo, hi = j["alpha_interval"]["torque"]
+    assert lo == pytest.approx(8 * 400 / (7 * 400)) and 5 < hi < 10  # measured 7.43 1/s
+    d = j["dob"]
+    assert d["stable"] and d["margin"] < 0.5 and len(d["worst_q"]) == 7  # measured 0.118
+    assert 0 < d["max_stable_g_dis_loop"] <= d["max_stable_g_dis"]  # measured 5068 <= 5080 rad/s

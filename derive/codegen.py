@@ -168,11 +168,36 @@ class Generator:
                  f"positions of the joints and the tip, (n+1) x {dim}, m")
         self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(M.g.jacobian(self.chain.q)))],
                  "dg/dq (the Hessian of U), N m/rad")
+        self.add_disturbance()
         self.qdd_sc = self.forward_dynamics_sincos()
         qdd = self.qdd_sc(ca.sin(q), ca.cos(q), q, dq, tau, p)
         self.qdd_fn = self.add("qdd", [("q", q), ("dq", dq), ("tau", tau), ("p", p)], [("qdd", qdd)],
                                "forward dynamics qdd = R^-1 (tau - h) from (1), h by recursive Newton-Euler, rad/s^2")
         self.add_rk4()
+
+    def add_disturbance(self):
+        """Joint torque of the external disturbances on the plant (scenario ``[disturbance]``):
+
+        tau_ext(t, q) = J_p(q)^T F w_F(t) + T w_T(t), with J_p the rows of J for the tip
+        position (the force acts at the tip origin, base frame) and the time functions
+        w(t) = 1 on [start, stop) for a step, sin(2 pi f (t - start)) there for a sine
+        (f > 0), 0 elsewhere. N m (N for prismatic joints).
+        """
+        n, dim = self.n, self.f.shape[0]
+        layout = [("F", dim), ("F_on", 2), ("F_freq", 1), ("T", n), ("T_on", 2), ("T_freq", 1)]
+        t, d = ca.SX.sym("t"), ca.SX.sym("d", layout_size(layout))
+        D = split(d, layout)
+
+        def wave(on, freq):
+            window = ca.if_else(ca.logic_and(t >= on[0], t < on[1]), 1, 0)
+            return window * ca.if_else(freq > 0, ca.sin(2 * math.pi * freq * (t - on[0])), 1)
+
+        tau_ext = (ca.mtimes(self.J[:dim, :].T, D["F"]) * wave(D["F_on"], D["F_freq"])
+                   + D["T"] * wave(D["T_on"], D["T_freq"]))
+        self.add("disturbance", [("t", t), ("q", self.q), ("p", self.p), ("d", d)],
+                 [("tau_ext", tau_ext)],
+                 "joint torque of a tip force (base frame) and joint torques, step or sine, N m")
+        self.layouts["disturbance"] = {"d": layout}
 
     def forward_dynamics_sincos(self) -> ca.Function:
         """qdd(sin q, cos q, q, dq, tau, p) = R^-1 (tau - h) from (1), by LDL^T, with h by

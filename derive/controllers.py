@@ -24,7 +24,7 @@ from .sx import layout_size, ldl_apply, ldl_factor, split
 
 KINDS = ("pid", "nso")
 NAMES = {"pid": "null-space PID (31)", "nso": "null-space observer (32)"}
-COND_ITERATIONS = 8   # power and inverse iterations of the cond(J J^T) estimate (m > 2)
+COND_ITERATIONS = 5   # power and inverse iterations of the cond(J J^T) estimate (m > 2)
 LOG_SWITCH = -0.9     # cos(angle) below which rotation_log takes the axis from the symmetric part
 
 

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
+ * derive sources sha256: c79325cac343a5cb132994622c5205e96983ac1327a1d7463f16a9f5acecf959
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -41,6 +41,7 @@
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -52,6 +53,7 @@
 #define casadi_fmin CASADI_PREFIX(fmin)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -111,11 +113,12 @@ static const casadi_int casadi_s1[3] = {9, 1, 1};
 static const casadi_int casadi_s2[3] = {2, 2, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {3, 2, 1};
-static const casadi_int casadi_s5[3] = {8, 1, 1};
-static const casadi_int casadi_s6[3] = {31, 1, 1};
-static const casadi_int casadi_s7[3] = {19, 1, 1};
-static const casadi_int casadi_s8[3] = {30, 1, 1};
-static const casadi_int casadi_s9[3] = {6, 1, 1};
+static const casadi_int casadi_s5[3] = {10, 1, 1};
+static const casadi_int casadi_s6[3] = {8, 1, 1};
+static const casadi_int casadi_s7[3] = {31, 1, 1};
+static const casadi_int casadi_s8[3] = {19, 1, 1};
+static const casadi_int casadi_s9[3] = {30, 1, 1};
+static const casadi_int casadi_s10[3] = {6, 1, 1};
 
 /* nsctrl_planar2_7ebc4445eae0_R:(q[2],p[9])->(R[2x2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1474,8 +1477,168 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_qdd:(q[2],dq[2],tau[2],p[9])->(qdd[2]) */
+/* nsctrl_planar2_7ebc4445eae0_disturbance:(t,q[2],p[9],d[10])->(tau_ext[2]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=arg[3]? arg[3][2] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a02=(a00<=a01);
+  a03=arg[3]? arg[3][3] : 0;
+  a03=(a01<a03);
+  a02=(a02&&a03);
+  a03=arg[2]? arg[2][0] : 0;
+  a04=arg[1]? arg[1][0] : 0;
+  a05=cos(a04);
+  a06=(a03*a05);
+  a07=arg[2]? arg[2][1] : 0;
+  a08=arg[1]? arg[1][1] : 0;
+  a09=cos(a08);
+  a10=(a05*a09);
+  a04=sin(a04);
+  a08=sin(a08);
+  a11=(a04*a08);
+  a10=(a10-a11);
+  a10=(a07*a10);
+  a06=(a06+a10);
+  a11=arg[3]? arg[3][1] : 0;
+  a06=(a06*a11);
+  a03=(a03*a04);
+  a04=(a04*a09);
+  a05=(a05*a08);
+  a04=(a04+a05);
+  a07=(a07*a04);
+  a03=(a03+a07);
+  a04=arg[3]? arg[3][0] : 0;
+  a03=(a03*a04);
+  a06=(a06-a03);
+  a03=0.;
+  a05=arg[3]? arg[3][4] : 0;
+  a08=(a03<a05);
+  a09=6.2831853071795862e+00;
+  a05=(a09*a05);
+  a00=(a01-a00);
+  a05=(a05*a00);
+  a05=sin(a05);
+  a05=(a08?a05:0);
+  a08=(!a08);
+  a00=1.;
+  a08=(a08?a00:0);
+  a05=(a05+a08);
+  a06=(a06*a05);
+  a06=(a02?a06:0);
+  a08=arg[3]? arg[3][7] : 0;
+  a12=(a08<=a01);
+  a13=arg[3]? arg[3][8] : 0;
+  a13=(a01<a13);
+  a12=(a12&&a13);
+  a13=arg[3]? arg[3][5] : 0;
+  a14=arg[3]? arg[3][9] : 0;
+  a03=(a03<a14);
+  a09=(a09*a14);
+  a01=(a01-a08);
+  a09=(a09*a01);
+  a09=sin(a09);
+  a09=(a03?a09:0);
+  a03=(!a03);
+  a03=(a03?a00:0);
+  a09=(a09+a03);
+  a13=(a13*a09);
+  a13=(a12?a13:0);
+  a06=(a06+a13);
+  if (res[0]!=0) res[0][0]=a06;
+  a10=(a10*a11);
+  a07=(a07*a04);
+  a10=(a10-a07);
+  a10=(a10*a05);
+  a02=(a02?a10:0);
+  a10=arg[3]? arg[3][6] : 0;
+  a10=(a10*a09);
+  a12=(a12?a10:0);
+  a02=(a02+a12);
+  if (res[0]!=0) res[0][1]=a02;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f12(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_disturbance_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_disturbance_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_disturbance_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_disturbance_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_disturbance_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar2_7ebc4445eae0_disturbance_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_disturbance_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "t";
+    case 1: return "q";
+    case 2: return "p";
+    case 3: return "d";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_disturbance_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau_ext";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_disturbance_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_disturbance_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* nsctrl_planar2_7ebc4445eae0_qdd:(q[2],dq[2],tau[2],p[9])->(qdd[2]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
   a00=arg[2]? arg[2][0] : 0;
@@ -1578,7 +1741,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_qdd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_qdd_checkout(void) {
@@ -1655,7 +1818,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_qdd_work_bytes(casadi_int *
 }
 
 /* nsctrl_planar2_7ebc4445eae0_rk4:(q[2],dq[2],tau[2],dt,p[9])->(q_next[2],dq_next[2]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -2177,7 +2340,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_rk4_checkout(void) {
@@ -2258,7 +2421,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_rk4_work_bytes(casadi_int *
 }
 
 /* nsctrl_planar2_7ebc4445eae0_pid_position_step:(t,q[2],dq[2],s[8],p[9],c[31])->(tau[2],s_next[8],y[19]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -2535,7 +2698,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_checkout(void) {
@@ -2587,9 +2750,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_
     case 0: return casadi_s3;
     case 1: return casadi_s0;
     case 2: return casadi_s0;
-    case 3: return casadi_s5;
+    case 3: return casadi_s6;
     case 4: return casadi_s1;
-    case 5: return casadi_s6;
+    case 5: return casadi_s7;
     default: return 0;
   }
 }
@@ -2597,8 +2760,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s5;
-    case 2: return casadi_s7;
+    case 1: return casadi_s6;
+    case 2: return casadi_s8;
     default: return 0;
   }
 }
@@ -2620,7 +2783,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work_byte
 }
 
 /* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[9],c[31])->(s[8]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a00;
@@ -2692,7 +2855,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_checkout(void) {
@@ -2740,14 +2903,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s6;
+    case 3: return casadi_s7;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -2769,7 +2932,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_work_byte
 }
 
 /* nsctrl_planar2_7ebc4445eae0_nso_position_step:(t,q[2],dq[2],s[8],p[9],c[30])->(tau[2],s_next[8],y[19]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -3091,7 +3254,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_checkout(void) {
@@ -3143,9 +3306,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_
     case 0: return casadi_s3;
     case 1: return casadi_s0;
     case 2: return casadi_s0;
-    case 3: return casadi_s5;
+    case 3: return casadi_s6;
     case 4: return casadi_s1;
-    case 5: return casadi_s8;
+    case 5: return casadi_s9;
     default: return 0;
   }
 }
@@ -3153,8 +3316,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s5;
-    case 2: return casadi_s7;
+    case 1: return casadi_s6;
+    case 2: return casadi_s8;
     default: return 0;
   }
 }
@@ -3176,7 +3339,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work_byte
 }
 
 /* nsctrl_planar2_7ebc4445eae0_nso_position_init:(q[2],dq[2],p[9],c[30])->(s[8]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15;
   a00=arg[0]? arg[0][0] : 0;
@@ -3303,7 +3466,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_checkout(void) {
@@ -3351,14 +3514,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s8;
+    case 3: return casadi_s9;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -3380,7 +3543,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_work_byte
 }
 
 /* nsctrl_planar2_7ebc4445eae0_tpid_f:(x[6],p[9],c[9])->(xdot[6]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
   a00=arg[2]? arg[2][0] : 0;
@@ -3507,7 +3670,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_f_checkout(void) {
@@ -3551,7 +3714,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_tpid_f_name_out(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_f_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s10;
     case 1: return casadi_s1;
     case 2: return casadi_s1;
     default: return 0;
@@ -3560,7 +3723,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_f_sparsi
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_f_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }
@@ -3582,7 +3745,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_f_work_bytes(casadi_in
 }
 
 /* nsctrl_planar2_7ebc4445eae0_tpid_rk4:(x[6],dt,p[9],c[9])->(x_next[6]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -4014,7 +4177,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_rk4_checkout(void) {
@@ -4059,7 +4222,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_tpid_rk4_name_out(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_rk4_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s10;
     case 1: return casadi_s3;
     case 2: return casadi_s1;
     case 3: return casadi_s1;
@@ -4069,7 +4232,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_rk4_spar
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_rk4_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }
@@ -4091,7 +4254,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_rk4_work_bytes(casadi_
 }
 
 /* nsctrl_planar2_7ebc4445eae0_tpid_out:(x[6],p[9],c[9])->(y[8]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -4472,7 +4635,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_out(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_out_checkout(void) {
@@ -4516,7 +4679,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_tpid_out_name_out(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_out_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s10;
     case 1: return casadi_s1;
     case 2: return casadi_s1;
     default: return 0;
@@ -4525,7 +4688,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_out_spar
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_out_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }

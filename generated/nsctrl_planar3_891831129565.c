@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
+ * derive sources sha256: c79325cac343a5cb132994622c5205e96983ac1327a1d7463f16a9f5acecf959
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -41,6 +41,7 @@
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -2067,8 +2068,200 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
-/* nsctrl_planar3_891831129565_qdd:(q[3],dq[3],tau[3],p[13])->(qdd[3]) */
+/* nsctrl_planar3_891831129565_disturbance:(t,q[3],p[13],d[11])->(tau_ext[3]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16;
+  a00=arg[3]? arg[3][2] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a02=(a00<=a01);
+  a03=arg[3]? arg[3][3] : 0;
+  a03=(a01<a03);
+  a02=(a02&&a03);
+  a03=arg[2]? arg[2][0] : 0;
+  a04=arg[1]? arg[1][0] : 0;
+  a05=cos(a04);
+  a06=(a03*a05);
+  a07=arg[2]? arg[2][1] : 0;
+  a08=arg[1]? arg[1][1] : 0;
+  a09=cos(a08);
+  a10=(a05*a09);
+  a04=sin(a04);
+  a08=sin(a08);
+  a11=(a04*a08);
+  a10=(a10-a11);
+  a10=(a07*a10);
+  a06=(a06+a10);
+  a11=arg[2]? arg[2][2] : 0;
+  a12=arg[1]? arg[1][2] : 0;
+  a13=cos(a12);
+  a14=(a09*a13);
+  a12=sin(a12);
+  a15=(a08*a12);
+  a14=(a14-a15);
+  a15=(a05*a14);
+  a13=(a08*a13);
+  a12=(a09*a12);
+  a13=(a13+a12);
+  a12=(a04*a13);
+  a15=(a15-a12);
+  a15=(a11*a15);
+  a06=(a06+a15);
+  a12=arg[3]? arg[3][1] : 0;
+  a06=(a06*a12);
+  a03=(a03*a04);
+  a09=(a04*a09);
+  a08=(a05*a08);
+  a09=(a09+a08);
+  a07=(a07*a09);
+  a03=(a03+a07);
+  a04=(a04*a14);
+  a05=(a05*a13);
+  a04=(a04+a05);
+  a11=(a11*a04);
+  a03=(a03+a11);
+  a04=arg[3]? arg[3][0] : 0;
+  a03=(a03*a04);
+  a06=(a06-a03);
+  a03=0.;
+  a05=arg[3]? arg[3][4] : 0;
+  a13=(a03<a05);
+  a14=6.2831853071795862e+00;
+  a05=(a14*a05);
+  a00=(a01-a00);
+  a05=(a05*a00);
+  a05=sin(a05);
+  a05=(a13?a05:0);
+  a13=(!a13);
+  a00=1.;
+  a13=(a13?a00:0);
+  a05=(a05+a13);
+  a06=(a06*a05);
+  a06=(a02?a06:0);
+  a13=arg[3]? arg[3][8] : 0;
+  a09=(a13<=a01);
+  a08=arg[3]? arg[3][9] : 0;
+  a08=(a01<a08);
+  a09=(a09&&a08);
+  a08=arg[3]? arg[3][5] : 0;
+  a16=arg[3]? arg[3][10] : 0;
+  a03=(a03<a16);
+  a14=(a14*a16);
+  a01=(a01-a13);
+  a14=(a14*a01);
+  a14=sin(a14);
+  a14=(a03?a14:0);
+  a03=(!a03);
+  a03=(a03?a00:0);
+  a14=(a14+a03);
+  a08=(a08*a14);
+  a08=(a09?a08:0);
+  a06=(a06+a08);
+  if (res[0]!=0) res[0][0]=a06;
+  a10=(a10+a15);
+  a10=(a10*a12);
+  a07=(a07+a11);
+  a07=(a07*a04);
+  a10=(a10-a07);
+  a10=(a10*a05);
+  a10=(a02?a10:0);
+  a07=arg[3]? arg[3][6] : 0;
+  a07=(a07*a14);
+  a07=(a09?a07:0);
+  a10=(a10+a07);
+  if (res[0]!=0) res[0][1]=a10;
+  a15=(a15*a12);
+  a11=(a11*a04);
+  a15=(a15-a11);
+  a15=(a15*a05);
+  a02=(a02?a15:0);
+  a15=arg[3]? arg[3][7] : 0;
+  a15=(a15*a14);
+  a09=(a09?a15:0);
+  a02=(a02+a09);
+  if (res[0]!=0) res[0][2]=a02;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_disturbance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f12(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_disturbance_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_disturbance_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_disturbance_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_disturbance_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_disturbance_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar3_891831129565_disturbance_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar3_891831129565_disturbance_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_disturbance_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "t";
+    case 1: return "q";
+    case 2: return "p";
+    case 3: return "d";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar3_891831129565_disturbance_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau_ext";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_disturbance_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar3_891831129565_disturbance_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_disturbance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_disturbance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* nsctrl_planar3_891831129565_qdd:(q[3],dq[3],tau[3],p[13])->(qdd[3]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28;
@@ -2293,7 +2486,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_qdd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_qdd_checkout(void) {
@@ -2370,7 +2563,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_qdd_work_bytes(casadi_int *
 }
 
 /* nsctrl_planar3_891831129565_rk4:(q[3],dq[3],tau[3],dt,p[13])->(q_next[3],dq_next[3]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -3381,7 +3574,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_rk4_checkout(void) {
@@ -3462,7 +3655,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_rk4_work_bytes(casadi_int *
 }
 
 /* nsctrl_planar3_891831129565_pid_position_step:(t,q[3],dq[3],s[11],p[13],c[38])->(tau[3],s_next[11],y[24]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -3828,7 +4021,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_checkout(void) {
@@ -3913,7 +4106,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_work_byte
 }
 
 /* nsctrl_planar3_891831129565_pid_position_init:(q[3],dq[3],p[13],c[38])->(s[11]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14;
   a00=arg[0]? arg[0][0] : 0;
@@ -4035,7 +4228,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init_checkout(void) {
@@ -4112,7 +4305,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init_work_byte
 }
 
 /* nsctrl_planar3_891831129565_nso_position_step:(t,q[3],dq[3],s[11],p[13],c[36])->(tau[3],s_next[11],y[24]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -4565,7 +4758,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_checkout(void) {
@@ -4650,7 +4843,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_work_byte
 }
 
 /* nsctrl_planar3_891831129565_nso_position_init:(q[3],dq[3],p[13],c[36])->(s[11]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
   a00=arg[0]? arg[0][0] : 0;
@@ -4866,7 +5059,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init_checkout(void) {
@@ -4943,7 +5136,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init_work_byte
 }
 
 /* nsctrl_planar3_891831129565_tpid_f:(x[9],p[13],c[13])->(xdot[9]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32;
@@ -5204,7 +5397,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_f_checkout(void) {
@@ -5279,7 +5472,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_f_work_bytes(casadi_in
 }
 
 /* nsctrl_planar3_891831129565_tpid_rk4:(x[9],dt,p[13],c[13])->(x_next[9]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -6162,7 +6355,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_rk4_checkout(void) {
@@ -6239,7 +6432,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_rk4_work_bytes(casadi_
 }
 
 /* nsctrl_planar3_891831129565_tpid_out:(x[9],p[13],c[13])->(y[9]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -7056,7 +7249,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_out(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_out_checkout(void) {

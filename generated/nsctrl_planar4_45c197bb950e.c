@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
+ * derive sources sha256: c79325cac343a5cb132994622c5205e96983ac1327a1d7463f16a9f5acecf959
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -41,6 +41,7 @@
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -116,11 +117,11 @@ static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {2, 1, 1};
 static const casadi_int casadi_s5[3] = {2, 4, 1};
 static const casadi_int casadi_s6[3] = {5, 2, 1};
-static const casadi_int casadi_s7[3] = {14, 1, 1};
-static const casadi_int casadi_s8[3] = {45, 1, 1};
-static const casadi_int casadi_s9[3] = {29, 1, 1};
-static const casadi_int casadi_s10[3] = {42, 1, 1};
-static const casadi_int casadi_s11[3] = {12, 1, 1};
+static const casadi_int casadi_s7[3] = {12, 1, 1};
+static const casadi_int casadi_s8[3] = {14, 1, 1};
+static const casadi_int casadi_s9[3] = {45, 1, 1};
+static const casadi_int casadi_s10[3] = {29, 1, 1};
+static const casadi_int casadi_s11[3] = {42, 1, 1};
 static const casadi_int casadi_s12[3] = {10, 1, 1};
 
 /* nsctrl_planar4_45c197bb950e_R:(q[4],p[17])->(R[4x4]) */
@@ -3193,8 +3194,240 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
-/* nsctrl_planar4_45c197bb950e_qdd:(q[4],dq[4],tau[4],p[17])->(qdd[4]) */
+/* nsctrl_planar4_45c197bb950e_disturbance:(t,q[4],p[17],d[12])->(tau_ext[4]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
+  a00=arg[3]? arg[3][2] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a02=(a00<=a01);
+  a03=arg[3]? arg[3][3] : 0;
+  a03=(a01<a03);
+  a02=(a02&&a03);
+  a03=arg[2]? arg[2][0] : 0;
+  a04=arg[1]? arg[1][0] : 0;
+  a05=cos(a04);
+  a06=(a03*a05);
+  a07=arg[2]? arg[2][1] : 0;
+  a08=arg[1]? arg[1][1] : 0;
+  a09=cos(a08);
+  a10=(a05*a09);
+  a04=sin(a04);
+  a08=sin(a08);
+  a11=(a04*a08);
+  a10=(a10-a11);
+  a10=(a07*a10);
+  a06=(a06+a10);
+  a11=arg[2]? arg[2][2] : 0;
+  a12=arg[1]? arg[1][2] : 0;
+  a13=cos(a12);
+  a14=(a09*a13);
+  a12=sin(a12);
+  a15=(a08*a12);
+  a14=(a14-a15);
+  a15=(a05*a14);
+  a16=(a08*a13);
+  a17=(a09*a12);
+  a16=(a16+a17);
+  a17=(a04*a16);
+  a15=(a15-a17);
+  a15=(a11*a15);
+  a06=(a06+a15);
+  a17=arg[2]? arg[2][3] : 0;
+  a18=arg[1]? arg[1][3] : 0;
+  a19=cos(a18);
+  a20=(a13*a19);
+  a18=sin(a18);
+  a21=(a12*a18);
+  a20=(a20-a21);
+  a21=(a09*a20);
+  a12=(a12*a19);
+  a13=(a13*a18);
+  a12=(a12+a13);
+  a13=(a08*a12);
+  a21=(a21-a13);
+  a13=(a05*a21);
+  a20=(a08*a20);
+  a12=(a09*a12);
+  a20=(a20+a12);
+  a12=(a04*a20);
+  a13=(a13-a12);
+  a13=(a17*a13);
+  a06=(a06+a13);
+  a12=arg[3]? arg[3][1] : 0;
+  a06=(a06*a12);
+  a03=(a03*a04);
+  a09=(a04*a09);
+  a08=(a05*a08);
+  a09=(a09+a08);
+  a07=(a07*a09);
+  a03=(a03+a07);
+  a14=(a04*a14);
+  a16=(a05*a16);
+  a14=(a14+a16);
+  a11=(a11*a14);
+  a03=(a03+a11);
+  a04=(a04*a21);
+  a05=(a05*a20);
+  a04=(a04+a05);
+  a17=(a17*a04);
+  a03=(a03+a17);
+  a04=arg[3]? arg[3][0] : 0;
+  a03=(a03*a04);
+  a06=(a06-a03);
+  a03=0.;
+  a05=arg[3]? arg[3][4] : 0;
+  a20=(a03<a05);
+  a21=6.2831853071795862e+00;
+  a05=(a21*a05);
+  a00=(a01-a00);
+  a05=(a05*a00);
+  a05=sin(a05);
+  a05=(a20?a05:0);
+  a20=(!a20);
+  a00=1.;
+  a20=(a20?a00:0);
+  a05=(a05+a20);
+  a06=(a06*a05);
+  a06=(a02?a06:0);
+  a20=arg[3]? arg[3][9] : 0;
+  a14=(a20<=a01);
+  a16=arg[3]? arg[3][10] : 0;
+  a16=(a01<a16);
+  a14=(a14&&a16);
+  a16=arg[3]? arg[3][5] : 0;
+  a09=arg[3]? arg[3][11] : 0;
+  a03=(a03<a09);
+  a21=(a21*a09);
+  a01=(a01-a20);
+  a21=(a21*a01);
+  a21=sin(a21);
+  a21=(a03?a21:0);
+  a03=(!a03);
+  a03=(a03?a00:0);
+  a21=(a21+a03);
+  a16=(a16*a21);
+  a16=(a14?a16:0);
+  a06=(a06+a16);
+  if (res[0]!=0) res[0][0]=a06;
+  a10=(a10+a15);
+  a10=(a10+a13);
+  a10=(a10*a12);
+  a07=(a07+a11);
+  a07=(a07+a17);
+  a07=(a07*a04);
+  a10=(a10-a07);
+  a10=(a10*a05);
+  a10=(a02?a10:0);
+  a07=arg[3]? arg[3][6] : 0;
+  a07=(a07*a21);
+  a07=(a14?a07:0);
+  a10=(a10+a07);
+  if (res[0]!=0) res[0][1]=a10;
+  a15=(a15+a13);
+  a15=(a15*a12);
+  a11=(a11+a17);
+  a11=(a11*a04);
+  a15=(a15-a11);
+  a15=(a15*a05);
+  a15=(a02?a15:0);
+  a11=arg[3]? arg[3][7] : 0;
+  a11=(a11*a21);
+  a11=(a14?a11:0);
+  a15=(a15+a11);
+  if (res[0]!=0) res[0][2]=a15;
+  a13=(a13*a12);
+  a17=(a17*a04);
+  a13=(a13-a17);
+  a13=(a13*a05);
+  a02=(a02?a13:0);
+  a13=arg[3]? arg[3][8] : 0;
+  a13=(a13*a21);
+  a14=(a14?a13:0);
+  a02=(a02+a14);
+  if (res[0]!=0) res[0][3]=a02;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_disturbance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f12(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_disturbance_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_disturbance_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_disturbance_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_disturbance_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_disturbance_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar4_45c197bb950e_disturbance_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar4_45c197bb950e_disturbance_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_disturbance_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "t";
+    case 1: return "q";
+    case 2: return "p";
+    case 3: return "d";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_disturbance_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau_ext";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_disturbance_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_disturbance_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_disturbance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_disturbance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* nsctrl_planar4_45c197bb950e_qdd:(q[4],dq[4],tau[4],p[17])->(qdd[4]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -3607,7 +3840,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_qdd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_qdd_checkout(void) {
@@ -3684,7 +3917,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_qdd_work_bytes(casadi_int *
 }
 
 /* nsctrl_planar4_45c197bb950e_rk4:(q[4],dq[4],tau[4],dt,p[17])->(q_next[4],dq_next[4]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -5401,7 +5634,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_rk4_checkout(void) {
@@ -5482,7 +5715,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_rk4_work_bytes(casadi_int *
 }
 
 /* nsctrl_planar4_45c197bb950e_pid_position_step:(t,q[4],dq[4],s[14],p[17],c[45])->(tau[4],s_next[14],y[29]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -5945,7 +6178,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_checkout(void) {
@@ -5997,9 +6230,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_
     case 0: return casadi_s3;
     case 1: return casadi_s0;
     case 2: return casadi_s0;
-    case 3: return casadi_s7;
+    case 3: return casadi_s8;
     case 4: return casadi_s1;
-    case 5: return casadi_s8;
+    case 5: return casadi_s9;
     default: return 0;
   }
 }
@@ -6007,8 +6240,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s7;
-    case 2: return casadi_s9;
+    case 1: return casadi_s8;
+    case 2: return casadi_s10;
     default: return 0;
   }
 }
@@ -6030,7 +6263,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_work_byte
 }
 
 /* nsctrl_planar4_45c197bb950e_pid_position_init:(q[4],dq[4],p[17],c[45])->(s[14]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
   a00=arg[0]? arg[0][0] : 0;
@@ -6215,7 +6448,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init_checkout(void) {
@@ -6263,14 +6496,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s8;
+    case 3: return casadi_s9;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -6292,7 +6525,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init_work_byte
 }
 
 /* nsctrl_planar4_45c197bb950e_nso_position_step:(t,q[4],dq[4],s[14],p[17],c[42])->(tau[4],s_next[14],y[29]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -6899,7 +7132,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_checkout(void) {
@@ -6951,9 +7184,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_
     case 0: return casadi_s3;
     case 1: return casadi_s0;
     case 2: return casadi_s0;
-    case 3: return casadi_s7;
+    case 3: return casadi_s8;
     case 4: return casadi_s1;
-    case 5: return casadi_s10;
+    case 5: return casadi_s11;
     default: return 0;
   }
 }
@@ -6961,8 +7194,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s7;
-    case 2: return casadi_s9;
+    case 1: return casadi_s8;
+    case 2: return casadi_s10;
     default: return 0;
   }
 }
@@ -6984,7 +7217,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_work_byte
 }
 
 /* nsctrl_planar4_45c197bb950e_nso_position_init:(q[4],dq[4],p[17],c[42])->(s[14]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
@@ -7314,7 +7547,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init_checkout(void) {
@@ -7362,14 +7595,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s10;
+    case 3: return casadi_s11;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -7391,7 +7624,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init_work_byte
 }
 
 /* nsctrl_planar4_45c197bb950e_tpid_f:(x[12],p[17],c[17])->(xdot[12]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -7852,7 +8085,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_f_checkout(void) {
@@ -7896,7 +8129,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_tpid_f_name_out(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_tpid_f_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s7;
     case 1: return casadi_s1;
     case 2: return casadi_s1;
     default: return 0;
@@ -7905,7 +8138,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_tpid_f_sparsi
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_tpid_f_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -7927,7 +8160,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_f_work_bytes(casadi_in
 }
 
 /* nsctrl_planar4_45c197bb950e_tpid_rk4:(x[12],dt,p[17],c[17])->(x_next[12]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -9477,7 +9710,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_rk4_checkout(void) {
@@ -9522,7 +9755,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_tpid_rk4_name_out(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_tpid_rk4_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s7;
     case 1: return casadi_s3;
     case 2: return casadi_s1;
     case 3: return casadi_s1;
@@ -9532,7 +9765,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_tpid_rk4_spar
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_tpid_rk4_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -9554,7 +9787,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_rk4_work_bytes(casadi_
 }
 
 /* nsctrl_planar4_45c197bb950e_tpid_out:(x[12],p[17],c[17])->(y[10]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -11141,7 +11374,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_out(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_out_checkout(void) {
@@ -11185,7 +11418,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar4_45c197bb950e_tpid_out_name_out(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar4_45c197bb950e_tpid_out_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s7;
     case 1: return casadi_s1;
     case 2: return casadi_s1;
     default: return 0;

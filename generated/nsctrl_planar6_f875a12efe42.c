@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 44a1edfa217d35cdda4d9a24b4cd5953fae2bd9a5f69e172c8020d15878a7362
+ * derive sources sha256: c79325cac343a5cb132994622c5205e96983ac1327a1d7463f16a9f5acecf959
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -41,6 +41,7 @@
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -55,6 +56,7 @@
 #define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s11 CASADI_PREFIX(s11)
 #define casadi_s12 CASADI_PREFIX(s12)
+#define casadi_s13 CASADI_PREFIX(s13)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -116,12 +118,13 @@ static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {2, 1, 1};
 static const casadi_int casadi_s5[3] = {2, 6, 1};
 static const casadi_int casadi_s6[3] = {7, 2, 1};
-static const casadi_int casadi_s7[3] = {20, 1, 1};
-static const casadi_int casadi_s8[3] = {59, 1, 1};
-static const casadi_int casadi_s9[3] = {39, 1, 1};
-static const casadi_int casadi_s10[3] = {54, 1, 1};
-static const casadi_int casadi_s11[3] = {18, 1, 1};
-static const casadi_int casadi_s12[3] = {12, 1, 1};
+static const casadi_int casadi_s7[3] = {14, 1, 1};
+static const casadi_int casadi_s8[3] = {20, 1, 1};
+static const casadi_int casadi_s9[3] = {59, 1, 1};
+static const casadi_int casadi_s10[3] = {39, 1, 1};
+static const casadi_int casadi_s11[3] = {54, 1, 1};
+static const casadi_int casadi_s12[3] = {18, 1, 1};
+static const casadi_int casadi_s13[3] = {12, 1, 1};
 
 /* nsctrl_planar6_f875a12efe42_R:(q[6],p[25])->(R[6x6]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -8895,8 +8898,345 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
-/* nsctrl_planar6_f875a12efe42_qdd:(q[6],dq[6],tau[6],p[25])->(qdd[6]) */
+/* nsctrl_planar6_f875a12efe42_disturbance:(t,q[6],p[25],d[14])->(tau_ext[6]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33;
+  a00=arg[3]? arg[3][2] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a02=(a00<=a01);
+  a03=arg[3]? arg[3][3] : 0;
+  a03=(a01<a03);
+  a02=(a02&&a03);
+  a03=arg[2]? arg[2][0] : 0;
+  a04=arg[1]? arg[1][0] : 0;
+  a05=cos(a04);
+  a06=(a03*a05);
+  a07=arg[2]? arg[2][1] : 0;
+  a08=arg[1]? arg[1][1] : 0;
+  a09=cos(a08);
+  a10=(a05*a09);
+  a04=sin(a04);
+  a08=sin(a08);
+  a11=(a04*a08);
+  a10=(a10-a11);
+  a10=(a07*a10);
+  a06=(a06+a10);
+  a11=arg[2]? arg[2][2] : 0;
+  a12=arg[1]? arg[1][2] : 0;
+  a13=cos(a12);
+  a14=(a09*a13);
+  a12=sin(a12);
+  a15=(a08*a12);
+  a14=(a14-a15);
+  a15=(a05*a14);
+  a16=(a08*a13);
+  a17=(a09*a12);
+  a16=(a16+a17);
+  a17=(a04*a16);
+  a15=(a15-a17);
+  a15=(a11*a15);
+  a06=(a06+a15);
+  a17=arg[2]? arg[2][3] : 0;
+  a18=arg[1]? arg[1][3] : 0;
+  a19=cos(a18);
+  a20=(a13*a19);
+  a18=sin(a18);
+  a21=(a12*a18);
+  a20=(a20-a21);
+  a21=(a09*a20);
+  a22=(a12*a19);
+  a23=(a13*a18);
+  a22=(a22+a23);
+  a23=(a08*a22);
+  a21=(a21-a23);
+  a23=(a05*a21);
+  a20=(a08*a20);
+  a22=(a09*a22);
+  a20=(a20+a22);
+  a22=(a04*a20);
+  a23=(a23-a22);
+  a23=(a17*a23);
+  a06=(a06+a23);
+  a22=arg[2]? arg[2][4] : 0;
+  a24=arg[1]? arg[1][4] : 0;
+  a25=cos(a24);
+  a26=(a19*a25);
+  a24=sin(a24);
+  a27=(a18*a24);
+  a26=(a26-a27);
+  a27=(a13*a26);
+  a28=(a18*a25);
+  a29=(a19*a24);
+  a28=(a28+a29);
+  a29=(a12*a28);
+  a27=(a27-a29);
+  a29=(a09*a27);
+  a26=(a12*a26);
+  a28=(a13*a28);
+  a26=(a26+a28);
+  a28=(a08*a26);
+  a29=(a29-a28);
+  a28=(a05*a29);
+  a27=(a08*a27);
+  a26=(a09*a26);
+  a27=(a27+a26);
+  a26=(a04*a27);
+  a28=(a28-a26);
+  a28=(a22*a28);
+  a06=(a06+a28);
+  a26=arg[2]? arg[2][5] : 0;
+  a30=arg[1]? arg[1][5] : 0;
+  a31=cos(a30);
+  a32=(a25*a31);
+  a30=sin(a30);
+  a33=(a24*a30);
+  a32=(a32-a33);
+  a33=(a19*a32);
+  a24=(a24*a31);
+  a25=(a25*a30);
+  a24=(a24+a25);
+  a25=(a18*a24);
+  a33=(a33-a25);
+  a25=(a13*a33);
+  a18=(a18*a32);
+  a19=(a19*a24);
+  a18=(a18+a19);
+  a19=(a12*a18);
+  a25=(a25-a19);
+  a19=(a09*a25);
+  a12=(a12*a33);
+  a13=(a13*a18);
+  a12=(a12+a13);
+  a13=(a08*a12);
+  a19=(a19-a13);
+  a13=(a05*a19);
+  a25=(a08*a25);
+  a12=(a09*a12);
+  a25=(a25+a12);
+  a12=(a04*a25);
+  a13=(a13-a12);
+  a13=(a26*a13);
+  a06=(a06+a13);
+  a12=arg[3]? arg[3][1] : 0;
+  a06=(a06*a12);
+  a03=(a03*a04);
+  a09=(a04*a09);
+  a08=(a05*a08);
+  a09=(a09+a08);
+  a07=(a07*a09);
+  a03=(a03+a07);
+  a14=(a04*a14);
+  a16=(a05*a16);
+  a14=(a14+a16);
+  a11=(a11*a14);
+  a03=(a03+a11);
+  a21=(a04*a21);
+  a20=(a05*a20);
+  a21=(a21+a20);
+  a17=(a17*a21);
+  a03=(a03+a17);
+  a29=(a04*a29);
+  a27=(a05*a27);
+  a29=(a29+a27);
+  a22=(a22*a29);
+  a03=(a03+a22);
+  a04=(a04*a19);
+  a05=(a05*a25);
+  a04=(a04+a05);
+  a26=(a26*a04);
+  a03=(a03+a26);
+  a04=arg[3]? arg[3][0] : 0;
+  a03=(a03*a04);
+  a06=(a06-a03);
+  a03=0.;
+  a05=arg[3]? arg[3][4] : 0;
+  a25=(a03<a05);
+  a19=6.2831853071795862e+00;
+  a05=(a19*a05);
+  a00=(a01-a00);
+  a05=(a05*a00);
+  a05=sin(a05);
+  a05=(a25?a05:0);
+  a25=(!a25);
+  a00=1.;
+  a25=(a25?a00:0);
+  a05=(a05+a25);
+  a06=(a06*a05);
+  a06=(a02?a06:0);
+  a25=arg[3]? arg[3][11] : 0;
+  a29=(a25<=a01);
+  a27=arg[3]? arg[3][12] : 0;
+  a27=(a01<a27);
+  a29=(a29&&a27);
+  a27=arg[3]? arg[3][5] : 0;
+  a21=arg[3]? arg[3][13] : 0;
+  a03=(a03<a21);
+  a19=(a19*a21);
+  a01=(a01-a25);
+  a19=(a19*a01);
+  a19=sin(a19);
+  a19=(a03?a19:0);
+  a03=(!a03);
+  a03=(a03?a00:0);
+  a19=(a19+a03);
+  a27=(a27*a19);
+  a27=(a29?a27:0);
+  a06=(a06+a27);
+  if (res[0]!=0) res[0][0]=a06;
+  a10=(a10+a15);
+  a10=(a10+a23);
+  a10=(a10+a28);
+  a10=(a10+a13);
+  a10=(a10*a12);
+  a07=(a07+a11);
+  a07=(a07+a17);
+  a07=(a07+a22);
+  a07=(a07+a26);
+  a07=(a07*a04);
+  a10=(a10-a07);
+  a10=(a10*a05);
+  a10=(a02?a10:0);
+  a07=arg[3]? arg[3][6] : 0;
+  a07=(a07*a19);
+  a07=(a29?a07:0);
+  a10=(a10+a07);
+  if (res[0]!=0) res[0][1]=a10;
+  a15=(a15+a23);
+  a15=(a15+a28);
+  a15=(a15+a13);
+  a15=(a15*a12);
+  a11=(a11+a17);
+  a11=(a11+a22);
+  a11=(a11+a26);
+  a11=(a11*a04);
+  a15=(a15-a11);
+  a15=(a15*a05);
+  a15=(a02?a15:0);
+  a11=arg[3]? arg[3][7] : 0;
+  a11=(a11*a19);
+  a11=(a29?a11:0);
+  a15=(a15+a11);
+  if (res[0]!=0) res[0][2]=a15;
+  a23=(a23+a28);
+  a23=(a23+a13);
+  a23=(a23*a12);
+  a17=(a17+a22);
+  a17=(a17+a26);
+  a17=(a17*a04);
+  a23=(a23-a17);
+  a23=(a23*a05);
+  a23=(a02?a23:0);
+  a17=arg[3]? arg[3][8] : 0;
+  a17=(a17*a19);
+  a17=(a29?a17:0);
+  a23=(a23+a17);
+  if (res[0]!=0) res[0][3]=a23;
+  a28=(a28+a13);
+  a28=(a28*a12);
+  a22=(a22+a26);
+  a22=(a22*a04);
+  a28=(a28-a22);
+  a28=(a28*a05);
+  a28=(a02?a28:0);
+  a22=arg[3]? arg[3][9] : 0;
+  a22=(a22*a19);
+  a22=(a29?a22:0);
+  a28=(a28+a22);
+  if (res[0]!=0) res[0][4]=a28;
+  a13=(a13*a12);
+  a26=(a26*a04);
+  a13=(a13-a26);
+  a13=(a13*a05);
+  a02=(a02?a13:0);
+  a13=arg[3]? arg[3][10] : 0;
+  a13=(a13*a19);
+  a29=(a29?a13:0);
+  a02=(a02+a29);
+  if (res[0]!=0) res[0][5]=a02;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_disturbance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f12(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_disturbance_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_disturbance_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_disturbance_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void nsctrl_planar6_f875a12efe42_disturbance_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_disturbance_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar6_f875a12efe42_disturbance_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real nsctrl_planar6_f875a12efe42_disturbance_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_disturbance_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "t";
+    case 1: return "q";
+    case 2: return "p";
+    case 3: return "d";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_disturbance_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau_ext";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_disturbance_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_disturbance_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_disturbance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_disturbance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* nsctrl_planar6_f875a12efe42_qdd:(q[6],dq[6],tau[6],p[25])->(qdd[6]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -10013,7 +10353,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_qdd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_qdd_checkout(void) {
@@ -10090,7 +10430,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_qdd_work_bytes(casadi_int *
 }
 
 /* nsctrl_planar6_f875a12efe42_rk4:(q[6],dq[6],tau[6],dt,p[25])->(q_next[6],dq_next[6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -14347,7 +14687,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_rk4_checkout(void) {
@@ -14428,7 +14768,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_rk4_work_bytes(casadi_int *
 }
 
 /* nsctrl_planar6_f875a12efe42_pid_position_step:(t,q[6],dq[6],s[20],p[25],c[59])->(tau[6],s_next[20],y[39]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -15109,7 +15449,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_step_checkout(void) {
@@ -15161,9 +15501,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_
     case 0: return casadi_s3;
     case 1: return casadi_s0;
     case 2: return casadi_s0;
-    case 3: return casadi_s7;
+    case 3: return casadi_s8;
     case 4: return casadi_s1;
-    case 5: return casadi_s8;
+    case 5: return casadi_s9;
     default: return 0;
   }
 }
@@ -15171,8 +15511,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s7;
-    case 2: return casadi_s9;
+    case 1: return casadi_s8;
+    case 2: return casadi_s10;
     default: return 0;
   }
 }
@@ -15194,7 +15534,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_step_work_byte
 }
 
 /* nsctrl_planar6_f875a12efe42_pid_position_init:(q[6],dq[6],p[25],c[59])->(s[20]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
@@ -15552,7 +15892,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_init_checkout(void) {
@@ -15600,14 +15940,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s8;
+    case 3: return casadi_s9;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_pid_position_init_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -15629,7 +15969,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_init_work_byte
 }
 
 /* nsctrl_planar6_f875a12efe42_nso_position_step:(t,q[6],dq[6],s[20],p[25],c[54])->(tau[6],s_next[20],y[39]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -16610,7 +16950,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step_checkout(void) {
@@ -16662,9 +17002,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_
     case 0: return casadi_s3;
     case 1: return casadi_s0;
     case 2: return casadi_s0;
-    case 3: return casadi_s7;
+    case 3: return casadi_s8;
     case 4: return casadi_s1;
-    case 5: return casadi_s10;
+    case 5: return casadi_s11;
     default: return 0;
   }
 }
@@ -16672,8 +17012,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_step_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s7;
-    case 2: return casadi_s9;
+    case 1: return casadi_s8;
+    case 2: return casadi_s10;
     default: return 0;
   }
 }
@@ -16695,7 +17035,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step_work_byte
 }
 
 /* nsctrl_planar6_f875a12efe42_nso_position_init:(q[6],dq[6],p[25],c[54])->(s[20]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -17328,7 +17668,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_init_checkout(void) {
@@ -17376,14 +17716,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s10;
+    case 3: return casadi_s11;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_nso_position_init_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -17405,7 +17745,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_init_work_byte
 }
 
 /* nsctrl_planar6_f875a12efe42_tpid_f:(x[18],p[25],c[25])->(xdot[18]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -18595,7 +18935,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_f_checkout(void) {
@@ -18639,7 +18979,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_tpid_f_name_out(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_f_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s12;
     case 1: return casadi_s1;
     case 2: return casadi_s1;
     default: return 0;
@@ -18648,7 +18988,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_f_sparsi
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_f_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s12;
     default: return 0;
   }
 }
@@ -18670,7 +19010,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_f_work_bytes(casadi_in
 }
 
 /* nsctrl_planar6_f875a12efe42_tpid_rk4:(x[18],dt,p[25],c[25])->(x_next[18]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -22682,7 +23022,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_rk4_checkout(void) {
@@ -22727,7 +23067,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_tpid_rk4_name_out(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_rk4_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s12;
     case 1: return casadi_s3;
     case 2: return casadi_s1;
     case 3: return casadi_s1;
@@ -22737,7 +23077,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_rk4_spar
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_rk4_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s12;
     default: return 0;
   }
 }
@@ -22759,7 +23099,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_rk4_work_bytes(casadi_
 }
 
 /* nsctrl_planar6_f875a12efe42_tpid_out:(x[18],p[25],c[25])->(y[12]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -28012,7 +28352,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_out(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_out_checkout(void) {
@@ -28056,7 +28396,7 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar6_f875a12efe42_tpid_out_name_out(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_out_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s12;
     case 1: return casadi_s1;
     case 2: return casadi_s1;
     default: return 0;
@@ -28065,7 +28405,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_out_spar
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar6_f875a12efe42_tpid_out_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s12;
+    case 0: return casadi_s13;
     default: return 0;
   }
 }

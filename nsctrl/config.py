@@ -573,6 +573,57 @@ def matrix_rpy(R) -> tuple[float, float, float]:
 
 
 @dataclass(frozen=True)
+class Load:
+    """A disturbance over the interval [start, stop): a step, or a sine of ``frequency``.
+
+    Attributes
+    ----------
+    kind : str
+        ``"step"`` (constant ``amplitude``) or ``"sine"`` (``amplitude sin(2 pi f (t - start))``).
+    amplitude : tuple of float
+        A tip force in the base frame (N; 2 planar, 3 spatial) or one torque per joint (N m).
+    start, stop : float
+        The interval, s (0 <= start < stop).
+    frequency : float
+        Hz, > 0 for a sine (0 for a step).
+    """
+
+    kind: str
+    amplitude: tuple[float, ...]
+    start: float
+    stop: float
+    frequency: float = 0.0
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """External disturbances on the simulated plant (``[disturbance.tip_force]``,
+    ``[disturbance.joint_torque]``); the controller does not know them."""
+
+    tip_force: Load | None = None
+    joint_torque: Load | None = None
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Seeded white noise on the measured q (rad) and dq (rad/s), standard deviation per joint."""
+
+    q_std: tuple[float, ...]
+    dq_std: tuple[float, ...]
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class PlantError:
+    """The simulated plant differs from the controller's model: masses and inertias scaled
+    per link or body, and (URDF arms) a payload at the tip the controller does not know."""
+
+    mass_scale: tuple[float, ...]
+    inertia_scale: tuple[float, ...]
+    payload: object = None
+
+
+@dataclass(frozen=True)
 class Limits:
     """Joint position limits (URDF arms; docs/interpretation.md section 5).
 
@@ -783,6 +834,10 @@ class Scenario:
     actuation : Actuation
     singularity : Singularity
     limits : Limits
+    disturbance : Disturbance
+    noise : Noise or None
+    plant : PlantError or None
+        What the simulated plant does that the controller's model does not know.
     controllers : tuple of (str, gains)
         The controller tables in file order.
     controller : str
@@ -808,6 +863,9 @@ class Scenario:
     controllers: tuple[tuple[str, Gains], ...]
     controller: str
     limits: Limits = Limits()
+    disturbance: Disturbance = Disturbance()
+    noise: Noise | None = None
+    plant: PlantError | None = None
 
     @property
     def law(self) -> str:
@@ -854,7 +912,63 @@ class Scenario:
 
 _SCENARIO_KEYS = ("name", "description", "duration", "Ts", "substeps", "record_every",
                   "controller", "robot", "initial", "work", "null", "dob", "sensing",
-                  "actuation", "singularity", "limits", "controllers")
+                  "actuation", "singularity", "limits", "disturbance", "noise", "plant",
+                  "controllers")
+
+
+def _per_joint(value: object, where: _Where, n: int, check: Check | None = None) -> tuple:
+    """n numbers: a list of n, or one number for every joint."""
+    if isinstance(value, (int, float, str)) and not isinstance(value, bool):
+        return (_number(value, where, check=check),) * n
+    return _vector(value, where, n=n, check=check)
+
+
+def _load(value: object, where: _Where, amplitude: str, n: int, duration: float) -> Load:
+    t = _Table(value, where, ("kind", amplitude, "start", "stop", "frequency"))
+    kind = t.get("kind", _text, default="step", choices=("step", "sine"))
+    start = t.get("start", _number, default=0.0, check=_NONNEGATIVE)
+    stop = t.get("stop", _number, default=duration,
+                 check=(lambda x: x > start, f"must be > start = {start!r}"))
+    freq = t.get("frequency", _number, default=0.0, check=_NONNEGATIVE)
+    if kind == "sine" and freq <= 0:
+        raise (where / "frequency").error(value.get("frequency", MISSING), "a sine needs a frequency > 0 (Hz)")
+    if kind == "step" and freq:
+        raise (where / "frequency").error(freq, 'only for kind = "sine"')
+    what = ("x, y" if n == 2 else "x, y, z") if amplitude == "force" else "one per joint"
+    return Load(kind, t.get(amplitude, _vector, n=n, what=what), start, stop, freq)
+
+
+def _disturbances(t: _Table, robot, n: int, duration: float):
+    """``[disturbance]``, ``[noise]`` and ``[plant]`` (docs/studies.md lists them)."""
+    dt = t.table("disturbance", ("tip_force", "joint_torque"))
+    dim = 2 if isinstance(robot, RobotSpec) else 3
+    disturbance = Disturbance(
+        tip_force=dt.get("tip_force", _load, default=None, amplitude="force", n=dim, duration=duration),
+        joint_torque=dt.get("joint_torque", _load, default=None, amplitude="torque", n=n,
+                            duration=duration))
+    noise = None
+    if "noise" in t:
+        nt = t.table("noise", ("q_std", "dq_std", "seed"))
+        noise = Noise(q_std=nt.get("q_std", _per_joint, default=(0.0,) * n, n=n, check=_NONNEGATIVE),
+                      dq_std=nt.get("dq_std", _per_joint, default=(0.0,) * n, n=n, check=_NONNEGATIVE),
+                      seed=nt.get("seed", _integer, default=0,
+                                  check=(lambda x: 0 <= x < 2**63, "must be in 0 .. 2**63 - 1")))
+    plant = None
+    if "plant" in t:
+        pt = t.table("plant", ("mass_scale", "inertia_scale", "payload"))
+        payload = None
+        if "payload" in pt:
+            if isinstance(robot, RobotSpec):
+                raise (pt.where / "payload").error(pt.d["payload"], "a payload needs a URDF arm")
+            from .robot_urdf import payload_from_dict
+
+            payload = payload_from_dict(pt.d["payload"], pt.where / "payload")
+        plant = PlantError(
+            mass_scale=pt.get("mass_scale", _per_joint, default=(1.0,) * n, n=n, check=_POSITIVE),
+            inertia_scale=pt.get("inertia_scale", _per_joint, default=(1.0,) * n, n=n,
+                                 check=_POSITIVE),
+            payload=payload)
+    return disturbance, noise, plant
 
 
 def _work(t: _Table, planar: bool) -> WorkSpace:
@@ -963,6 +1077,7 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
     )
     a = t.table("actuation", ("torque_limit",))
     actuation = Actuation(torque_limit=a.get("torque_limit", _flag, default=False))
+    disturbance, noise, plant = _disturbances(t, robot, n, duration)
     lim = t.table("limits", ("action",))
     limits = Limits(action=lim.get("action", _text, default="stop", choices=("stop", "report")))
     g = t.table("singularity", ("cond_max", "action", "damping"))
@@ -1013,6 +1128,9 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
         controllers=controllers,
         controller=selected,
         limits=limits,
+        disturbance=disturbance,
+        noise=noise,
+        plant=plant,
     )
 
 

@@ -111,6 +111,13 @@ class LoopVectors:
         Joint position limits of the plant (inf where none), rad or m.
     limit_stop : bool
         Stop once a joint leaves its range (``limits.action = "stop"``).
+    d : ndarray
+        The disturbance vector of the plant's generated ``disturbance`` function (layout
+        ``manifest["params"]["disturbance"]["d"]``).
+    q_std, dq_std : ndarray
+        Measurement noise per joint (0: none), rad and rad/s.
+    seed : int
+        Seed of the noise.
     layouts : dict
         The manifest's layouts of c, s and y for this controller.
     """
@@ -125,7 +132,26 @@ class LoopVectors:
     q_lower: np.ndarray
     q_upper: np.ndarray
     limit_stop: bool
+    d: np.ndarray
+    q_std: np.ndarray
+    dq_std: np.ndarray
+    seed: int
     layouts: dict
+
+
+def disturbance_vector(scenario: Scenario, plant: Robot) -> np.ndarray:
+    """The vector d of the generated disturbance function for a scenario's ``[disturbance]``."""
+    dist = scenario.disturbance
+
+    def part(load, size):
+        if load is None:
+            return np.zeros(size), (0.0, 0.0), 0.0
+        return load.amplitude, (load.start, load.stop), load.frequency
+
+    F, F_on, F_freq = part(dist.tip_force, len(scenario.work.x_cmd))
+    T, T_on, T_freq = part(dist.joint_torque, scenario.n)
+    return pack({"F": F, "F_on": F_on, "F_freq": F_freq, "T": T, "T_on": T_on, "T_freq": T_freq},
+                plant.manifest["params"]["disturbance"]["d"])
 
 
 def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -> LoopVectors:
@@ -136,12 +162,16 @@ def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -
     layouts = model.manifest["params"][scenario.law]
     quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
                else np.zeros(scenario.n))
-    sing, lim = scenario.singularity, plant.limits
+    sing, lim, noise = scenario.singularity, plant.limits, scenario.noise
+    zeros = np.zeros(scenario.n)
     return LoopVectors(law=scenario.law, p_plant=plant.p, p_ctrl=model.p, c=c,
                        quantum=quantum, cond_stop=sing.cond_max if sing.action == "stop" else NO_LIMIT,
                        cond_index=layout_offset(layouts["y"], "cond_JJT"), q_lower=lim.lower,
                        q_upper=lim.upper, limit_stop=scenario.limits.action == "stop",
-                       layouts=layouts)
+                       d=disturbance_vector(scenario, plant),
+                       q_std=np.asarray(noise.q_std, float) if noise else zeros,
+                       dq_std=np.asarray(noise.dq_std, float) if noise else zeros,
+                       seed=noise.seed if noise else 0, layouts=layouts)
 
 
 class Controller:

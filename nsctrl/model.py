@@ -52,6 +52,21 @@ def param_vector(spec, layout) -> np.ndarray:
     return np.concatenate([np.asarray(values[name], float).reshape(size) for name, size in layout])
 
 
+def perturbed(spec, error):
+    """The robot a :class:`~nsctrl.config.PlantError` makes of ``spec``: each link's (body's)
+    mass and inertia scaled, a URDF arm's payload replaced when one is given."""
+    if error is None:
+        return spec
+    ms, js = error.mass_scale, error.inertia_scale
+    if isinstance(spec, RobotSpec):
+        return replace(spec, masses=tuple(m * k for m, k in zip(spec.masses, ms)),
+                       inertias=tuple(i * k for i, k in zip(spec.inertias, js)))
+    bodies = tuple(replace(b, mass=b.mass * k, inertia=tuple(x * j for x in b.inertia))
+                   for b, k, j in zip(spec.chain.bodies, ms, js))
+    return replace(spec, chain=replace(spec.chain, bodies=bodies),
+                   payload=error.payload if error.payload is not None else spec.payload)
+
+
 def model_id_of(spec) -> str:
     """The model id of a robot spec (a URDF nsctrl has not seen is derived first)."""
     if isinstance(spec, RobotSpec):

@@ -17,7 +17,7 @@ import numpy as np
 
 from .config import ConfigError, Scenario
 from .controller import Controller, loop_vectors, pack, unpack
-from .model import Robot
+from .model import Robot, perturbed
 
 CHUNK = 20_000  # sampling periods per call into C between progress reports
 
@@ -40,8 +40,9 @@ class Result:
     (task velocity, m/s then rad/s); xdd_dis_hat (m/s^2, rad/s^2); qdd_ref_work,
     qdd_ref_null, qdd_dis_hat (rad/s^2); z (rad s, PID integral, zero for the observer);
     cond_JJT (condition number of J J^T); state (controller state); points (joint and
-    tip positions, m, N x (n+1) x d); tracked (joints with a command); limit_events
-    (joint index, time in s of each first exit from the position limits).
+    tip positions, m, N x (n+1) x d); tracked (joints with a command); tau_ext (the
+    joint torque of the scenario's disturbances on the plant, N m); q_meas, dq_meas (what
+    the controller measured, with noise; None without).
     """
 
     scenario: Scenario
@@ -65,15 +66,22 @@ class Result:
     state: np.ndarray
     points: np.ndarray
     tracked: tuple
+    tau_ext: np.ndarray = None
+    q_meas: np.ndarray | None = None
+    dq_meas: np.ndarray | None = None
     wall_time: float = 0.0
     completed: bool = True
 
     SIGNALS = ("t", "q", "dq", "tau", "x", "e_x", "xd", "x_cmd", "q_cmd", "xdd_dis_hat",
-               "tau_dis_hat", "qdd_ref_work", "qdd_ref_null", "qdd_dis_hat", "z", "cond_JJT")
+               "tau_dis_hat", "qdd_ref_work", "qdd_ref_null", "qdd_dis_hat", "z", "cond_JJT",
+               "tau_ext")
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The recorded signals by name (what the CLI saves)."""
-        return {k: getattr(self, k) for k in self.SIGNALS}
+        """The recorded signals by name (what the CLI saves); with measurement noise also the
+        measurements the controller saw, q_meas and dq_meas."""
+        out = {k: getattr(self, k) for k in self.SIGNALS}
+        out.update({k: v for k in ("q_meas", "dq_meas") if (v := getattr(self, k)) is not None})
+        return out
 
 
 def n_records(n_periods: int, record_every: int) -> int:
@@ -172,9 +180,13 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         On divergence (non-finite state or |dq| > dq_limit), naming the time and
         the likely cause; ``.result`` holds the samples up to then.
     """
-    plant = plant if plant is not None else Robot(scenario.robot)
+    nominal = None
+    if model is None and plant is None and scenario.plant is not None:
+        nominal = Robot(scenario.robot)  # the controller's model; the plant is perturbed
+    plant = plant if plant is not None else Robot(perturbed(scenario.robot, scenario.plant))
+    model = model if model is not None else (nominal or plant)
     check_feasible(scenario, plant)
-    ctrl = Controller(scenario, model if model is not None else plant)
+    ctrl = Controller(scenario, model)
     vec = loop_vectors(scenario, plant, ctrl.model)
     if progress is None:
         progress = sys.stderr.isatty()
@@ -182,8 +194,10 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     R = n_records(N, every)
     ns = sum(s for _, s in ctrl.layouts["s"])
     ny = sum(s for _, s in ctrl.layouts["y"])
+    noisy = bool(np.any(vec.q_std > 0) or np.any(vec.dq_std > 0))
     rec = {"t": np.zeros(R), "q": np.zeros((R, n)), "dq": np.zeros((R, n)), "tau": np.zeros((R, n)),
-           "s": np.zeros((R, ns)), "y": np.zeros((R, ny))}
+           "s": np.zeros((R, ns)), "y": np.zeros((R, ny)),
+           "q_meas": np.zeros((R if noisy else 0, n)), "dq_meas": np.zeros((R if noisy else 0, n))}
     q = np.array(scenario.q0, float)
     dq = np.array(scenario.dq0, float)
     s = ctrl.s.copy()
@@ -195,9 +209,10 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
             k1 = min(k + CHUNK, N + 1)
             status, k = plant.lib.simulate(
                 vec.law, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, vec.cond_stop,
-                vec.cond_index, vec.limit_stop, q, dq, s, vec.p_plant, vec.p_ctrl, vec.c,
-                vec.quantum, vec.q_lower, vec.q_upper,
-                rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"])
+                vec.cond_index, vec.limit_stop, vec.seed, q, dq, s, vec.p_plant, vec.p_ctrl, vec.c,
+                vec.quantum, vec.q_lower, vec.q_upper, vec.d, vec.q_std, vec.dq_std,
+                rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"], rec["q_meas"],
+                rec["dq_meas"])
             elapsed = time.perf_counter() - t0
             if progress and elapsed > 1.0:
                 shown = True
@@ -209,7 +224,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
             print(file=sys.stderr)
     wall = time.perf_counter() - t0
     kept = R if status == 0 else min(R, (k - 1) // every + 1)
-    result = _make_result(scenario, ctrl, plant, rec, kept, wall, status == 0)
+    result = _make_result(scenario, ctrl, plant, vec, rec, kept, wall, status == 0)
     if status == 4:
         lim = plant.limits
         i = int(np.argmax(np.maximum(lim.lower - q, q - lim.upper)))
@@ -231,7 +246,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     return result
 
 
-def _make_result(scenario, ctrl, plant, rec, kept, wall, completed) -> Result:
+def _make_result(scenario, ctrl, plant, vec, rec, kept, wall, completed) -> Result:
     y = unpack(rec["y"][:kept], ctrl.layouts["y"])
     s = unpack(rec["s"][:kept], ctrl.layouts["s"])
     q = rec["q"][:kept]
@@ -240,7 +255,12 @@ def _make_result(scenario, ctrl, plant, rec, kept, wall, completed) -> Result:
         np.full((kept, scenario.n + 1, d), np.nan)
     x_cmd = np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, d)).copy()
     z = s["z"] if "z" in s else np.zeros_like(q)
-    return Result(scenario=scenario, controller=ctrl.kind, t=rec["t"][:kept], q=q,
+    t = rec["t"][:kept]
+    tau_ext = np.zeros_like(q)
+    if np.any(vec.d) and np.all(np.isfinite(q)):  # what the plant received at the samples
+        tau_ext = plant.lib.function("disturbance", vec.p_plant, vec.d).map(t[:, None], q)
+    meas = {k: rec[k][:kept] if len(rec[k]) else None for k in ("q_meas", "dq_meas")}
+    return Result(scenario=scenario, controller=ctrl.kind, t=t, q=q, tau_ext=tau_ext, **meas,
                   dq=rec["dq"][:kept], tau=rec["tau"][:kept], x=y["x"], e_x=y["e_x"], xd=y["xd"],
                   x_cmd=x_cmd,
                   q_cmd=y["q_cmd"], xdd_dis_hat=y["xdd_dis_hat"], tau_dis_hat=y["tau_dis_hat"],

@@ -11,6 +11,7 @@
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
 #include <numpy/arrayobject.h>
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 #include "nsctrl_registry.h"
 
@@ -336,9 +337,31 @@ static casadi_int io_rows(const nsctrl_entry *e, int i, int out) {
   return (out ? e->sparsity_out(i) : e->sparsity_in(i))[0];
 }
 
+/* Seeded white noise, counter-based (no state to carry between calls): the standard
+ * normal of period k and channel j, by Box-Muller from two splitmix64 draws. */
+static uint64_t splitmix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
+}
+
+static double gauss(uint64_t seed, long long k, long long j) {
+  uint64_t a = splitmix64(seed ^ splitmix64((uint64_t)k * 1024u + (uint64_t)j));
+  uint64_t b = splitmix64(a);
+  double u1 = ((double)(a >> 11) + 1.0) * 0x1.0p-53, u2 = (double)(b >> 11) * 0x1.0p-53;
+  return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
+}
+
 /* simulate(ctrl_name, k0, k1, n_periods, substeps, Ts, record_every, dq_limit, cond_stop,
- *          cond_index, limit_stop, q, dq, s, p_plant, p_ctrl, c, quantum, q_lower, q_upper,
- *          rec_t, rec_q, rec_dq, rec_tau, rec_s, rec_y) -> (status, k)
+ *          cond_index, limit_stop, seed, q, dq, s, p_plant, p_ctrl, c, quantum, q_lower,
+ *          q_upper, d, q_std, dq_std, rec_t, rec_q, rec_dq, rec_tau, rec_s, rec_y, rec_qm,
+ *          rec_dqm) -> (status, k)
+ *
+ * The plant is driven by tau + tau_ext, tau_ext = disturbance(t_k, q_k, p_plant, d) held over
+ * the period. The controller sees q + q_std N(0,1) (then quantised) and dq + dq_std N(0,1),
+ * seeded by `seed` per period and joint; with noise (any std > 0) those measurements are
+ * recorded in rec_qm, rec_dqm (otherwise these may be empty).
  *
  * Runs sampling instants k = k0 .. k1-1 (and k = n_periods itself when k1 > n_periods:
  * controller evaluated and recorded, no integration). q, dq, s are updated in place.
@@ -352,20 +375,22 @@ static casadi_int io_rows(const nsctrl_entry *e, int i, int out) {
 static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   const char *cname;
   long long k0, k1, n_periods, substeps, record_every, cond_index;
+  unsigned long long seed;
   int limit_stop;
   double Ts, dq_limit, cond_stop;
-  PyObject *oq, *odq, *os, *opp, *opc, *oc, *oquant, *olo, *ohi, *ot, *orq, *ordq, *ortau, *ors,
-      *ory;
-  if (!PyArg_ParseTuple(args, "sLLLLdLddLpOOOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods,
+  PyObject *oq, *odq, *os, *opp, *opc, *oc, *oquant, *olo, *ohi, *od, *oqs, *odqs, *ot, *orq,
+      *ordq, *ortau, *ors, *ory, *orqm, *ordqm;
+  if (!PyArg_ParseTuple(args, "sLLLLdLddLpKOOOOOOOOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods,
                         &substeps, &Ts, &record_every, &dq_limit, &cond_stop, &cond_index,
-                        &limit_stop, &oq, &odq, &os, &opp, &opc, &oc, &oquant, &olo, &ohi, &ot,
-                        &orq, &ordq, &ortau, &ors, &ory))
+                        &limit_stop, &seed, &oq, &odq, &os, &opp, &opc, &oc, &oquant, &olo, &ohi,
+                        &od, &oqs, &odqs, &ot, &orq, &ordq, &ortau, &ors, &ory, &orqm, &ordqm))
     return NULL;
   char step_name[64], rk_name[] = "rk4";
   snprintf(step_name, sizeof step_name, "%s_step", cname);
-  const nsctrl_entry *ctrl = find_entry(step_name), *rk4 = find_entry(rk_name);
-  if (!ctrl || !rk4) {
-    PyErr_Format(PyExc_KeyError, "no generated controller %s", step_name);
+  const nsctrl_entry *ctrl = find_entry(step_name), *rk4 = find_entry(rk_name),
+                     *dist = find_entry("disturbance");
+  if (!ctrl || !rk4 || !dist) {
+    PyErr_Format(PyExc_KeyError, "no generated controller %s (or plant, or disturbance)", step_name);
     return NULL;
   }
   int ci_t = io_index(ctrl, "t", 0), ci_q = io_index(ctrl, "q", 0), ci_dq = io_index(ctrl, "dq", 0),
@@ -373,8 +398,11 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
       co_tau = io_index(ctrl, "tau", 1), co_s = io_index(ctrl, "s_next", 1),
       co_y = io_index(ctrl, "y", 1), pi_q = io_index(rk4, "q", 0), pi_dq = io_index(rk4, "dq", 0),
       pi_tau = io_index(rk4, "tau", 0), pi_dt = io_index(rk4, "dt", 0), pi_p = io_index(rk4, "p", 0),
-      po_q = io_index(rk4, "q_next", 1), po_dq = io_index(rk4, "dq_next", 1);
+      po_q = io_index(rk4, "q_next", 1), po_dq = io_index(rk4, "dq_next", 1),
+      di_t = io_index(dist, "t", 0), di_q = io_index(dist, "q", 0), di_p = io_index(dist, "p", 0),
+      di_d = io_index(dist, "d", 0), do_tau = io_index(dist, "tau_ext", 1);
   if (PyErr_Occurred()) return NULL;
+  casadi_int nd = io_rows(dist, di_d, 0);
   casadi_int n = io_rows(rk4, pi_q, 0);
   casadi_int ns = io_rows(ctrl, ci_s, 0), ny = io_rows(ctrl, co_y, 1);
   casadi_int np = io_rows(rk4, pi_p, 0), nc = io_rows(ctrl, ci_c, 0);
@@ -384,38 +412,55 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
     return NULL;
   }
   long long n_rec = n_periods / record_every + 1 + (n_periods % record_every != 0);
-  double *q, *dq, *s, *pp, *pc, *c, *quant, *lo, *hi, *rt, *rq, *rdq, *rtau, *rs, *ry;
+  double *q, *dq, *s, *pp, *pc, *c, *quant, *lo, *hi, *dd, *qs, *dqs, *rt, *rq, *rdq, *rtau, *rs,
+      *ry, *rqm = NULL, *rdqm = NULL;
   if (check_vec(oq, n, "q!", &q) || check_vec(odq, n, "dq!", &dq) || check_vec(os, ns, "s!", &s) ||
       check_vec(opp, np, "p_plant", &pp) || check_vec(opc, np, "p_ctrl", &pc) ||
       check_vec(oc, nc, "c", &c) || check_vec(oquant, n, "quantum", &quant) ||
       check_vec(olo, n, "q_lower", &lo) || check_vec(ohi, n, "q_upper", &hi) ||
+      check_vec(od, nd, "d", &dd) || check_vec(oqs, n, "q_std", &qs) ||
+      check_vec(odqs, n, "dq_std", &dqs) ||
       check_vec(ot, n_rec, "rec_t!", &rt) || check_vec(orq, n_rec * n, "rec_q!", &rq) ||
       check_vec(ordq, n_rec * n, "rec_dq!", &rdq) || check_vec(ortau, n_rec * n, "rec_tau!", &rtau) ||
       check_vec(ors, n_rec * ns, "rec_s!", &rs) || check_vec(ory, n_rec * ny, "rec_y!", &ry))
     return NULL;
-  double qm[64], tau[64], s_next[256], y[256], q_next[64], dq_next[64], t, h = Ts / substeps;
+  int noisy = 0;
+  for (casadi_int i = 0; i < n; ++i) noisy |= qs[i] > 0 || dqs[i] > 0;
+  if (noisy && (check_vec(orqm, n_rec * n, "rec_qm!", &rqm) || check_vec(ordqm, n_rec * n, "rec_dqm!", &rdqm)))
+    return NULL;
+  double qm[64], dqm[64], tau[64], tau_ext[64], tau_p[64], s_next[256], y[256], q_next[64],
+      dq_next[64], t, h = Ts / substeps;
   if (n > 64 || ns > 256 || ny > 256) {
     PyErr_SetString(PyExc_RuntimeError, "simulate: dimensions too large");
     return NULL;
   }
-  casadi_int *iw_c, *iw_p;
-  casadi_real *w_c, *w_p;
+  casadi_int *iw_c, *iw_p, *iw_d;
+  casadi_real *w_c, *w_p, *w_d;
   if (setup_work(ctrl, &iw_c, &w_c)) return NULL;
   if (setup_work(rk4, &iw_p, &w_p)) return NULL;
-  const casadi_real *carg[MAXIO * 4] = {0}, *parg[MAXIO * 4] = {0};
-  casadi_real *cres[MAXIO * 4] = {0}, *pres[MAXIO * 4] = {0};
-  carg[ci_t] = &t, carg[ci_q] = qm, carg[ci_dq] = dq, carg[ci_s] = s, carg[ci_p] = pc, carg[ci_c] = c;
+  if (setup_work(dist, &iw_d, &w_d)) return NULL;
+  const casadi_real *carg[MAXIO * 4] = {0}, *parg[MAXIO * 4] = {0}, *darg[MAXIO * 4] = {0};
+  casadi_real *cres[MAXIO * 4] = {0}, *pres[MAXIO * 4] = {0}, *dres[MAXIO * 4] = {0};
+  carg[ci_t] = &t, carg[ci_q] = qm, carg[ci_dq] = dqm, carg[ci_s] = s, carg[ci_p] = pc, carg[ci_c] = c;
   cres[co_tau] = tau, cres[co_s] = s_next, cres[co_y] = y;
-  parg[pi_q] = q, parg[pi_dq] = dq, parg[pi_tau] = tau, parg[pi_dt] = &h, parg[pi_p] = pp;
+  parg[pi_q] = q, parg[pi_dq] = dq, parg[pi_tau] = tau_p, parg[pi_dt] = &h, parg[pi_p] = pp;
   pres[po_q] = q_next, pres[po_dq] = dq_next;
+  darg[di_t] = &t, darg[di_q] = q, darg[di_p] = pp, darg[di_d] = dd, dres[do_tau] = tau_ext;
   int status = 0;
   long long k = k0;
   Py_BEGIN_ALLOW_THREADS
   long long k_last = k1 > n_periods ? n_periods : k1 - 1;
   for (k = k0; k <= k_last; ++k) {
     t = (double)k * Ts;
-    for (casadi_int i = 0; i < n; ++i)
-      qm[i] = quant[i] > 0 ? quant[i] * nearbyint(q[i] / quant[i]) : q[i];
+    for (casadi_int i = 0; i < n; ++i) {
+      double qn = q[i], dqn = dq[i];
+      if (noisy) {
+        qn += qs[i] * gauss(seed, k, 2 * i);
+        dqn += dqs[i] * gauss(seed, k, 2 * i + 1);
+      }
+      qm[i] = quant[i] > 0 ? quant[i] * nearbyint(qn / quant[i]) : qn;
+      dqm[i] = dqn;
+    }
     ctrl->eval(carg, cres, iw_c, w_c, 0);
     if (y[cond_index] > cond_stop) {
       status = 3;
@@ -429,11 +474,17 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
       memcpy(rtau + r * n, tau, n * sizeof(double));
       memcpy(rs + r * ns, s, ns * sizeof(double));
       memcpy(ry + r * ny, y, ny * sizeof(double));
+      if (noisy) {
+        memcpy(rqm + r * n, qm, n * sizeof(double));
+        memcpy(rdqm + r * n, dqm, n * sizeof(double));
+      }
     }
     if (k == n_periods) {
       k = n_periods + 1;
       break;
     }
+    dist->eval(darg, dres, iw_d, w_d, 0);
+    for (casadi_int i = 0; i < n; ++i) tau_p[i] = tau[i] + tau_ext[i];
     for (long long j = 0; j < substeps; ++j) {
       rk4->eval(parg, pres, iw_p, w_p, 0);
       memcpy(q, q_next, n * sizeof(double));
@@ -455,6 +506,8 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   PyMem_Free(w_c);
   PyMem_Free(iw_p);
   PyMem_Free(w_p);
+  PyMem_Free(iw_d);
+  PyMem_Free(w_d);
   return Py_BuildValue("iL", status, k);
 }
 

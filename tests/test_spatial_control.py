@@ -161,3 +161,58 @@ def test_check_works_for_the_panda(capsys):
     d = j["dob"]
     assert d["stable"] and d["margin"] < 0.5 and len(d["worst_q"]) == 7  # measured 0.118
     assert 0 < d["max_stable_g_dis_loop"] <= d["max_stable_g_dis"]  # measured 5068 <= 5080 rad/s
+
+
+def _panda_toml(tmp_path, old, new, name="panda-pose"):
+    from importlib.resources import files
+
+    text = (files("nsctrl") / "scenarios" / f"{name}.toml").read_text()
+    assert old in text
+    (tmp_path / "sc.toml").write_text(text.replace(old, new))
+    return tmp_path / "sc.toml"
+
+
+def _sim_cli(tmp_path, *args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "nsctrl.sim", *map(str, args), "--no-plots",
+                           "--out", "out"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ("position = [0.30689057, 0.1, 0.49028205]", "position = [1.5, 0.1, 0.5]",
+     "sc.toml: work.position = (1.5, 0.1, 0.5): out of reach: "),
+    ('q = [0.0, "-pi/4", 0.0, "-3*pi/4", 0.0, "pi/2", "pi/4"]',
+     'q = [0.0, "-pi/4", 0.0, 0.0, 0.0, "pi/2", "pi/4"]',
+     "sc.toml: initial.q[3] = 0.0: outside the position limits [-3.0718, -0.0698] of panda_joint4"),
+    ('task = "pose"', 'task = "position"', "sc.toml: work.rpy = ['pi', 0.0, '-pi/12']: only for task"),
+    ("K_D = [60.0, 60.0, 60.0, 60.0, 60.0, 60.0]", "K_D = [60.0, 60.0, 60.0]",
+     "sc.toml: work.K_D = [60.0, 60.0, 60.0]: expected 6 entries"),
+])
+def test_spatial_scenario_errors_exit_2(tmp_path, old, new, expected):
+    r = _sim_cli(tmp_path, _panda_toml(tmp_path, old, new))
+    assert r.returncode == 2, r.stderr
+    (line,) = r.stderr.splitlines()
+    assert expected in line, line
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_joint_limit_stops_the_run_or_is_reported(tmp_path):
+    """Joint 7 (its rotation does not move the flange origin: null space of the position
+    task) commanded beyond its range (2.8973 rad): limits.action = "stop" ends the run with
+    exit 1 naming the joint and the time; "report" lets it run on."""
+    path = _panda_toml(tmp_path, 'q_cmd = [-0.19271061, "-pi/4", 0.4, "-3*pi/4", 0.29871394, '
+                       '"pi/2", 0.28123279]', 'q_cmd = [-0.19271061, "-pi/4", 0.4, "-3*pi/4", '
+                       '0.29871394, "pi/2", 3.2]', name="panda-position")
+    r = _sim_cli(tmp_path, path, "--controller", "nso")
+    assert r.returncode == 1, r.stderr
+    line = r.stderr.strip().splitlines()[-1]
+    assert "panda-position/nso: stopped at t = " in line and "joint panda_joint7 left its " \
+        "position limits [-2.8973, 2.8973]" in line, line
+    sc = load_scenario(path, controller="nso")
+    res = simulate(dataclasses.replace(sc, duration=8.0,
+                                       limits=dataclasses.replace(sc.limits, action="report")))
+    assert res.completed and res.q[:, 6].max() > 2.8973

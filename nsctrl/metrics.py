@@ -1,11 +1,18 @@
-"""Scalar performance metrics of one simulation run.
+"""Scalar performance metrics of one simulation run, for every robot.
 
 The functions work on any object with the attributes of a simulation result
-(``t``, ``x``, ``x_cmd``, ``q``, ``q_cmd``, ``tau``, ``tracked``, ``controller``);
-they do not depend on the rest of nsctrl. All times are absolute sample times of
-``result.t`` in s, work-space quantities are in m, joint quantities in rad and
-torques in N m. Every value returned is a plain Python ``float``, ``dict``,
-``None`` or ``str``, so the metrics can be written to JSON directly.
+(``t``, ``x``, ``x_cmd``, ``q``, ``q_cmd``, ``tau``, ``tracked``, ``controller``;
+optionally ``e_x`` and ``scenario``). What is computed follows from the data, not
+from the kind of robot: the orientation metrics appear when ``e_x`` carries an
+orientation error (the pose task), the torque fractions when the joints have finite
+effort limits, the limit approach when they have finite position limits. A planar
+run of the chapter's arm (no limits, a 2-D position task) gets exactly the metrics
+it always had.
+
+All times are absolute sample times of ``result.t`` in s, work-space positions in
+m, orientations and joint quantities in rad, torques in N m. Every value returned
+is a plain Python ``float``, ``bool``, ``dict``, ``None`` or ``str``, so the metrics
+can be written to JSON directly.
 """
 
 from __future__ import annotations
@@ -14,14 +21,39 @@ import numpy as np
 
 #: Fraction of the initial error that defines the reach time and the settling band.
 BAND_FRACTION = 0.02
-#: Lower bound of the step size used for a settling band (m for x, y; rad for joints),
-#: so that an axis that hardly moves does not get a band of zero width.
+#: Lower bound of the step size used for a settling band (m for x, y, z; rad for the
+#: orientation axes and the joints), so that an axis that hardly moves does not get a
+#: band of zero width.
 MIN_STEP = 1e-3
+#: Names of the task coordinates: the position axes, then the orientation error axes.
+POSITION_AXES = ("x", "y", "z")
+ORIENTATION_AXES = ("rx", "ry", "rz")
 
 
-def _joint_name(j: int) -> str:
-    """1-based joint-angle name of the 0-based joint index ``j``, e.g. ``"q1"``."""
-    return f"q{j + 1}"
+def robot_of(result, robot=None):
+    """The robot of a result: ``robot`` if given, else the :class:`~nsctrl.model.Robot` of
+    ``result.scenario.robot``; None for a result without a scenario (synthetic signals)."""
+    if robot is not None:
+        return robot
+    spec = getattr(getattr(result, "scenario", None), "robot", None)
+    if spec is None:
+        return None
+    from .model import Robot
+
+    return Robot(spec)
+
+
+def joint_labels(robot, n: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Names of the joint angles and of the joint torques in the metrics.
+
+    The robot's own joint names when its description names them (a URDF:
+    ``panda_joint3``, for angles and torques alike); otherwise 1-based ``q1..qn`` and
+    ``tau1..taun`` (the planar arms, as the README quotes them).
+    """
+    names = getattr(getattr(robot, "spec", None), "joint_names", None)
+    if names is not None and len(names) == n:
+        return tuple(names), tuple(names)
+    return tuple(f"q{j + 1}" for j in range(n)), tuple(f"tau{j + 1}" for j in range(n))
 
 
 def _settling_time(t: np.ndarray, y: np.ndarray, y0: float, y_final: float) -> float | None:
@@ -40,39 +72,81 @@ def _settling_time(t: np.ndarray, y: np.ndarray, y0: float, y_final: float) -> f
     return float(t[outside[-1]])
 
 
-def compute_metrics(result) -> dict:
+def _reach(t: np.ndarray, error: np.ndarray) -> tuple[float | None, float | None]:
+    """First time with ``error <= 0.02 error(0)`` and the largest error from then on
+    (None, None if never)."""
+    reached = np.flatnonzero(error <= BAND_FRACTION * error[0])
+    if not reached.size:
+        return None, None
+    return float(t[reached[0]]), float(error[reached[0]:].max())
+
+
+def orientation_error(result) -> np.ndarray | None:
+    """The orientation error log(R_cmd R^T) as a rotation vector (N, 3), rad: the columns of
+    ``result.e_x`` after the position; None when the task has no orientation."""
+    e_x = getattr(result, "e_x", None)
+    d = np.shape(result.x)[1]
+    if e_x is None or np.shape(e_x)[1] <= d:
+        return None
+    return np.asarray(e_x, dtype=float)[:, d:]
+
+
+def limit_margins(q: np.ndarray, lower, upper) -> tuple[np.ndarray, np.ndarray]:
+    """Distances of every sample to the lower and the upper position limit, (N, n) each,
+    rad (negative outside the range; inf for an unlimited side)."""
+    return q - np.asarray(lower, float), np.asarray(upper, float) - q
+
+
+def compute_metrics(result, robot=None) -> dict:
     """Performance metrics of one run.
 
     Parameters
     ----------
     result : object
-        Simulation result with ``t`` (N,) s, ``x`` and ``x_cmd`` (N, 2) m,
-        ``q`` and ``q_cmd`` (N, n) rad, ``tau`` (N, n) N m, ``tracked`` (0-based
-        indices of the joints with a joint command) and ``controller`` (str).
+        Simulation result with ``t`` (N,) s, ``x`` and ``x_cmd`` (N, d) m (d = 2
+        planar, 3 spatial), ``q`` and ``q_cmd`` (N, n) rad, ``tau`` (N, n) N m,
+        ``tracked`` (0-based indices of the joints with a joint command),
+        ``controller`` (str); optionally ``e_x`` (N, m), whose columns after the d
+        position ones are the orientation error (pose task), and ``scenario``.
+    robot : object, optional
+        The robot (``limits``, and ``spec.joint_names`` when its joints are named);
+        default :func:`robot_of` ``(result)``. Without one there are no limits and the
+        joints are ``q1..qn``.
 
     Returns
     -------
     dict
-        With ``e_x(t) = |x(t) - x_cmd(t)|`` (Euclidean norm), T the last sample and
-        joint names 1-based (``"q1"``, ``"tau1"``):
+        With ``e_x(t) = |x(t) - x_cmd(t)|`` (Euclidean norm of the position error),
+        ``e_o(t)`` the orientation error vector (pose task), T the last sample, and
+        joints named by :func:`joint_labels` (``"q1"``, ``"tau1"`` for a planar arm,
+        ``"panda_joint3"`` for the Panda). In this order, entries marked (pose),
+        (effort) and (range) present only when the run has an orientation error,
+        finite effort limits, finite position limits:
 
         ``controller`` : str
             ``result.controller``.
         ``final_work_error_m`` : float, m
             ``e_x(T)``.
+        ``final_orientation_error_rad`` : float, rad (pose)
+            ``|e_o(T)|``, the angle of the remaining rotation.
         ``final_joint_error_rad`` : dict of float, rad
-            ``|q_j(T) - q_cmd_j(T)|`` for each tracked joint j.
+            ``|q_j(T) - q_cmd_j(T)|`` for each tracked joint j (the null-space joints).
         ``reach_time_s`` : float or None, s
             First sample time with ``e_x(t) <= 0.02 e_x(0)``; None if never.
         ``peak_work_deviation_after_reach_m`` : float or None, m
             ``max e_x(t)`` over the samples from the reach time on; None if never
             reached.
+        ``orientation_reach_time_s``, ``peak_orientation_deviation_after_reach_rad`` (pose)
+            The same for ``|e_o|``, s and rad.
         ``settling_time_s`` : dict of (float or None), s
-            2 % settling times of ``"x"``, ``"y"`` and of each tracked joint towards
-            its final command ``c = x_cmd_i(T)`` (resp. ``q_cmd_j(T)``): the band is
-            ``|y - c| <= 0.02 max(|c - y(0)|, 1e-3)`` (1e-3 m or rad). The value is
-            the time of the last sample outside the band (the settling time up to
-            one sample period), 0.0 if never outside, None if still outside at T.
+            2 % settling times of the position axes ``"x"``, ``"y"`` (, ``"z"``), of the
+            orientation axes ``"rx"``, ``"ry"``, ``"rz"`` (pose) and of each tracked
+            joint. A position axis and a joint settle towards their final command
+            ``c = x_cmd_i(T)`` (resp. ``q_cmd_j(T)``) within the band ``|y - c| <= 0.02
+            max(|c - y(0)|, 1e-3)`` (1e-3 m or rad); an orientation axis is the error
+            component ``e_o,i`` settling to 0 within ``0.02 max(|e_o,i(0)|, 1e-3)``. The
+            value is the time of the last sample outside the band (the settling time up
+            to one sample period), 0.0 if never outside, None if still outside at T.
         ``rms_null_error_rad`` : float, rad
             ``sqrt(mean_k sum_j (q_cmd_j(t_k) - q_j(t_k))^2)``, the mean over the
             samples and the sum over the tracked joints (0.0 if none is tracked).
@@ -80,6 +154,21 @@ def compute_metrics(result) -> dict:
             ``max_k |tau_j(t_k)|`` for every joint j.
         ``peak_tau_max_Nm`` : float, N m
             The largest of ``peak_tau_Nm``.
+        ``peak_tau_fraction`` : dict of float (effort)
+            ``peak_tau_Nm`` over the effort limit, for the joints that have one (1.0: the
+            torque reached its limit).
+        ``peak_tau_fraction_max`` : float (effort)
+            The largest of ``peak_tau_fraction``.
+        ``limit_margin_rad`` : dict of float, rad (range)
+            Closest approach of each joint with finite limits to them:
+            ``min_k min(q_j(t_k) - lower_j, upper_j - q_j(t_k))``, negative if the joint
+            left its range.
+        ``limit_side`` : dict of str (range)
+            ``"lower"`` or ``"upper"``: the limit of that closest approach.
+        ``closest_limit_joint`` : str, ``closest_limit_margin_rad`` : float (range)
+            The joint with the smallest ``limit_margin_rad`` and that margin.
+        ``left_limits`` : bool (range)
+            Whether any joint was outside its position limits at any sample.
     """
     t = np.asarray(result.t, dtype=float)
     x = np.asarray(result.x, dtype=float)
@@ -88,39 +177,69 @@ def compute_metrics(result) -> dict:
     q_cmd = np.asarray(result.q_cmd, dtype=float)
     tau = np.asarray(result.tau, dtype=float)
     tracked = [int(j) for j in result.tracked]
+    robot = robot_of(result, robot)
+    q_names, tau_names = joint_labels(robot, q.shape[1])
+    e_o = orientation_error(result)
 
     e_x = np.linalg.norm(x - x_cmd, axis=1)
-    reached = np.flatnonzero(e_x <= BAND_FRACTION * e_x[0])
-    if reached.size:
-        reach_time = float(t[reached[0]])
-        peak_after = float(e_x[reached[0]:].max())
-    else:
-        reach_time = peak_after = None
+    reach_time, peak_after = _reach(t, e_x)
 
     settling = {
         name: _settling_time(t, x[:, i], x[0, i], x_cmd[-1, i])
-        for i, name in enumerate(("x", "y"))
+        for i, name in enumerate(POSITION_AXES[: x.shape[1]])
     }
+    if e_o is not None:
+        settling.update({name: _settling_time(t, e_o[:, i], e_o[0, i], 0.0)
+                         for i, name in enumerate(ORIENTATION_AXES)})
     settling.update({
-        _joint_name(j): _settling_time(t, q[:, j], q[0, j], q_cmd[-1, j]) for j in tracked
+        q_names[j]: _settling_time(t, q[:, j], q[0, j], q_cmd[-1, j]) for j in tracked
     })
 
     e_null = q_cmd[:, tracked] - q[:, tracked]
     peak_tau = np.abs(tau).max(axis=0)
 
-    return {
-        "controller": str(result.controller),
-        "final_work_error_m": float(e_x[-1]),
-        "final_joint_error_rad": {
-            _joint_name(j): float(abs(q[-1, j] - q_cmd[-1, j])) for j in tracked
-        },
-        "reach_time_s": reach_time,
-        "peak_work_deviation_after_reach_m": peak_after,
-        "settling_time_s": settling,
-        "rms_null_error_rad": float(np.sqrt(np.mean(np.sum(e_null**2, axis=1)))),
-        "peak_tau_Nm": {f"tau{j + 1}": float(v) for j, v in enumerate(peak_tau)},
-        "peak_tau_max_Nm": float(peak_tau.max()),
+    m = {"controller": str(result.controller), "final_work_error_m": float(e_x[-1])}
+    if e_o is not None:
+        e_o_norm = np.linalg.norm(e_o, axis=1)
+        m["final_orientation_error_rad"] = float(e_o_norm[-1])
+    m["final_joint_error_rad"] = {
+        q_names[j]: float(abs(q[-1, j] - q_cmd[-1, j])) for j in tracked
     }
+    m["reach_time_s"] = reach_time
+    m["peak_work_deviation_after_reach_m"] = peak_after
+    if e_o is not None:
+        m["orientation_reach_time_s"], m["peak_orientation_deviation_after_reach_rad"] = \
+            _reach(t, e_o_norm)
+    m["settling_time_s"] = settling
+    m["rms_null_error_rad"] = float(np.sqrt(np.mean(np.sum(e_null**2, axis=1))))
+    m["peak_tau_Nm"] = {tau_names[j]: float(v) for j, v in enumerate(peak_tau)}
+    m["peak_tau_max_Nm"] = float(peak_tau.max())
+
+    limits = getattr(robot, "limits", None)
+    if limits is not None:
+        effort = np.asarray(limits.effort, float)
+        limited = [j for j in range(q.shape[1]) if np.isfinite(effort[j]) and effort[j] > 0]
+        if limited:
+            m["peak_tau_fraction"] = {tau_names[j]: float(peak_tau[j] / effort[j]) for j in limited}
+            m["peak_tau_fraction_max"] = max(m["peak_tau_fraction"].values())
+        to_lower, to_upper = limit_margins(q, limits.lower, limits.upper)
+        low, up = to_lower.min(axis=0), to_upper.min(axis=0)
+        ranged = [j for j in range(q.shape[1]) if np.isfinite(low[j]) or np.isfinite(up[j])]
+        if ranged:
+            m["limit_margin_rad"] = {q_names[j]: float(min(low[j], up[j])) for j in ranged}
+            m["limit_side"] = {q_names[j]: "lower" if low[j] <= up[j] else "upper" for j in ranged}
+            closest = min(m["limit_margin_rad"], key=m["limit_margin_rad"].get)
+            m["closest_limit_joint"] = closest
+            m["closest_limit_margin_rad"] = m["limit_margin_rad"][closest]
+            m["left_limits"] = bool(m["closest_limit_margin_rad"] < 0)
+    return m
+
+
+#: The entries :func:`format_metrics` shows with ``summary=True`` (the headline values).
+SUMMARY = ("final_work_error_m", "final_orientation_error_rad", "final_joint_error_rad",
+           "peak_work_deviation_after_reach_m", "peak_orientation_deviation_after_reach_rad",
+           "settling_time_s", "rms_null_error_rad", "peak_tau_max_Nm", "peak_tau_fraction_max",
+           "closest_limit_joint", "closest_limit_margin_rad", "left_limits")
 
 
 def _flatten(metrics: dict, prefix: str = "") -> dict:
@@ -136,15 +255,17 @@ def _flatten(metrics: dict, prefix: str = "") -> dict:
 
 
 def _format_value(value) -> str:
-    """A metric value as text: 4 significant digits, ``-`` for None or missing."""
+    """A metric value as text: 4 significant digits, ``-`` for None or missing, yes/no."""
     if value is None:
         return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
     if isinstance(value, float):
         return f"{value:.4g}"
     return str(value)
 
 
-def format_metrics(metrics_by_controller: dict[str, dict]) -> str:
+def format_metrics(metrics_by_controller: dict[str, dict], summary: bool = False) -> str:
     """Aligned text table of metrics, one column per controller.
 
     Parameters
@@ -152,13 +273,19 @@ def format_metrics(metrics_by_controller: dict[str, dict]) -> str:
     metrics_by_controller : dict of str to dict
         Column title (e.g. ``"pid"``) to the output of :func:`compute_metrics`.
         Nested entries become rows ``"key.subkey"``; a row missing in a column, and
-        a value None (never reached, not settled), is shown as ``-``.
+        a value None (never reached, not settled), is shown as ``-``; a flag as
+        ``yes``/``no``.
+    summary : bool
+        Only the headline entries of :data:`SUMMARY` (those present), in that order.
 
     Returns
     -------
     str
         The table, rows in order of first appearance, without a trailing newline.
     """
+    if summary:
+        metrics_by_controller = {name: {k: m[k] for k in SUMMARY if k in m}
+                                 for name, m in metrics_by_controller.items()}
     flat = {name: _flatten(m) for name, m in metrics_by_controller.items()}
     rows = list(dict.fromkeys(key for m in flat.values() for key in m if key != "controller"))
     header = ["metric", *flat]

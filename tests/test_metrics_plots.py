@@ -10,32 +10,15 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import importlib
-import importlib.util
 import json
 import math
-from pathlib import Path
 from types import SimpleNamespace
 
 import matplotlib.figure
 import numpy as np
 import pytest
 
-
-def _load(name):
-    """nsctrl.<name>, loaded from its file if the package is not importable yet."""
-    try:
-        return importlib.import_module(f"nsctrl.{name}")
-    except Exception:  # nsctrl/__init__.py missing or importing unfinished modules
-        path = Path(__file__).resolve().parents[1] / "nsctrl" / f"{name}.py"
-        spec = importlib.util.spec_from_file_location(f"_nsctrl_{name}", path)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return module
-
-
-metrics = _load("metrics")
-plots = _load("plots")
+from nsctrl import metrics, plots  # noqa: E402
 
 T, N = 10.0, 10001                       # 1 ms sampling
 DT = T / (N - 1)

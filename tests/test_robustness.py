@@ -583,7 +583,7 @@ def test_non_editable_install_runs_from_anywhere(tmp_path):
     shutil.rmtree(src)
     elsewhere.mkdir()
     cache = tmp_path / "cache"  # empty: the shipped C is compiled from the installed copy
-    where = ("import sys, nsctrl, nsctrl.build as b\n"
+    where = ("import sys, nsctrl, nsctrl.build as b, nsctrl.plots\n"
              "print(nsctrl.__file__); print(b.generated_dir()); print(b.csrc_dir())\n"
              "print(*[p for p in sys.path if p], sep='\\n')")
     r = python(where, cwd=elsewhere, cache=cache, PYTHONPATH=site)

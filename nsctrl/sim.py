@@ -3,9 +3,12 @@
     python -m nsctrl.sim [SCENARIO] [--controller pid|nso|both] [--out DIR]
                          [--no-plots] [--format png|pdf]
 
-SCENARIO is a shipped name (``paper``, ``paper-realistic``, ...) or a TOML
-file. Writes ``DIR/<controller>.npz`` and ``.csv`` (t, q, dq, x, x_cmd, q_cmd,
-tau and the observer estimates), ``DIR/metrics.json`` and the figures.
+SCENARIO is a shipped name (``paper``, ``paper-realistic``, ``panda-pose``, ...) or a
+TOML file. Writes ``DIR/<controller>.npz`` and ``.csv`` (t, q, dq, x, e_x, x_cmd,
+q_cmd, tau and the observer estimates), ``DIR/metrics.json`` (nsctrl.metrics) and the
+figures ``<controller>_responses``, ``<controller>_arm`` and ``comparison``
+(nsctrl.plots: the planar or the spatial ones by the dimension of the tip position),
+and prints a summary of the metrics.
 
 A ``torque-pid`` controller (``paper-torque-pid``, ``paper-torque-pid-gravity``)
 runs the torque-level closed loop (23) instead (nsctrl.simulation.simulate_torque_pid),
@@ -108,19 +111,22 @@ def format_lyapunov(s) -> str:
     return "\n".join(lines)
 
 
-def save_figures(results: dict[str, Result], out: Path, fmt: str) -> list[Path]:
+def save_figures(results: dict[str, Result], out: Path, fmt: str, robot: Robot | None = None) -> list[Path]:
+    """DIR/<controller>_responses, DIR/<controller>_arm and, for several controllers,
+    DIR/comparison (planar or spatial figures by the result's dimension)."""
     from . import plots
     from .io import save_figure
 
     written = []
     for name, res in results.items():
-        for kind, fig in (("responses", plots.figure_responses(res)), ("arm", plots.figure_arm(res))):
+        for kind, fig in (("responses", plots.figure_responses(res, robot=robot)),
+                          ("arm", plots.figure_arm(res, robot=robot))):
             path = out / f"{name}_{kind}.{fmt}"
             save_figure(fig, path)
             written.append(path)
     if len(results) > 1:
         path = out / f"comparison.{fmt}"
-        save_figure(plots.figure_comparison(results), path)
+        save_figure(plots.figure_comparison(results, robot=robot), path)
         written.append(path)
     return written
 
@@ -130,7 +136,8 @@ def run(args) -> int:
 
     base = load_scenario(args.scenario)
     scenarios = select(base, args.controller)
-    check_feasible(base, Robot(base.robot))  # before anything runs or is written
+    robot = Robot(base.robot)
+    check_feasible(base, robot)  # before anything runs or is written
     out = Path(args.out)
     results: dict[str, Result] = {}
     lyapunov: dict[str, dict] = {}
@@ -144,7 +151,7 @@ def run(args) -> int:
         r = results[sc.controller]
         print(f"{sc.name}/{sc.controller}: {sc.n_periods} periods of {sc.Ts:g} s "
               f"simulated in {r.wall_time:.3f} s")
-    metrics = {name: compute_metrics(r) for name, r in results.items()}
+    metrics = {name: compute_metrics(r, robot) for name, r in results.items()}
     for name, r in results.items():
         metrics[name]["wall_time_s"] = r.wall_time
     for r in results.values():
@@ -152,9 +159,10 @@ def run(args) -> int:
     write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics,
                                       **({"lyapunov": lyapunov} if lyapunov else {})})
     if metrics:
-        print(format_metrics(metrics))
+        print(format_metrics(metrics, summary=True))
+        print(f"all metrics: {out / 'metrics.json'}")
     if not args.no_plots and results:
-        figs = save_figures(results, out, args.format)
+        figs = save_figures(results, out, args.format, robot)
         print(f"figures: {', '.join(str(p) for p in figs)}")
     print(f"results in {out}/")
     return 0

@@ -133,12 +133,16 @@ def _scratch_dir() -> str:
 
 class _Progress:
     """A one-line text progress bar on stderr (redrawn in place on a terminal; on anything
-    else a line per tenth of the batch)."""
+    else a line per tenth of the batch). ``label``, ``unit`` and ``failed`` name the job,
+    its items and its failures (nsctrl.study counts runs and divergences); ``item_rate``
+    adds the items per second."""
 
     WIDTH = 24
 
-    def __init__(self, total: int, periods: int, stream=None):
+    def __init__(self, total: int, periods: int, stream=None, *, label: str = "batch",
+                 unit: str = "scenarios", failed: str = "failed", item_rate: bool = False):
         self.total, self.periods = total, periods
+        self.label, self.unit, self.failed_word, self.item_rate = label, unit, failed, item_rate
         self.stream = stream if stream is not None else sys.stderr
         self.tty = getattr(self.stream, "isatty", lambda: False)()
         self.t0 = time.perf_counter()
@@ -154,8 +158,9 @@ class _Progress:
         rate = periods_done / elapsed if elapsed > 0 else 0.0
         eta = (self.periods - periods_done) / rate if rate > 0 else float("nan")
         bar = "#" * filled + "-" * (self.WIDTH - filled)
-        line = (f"batch [{bar}] {done}/{self.total} scenarios"
-                + (f" ({failed} failed)" if failed else "")
+        line = (f"{self.label} [{bar}] {done}/{self.total} {self.unit}"
+                + (f" ({failed} {self.failed_word})" if failed else "")
+                + (f", {done / elapsed:.1f} {self.unit}/s" if self.item_rate and elapsed > 0 else "")
                 + f", {rate / 1e6:.2f} M periods/s, {elapsed:.1f} s"
                 + (f", ~{eta:.1f} s left" if done < self.total and eta == eta else ""))
         if self.tty:

@@ -1,0 +1,198 @@
+"""From a study file to runs that can start: the base scenario, ``[set]``, the
+controllers, every run built and validated, and the study's fingerprint.
+
+Every run is built here, in this process, before anything runs or is written: a
+value the scenario rejects (its validator, or :func:`nsctrl.simulation.check_feasible`:
+an unreachable x_cmd, a singular q(0)) stops the study with one line naming the
+study file, the scenario field and the value, and which run it is. Workers build
+their runs again from :class:`Base`, a small object, and the (field, value) pairs of
+each run (:mod:`nsctrl.study.design`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tomllib
+from dataclasses import asdict, dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..config import ConfigError, Scenario, load_scenario, scenario_from_dict, scenario_names
+from . import fields
+from .design import Design, Run
+from .spec import Check, Study
+
+__all__ = ["Base", "Prepared", "prepare", "SAMPLED"]
+
+#: The controller kinds a study can run (nsctrl.simulate's sampled loop).
+SAMPLED = ("pid", "nso")
+
+
+@dataclass(frozen=True)
+class Base:
+    """What a worker needs to build and run any run of the study.
+
+    Attributes
+    ----------
+    document : dict
+        The base scenario's TOML document with ``[set]`` applied (a robot preset or
+        file given inline where that is the same robot, which makes its fields axes too).
+    label : str
+        The scenario's file as error messages name it.
+    directory : str
+        Where a ``robot.file`` of the scenario is taken from.
+    check : Check or None
+        Per-run Assumptions 1-4 and DOB limits.
+    region : ndarray or None, rad
+        The configurations of the base run (``check.region = "base"``).
+    """
+
+    document: dict
+    label: str
+    directory: str
+    check: Check | None = None
+    region: np.ndarray | None = None
+
+    def scenario(self, run: Run) -> Scenario:
+        """The validated scenario of ``run``."""
+        doc = fields.assigned(self.document, run.assignments)
+        return scenario_from_dict(doc, self.label, run.controller, base=Path(self.directory))
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A study ready to run: ``periods[i]`` sampling periods of run i; ``fingerprint``
+    (sha256) changes with anything that changes a result."""
+
+    study: Study
+    base: Base
+    design: Design
+    periods: np.ndarray
+    fingerprint: str
+    scenario: str
+    sizes: tuple[int, ...]
+
+
+def _source(study: Study):
+    """(label, readable source, directory) of the study's base scenario."""
+    ref = study.scenario
+    if not ref.endswith(".toml") and "/" not in ref and os.sep not in ref:
+        if ref not in scenario_names():
+            raise ConfigError(study.path, "scenario", ref, f"no such shipped scenario (available: "
+                                                           f"{', '.join(scenario_names())}), and not a .toml path")
+        folder = resources.files("nsctrl") / "scenarios"
+        return f"{ref}.toml", folder / f"{ref}.toml", str(folder)
+    path = Path(study.scenario_dir) / ref
+    if not path.is_file():
+        raise ConfigError(study.path, "scenario", ref, f"no such file ({path})")
+    return str(path), path, str(path.parent)
+
+
+def _inline_robot(document: dict, label: str, directory: str) -> dict:
+    """The document with a ``robot.preset`` or ``robot.file`` replaced by that file's
+    fields, if that gives the same scenario (else the document as it is)."""
+    robot = document.get("robot")
+    if not (isinstance(robot, dict) and len(robot) == 1 and {"preset", "file"} & robot.keys()):
+        return document
+    key, ref = next(iter(robot.items()))
+    source = (resources.files("nsctrl") / "robots" / f"{ref}.toml" if key == "preset"
+              else Path(directory) / str(ref))
+    try:
+        candidate = {**document, "robot": tomllib.loads(source.read_text())}
+        same = (scenario_from_dict(candidate, label, base=Path(directory))
+                == scenario_from_dict(document, label, base=Path(directory)))
+    except (OSError, ValueError):  # ConfigError and TOMLDecodeError are ValueErrors
+        return document
+    return candidate if same else document
+
+
+def _rejected(study: Study, exc: ConfigError, context: str) -> ConfigError:
+    """A scenario's ConfigError as the study's: the study file, the scenario's field and value."""
+    return ConfigError(study.path, exc.field, exc.value, f"{exc.problem} ({context})")
+
+
+def _describe(run: Run, label: str) -> str:
+    sets = ", ".join(f"{p} = {v!r}" for p, v in run.assignments)
+    return f"run {run.index}: sweep {run.sweep!r}, {sets}, controller {run.controller!r}; base scenario {label}"
+
+
+def prepare(study: Study) -> Prepared:
+    """Build and validate every run of ``study``.
+
+    Raises
+    ------
+    ConfigError
+        One line: the study file, the field, the value and what is wrong.
+    """
+    from ..model import Robot
+    from ..simulation import SimulationError, check_feasible, simulate
+
+    label, source, directory = _source(study)
+    load_scenario(source if isinstance(source, Path) else study.scenario)  # its own errors first
+    document = _inline_robot(tomllib.loads(source.read_text()), label, directory)
+    for path, value in study.set:
+        try:
+            fields.assign(document, path, value)
+        except ValueError as exc:
+            raise ConfigError(study.path, f"set.{path}", value, str(exc)) from None
+    try:
+        based = scenario_from_dict(document, label, base=Path(directory))
+    except ConfigError as exc:
+        raise _rejected(study, exc, f"[set] applied to base scenario {label}") from None
+    available = based.controller_names()
+    controllers = study.controllers or (based.controller,)
+    for i, name in enumerate(controllers):
+        where = f"controllers[{i}]" if study.controllers else "controllers"
+        if name not in available:
+            raise ConfigError(study.path, where, name, f"no such controller in scenario {label} "
+                                                       f"(available: {', '.join(available)})")
+        kind = dict(based.controllers)[name].kind
+        if kind not in SAMPLED:
+            raise ConfigError(study.path, where, name, f"a {kind} controller: studies run the sampled "
+                                                       f"controllers ({', '.join(SAMPLED)})")
+    for axis in (a for sweep in study.sweeps for a in sweep.axes):
+        for path in axis.fields:  # whether the document has the place (the values come below)
+            try:
+                fields.assigned(document, [(path, None)])
+            except ValueError as exc:
+                raise ConfigError(study.path, axis.where, path, str(exc)) from None
+    design = Design(study, controllers, document)
+    base = Base(document, label, directory, study.check)
+    periods = np.empty(design.total, dtype=np.int64)
+    robots: dict = {}
+    sizes = set()
+    for i in range(design.total):
+        run = design.run(i)
+        try:
+            sc = base.scenario(run)
+            robot = robots.get(sc.robot) or robots.setdefault(sc.robot, Robot(sc.robot))
+            check_feasible(sc, robot)
+        except ConfigError as exc:
+            raise _rejected(study, exc, _describe(run, label)) from None
+        periods[i] = sc.n_periods
+        sizes.add(sc.n)
+    if study.check is not None and study.check.region == "base":
+        from ..analysis import region_from_result
+
+        try:
+            result = simulate(based.with_controller(controllers[0]), progress=False)
+        except SimulationError as exc:
+            result = exc.result
+        except ConfigError as exc:
+            raise _rejected(study, exc, f"the base run of check.region = \"base\"; {label}") from None
+        base = Base(document, label, directory, study.check,
+                    region_from_result(result, study.check.configurations))
+    return Prepared(study, base, design, periods, _fingerprint(study, base, design), label,
+                    tuple(sorted(sizes)))
+
+
+def _fingerprint(study: Study, base: Base, design: Design) -> str:
+    from .. import __version__
+
+    what = {"nsctrl": __version__, "document": base.document, "controllers": design.controllers,
+            "factors": design.factors, "check": asdict(study.check) if study.check else None}
+    return hashlib.sha256(json.dumps(what, sort_keys=True, default=repr).encode()).hexdigest()

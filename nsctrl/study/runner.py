@@ -1,0 +1,137 @@
+"""One task of a study in a worker: its runs, one after the other, each a row.
+
+A row holds the run's index, its outcome and reason, the time it reached and the
+flattened metrics of ``metrics.json`` (nsctrl.metrics.compute_metrics), and with a
+``[check]`` the verdicts of Assumptions 1-4 and the DOB limits (nsctrl.analysis,
+as nsctrl.check computes them). The outcome is
+
+- ``settled``: ran to the end, x, y and every tracked joint inside its 2 % band
+  (every ``settling_time_s`` of metrics.json is a time);
+- ``unsettled``: ran to the end, some of them still outside their band (the reason
+  names them);
+- ``diverged``: nsctrl.simulate raised SimulationError for a divergence (the reason is
+  its message: the time and the likely cause);
+- ``stopped``: stopped at a near-singular configuration (``singularity.action = "stop"``).
+
+The metrics of a run that did not reach its end are left empty: final errors of a
+divergence are no result. The parameters of a row are added by the study's own
+process (they are the design's); the workers send back only what they computed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from .plan import Base
+
+__all__ = ["run_task", "CHECK_COLUMNS", "OUTCOMES"]
+
+OUTCOMES = ("settled", "unsettled", "diverged", "stopped")
+
+#: The check columns and their pandas dtypes.
+CHECK_COLUMNS = {
+    "check.assumption1": "boolean", "check.assumption2": "boolean",
+    "check.assumption3": "boolean", "check.assumption4": "boolean",
+    "check.proposition1": "boolean",
+    "check.alpha_min": "float64", "check.alpha_max_torque": "float64",
+    "check.alpha_max_acceleration": "float64",
+    "check.dob_observer_limit_rad_s": "float64", "check.dob_loop_limit_rad_s": "float64",
+    "check.dob_observer_ratio": "float64", "check.dob_loop_ratio": "float64",
+}
+
+
+def _ratio(g_dis: float, limit: float | None) -> float:
+    """g_dis / limit: below 1 where the limit predicts stability."""
+    if limit is None:
+        return math.nan
+    return g_dis / limit if limit > 0 else math.inf
+
+
+def _check(base: Base, sc, result) -> dict:
+    """Assumptions 1-4 and both DOB limits for the run's scenario (nsctrl.analysis)."""
+    from ..analysis import analyse_scenario, region_from_result
+
+    if base.region is not None:
+        region, how = base.region, "the base run"
+    else:
+        region, how = region_from_result(result, base.check.configurations), "the run"
+    a = analyse_scenario(sc, region, f"configurations of {how}", controller=sc.controller)
+    row = dict.fromkeys(CHECK_COLUMNS, math.nan)
+    row.update({k: None for k, t in CHECK_COLUMNS.items() if t == "boolean"})
+    if a.assumptions is not None:
+        for k, cond in a.assumptions.items():
+            row[f"check.assumption{k}"] = cond.holds
+        held = [cond.holds for cond in a.assumptions.values()]
+        row["check.proposition1"] = None if None in held else all(held)
+        row["check.alpha_min"] = a.alpha.lo
+        row["check.alpha_max_torque"] = a.alpha.hi_torque
+        row["check.alpha_max_acceleration"] = a.alpha.hi_acceleration
+    g_dis = sc.dob.g_dis
+    row["check.dob_observer_limit_rad_s"] = a.dob.max_stable_g_dis
+    row["check.dob_loop_limit_rad_s"] = math.nan if a.dob_loop_limit is None else a.dob_loop_limit
+    row["check.dob_observer_ratio"] = _ratio(g_dis, a.dob.max_stable_g_dis)
+    row["check.dob_loop_ratio"] = _ratio(g_dis, a.dob_loop_limit)
+    return row
+
+
+def run_one(base: Base, run) -> dict:
+    """The row of one run (without its parameters)."""
+    from ..metrics import _flatten, compute_metrics
+    from ..simulation import SimulationError, simulate
+
+    sc = base.scenario(run)
+    row = {"run": run.index}
+    try:
+        result = simulate(sc, progress=False)
+    except SimulationError as exc:
+        result = exc.result
+        row["outcome"] = "stopped" if " stopped at t = " in str(exc) else "diverged"
+        row["reason"] = str(exc)
+        metrics = {}
+    else:
+        metrics = compute_metrics(result)
+        late = [k for k, v in metrics["settling_time_s"].items() if v is None]
+        row["outcome"] = "unsettled" if late else "settled"
+        row["reason"] = (f"still outside the 2 % band at t = {result.t[-1]:g} s: {', '.join(late)}"
+                         if late else "")
+    row["t_end_s"] = float(result.t[-1]) if result is not None and len(result.t) else 0.0
+    for key, value in _flatten(metrics).items():
+        if key != "controller":
+            row[key] = math.nan if value is None else float(value)
+    if base.check is not None:
+        row.update(_check(base, sc, result))
+    return row
+
+
+def run_task(base: Base, runs: list) -> tuple[list[dict], float]:
+    """The rows of ``runs`` (design Runs), and the seconds they took."""
+    t0 = time.perf_counter()
+    rows = [run_one(base, run) for run in runs]
+    return rows, time.perf_counter() - t0
+
+
+# --------------------------------------------------------------------------
+# The local pool's workers: the Base arrives once, when a worker starts
+# --------------------------------------------------------------------------
+
+_BASE: Base | None = None
+
+
+def init_worker(base: Base, sizes: tuple[int, ...]) -> None:
+    """Pool initializer: keep the Base, load the arm libraries; SIGINT is left to the parent
+    (which ends the workers itself: a Ctrl-C at a terminal reaches the whole group), SIGTERM
+    ends a worker (a forked one would otherwise have inherited the CLI's handler)."""
+    import signal
+
+    from ..batch import _init_worker
+
+    global _BASE
+    _BASE = base
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _init_worker(sizes)
+
+
+def run_task_in_pool(runs: list) -> tuple[list[dict], float]:
+    return run_task(_BASE, runs)

@@ -290,9 +290,14 @@ def study_from_dict(d: dict, file: str = "<study>", text: str = "", base_dir: st
     for i, f in enumerate(r.get("figures", list, default=[])):
         fr = _Reader(file, f, f"figures[{i}]", ("name", "kind", "sweep", "x", "y", "metric"))
         sweep = fr.get("sweep", str, check=(lambda s: s in raw, f"no such sweep (sweeps: {', '.join(raw)})"))
-        swept = [p for a in next(s for s in sweeps if s.name == sweep).axes for p in a.fields]
+        axes = next(s for s in sweeps if s.name == sweep).axes
+        if len(axes) != 2 or any(a.random for a in axes):
+            raise fr.error(fr.at("sweep"), sweep, "a map needs a sweep of two axes of values or grids")
+        swept = [p for a in axes for p in a.fields]
         xy = [fr.get(k, str, check=(lambda s: s in swept, f"not a field of sweep {sweep!r} "
                                                            f"(its fields: {', '.join(swept)})")) for k in "xy"]
+        if any(xy[0] in a.fields and xy[1] in a.fields for a in axes):
+            raise fr.error(fr.at("y"), xy[1], f"on the same axis as x = {xy[0]!r}: a map needs both axes")
         figures.append(FigureSpec(
             fr.get("name", str, default=f"{sweep}-map"),
             fr.get("kind", str, default="map", check=(lambda s: s == "map", 'expected "map"')),

@@ -13,7 +13,8 @@ yield ``(task, (rows, seconds))`` as each finishes, in the order they finish.
   ``MAX_RESTARTS`` times. With one worker, the tasks run in this process.
 - :class:`DaskExecutor`: ``distributed.Client`` on a running scheduler
   (``tcp://HOST:PORT``), on a ``LocalCluster`` it starts (``"local"``: one
-  single-threaded worker process per core, or ``workers``), or on a client given by
+  single-threaded worker process per core, or ``workers``; every server of it on
+  127.0.0.1, its dashboard on a free port), or on a client given by
   the caller. The workers need nsctrl (and the compiled arm libraries, which they
   build on first use) installed. Dask itself sends the tasks of a worker that died
   to the others (``distributed.scheduler.allowed-failures`` times).
@@ -108,25 +109,14 @@ class LocalExecutor:
                 yield task, runner.run_task(base, task.runs)
             return
         todo = iter(tasks)
-        retry: deque = deque()
+        retry: deque = deque()  # tasks of a broken pool, sent again first
         pending: dict = {}
         while True:
-            if self.pool is None:
-                fork = self._start(base, sizes)
-                if fork:  # the workers start at the first submit: keep them off the inherited heap
-                    gc.freeze()
             try:
-                while len(pending) < IN_FLIGHT * self.workers:
-                    task = retry.popleft() if retry else next(todo, None)
-                    if task is None:
-                        break
-                    pending[self.pool.submit(runner.run_task_in_pool, task.runs)] = task
-            finally:
-                gc.unfreeze()
-            if not pending:
-                return
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            try:
+                self._fill(pending, retry, todo, base, sizes)
+                if not pending:
+                    return
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
                     result = fut.result()
                     yield pending.pop(fut), result
@@ -135,9 +125,29 @@ class LocalExecutor:
                 if self.restarts > MAX_RESTARTS:
                     raise StudyFailed(f"the local pool lost a worker {self.restarts} times "
                                       "(killed, or out of memory)") from None
-                retry.extend(sorted(pending.values(), key=lambda t: t.start))
+                retry.extendleft(sorted(pending.values(), key=lambda t: t.start, reverse=True))
                 pending.clear()
                 self.close(now=True)
+
+    def _fill(self, pending: dict, retry: deque, todo, base, sizes) -> None:
+        """Submit tasks (those to send again first) until IN_FLIGHT per worker are pending."""
+        if self.pool is None:
+            fork = self._start(base, sizes)
+            if fork:  # the workers start at the first submit: keep them off the inherited heap
+                gc.freeze()
+        try:
+            while len(pending) < IN_FLIGHT * self.workers:
+                task = retry.popleft() if retry else next(todo, None)
+                if task is None:
+                    return
+                try:
+                    fut = self.pool.submit(runner.run_task_in_pool, task.runs)
+                except BrokenProcessPool:
+                    retry.appendleft(task)
+                    raise
+                pending[fut] = task
+        finally:
+            gc.unfreeze()
 
     def close(self, now: bool = False) -> None:
         """Shut the pool down; ``now``: end the workers at once (running tasks are
@@ -170,7 +180,8 @@ class DaskExecutor:
         if client is None:
             if scheduler == "local":
                 self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                            processes=True, dashboard_address=None)
+                                            processes=True, host="127.0.0.1",
+                                            dashboard_address="127.0.0.1:0")
                 client = Client(self.cluster)
             else:
                 try:

@@ -202,8 +202,7 @@ def plot_metric_map(ax, table, x: str, y: str, metric: str, x_label: str | None 
     with np.errstate(divide="ignore"):
         v = np.log10(np.where(np.isneginf(largest), np.nan, largest))
     z = np.ma.masked_invalid(v[cell])
-    cmap = matplotlib.colormaps["viridis"].copy()
-    cmap.set_bad(OUTCOME_COLOURS["stopped"])
+    cmap = matplotlib.colormaps["viridis"].with_extremes(bad=OUTCOME_COLOURS["stopped"])
     mesh = ax.pcolormesh(_edges(tx), _edges(ty), z, cmap=cmap, edgecolors="white", linewidth=0.3)
     _format_axes(ax, x_label or x, y_label or y, log)
     return ax, mesh

@@ -11,7 +11,8 @@ The benchmark suite of nsctrl (benchmarks/README.md says what each row means):
 
 then the issue's targets as ratios of the same run, the scaling with n = 2..7 (table and
 plot), the time and peak memory of a 1,000,000-period run (in subprocesses), the
-throughput of ``nsctrl.simulate_batch`` against single runs, and a callgrind profile of
+throughput of ``nsctrl.simulate_batch`` against single runs and of the study executors
+against it (benchmarks/study.py), and a callgrind profile of
 the generated functions (instruction counts per call, operation counts and the
 arithmetic bound). Every figure is the median of repeated trials. Prints a table and
 writes JSON (``--out``, default bench-results/bench.json).
@@ -41,6 +42,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from benchmarks import study  # the study executors against simulate_batch
 
 HERE = Path(__file__).resolve().parent
 HARNESS_C = HERE / "harness.c"
@@ -749,6 +752,8 @@ def main(argv=None) -> int:
         "long_run_periods": 100_000 if quick else 1_000_000,
         "batch_scenarios": 4 if quick else 16, "batch_duration_s": 1.0 if quick else 10.0,
         "batch_trials": 1 if quick else 3,
+        "study_runs": 240 if quick else 2000, "study_duration_s": 0.5 if quick else 1.0,
+        "study_trials": 1 if quick else 3,
         "profile_periods": 2000 if quick else 5000,
     }
     log(f"{cfg['mode']} run; machine info")
@@ -825,6 +830,10 @@ def main(argv=None) -> int:
     # batch
     log(f"batch: {cfg['batch_scenarios']} scenarios x {cfg['batch_duration_s']:g} s")
     R["batch"] = bench_batch(cfg["batch_scenarios"], cfg["batch_duration_s"], cfg["batch_trials"])
+
+    # studies: the local executor and a Dask LocalCluster against simulate_batch (benchmarks/study.py)
+    log(f"study: {cfg['study_runs']} runs x {cfg['study_duration_s']:g} s, simulate_batch / local / Dask")
+    R["study"] = study.bench_study(cfg["study_runs"], cfg["study_duration_s"], cfg["study_trials"])
 
     # ratios and targets
     ratios, targets = {}, []
@@ -940,6 +949,8 @@ def report(R: dict, args) -> None:
           f"{b['batch_periods_per_s'] / 1e6:.2f} M periods/s ({b['speedup']:.2f}x); "
           f"bitwise equal: {b['bitwise_equal']}\n  (the C loop per period: {b['loop_us_per_period_single']:.3f} us in "
           f"single runs, {b['loop_us_per_period_in_workers']:.3f} us in the workers)")
+
+    print(study.report(R["study"]))
 
     prof = R.get("profile")
     if prof:

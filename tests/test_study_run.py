@@ -72,7 +72,7 @@ def test_rows_are_the_single_runs_and_bitwise_equal_for_any_worker_count(tmp_pat
     # each row is the run as nsctrl.simulate and compute_metrics give it
     prepared = prepare(load_study(path))
     for i in (0, 3, 9):
-        sc = prepared.base.scenario(prepared.design.run(i))
+        sc = prepared.scenarios[i]
         row = one.iloc[i]
         try:
             metrics = _flatten(compute_metrics(simulate(sc, progress=False)))
@@ -135,7 +135,7 @@ def test_check_columns_are_nsctrl_analysis_for_the_same_gains(tmp_path):
     t = run(path, workers=1)
     prepared = prepare(load_study(path))
     for i in range(2):
-        sc = prepared.base.scenario(prepared.design.run(i))
+        sc = prepared.scenarios[i]
         from nsctrl.analysis import region_from_result
 
         a = analyse_scenario(sc, region_from_result(simulate(sc, progress=False), 50), controller="pid")

@@ -147,8 +147,7 @@ def _execute(prepared, store: PartStore, executor, done: set, progress: bool) ->
     if bar:
         bar.update(0, 0, 0)
     try:
-        batches = tasks(prepared.design, missing, prepared.periods, executor.slots,
-                        prepared.study.task_periods)
+        batches = tasks(prepared, missing, executor.slots)
         for task, (rows, seconds) in executor.run(prepared.base, batches, prepared.sizes):
             store.write(task, rows)
             n_tasks += 1

@@ -7,7 +7,8 @@ yield ``(task, (rows, seconds))`` as each finishes, in the order they finish.
 - :class:`LocalExecutor`: a process pool as :func:`nsctrl.simulate_batch` uses one
   (forked where possible, the garbage collector frozen across the fork, the arm
   libraries loaded once per worker); the study's :class:`~nsctrl.study.plan.Base`
-  goes to each worker once, when it starts, and a task carries only its runs. A
+  goes to each worker once, when it starts, and a task carries only its runs'
+  scenarios. A
   worker that dies (killed, out of memory) breaks the pool: the pool is started
   anew and the tasks that had not come back are sent again, up to
   ``MAX_RESTARTS`` times. With one worker, the tasks run in this process.
@@ -43,31 +44,38 @@ MAX_RESTARTS = 3
 
 @dataclass(frozen=True)
 class Task:
-    """Runs ``start`` .. ``stop - 1`` of the study (consecutive: ``runs``, design Runs)."""
+    """Runs ``start`` .. ``stop - 1`` of the study: ``runs`` (design Runs, for the table)
+    and ``work``, what a worker gets: (index, validated Scenario) pairs."""
 
     start: int
     stop: int
     runs: tuple
+    work: tuple
 
 
-def tasks(design, missing, periods, slots: int, task_periods: int) -> Iterator[Task]:
+def tasks(prepared, missing, slots: int) -> Iterator[Task]:
     """The missing runs, in order, in tasks of consecutive runs of about ``task_periods``
     sampling periods, and at least 4 tasks per slot where the study has the runs for it
     (so that the last tasks do not leave workers idle)."""
     missing = list(missing)
     if not missing:
         return
-    total = int(sum(periods[i] for i in missing))
-    target = max(1, min(task_periods, total // (4 * slots)))
+    periods = prepared.periods
+    target = max(1, min(prepared.study.task_periods, int(periods[missing].sum()) // (4 * slots)))
+
+    def task(group):
+        return Task(group[0], group[-1] + 1, tuple(prepared.design.run(j) for j in group),
+                    tuple((j, prepared.scenarios[j]) for j in group))
+
     group: list[int] = []
     size = 0
     for i in missing:
         if group and (i != group[-1] + 1 or size >= target):
-            yield Task(group[0], group[-1] + 1, tuple(design.run(j) for j in group))
+            yield task(group)
             group, size = [], 0
         group.append(i)
         size += int(periods[i])
-    yield Task(group[0], group[-1] + 1, tuple(design.run(j) for j in group))
+    yield task(group)
 
 
 class StudyFailed(RuntimeError):
@@ -106,7 +114,7 @@ class LocalExecutor:
     def run(self, base, tasks: Iterable, sizes: tuple[int, ...]) -> Iterator:
         if self.workers == 1:
             for task in tasks:
-                yield task, runner.run_task(base, task.runs)
+                yield task, runner.run_task(base, task.work)
             return
         todo = iter(tasks)
         retry: deque = deque()  # tasks of a broken pool, sent again first
@@ -141,7 +149,7 @@ class LocalExecutor:
                 if task is None:
                     return
                 try:
-                    fut = self.pool.submit(runner.run_task_in_pool, task.runs)
+                    fut = self.pool.submit(runner.run_task_in_pool, task.work)
                 except BrokenProcessPool:
                     retry.appendleft(task)
                     raise
@@ -214,7 +222,7 @@ class DaskExecutor:
                 task = next(todo, None)
                 if task is None:
                     return
-                fut = self.client.submit(runner.run_task, base, task.runs, pure=False,
+                fut = self.client.submit(runner.run_task, base, task.work, pure=False,
                                          key=f"nsctrl-study-{task.start}-{os.urandom(4).hex()}")
                 futures[fut] = task
                 flow.add(fut)

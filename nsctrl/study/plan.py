@@ -4,9 +4,9 @@ controllers, every run built and validated, and the study's fingerprint.
 Every run is built here, in this process, before anything runs or is written: a
 value the scenario rejects (its validator, or :func:`nsctrl.simulation.check_feasible`:
 an unreachable x_cmd, a singular q(0)) stops the study with one line naming the
-study file, the scenario field and the value, and which run it is. Workers build
-their runs again from :class:`Base`, a small object, and the (field, value) pairs of
-each run (:mod:`nsctrl.study.design`).
+study file, the scenario field and the value, and which run it is. The validated
+scenarios are kept (about 3 KB a run) and sent to the workers in their tasks, so that
+no run is built twice.
 """
 
 from __future__ import annotations
@@ -34,7 +34,8 @@ SAMPLED = ("pid", "nso")
 
 @dataclass(frozen=True)
 class Base:
-    """What a worker needs to build and run any run of the study.
+    """The base of every run: builds a run's scenario (:meth:`scenario`), and carries the
+    ``[check]`` settings and region to the workers.
 
     Attributes
     ----------
@@ -65,12 +66,14 @@ class Base:
 
 @dataclass(frozen=True)
 class Prepared:
-    """A study ready to run: ``periods[i]`` sampling periods of run i; ``fingerprint``
-    (sha256) changes with anything that changes a result."""
+    """A study ready to run: ``scenarios[i]`` is run i, validated, with ``periods[i]``
+    sampling periods; ``fingerprint`` (sha256) changes with anything that changes a
+    result; ``sizes`` are the arms' numbers of joints."""
 
     study: Study
     base: Base
     design: Design
+    scenarios: list[Scenario]
     periods: np.ndarray
     fingerprint: str
     scenario: str
@@ -163,8 +166,7 @@ def prepare(study: Study) -> Prepared:
     design = Design(study, controllers, document)
     base = Base(document, label, directory, study.check)
     periods = np.empty(design.total, dtype=np.int64)
-    robots: dict = {}
-    sizes = set()
+    scenarios, robots, sizes = [], {}, set()
     for i in range(design.total):
         run = design.run(i)
         try:
@@ -175,6 +177,7 @@ def prepare(study: Study) -> Prepared:
             raise _rejected(study, exc, _describe(run, label)) from None
         periods[i] = sc.n_periods
         sizes.add(sc.n)
+        scenarios.append(sc)
     if study.check is not None and study.check.region == "base":
         from ..analysis import region_from_result
 
@@ -186,7 +189,7 @@ def prepare(study: Study) -> Prepared:
             raise _rejected(study, exc, f"the base run of check.region = \"base\"; {label}") from None
         base = Base(document, label, directory, study.check,
                     region_from_result(result, study.check.configurations))
-    return Prepared(study, base, design, periods, _fingerprint(study, base, design), label,
+    return Prepared(study, base, design, scenarios, periods, _fingerprint(study, base, design), label,
                     tuple(sorted(sizes)))
 
 

@@ -75,13 +75,12 @@ def _check(base: Base, sc, result) -> dict:
     return row
 
 
-def run_one(base: Base, run) -> dict:
-    """The row of one run (without its parameters)."""
+def run_one(base: Base, index: int, sc) -> dict:
+    """The row of run ``index``, scenario ``sc`` (without its parameters)."""
     from ..metrics import _flatten, compute_metrics
     from ..simulation import SimulationError, simulate
 
-    sc = base.scenario(run)
-    row = {"run": run.index}
+    row = {"run": index}
     try:
         result = simulate(sc, progress=False)
     except SimulationError as exc:
@@ -104,10 +103,10 @@ def run_one(base: Base, run) -> dict:
     return row
 
 
-def run_task(base: Base, runs: list) -> tuple[list[dict], float]:
-    """The rows of ``runs`` (design Runs), and the seconds they took."""
+def run_task(base: Base, work) -> tuple[list[dict], float]:
+    """The rows of ``work``, (index, Scenario) pairs, and the seconds they took."""
     t0 = time.perf_counter()
-    rows = [run_one(base, run) for run in runs]
+    rows = [run_one(base, index, sc) for index, sc in work]
     return rows, time.perf_counter() - t0
 
 
@@ -133,5 +132,5 @@ def init_worker(base: Base, sizes: tuple[int, ...]) -> None:
     _init_worker(sizes)
 
 
-def run_task_in_pool(runs: list) -> tuple[list[dict], float]:
-    return run_task(_BASE, runs)
+def run_task_in_pool(work) -> tuple[list[dict], float]:
+    return run_task(_BASE, work)

@@ -189,7 +189,8 @@ class DaskExecutor:
             if scheduler == "local":
                 self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                             processes=True, host="127.0.0.1",
-                                            dashboard_address="127.0.0.1:0")
+                                            dashboard_address="127.0.0.1:0",
+                                            preload=["nsctrl.study.quiet"])
                 client = Client(self.cluster)
             else:
                 try:

@@ -283,3 +283,13 @@ def test_module_entry_point_and_help_lists_the_shipped_studies():
 def test_config_errors_are_value_errors():
     with pytest.raises(ConfigError):
         study("[sweeps]\n")
+
+
+def test_readme_study_example_is_a_valid_study():
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    block = readme.split("```toml\n", 1)[1].split("```", 1)[0]
+    p = prepare(study_from_text(block, "README.md"))
+    assert p.design.total == (9 * 3 + 200) * 2
+    assert all(0.3 <= sc.robot.masses[3] < 0.6 for sc in p.scenarios[-400:])

@@ -5,6 +5,7 @@ for bit, also when a worker is killed (SIGKILL) during the study."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -106,24 +107,27 @@ class Cluster:
             log.close()
 
 
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    """Shared by the tests that leave it as it was."""
-    c = Cluster(tmp_path_factory.mktemp("cluster"))
+@contextlib.contextmanager
+def running_cluster(folder: Path):
+    c = Cluster(folder)
     try:
         yield c
     finally:
         c.close()
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """Shared by the tests that leave it as it was."""
+    with running_cluster(tmp_path_factory.mktemp("cluster")) as c:
+        yield c
 
 
 @pytest.fixture
 def fresh_cluster(tmp_path_factory):
     """One of its own, for a test that kills a worker."""
-    c = Cluster(tmp_path_factory.mktemp("cluster"))
-    try:
+    with running_cluster(tmp_path_factory.mktemp("cluster")) as c:
         yield c
-    finally:
-        c.close()
 
 
 @pytest.fixture

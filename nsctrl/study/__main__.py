@@ -3,7 +3,7 @@
 import sys
 
 try:  # Ctrl-C while the modules load is an interrupt too, not a traceback
-    from .cli import PROG, main
+    from .cli import main
 except KeyboardInterrupt:
     print("python -m nsctrl.study: interrupted", file=sys.stderr)
     raise SystemExit(130) from None

@@ -84,6 +84,11 @@ class StudyFailed(RuntimeError):
     kept: ``--resume`` finishes the rest."""
 
 
+def _failed(task: Task, exc: Exception) -> StudyFailed:
+    """A worker's error that is no finding about a run (a divergence is one: it is a row)."""
+    return StudyFailed(f"runs {task.start}-{task.stop - 1}: {type(exc).__name__}: {exc}")
+
+
 class LocalExecutor:
     """All local cores (``workers``, default ``os.cpu_count()``)."""
 
@@ -114,7 +119,11 @@ class LocalExecutor:
     def run(self, base, tasks: Iterable, sizes: tuple[int, ...]) -> Iterator:
         if self.workers == 1:
             for task in tasks:
-                yield task, runner.run_task(base, task.work)
+                try:
+                    result = runner.run_task(base, task.work)
+                except Exception as exc:
+                    raise _failed(task, exc) from exc
+                yield task, result
             return
         todo = iter(tasks)
         retry: deque = deque()  # tasks of a broken pool, sent again first
@@ -126,7 +135,12 @@ class LocalExecutor:
                     return
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
-                    result = fut.result()
+                    try:
+                        result = fut.result()
+                    except BrokenProcessPool:
+                        raise
+                    except Exception as exc:
+                        raise _failed(pending[fut], exc) from exc
                     yield pending.pop(fut), result
             except BrokenProcessPool:
                 self.restarts += 1
@@ -184,7 +198,6 @@ class DaskExecutor:
             raise ValueError("the Dask executor needs dask[distributed]: pip install 'nsctrl[study]'") \
                 from None
         self.cluster, self.own_client = None, client is None
-        self.scheduler = scheduler
         if client is None:
             if scheduler == "local":
                 self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
@@ -219,7 +232,8 @@ class DaskExecutor:
         flow = as_completed()
 
         def submit():
-            while len(futures) < IN_FLIGHT * self.slots:
+            limit = IN_FLIGHT * self.slots  # asks the scheduler: once a round
+            while len(futures) < limit:
                 task = next(todo, None)
                 if task is None:
                     return
@@ -235,8 +249,7 @@ class DaskExecutor:
                 try:
                     result = fut.result()
                 except Exception as exc:
-                    raise StudyFailed(f"runs {task.start}-{task.stop - 1}: {type(exc).__name__}: {exc}") \
-                        from exc
+                    raise _failed(task, exc) from exc
                 fut.release()
                 yield task, result
                 submit()
@@ -245,6 +258,7 @@ class DaskExecutor:
                 self.client.cancel(list(futures))
 
     def close(self, now: bool = False) -> None:
+        """Close what this executor opened (its tasks were cancelled when ``run`` ended)."""
         if self.own_client:
             self.client.close()
         if self.cluster is not None:

@@ -22,7 +22,6 @@ from nsctrl.study import run
 
 distributed = pytest.importorskip("distributed")
 
-HERE = Path(__file__).resolve().parent
 STUDY = """
 scenario = "paper"
 controllers = ["pid", "nso"]

@@ -139,7 +139,8 @@ def test_every_run_is_validated_and_the_fingerprint_follows_the_values(tmp_path)
         axes = [{ field = "dob.g_dis", values = [200.0, 300.0] }]
     """
     p = prepare(study(body, tmp_path))
-    assert p.design.total == 2 and p.periods.tolist() == [500, 500] and p.sizes == (4,)
+    assert p.design.total == 2 and p.periods.tolist() == [500, 500]
+    assert p.robots == (load_scenario("paper").robot,)
     assert prepare(study(body, tmp_path)).fingerprint == p.fingerprint
     assert prepare(study(body.replace("300.0", "301.0"), tmp_path)).fingerprint != p.fingerprint
     sc = p.base.scenario(p.design.run(1))

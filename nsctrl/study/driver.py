@@ -148,7 +148,7 @@ def _execute(prepared, store: PartStore, executor, done: set, progress: bool) ->
         bar.update(0, 0, 0)
     try:
         batches = tasks(prepared, missing, executor.slots)
-        for task, (rows, seconds) in executor.run(prepared.base, batches, prepared.sizes):
+        for task, (rows, seconds) in executor.run(prepared.base, batches, prepared.robots):
             store.write(task, rows)
             n_tasks += 1
             count += len(rows)

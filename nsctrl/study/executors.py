@@ -6,10 +6,9 @@ yield ``(task, (rows, seconds))`` as each finishes, in the order they finish.
 
 - :class:`LocalExecutor`: a process pool as :func:`nsctrl.simulate_batch` uses one
   (forked where possible, the garbage collector frozen across the fork, the arm
-  libraries loaded once per worker); the study's :class:`~nsctrl.study.plan.Base`
-  goes to each worker once, when it starts, and a task carries only its runs'
-  scenarios. A
-  worker that dies (killed, out of memory) breaks the pool: the pool is started
+  libraries loaded once per worker, by nsctrl.Robot); the study's
+  :class:`~nsctrl.study.plan.Base` goes to each worker once, when it starts, and a
+  task carries only its runs' scenarios. A worker that dies (killed, out of memory) breaks the pool: the pool is started
   anew and the tasks that had not come back are sent again, up to
   ``MAX_RESTARTS`` times. With one worker, the tasks run in this process.
 - :class:`DaskExecutor`: ``distributed.Client`` on a running scheduler
@@ -108,15 +107,15 @@ class LocalExecutor:
     def describe(self) -> dict:
         return {"kind": self.kind, "workers": self.workers, "restarts": self.restarts}
 
-    def _start(self, base, sizes):
+    def _start(self, base, robots):
         from ..batch import _start_method
 
         ctx = multiprocessing.get_context(_start_method())
         self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
-                                        initializer=runner.init_worker, initargs=(base, sizes))
+                                        initializer=runner.init_worker, initargs=(base, robots))
         return ctx.get_start_method() == "fork"
 
-    def run(self, base, tasks: Iterable, sizes: tuple[int, ...]) -> Iterator:
+    def run(self, base, tasks: Iterable, robots: tuple) -> Iterator:
         if self.workers == 1:
             for task in tasks:
                 try:
@@ -130,7 +129,7 @@ class LocalExecutor:
         pending: dict = {}
         while True:
             try:
-                self._fill(pending, retry, todo, base, sizes)
+                self._fill(pending, retry, todo, base, robots)
                 if not pending:
                     return
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -151,10 +150,10 @@ class LocalExecutor:
                 pending.clear()
                 self.close(now=True)
 
-    def _fill(self, pending: dict, retry: deque, todo, base, sizes) -> None:
+    def _fill(self, pending: dict, retry: deque, todo, base, robots) -> None:
         """Submit tasks (those to send again first) until IN_FLIGHT per worker are pending."""
         if self.pool is None:
-            fork = self._start(base, sizes)
+            fork = self._start(base, robots)
             if fork:  # the workers start at the first submit: keep them off the inherited heap
                 gc.freeze()
         try:
@@ -224,7 +223,7 @@ class DaskExecutor:
                 "workers": len(self.client.nthreads()), "threads": self.slots,
                 "distributed": distributed.__version__}
 
-    def run(self, base, tasks: Iterable, sizes: tuple[int, ...]) -> Iterator:
+    def run(self, base, tasks: Iterable, robots: tuple) -> Iterator:
         from distributed import as_completed
 
         todo = iter(tasks)

@@ -68,7 +68,9 @@ class Base:
 class Prepared:
     """A study ready to run: ``scenarios[i]`` is run i, validated, with ``periods[i]``
     sampling periods; ``fingerprint`` (sha256) changes with anything that changes a
-    result; ``sizes`` are the arms' numbers of joints."""
+    result; ``robots`` holds one robot of each number of joints in the study, for the
+    workers to load their libraries when they start (one the worker has not loaded would
+    be loaded at its first run)."""
 
     study: Study
     base: Base
@@ -77,7 +79,7 @@ class Prepared:
     periods: np.ndarray
     fingerprint: str
     scenario: str
-    sizes: tuple[int, ...]
+    robots: tuple
 
 
 def _source(study: Study):
@@ -166,7 +168,7 @@ def prepare(study: Study) -> Prepared:
     design = Design(study, controllers, document)
     base = Base(document, label, directory, study.check)
     periods = np.empty(design.total, dtype=np.int64)
-    scenarios, robots, sizes = [], {}, set()
+    scenarios, robots = [], {}
     for i in range(design.total):
         run = design.run(i)
         try:
@@ -176,7 +178,6 @@ def prepare(study: Study) -> Prepared:
         except ConfigError as exc:
             raise _rejected(study, exc, _describe(run, label)) from None
         periods[i] = sc.n_periods
-        sizes.add(sc.n)
         scenarios.append(sc)
     if study.check is not None and study.check.region == "base":
         from ..analysis import region_from_result
@@ -190,7 +191,7 @@ def prepare(study: Study) -> Prepared:
         base = Base(document, label, directory, study.check,
                     region_from_result(result, study.check.configurations))
     return Prepared(study, base, design, scenarios, periods, _fingerprint(study, base, design), label,
-                    tuple(sorted(sizes)))
+                    tuple({spec.n: spec for spec in reversed(robots)}.values()))
 
 
 def _fingerprint(study: Study, base: Base, design: Design) -> str:

@@ -117,19 +117,21 @@ def run_task(base: Base, work) -> tuple[list[dict], float]:
 _BASE: Base | None = None
 
 
-def init_worker(base: Base, sizes: tuple[int, ...]) -> None:
-    """Pool initializer: keep the Base, load the arm libraries; SIGINT is left to the parent
+def init_worker(base: Base, robots: tuple) -> None:
+    """Pool initializer: keep the Base, load the robots' libraries (nsctrl.Robot, once per
+    worker, not per run); SIGINT is left to the parent
     (which ends the workers itself: a Ctrl-C at a terminal reaches the whole group), SIGTERM
     ends a worker (a forked one would otherwise have inherited the CLI's handler)."""
     import signal
 
-    from ..batch import _init_worker
+    from ..model import Robot
 
     global _BASE
     _BASE = base
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _init_worker(sizes)
+    for spec in robots:
+        Robot(spec)
 
 
 def run_task_in_pool(work) -> tuple[list[dict], float]:

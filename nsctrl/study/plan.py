@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import ConfigError, Scenario, load_scenario, scenario_from_dict, scenario_names
+from ..model import model_id_of
 from . import fields
 from .design import Design, Run
 from .spec import Check, Study
@@ -191,7 +192,7 @@ def prepare(study: Study) -> Prepared:
         base = Base(document, label, directory, study.check,
                     region_from_result(result, study.check.configurations))
     return Prepared(study, base, design, scenarios, periods, _fingerprint(study, base, design), label,
-                    tuple({spec.n: spec for spec in reversed(robots)}.values()))
+                    tuple({model_id_of(spec): spec for spec in reversed(robots)}.values()))
 
 
 def _fingerprint(study: Study, base: Base, design: Design) -> str:

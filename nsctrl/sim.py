@@ -1,11 +1,13 @@
 """``python -m nsctrl.sim``: run a scenario and write its signals, metrics and figures.
 
     python -m nsctrl.sim [SCENARIO] [--controller pid|nso|both] [--out DIR]
-                         [--no-plots] [--format png|pdf]
+                         [--no-plots] [--format png|pdf] [--animate [--fps N] [--video gif|mp4]]
 
 SCENARIO is a shipped name (``paper``, ``paper-realistic``, ...) or a TOML
 file. Writes ``DIR/<controller>.npz`` and ``.csv`` (t, q, dq, x, x_cmd, q_cmd,
-tau and the observer estimates), ``DIR/metrics.json`` and the figures.
+tau and the observer estimates), ``DIR/metrics.json`` and the figures; with
+``--animate`` also the animations (nsctrl.animate.cli: ``<controller>.gif``,
+``comparison.gif``, for spatial arms ``<controller>.html``).
 
 A ``torque-pid`` controller (``paper-torque-pid``, ``paper-torque-pid-gravity``)
 runs the torque-level closed loop (23) instead (nsctrl.simulation.simulate_torque_pid),
@@ -27,6 +29,7 @@ from pathlib import Path
 PROG = "python -m nsctrl.sim"
 
 try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceback
+    from .animate import cli as animate_cli
     from .build import BuildError
     from .config import ConfigError, Scenario, load_scenario, scenario_names
     from .io import write_csv, write_json, write_npz
@@ -131,6 +134,7 @@ def run(args) -> int:
     base = load_scenario(args.scenario)
     scenarios = select(base, args.controller)
     check_feasible(base, Robot(base.robot))  # before anything runs or is written
+    animations = animate_cli.prepare(args, base)  # its options too
     out = Path(args.out)
     results: dict[str, Result] = {}
     lyapunov: dict[str, dict] = {}
@@ -156,6 +160,8 @@ def run(args) -> int:
     if not args.no_plots and results:
         figs = save_figures(results, out, args.format)
         print(f"figures: {', '.join(str(p) for p in figs)}")
+    if animations and results:
+        print(f"animations: {', '.join(str(p) for p in animations.write(results, out))}")
     print(f"results in {out}/")
     return 0
 
@@ -171,6 +177,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     ap.add_argument("--format", choices=("png", "pdf"), default="png", help="figure format (png)")
     ap.add_argument("--quiet", action="store_true", help="no progress line")
+    animate_cli.add_arguments(ap)
     args = ap.parse_args(argv)
     _received.clear()
     previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}

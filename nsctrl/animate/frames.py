@@ -70,9 +70,11 @@ def find_ffmpeg() -> str:
         pass
     else:
         try:
-            return imageio_ffmpeg.get_ffmpeg_exe()
+            exe = imageio_ffmpeg.get_ffmpeg_exe()
         except RuntimeError:
-            pass
+            exe = None
+        if exe and (shutil.which(exe) or Path(exe).is_file()):
+            return exe
     raise AnimationError(f"MP4 needs ffmpeg, which is missing: {name!r} is not on PATH and the "
                          "imageio-ffmpeg package is not installed (apt-get install ffmpeg, or pip "
                          "install imageio-ffmpeg; or write a GIF)")

@@ -224,10 +224,12 @@ def _legend(results, colours) -> str:
     for r, c in zip(results, colours):
         rows.append(f'<div><span class="nsctrl-swatch" style="background:#{c:06x}"></span>'
                     f'{html.escape(controller_title(r))}</div>')
+    target = ("target frame: thick axes" if results[0].scenario.work.task == "pose"
+              else "target: red ball")
     return (f"<b>{html.escape(results[0].scenario.name)}</b>"
             + "".join(rows)
-            + "<div style='font-size:12px'>target frame: thick axes; tip frame: thin axes;"
-              " tip path: orange<br>play, pause, time slider: Open Controls &rarr; Animations</div>")
+            + f"<div style='font-size:12px'>{target}; tip frame: thin axes; tip path: orange<br>"
+              "play, pause, time slider: Open Controls &rarr; Animations</div>")
 
 
 def write_html(results, path, *, fps: float = 25.0) -> Path:
@@ -286,7 +288,7 @@ def write_html(results, path, *, fps: float = 25.0) -> Path:
     vis["floor"].set_object(g.Box(floor), g.MeshLambertMaterial(color=0xE8E8E8, opacity=0.8))
     vis["floor"].set_transform(_transform(p=[(lo[0] + hi[0]) / 2, 0.0, -floor[2] / 2]))
     width = max(size, float(floor[1]))
-    view = 1.3 * width * np.array([0.88, -0.3, 0.37])  # from the front, a little right and above
+    view = 1.6 * width * np.array([0.88, -0.3, 0.37])  # from the front, a little right and above
     # the camera's frame is y-up: (x, y, z) of the scene is (x, z, -y) there
     vis["/Cameras/default/rotated/<object>"].set_property("position", [view[0], view[2], -view[1]])
     title = f"{results[0].scenario.name}: " + ", ".join(r.controller for r in results)

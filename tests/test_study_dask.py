@@ -62,11 +62,14 @@ class Cluster:
                                      "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
                                      "--scheduler-file", str(self.file))
         deadline = time.monotonic() + 60
-        while not self.file.exists():
+        while True:  # the file appears before it is completely written: wait until it parses
             assert self.scheduler.poll() is None, self.log("scheduler")
             assert time.monotonic() < deadline, "the scheduler did not start"
-            time.sleep(0.05)
-        self.address = json.loads(self.file.read_text())["address"]
+            try:
+                self.address = json.loads(self.file.read_text())["address"]
+                break
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                time.sleep(0.05)
         for i in range(workers):
             self.add_worker(f"w{i}")
         self.wait_for_workers(workers)

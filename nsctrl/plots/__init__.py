@@ -75,3 +75,11 @@ __all__ = [
     "plot_lyapunov", "plot_lyapunov_rate", "plot_convergence", "plot_alpha_feasibility",
     "figure_lyapunov", "figure_alpha_feasibility",
 ]
+
+
+def animate(result, path, **options):
+    """An animation of one run (GIF, or MP4 with ffmpeg): :func:`nsctrl.animate.animate`,
+    importable here too."""
+    from ..animate import animate as _animate
+
+    return _animate(result, path, **options)

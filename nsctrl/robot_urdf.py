@@ -52,9 +52,13 @@ def payload_from_dict(d, where: _Where) -> Payload:
     mass = t.get("mass", _number, check=(lambda x: x >= 0, "must be >= 0 (kg)"))
     inertia = t.get("inertia", _vector, default=(0.0,) * 6, n=6, what="xx, xy, xz, yy, yz, zz")
     xx, xy, xz, yy, yz, zz = inertia
-    eig = _eigenvalues(((xx, xy, xz), (xy, yy, yz), (xz, yz, zz)))
-    if min(eig) < -1e-12 * max(1.0, max(eig)):
+    eig = sorted(_eigenvalues(((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))))
+    tol = 1e-9 * max(1e-12, eig[-1])
+    if eig[0] < -tol:
         raise (where / "inertia").error(list(inertia), "not positive semidefinite")
+    if eig[0] + eig[1] < eig[2] - tol:
+        raise (where / "inertia").error(list(inertia), "breaks the triangle inequality of the "
+                                        f"principal moments ({eig[0]:.4g} + {eig[1]:.4g} < {eig[2]:.4g})")
     return Payload(mass, t.get("com", _vector, default=(0.0,) * 3, n=3, what="x, y, z"), inertia)
 
 

@@ -86,3 +86,11 @@ def test_cli_planar_scenario_on_a_urdf_arm_names_the_field(tmp_path):
     (line,) = r.stderr.splitlines()
     assert line.endswith("sc.toml: initial.q = ['pi/3', '-pi/6', 'pi/6', 'pi/6']: expected 7 "
                          "entries (one per joint), got 4"), line
+
+
+def test_payload_inertia_must_satisfy_the_triangle_inequality():
+    from nsctrl.robot_urdf import Payload
+
+    with pytest.raises(ConfigError, match="breaks the triangle inequality"):
+        Payload.of({"mass": 1.0, "inertia": [1.0, 0, 0, 1.0, 0, 3.0]})
+    assert Payload.of({"mass": 1.0, "inertia": [1.0, 0, 0, 1.0, 0, 2.0]}).inertia[-1] == 2.0

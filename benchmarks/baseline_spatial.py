@@ -1,0 +1,189 @@
+"""The chapter's closed loop on a URDF arm in plain NumPy, with Pinocchio as model and plant.
+
+The baseline of the spatial benchmark (issue: the controllers on a 7-joint arm): the
+same discrete law as ``docs/controller.md`` for the ``position`` (m = 3) and ``pose``
+(m = 6) tasks and the same plant (RK4 of (1) with ``pinocchio.aba``, ``substeps``
+steps of ``Ts / substeps`` per period, torque held), written as a competent NumPy +
+Pinocchio programmer would:
+
+* Pinocchio does the kinematics: ``framesForwardKinematics`` and
+  ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) of the tip frame, ``log3`` for the
+  orientation error;
+* the m x m resolution is one ``np.linalg.solve`` (with ``J`` as a second right-hand
+  side for the null-space observer's N = I - J+ J, never inverted);
+* arrays are allocated once; joint-space updates are in place.
+
+The damped pseudo-inverse above ``singularity.cond_max`` uses the exact condition
+number (``eigvalsh``), where nsctrl's generated law estimates it (docs/controller.md
+step 6); on the shipped scenarios the arm stays far from singular (cond < 100), so the
+two laws are the same and the baseline reproduces ``nsctrl.simulate``'s trajectory to
+rounding (``tests/test_bench_spatial.py``). It reads only the scenario's numbers and the
+URDF, never nsctrl's generated code.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+NO_LIMIT = 1e300
+
+
+def pinocchio_chain(spec):
+    """``(model, data, tip_frame_id)``: Pinocchio's model of a URDF robot spec, every joint off
+    the chain from base to tip locked at zero (its reduced model), gravity (0, 0, -g0)."""
+    import pinocchio as pin
+
+    full = pin.buildModelFromUrdf(str(spec.urdf))
+    keep = set(spec.chain.joint_names)
+    lock = [j for j in range(1, full.njoints) if full.names[j] not in keep]
+    model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+    assert tuple(model.names[1:]) == tuple(spec.chain.joint_names)
+    model.gravity.linear = np.array([0.0, 0.0, -spec.gravity])
+    return model, model.createData(), model.getFrameId(spec.tip)
+
+
+class SpatialBaselineLoop:
+    """The closed loop of one scenario on a URDF arm; ``run()`` as
+    :meth:`benchmarks.baseline.BaselineLoop.run`."""
+
+    def __init__(self, scenario):
+        import pinocchio as pin
+
+        self.pin, self.sc = pin, scenario
+        self.kind = scenario.gains.kind
+        if self.kind not in ("pid", "nso"):
+            raise ValueError(f"controller kind {self.kind!r} is not a sampled null-space controller")
+        self.model, self.data, self.fid = pinocchio_chain(scenario.robot)
+        self.n = scenario.n
+        q0 = np.asarray(scenario.q0, float)
+        self.q0, self.dq0 = q0, np.asarray(scenario.dq0, float)
+        M = pin.crba(self.model, self.data, q0)
+        self.J_n = (np.asarray(scenario.dob.J_n, float) if scenario.dob.J_n is not None
+                    else np.diag(M).copy())
+        self.g0 = pin.computeGeneralizedGravity(self.model, self.data, q0).copy()
+        effort = np.minimum(np.asarray(scenario.robot.tau_max(), float), NO_LIMIT)
+        self.tau_max = effort if scenario.actuation.torque_limit else None
+
+    def _task(self, q, J6):
+        """(e_x, J_t) at q: the task error and Jacobian (J6 receives the 6 x n Jacobian)."""
+        pin, w = self.pin, self.sc.work
+        pin.framesForwardKinematics(self.model, self.data, q)
+        J6[:] = pin.computeFrameJacobian(self.model, self.data, q, self.fid,
+                                         pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        oMf = self.data.oMf[self.fid]
+        e = self.x_cmd - oMf.translation
+        if self.pose:
+            return np.concatenate([e, pin.log3(self.R_cmd @ oMf.rotation.T)]), J6
+        return e, J6[:3]
+
+    def run(self, n_periods: int | None = None, dq_limit: float = 1e3) -> dict:
+        sc, n, pin = self.sc, self.n, self.pin
+        N = sc.n_periods if n_periods is None else int(n_periods)
+        every = sc.record_every
+        R = N // every + 1 + (N % every != 0)
+        rec_t, rec_q, rec_dq, rec_tau = np.zeros(R), np.zeros((R, n)), np.zeros((R, n)), np.zeros((R, n))
+        w = sc.work
+        self.pose = w.task == "pose"
+        self.x_cmd = np.asarray(w.x_cmd, float)
+        self.R_cmd = np.array(w.R_cmd()) if self.pose else None
+        Ts, m = float(sc.Ts), len(w.K_P)
+        KPw, KDw, vc = (np.asarray(v, float) for v in (w.K_P, w.K_D, w.xd_cmd))
+        g_W, wso = float(w.g_W), float(w.observer)
+        g_dis, J_n = float(sc.dob.g_dis), self.J_n
+        gJn = g_dis * J_n
+        q_start, dq_fin = self.q0, np.asarray(sc.null.q_cmd, float) - self.q0
+        T_blend = float(sc.null.blend_time)
+        sing = sc.singularity
+        cond_max, lam2_on = float(sing.cond_max), float(sing.damping) ** 2
+        G = sc.gains
+        KP, KD = np.asarray(G.K_P, float), np.asarray(G.K_D, float)
+        pid = self.kind == "pid"
+        KI = np.asarray(G.K_I, float) if pid else None
+        g_N = None if pid else float(G.g_N)
+        tau_max = self.tau_max
+        eye_m = np.eye(m)
+
+        J6 = np.empty((6, n))
+        y = np.concatenate([self.q0, self.dq0])
+        yq, yv = y[:n], y[n:]
+        e_x, J = self._task(yq, J6)
+        eta_W = g_W * (J @ yv)
+        xi_d = gJn * yv + self.g0
+        if pid:
+            null = np.zeros(n)
+        else:
+            N0 = np.eye(n) - J.T @ np.linalg.solve(J @ J.T, J)
+            null = g_N * (N0 @ yv)
+        tau, tmp = np.empty(n), np.empty(n)
+        h = Ts / sc.substeps
+        k1, k2, k3, k4, yt = (np.empty(2 * n) for _ in range(5))
+        model, data, aba = self.model, self.data, pin.aba
+
+        def deriv(ys, ks):
+            ks[:n] = ys[n:]
+            ks[n:] = aba(model, data, ys[:n], ys[n:], tau)
+
+        t0 = time.perf_counter()
+        for k in range(N + 1):
+            t = k * Ts
+            dq_u = yv
+            e_x, J = self._task(yq, J6)                       # 2
+            xd = J @ dq_u
+            u = 1.0 if T_blend <= 0 else min(max(t / T_blend, 0.0), 1.0)
+            q_cmd = q_start + dq_fin * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5)   # 3
+            u_x = KPw * e_x + KDw * (vc - xd) + wso * (eta_W - g_W * xd)          # 4, 5
+            eta_W += Ts * g_W * (u_x + g_W * xd - eta_W)
+            A = J @ J.T                                       # 6
+            ev = np.linalg.eigvalsh(A)
+            if ev[-1] / max(ev[0], 1e-300) > cond_max:
+                A = A + lam2_on * eye_m
+            err = q_cmd - yq
+            if pid:                                           # 7, (31)
+                qdd_ref = J.T @ np.linalg.solve(A, u_x)
+                qn = KP * err + KI * null - KD * dq_u
+                null += Ts * err
+            else:                                             # 7, (32)
+                sol = np.linalg.solve(A, np.column_stack([u_x, J]))
+                qdd_ref = J.T @ sol[:, 0]
+                Nm = np.eye(n) - J.T @ sol[:, 1:]
+                Ndq = Nm @ dq_u
+                qn = KP * err - KD * dq_u + (null - g_N * Ndq)
+                null += Ts * g_N * (Nm @ qn + g_N * Ndq - null)
+            qdd_ref += qn                                     # 8
+            Jn_dq = gJn * dq_u                                # 9
+            np.multiply(J_n, qdd_ref, out=tau)
+            tau += xi_d - Jn_dq
+            if tau_max is not None:
+                np.clip(tau, -tau_max, tau_max, out=tau)
+            np.add(tau, Jn_dq, out=tmp)
+            tmp -= xi_d
+            xi_d += Ts * g_dis * tmp
+            if k % every == 0 or k == N:
+                r = k // every + (k % every != 0)
+                rec_t[r], rec_q[r], rec_dq[r], rec_tau[r] = t, yq, yv, tau
+                if not np.abs(yv).max() < dq_limit:
+                    raise RuntimeError(f"diverged at t = {t:.4f} s")
+            if k == N:
+                break
+            for _ in range(sc.substeps):                      # plant: RK4 of (1), tau held
+                deriv(y, k1)
+                np.multiply(k1, h / 2, out=yt)
+                yt += y
+                deriv(yt, k2)
+                np.multiply(k2, h / 2, out=yt)
+                yt += y
+                deriv(yt, k3)
+                np.multiply(k3, h, out=yt)
+                yt += y
+                deriv(yt, k4)
+                y += (h / 6) * (k1 + 2 * (k2 + k3) + k4)
+        wall = time.perf_counter() - t0
+        return {"t": rec_t, "q": rec_q, "dq": rec_dq, "tau": rec_tau, "wall_time": wall,
+                "n_periods": N}
+
+
+def simulate(scenario, n_periods: int | None = None) -> dict:
+    """Run the spatial baseline closed loop of a scenario."""
+    return SpatialBaselineLoop(scenario).run(n_periods)

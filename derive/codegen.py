@@ -22,7 +22,7 @@ import casadi as ca
 import sympy as sp
 
 from .ident import source_hash
-from .lagrangian import SymbolicModel
+from .lagrangian import SymbolicModel, jacobian
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -234,7 +234,7 @@ class Generator:
         pts = ca.vertcat(*[ca.horzcat(*[sx(c) for c in pt]) for pt in self.chain.joint_positions()])
         self.add("points", [("q", q), ("p", p)], [("points", pts)],
                  f"positions of the joints and the tip, (n+1) x {dim}, m")
-        self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(M.g.jacobian(self.chain.q)))],
+        self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(jacobian(M.g, self.chain.q)))],
                  "dg/dq (the Hessian of U), N m/rad")
         self.qdd_sc = self.forward_dynamics_sincos()
         qdd = self.qdd_sc(ca.sin(q), ca.cos(q), q, dq, tau, p)

@@ -46,11 +46,53 @@ class SymbolicModel:
     h: sp.Matrix
 
 
+def dag_diff(e: sp.Expr, x: sp.Symbol, memo: dict) -> sp.Expr:
+    """de/dx with every shared subexpression differentiated once (``memo``: subexpression ->
+    its derivative, one dict per x).
+
+    The same expression as ``e.diff(x)`` (SymPy's sum, product and power rules, its own
+    ``diff`` for everything else), but in time linear in the size of the DAG: ``diff``
+    walks an expression as a tree (``free_symbols`` and ``replace`` at every level), which
+    for the recursions of a chain with general rotations grows exponentially with n.
+    """
+    d = memo.get(e)
+    if d is not None:
+        return d
+    if isinstance(e, sp.Add):
+        d = sp.Add(*[dag_diff(a, x, memo) for a in e.args])
+    elif isinstance(e, sp.Mul):
+        terms = []
+        for i, a in enumerate(e.args):
+            da = dag_diff(a, x, memo)
+            if da != 0:
+                terms.append(sp.Mul(*e.args[:i], da, *e.args[i + 1:]))
+        d = sp.Add(*terms)
+    elif isinstance(e, sp.Pow):
+        db, de = dag_diff(e.base, x, memo), dag_diff(e.exp, x, memo)
+        d = e * (de * sp.log(e.base) + db * e.exp / e.base)
+    else:
+        d = e.diff(x)
+    memo[e] = d
+    return d
+
+
+def diff_matrix(M: sp.Matrix, x: sp.Symbol) -> sp.Matrix:
+    """dM/dx entry by entry with :func:`dag_diff` (one memo for the whole matrix)."""
+    memo: dict = {}
+    return M.applyfunc(lambda e: dag_diff(e, x, memo))
+
+
+def jacobian(f: sp.Matrix, q: sp.Matrix) -> sp.Matrix:
+    """``f.jacobian(q)`` (entries df_i/dq_j) with :func:`dag_diff` (one memo per q_j)."""
+    memos = [{} for _ in q]
+    return sp.Matrix(len(f), len(q), lambda i, j: dag_diff(f[i], q[j], memos[j]))
+
+
 def time_derivative(M: sp.Matrix, q: sp.Matrix, dq: sp.Matrix, simplify=sp.expand) -> sp.Matrix:
     """d/dt of a matrix function of q alone: sum_i dM/dq_i dq_i."""
     out = sp.zeros(*M.shape)
     for qi, dqi in zip(q, dq):
-        out += M.diff(qi) * dqi
+        out += diff_matrix(M, qi) * dqi
     return out.applyfunc(simplify)
 
 
@@ -59,7 +101,7 @@ def kinetic_energy(chain) -> sp.Expr:
     q, dq = chain.q, chain.dq
     T = sp.Integer(0)
     for i in range(chain.n_bodies):
-        v = chain.com_position(i).jacobian(q) * dq
+        v = jacobian(chain.com_position(i), q) * dq
         w = chain.angular_velocity_jacobian(i) * dq
         T += chain.mass(i) * (v.T * v)[0] / 2 + (w.T * chain.inertia(i) * w)[0] / 2
     return chain.reduce(T)
@@ -92,8 +134,8 @@ def model_from(chain, T, R, U, h=None) -> SymbolicModel:
     C dq + g (a recursion may supply its own, proven equal in ``make derive``).
     """
     q, dq, s = chain.q, chain.dq, chain.simplify
-    g = sp.Matrix([U]).jacobian(q).T.applyfunc(s)
-    dR = [R.diff(qi) for qi in q]  # dR/dq_i, shared by C and Rdot
+    g = sp.Matrix([[dag_diff(U, qi, {}) for qi in q]]).T.applyfunc(s)  # = (dU/dq)^T
+    dR = [diff_matrix(R, qi) for qi in q]  # dR/dq_i, shared by C and Rdot
     C = christoffel(dR, dq, s)
     Rdot = sum((d * dqi for d, dqi in zip(dR, dq)), sp.zeros(*R.shape)).applyfunc(s)
     S = (C - Rdot / 2).applyfunc(s)

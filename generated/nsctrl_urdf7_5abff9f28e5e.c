@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 9d27bac8814d6cce9d98af4017bb110f01d3b2bdd43964421ce26a6651042048
+ * derive sources sha256: 46542412323cd9f82f17f312afe66607d25c4b7c1ac381aa3d2c72ef1794c6f7
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -132,7 +132,7 @@ def machine_info() -> dict:
         "git_commit": commit,
         "loadavg_at_start": os.getloadavg() if hasattr(os, "getloadavg") else None,
         "cpu_busy_at_start": cpu_busy(),
-        "derive_sha256": build.manifest(4)["derive_sha256"],
+        "derive_sha256": build.manifest(build.planar_id(4))["derive_sha256"],
     }
 
 
@@ -319,14 +319,14 @@ class Harness:
         self.flags = [*HARNESS_CFLAGS, *shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))]
 
     def precompile(self, sizes) -> None:
-        """Compile generated/nsctrl_n<n>.c of each n to an object, two at a time."""
+        """Compile generated/nsctrl_<planar_id(n)>.c of each n to an object, two at a time."""
         jobs, todo = [], [n for n in sizes if n not in self.objects]
         gen = self.build.generated_dir()
         while todo or jobs:
             while todo and len(jobs) < max(2, os.cpu_count() or 1):
                 n = todo.pop(0)
                 obj = self.dir / f"nsctrl_n{n}.o"
-                cmd = [*_cc(), *self.flags, "-c", str(gen / f"nsctrl_n{n}.c"), "-o", str(obj)]
+                cmd = [*_cc(), *self.flags, "-c", str(gen / f"nsctrl_{self.build.planar_id(n)}.c"), "-o", str(obj)]
                 jobs.append((n, obj, cmd, subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)))
             n, obj, cmd, p = jobs.pop(0)
             err = p.communicate()[1]
@@ -342,7 +342,7 @@ class Harness:
         sub = self.dir / tag
         sub.mkdir(exist_ok=True)
         (sub / "scenario.h").write_text(c_header(sc, "python -m benchmarks"))
-        prefix = self.build.manifest(n)["prefix"]
+        prefix = self.build.manifest(self.build.planar_id(n))["prefix"]
         fns = {"FK": "fk", "J": "J", "R": "R", "H": "h", "QDD": "qdd"}
         exe = sub / "harness"
         cmd = [*_cc(), *self.flags, f"-I{sub}", f"-I{self.build.generated_dir()}",
@@ -483,7 +483,7 @@ def profile_generated(harness: Harness, scenarios: dict, timing: dict, periods: 
         for f in funcs.values():
             for name, (_, n_calls) in f["callees"].items():
                 total_calls[name] = total_calls.get(name, 0) + n_calls
-        man = build.manifest(sc.n)
+        man = build.manifest(build.planar_id(sc.n))
         prefix = man["prefix"]
         source = (build.generated_dir() / f"{prefix}.c").read_text()
         ops = op_counts(source, prefix)
@@ -629,7 +629,7 @@ def profile_extension(periods: int) -> dict | None:
         return None
     from nsctrl import build
 
-    prefix = build.manifest(4)["prefix"]
+    prefix = build.manifest(build.planar_id(4))["prefix"]
     with tempfile.TemporaryDirectory(prefix="nsctrl-bench-cg-") as tmp:
         out = Path(tmp) / "callgrind.out"
         code = ("import dataclasses; from nsctrl.config import load_scenario; "

@@ -6,8 +6,8 @@
  * with (-O3 -fno-math-errno -std=c99):
  *
  *   cc -O3 -fno-math-errno -std=c99 -I<tmp> -I<generated> \
- *      -DNSCTRL_SCENARIO='"scenario.h"' -DNSCTRL_FK=nsctrl_n<n>_fk (... _J, _R, _H, _QDD) \
- *      harness.c <generated>/nsctrl_n<n>.c -lm
+ *      -DNSCTRL_SCENARIO='"scenario.h"' -DNSCTRL_FK=nsctrl_<id>_fk (... _J, _R, _H, _QDD) \
+ *      harness.c <generated>/nsctrl_<id>.c -lm
  *
  * where scenario.h is `nsctrl.export.c_header(scenario)` (the numbers of one
  * scenario and the names of its generated functions, as for examples/control_loop.c).
@@ -261,7 +261,7 @@ NO_VECTORIZE static double fp_rate(void) {
 
 /* Profile mode: each model function of interest called `periods` times by its exported
  * name (NSCTRL_FK, NSCTRL_J, NSCTRL_R, NSCTRL_H, NSCTRL_QDD: given with -D by the suite,
- * e.g. -DNSCTRL_FK=nsctrl_n4_fk), at the states of the closed loop. */
+ * e.g. -DNSCTRL_FK=nsctrl_planar4_45c197bb950e_fk), at the states of the closed loop. */
 #ifndef NSCTRL_FK
 #error "define NSCTRL_FK, NSCTRL_J, NSCTRL_R, NSCTRL_H and NSCTRL_QDD (see profile())"
 #endif

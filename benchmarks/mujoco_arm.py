@@ -1,4 +1,4 @@
-"""The chapter's planar arm as a MuJoCo model (benchmark-only; ``pip install mujoco``).
+"""The chapter's planar arm and the Panda as MuJoCo models (benchmark-only; ``pip install mujoco``).
 
 The arm moves in the vertical x-y plane with gravity along -y (method.md section 1,
 Table 1): n hinge joints about z, link i's frame at the end of link i-1, its centre
@@ -9,15 +9,28 @@ and constraints disabled, no damping, no armature, no joint limits; a motor
 actuator (gear 1) per joint so that ``ctrl`` is the joint torque; integrator RK4
 with the scenario's plant step (Ts / substeps = 1e-4 s for the paper scenario).
 
+The Panda (:func:`panda_model`) is MuJoCo's own URDF import of nsctrl's
+``nsctrl/robots/panda.urdf`` (no geometry in it), with the two finger joints made
+fixed (nsctrl locks them at zero and carries the fingers with link 7; MuJoCo's
+``fusestatic`` then merges hand, fingers and flange into link 7 itself), so it has
+the same 7 hinges; the options set as for the planar arm (RK4, 1e-4 s, gravity
+(0, 0, -g0), contacts, constraints and joint limits off, no damping or armature) and
+a motor per joint.
+
 ``tests/test_bench_baseline.py`` checks that MuJoCo's inertia matrix (``mj_fullM``)
-and bias forces (``qfrc_bias``) equal nsctrl's ``Robot.R`` and ``Robot.h``.
+and bias forces (``qfrc_bias``) equal nsctrl's ``Robot.R`` and ``Robot.h``, for both.
 """
 
 from __future__ import annotations
 
 import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
+
+PANDA_URDF = Path(__file__).resolve().parents[1] / "nsctrl" / "robots" / "panda.urdf"
+PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 
 def mjcf(spec, timestep: float = 1e-4) -> str:
@@ -77,8 +90,53 @@ def inertia_and_bias(m, q, dq):
     return M, d.qfrc_bias.copy()
 
 
+def panda_urdf(path=PANDA_URDF, locked=PANDA_FINGERS) -> str:
+    """The URDF text for MuJoCo: the joints ``locked`` made fixed (at their zero position,
+    their axis, limit and mimic dropped) and a ``<mujoco><compiler>`` element: visuals
+    discarded, bodies on fixed joints fused into their parent, inertias as in the file."""
+    root = ET.fromstring(Path(path).read_text())
+    found = set()
+    for j in root.findall("joint"):
+        if j.get("name") in locked:
+            found.add(j.get("name"))
+            j.set("type", "fixed")
+            for tag in ("axis", "limit", "mimic", "dynamics"):
+                for e in j.findall(tag):
+                    j.remove(e)
+    if found != set(locked):
+        raise ValueError(f"{path}: no joint(s) {sorted(set(locked) - found)}")
+    ext = ET.SubElement(root, "mujoco")
+    ET.SubElement(ext, "compiler", discardvisual="true", fusestatic="true", balanceinertia="false")
+    return ET.tostring(root, encoding="unicode")
+
+
+def panda_model(gravity: float = 9.81, timestep: float = 1e-4, path=PANDA_URDF):
+    """The compiled ``mujoco.MjModel`` of the bare Panda (:func:`panda_urdf`), one motor
+    (gear 1, no limits) per hinge so that ``ctrl`` is the joint torque."""
+    import mujoco
+
+    spec = mujoco.MjSpec.from_string(panda_urdf(path))
+    opt = spec.option
+    opt.timestep = timestep
+    opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    opt.gravity = [0.0, 0.0, -gravity]
+    off = mujoco.mjtDisableBit
+    opt.disableflags |= (off.mjDSBL_CONTACT | off.mjDSBL_CONSTRAINT | off.mjDSBL_LIMIT
+                         | off.mjDSBL_EQUALITY | off.mjDSBL_FRICTIONLOSS)
+    for j in spec.joints:
+        j.armature, j.damping = 0.0, np.zeros_like(j.damping)
+        spec.add_actuator(name=f"tau_{j.name}", target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    return spec.compile()
+
+
 def rollout_per_step(spec, q0, n_steps: int, trials: int, timestep: float = 1e-4) -> list[float]:
-    """Seconds per step of ``mujoco.rollout`` of the bare arm (zero torque), one per trial.
+    """Seconds per step of ``mujoco.rollout`` of the bare planar arm (zero torque), one per
+    trial (:func:`rollout_model_per_step` of :func:`model`)."""
+    return rollout_model_per_step(model(spec, timestep), q0, n_steps, trials)
+
+
+def rollout_model_per_step(m, q0, n_steps: int, trials: int) -> list[float]:
+    """Seconds per step of ``mujoco.rollout`` of the model m (zero torque), one per trial.
 
     One rollout of ``n_steps`` steps from (q0, 0) per trial, single-threaded (one
     MjData), outputs preallocated so that (apart from its argument checks, once per
@@ -87,7 +145,6 @@ def rollout_per_step(spec, q0, n_steps: int, trials: int, timestep: float = 1e-4
     import mujoco
     from mujoco import rollout
 
-    m = model(spec, timestep)
     d = mujoco.MjData(m)
     d.qpos[:] = q0
     mujoco.mj_forward(m, d)

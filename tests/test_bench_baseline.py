@@ -4,10 +4,10 @@
   discrete law and the same RK4 plant as ``nsctrl.simulate``, so it reproduces nsctrl's
   trajectory to rounding (tolerance 1e-8 relative to each signal's scale over 0.2 s;
   the observed difference is ~1e-13).
-* ``benchmarks/mujoco_arm.py`` (MJCF of the arm; MuJoCo is a bench-only extra, so these
-  tests skip without it): its inertia matrix and bias forces equal nsctrl's R and h
-  (tolerance 1e-10, as the Pinocchio oracle in test_model.py), and its RK4 step equals
-  nsctrl's.
+* ``benchmarks/mujoco_arm.py`` (MJCF of the planar arm, MuJoCo's import of the Panda URDF
+  with the fingers locked; MuJoCo is a bench-only extra, so these tests skip without it):
+  their inertia matrix and bias forces equal nsctrl's R and h (tolerance 1e-10, as the
+  Pinocchio oracle in test_model.py), and their RK4 steps equal nsctrl's.
 
 No timing is asserted here.
 """
@@ -120,4 +120,37 @@ def test_mujoco_arm_options_and_rk4_step():
     for _ in range(200):
         mujoco.mj_step(m, d)
         q, dq = robot.rk4_step(q, dq, tau, 1e-4)
+    assert rel(d.qpos, q) <= 1e-12 and rel(d.qvel, dq) <= 1e-10
+
+
+def test_mujoco_panda_equals_nsctrl():
+    """MuJoCo's import of the Panda URDF (fingers locked: benchmarks/mujoco_arm.panda_model)
+    is nsctrl's Robot.panda(): same joints and options, mj_fullM = R, qfrc_bias = h (and
+    = g at dq = 0) to 1e-10, and 2000 RK4 steps with a held torque agree to rounding."""
+    mujoco = pytest.importorskip("mujoco", reason="MuJoCo is a bench-only extra (pip install '.[bench]')")
+    from benchmarks import mujoco_arm
+
+    robot = Robot.panda()
+    m = mujoco_arm.panda_model(robot.spec.gravity)
+    assert (m.nq, m.nv, m.nu) == (robot.n, robot.n, robot.n)
+    assert tuple(m.joint(i).name for i in range(m.njnt)) == robot.joint_names
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 and m.opt.timestep == 1e-4
+    np.testing.assert_array_equal(m.opt.gravity, [0.0, 0.0, -robot.spec.gravity])
+    assert np.all(m.dof_damping == 0) and np.all(m.dof_armature == 0) and np.all(m.dof_frictionloss == 0)
+    off = mujoco.mjtDisableBit
+    assert m.opt.disableflags & off.mjDSBL_LIMIT and m.opt.disableflags & off.mjDSBL_CONSTRAINT
+    for q, dq in states(robot.n, 3):
+        M, bias = mujoco_arm.inertia_and_bias(m, q, dq)
+        assert rel(M, robot.R(q)) <= TOL_MODEL
+        assert rel(bias, robot.h(q, dq)) <= TOL_MODEL
+        _, g_only = mujoco_arm.inertia_and_bias(m, q, np.zeros(robot.n))
+        assert rel(g_only, robot.g(q)) <= TOL_MODEL
+    d = mujoco.MjData(m)
+    q, dq = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4]), np.zeros(robot.n)
+    tau = np.array([5.0, -8.0, 3.0, 6.0, -1.0, 0.5, 0.2])
+    d.qpos[:], d.ctrl[:] = q, tau
+    for _ in range(2000):
+        mujoco.mj_step(m, d)
+        q, dq = robot.rk4_step(q, dq, tau, 1e-4)
+    assert np.max(np.abs(dq)) > 1.0, "the arm hardly moved: the comparison would be vacuous"
     assert rel(d.qpos, q) <= 1e-12 and rel(d.qvel, dq) <= 1e-10

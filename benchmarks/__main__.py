@@ -8,6 +8,10 @@ The benchmark suite of nsctrl (benchmarks/README.md says what each row means):
   (d) the generated controller alone: in C (benchmarks/harness.c) and through ``Controller.step``,
       next to ``pinocchio.aba`` from Python;
   (e) model calls (R, g, J, forward dynamics) from Python next to Pinocchio's;
+  (f) the Panda (URDF): each model call from Python next to Pinocchio's, its RK4 step in C
+      (benchmarks/rk4_timing.c) next to MuJoCo's rollout of the same URDF, the operation counts of
+      its generated functions, a new URDF's first ``Robot.from_urdf`` and a cached one (new
+      processes), and ``python -m derive`` for every shipped robot;
 
 then the issue's targets as ratios of the same run, the scaling with n = 2..7 (table and
 plot), the time and peak memory of a 1,000,000-period run (in subprocesses), the
@@ -16,8 +20,8 @@ the generated functions (instruction counts per call, operation counts and the
 arithmetic bound). Every figure is the median of repeated trials. Prints a table and
 writes JSON (``--out``, default bench-results/bench.json).
 
-``--quick``: a smoke run (< 30 s): fewer and shorter trials, 100,000 periods for the long
-run, the C harness for n = 4 only.
+``--quick``: a smoke run: fewer and shorter trials, 100,000 periods for the long run, the C
+harness for n = 4 only, no first use or derive timing in (f). ``--panda-only``: (f) alone.
 """
 
 from __future__ import annotations
@@ -665,6 +669,309 @@ def profile_extension(periods: int) -> dict | None:
 
 
 # ---------------------------------------------------------------------------------------
+# (f) the Panda: model calls vs Pinocchio, RK4 in C vs MuJoCo, first use, derive, sizes
+# ---------------------------------------------------------------------------------------
+REPO = HERE.parent
+RK4_C = HERE / "rk4_timing.c"
+PANDA_Q0 = (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4)  # "ready" pose
+PANDA_CALLS = ("R", "g", "h", "J", "fk", "pose", "forward_dynamics")
+PANDA_SIZES = ("R", "h", "qdd", "rk4", "S", "J")
+PANDA_TARGETS = {  # the issue's targets for URDF arms
+    "call_vs_pinocchio": 1.0,     # each Panda model call from Python no slower than Pinocchio's
+    "rk4_vs_mujoco": 0.2,         # the Panda's RK4 step in C <= 0.2 x MuJoCo's RK4 step
+    "first_from_urdf_s": 60.0,    # a new URDF's first from_urdf (derive + generate + compile)
+    "cached_from_urdf_s": 0.1,    # a cached one, in a new process
+    "derive_all_s": 120.0,        # python -m derive for every shipped robot
+}
+
+
+def pinocchio_panda():
+    """Pinocchio's Panda from the same URDF: the fingers locked at zero (buildReducedModel),
+    gravity (0, 0, -9.81); returns (model, data, frame id of panda_link8)."""
+    import pinocchio as pin
+
+    full = pin.buildModelFromUrdf(str(REPO / "nsctrl" / "robots" / "panda.urdf"))
+    lock = [full.getJointId(name) for name in ("panda_finger_joint1", "panda_finger_joint2")]
+    model = pin.buildReducedModel(full, lock, pin.neutral(full))
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -9.81]), np.zeros(3))
+    return model, model.createData(), model.getFrameId("panda_link8", pin.BODY)
+
+
+def bench_panda_calls(calls: int, trials: int) -> dict:
+    """Each Panda model call from Python next to Pinocchio's, called directly (no lambda),
+    at 1,000 seeded states in the joint limits; and the largest relative difference of the
+    values (the two compute the same arm)."""
+    import pinocchio as pin
+
+    from nsctrl.model import Robot
+
+    robot = Robot.panda()
+    model, data, tip = pinocchio_panda()
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    rng = np.random.default_rng(0)
+    lim = robot.limits
+    states = [(rng.uniform(lim.lower, lim.upper), rng.uniform(-2, 2, 7), rng.uniform(-20, 20, 7))
+              for _ in range(1000)]
+    qs = [(q,) for q, _, _ in states]
+    pairs = {  # name: (nsctrl, its args, pinocchio, its args, what)
+        "R": (robot.R, qs, pin.crba, [(model, data, q) for q, in qs], "crba (upper triangle)"),
+        "g": (robot.g, qs, pin.computeGeneralizedGravity, [(model, data, q) for q, in qs],
+              "computeGeneralizedGravity"),
+        "h": (robot.h, [(q, dq) for q, dq, _ in states], pin.nonLinearEffects,
+              [(model, data, q, dq) for q, dq, _ in states], "nonLinearEffects"),
+        "J": (robot.J, qs, pin.computeFrameJacobian, [(model, data, q, tip, lwa) for q, in qs],
+              "computeFrameJacobian (panda_link8, LOCAL_WORLD_ALIGNED)"),
+        "fk": (robot.fk, qs, pin.framesForwardKinematics, [(model, data, q) for q, in qs],
+               "framesForwardKinematics (oMf not read)"),
+        "pose": (robot.pose, qs, pin.framesForwardKinematics, [(model, data, q) for q, in qs],
+                 "framesForwardKinematics (oMf not read)"),
+        "forward_dynamics": (robot.forward_dynamics, states, pin.aba,
+                             [(model, data, q, dq, tau) for q, dq, tau in states], "aba"),
+    }
+    out = {"states": len(states), "calls": calls, "trials": trials}
+    for name, (f, fin, g, gin, what) in pairs.items():
+        out[f"model_{name}_us"] = 1e6 * time_calls(f, fin, calls, trials)
+        out[f"pin_{name}_us"] = 1e6 * time_calls(g, gin, calls, trials)
+        out[f"pin_{name}_name"] = what
+        out[f"ratio_{name}"] = out[f"model_{name}_us"] / out[f"pin_{name}_us"]
+
+    def fkr(q):  # framesForwardKinematics and reading the tip's transform, as a caller would
+        pin.framesForwardKinematics(model, data, q)
+        return data.oMf[tip].homogeneous
+
+    out["pin_pose_read_us"] = 1e6 * time_calls(fkr, qs, calls, trials)
+    diff = 0.0
+    for q, dq, tau in states[:50]:
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        for mine, ref in ((robot.R(q), M), (robot.forward_dynamics(q, dq, tau), pin.aba(model, data, q, dq, tau)),
+                          (robot.pose(q), fkr(q))):
+            diff = max(diff, float(np.max(np.abs(mine - ref)) / np.max(np.abs(ref))))
+    out["max_rel_diff_vs_nsctrl"] = diff
+    return out
+
+
+def bench_rk4_c(robot, workdir: Path, steps: int, repeats: int, dt: float = 1e-4) -> dict:
+    """The generated RK4 step (and forward dynamics) of a robot timed in C (rk4_timing.c):
+    ``steps`` steps of dt from (PANDA_Q0, 0), zero torque, ``repeats`` times."""
+    from nsctrl import build
+
+    man = robot.manifest
+    prefix, fns = man["prefix"], man["functions"]
+    c_name = {"q": "q", "dq": "dq", "tau": "tau", "dt": "&dt", "p": "p"}
+    arg = {f: "{" + ", ".join(c_name[name] for name, _ in fns[f]["inputs"]) + "}" for f in ("rk4", "qdd")}
+    assert [name for name, _ in fns["rk4"]["outputs"]] == ["q_next", "dq_next"]
+    nums = lambda v: ", ".join(repr(float(x)) for x in v)  # noqa: E731
+    (workdir / "inputs.h").write_text(
+        f"/* written by python -m benchmarks for {prefix} */\n"
+        f'#define NSCTRL_GENERATED_H "{prefix}.h"\n#define NSCTRL_N {robot.n}\n#define NSCTRL_DT {dt!r}\n'
+        f"#define NSCTRL_RK4 {prefix}_rk4\n#define NSCTRL_RK4_WORK {prefix}_rk4_work\n"
+        f"#define NSCTRL_QDD {prefix}_qdd\n#define NSCTRL_QDD_WORK {prefix}_qdd_work\n"
+        f"#define NSCTRL_RK4_ARG {arg['rk4']}\n#define NSCTRL_QDD_ARG {arg['qdd']}\n"
+        f"static const double nsctrl_p[{len(robot.p)}] = {{{nums(robot.p)}}};\n"
+        f"static const double nsctrl_q0[{robot.n}] = {{{nums(PANDA_Q0)}}};\n")
+    gen = build.model_dir(robot.model_id)
+    exe = workdir / "rk4_timing"
+    cmd = [*_cc(), *HARNESS_CFLAGS, *shlex.split(os.environ.get("NSCTRL_CFLAGS", "")), f"-I{workdir}",
+           f"-I{gen}", '-DNSCTRL_INPUTS="inputs.h"', str(RK4_C), str(gen / f"{prefix}.c"), "-lm", "-o", str(exe)]
+    t0 = time.perf_counter()
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode:
+        raise RuntimeError(f"compiling the RK4 timing loop failed: {shlex.join(cmd)}\n{res.stderr}")
+    compile_s = time.perf_counter() - t0
+    out = Harness.run(exe, steps, repeats)
+    out.update(compile_s=compile_s, dt=dt, q0=list(PANDA_Q0))
+    return out
+
+
+def bench_panda_mujoco(steps: int, trials: int) -> dict | None:
+    try:
+        from benchmarks import mujoco_arm
+
+        per = mujoco_arm.rollout_model_per_step(mujoco_arm.panda_model(), PANDA_Q0, steps, trials)
+    except ImportError as exc:
+        log(f"MuJoCo not available ({exc}); the Panda rollout skipped: pip install '.[bench]'")
+        return None
+    return {"steps": steps, "trials": trials, "us": 1e6 * med(per), "trials_us": [1e6 * x for x in per],
+            "q0": list(PANDA_Q0)}
+
+
+def panda_sizes() -> dict:
+    """Operation counts of the Panda's generated functions (from the shipped C)."""
+    from nsctrl import build
+    from nsctrl.model import Robot
+
+    robot = Robot.panda()
+    prefix = robot.manifest["prefix"]
+    ops = op_counts((build.model_dir(robot.model_id) / f"{prefix}.c").read_text(), prefix)
+    out = {}
+    for name, o in ops.items():
+        out[name] = dict(o, flops=sum(o.get(k, 0) for k in ("mul", "add", "div", "neg", "minmax")))
+    return out
+
+
+_FIRST_USE_CHILD = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import nsctrl
+if sys.argv[3] == "imported":  # the modules from_urdf imports on first use, imported first
+    import derive.urdf, nsctrl.model
+t1 = time.perf_counter()
+robot = nsctrl.Robot.from_urdf(sys.argv[1], tip=sys.argv[2])
+t2 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "from_urdf_s": t2 - t1, "model_id": robot.model_id}))
+"""
+_STEP = re.compile(r"^nsctrl: .*?: (?:\d+ )?([A-Za-z][A-Za-z ]*?) in ([0-9.]+) s")
+
+
+def _from_urdf_in_child(path: Path, tip: str, cache: Path, imported: bool = False) -> dict:
+    """``nsctrl.Robot.from_urdf`` in a new process (``imported``: its modules imported before
+    the clock starts; otherwise their first import, numpy included, is part of the call)."""
+    env = {**os.environ, "NSCTRL_CACHE_DIR": str(cache)}
+    t0 = time.perf_counter()
+    res = subprocess.run([sys.executable, "-c", _FIRST_USE_CHILD, str(path), tip,
+                          "imported" if imported else "lazy"], capture_output=True,
+                         text=True, env=env, cwd=REPO, timeout=900)
+    wall = time.perf_counter() - t0
+    if res.returncode:
+        raise RuntimeError(f"from_urdf({path}) failed: {res.stderr.strip()[-800:]}")
+    d = json.loads(res.stdout.strip().splitlines()[-1])
+    steps = {}
+    for line in res.stderr.splitlines():
+        m = _STEP.match(line)
+        if m:
+            steps[m[1]] = float(m[2])
+    d.update(process_wall_s=wall, steps=steps, progress_lines=sum(ln.startswith("nsctrl:")
+                                                                    for ln in res.stderr.splitlines()))
+    return d
+
+
+def bench_first_use(workdir: Path, cached_trials: int = 3) -> list[dict]:
+    """``Robot.from_urdf`` in a new process with an empty cache (each case its own), then
+    again in new processes with that cache, ``cached_trials`` times each way: the call
+    right after ``import nsctrl`` (the modules it imports on first use, numpy, the URDF
+    parser and nsctrl's, are part of it) and the call alone (those modules imported
+    first). The progress lines' step times of the first use are kept.
+
+    Cases: a fresh seeded random 7-joint chain (tests/urdf_gen.py), the shipped Panda (its
+    generated C is package data: only compiled) and the Panda with another flange offset
+    (a new kinematic structure: derived, generated and compiled)."""
+    if str(REPO / "tests") not in sys.path:
+        sys.path.insert(0, str(REPO / "tests"))
+    from urdf_gen import random_chain_urdf
+
+    panda = REPO / "nsctrl" / "robots" / "panda.urdf"
+    text = panda.read_text()
+    flange = '<origin rpy="0 0 0" xyz="0 0 0.107"/>'
+    assert text.count(flange) == 1
+    variant, rand = workdir / "panda_flange_0.2.urdf", workdir / "random7.urdf"
+    variant.write_text(text.replace(flange, '<origin rpy="0 0 0" xyz="0 0 0.2"/>'))
+    rand.write_text(random_chain_urdf(np.random.default_rng(7007), 7))
+    cases = [("random 7-joint chain (seed 7007)", rand, "tip"), ("Panda (shipped)", panda, "panda_link8"),
+             ("Panda, flange at 0.2 m (new)", variant, "panda_link8")]
+    out = []
+    for label, path, tip in cases:
+        cache = Path(tempfile.mkdtemp(prefix="cache-", dir=workdir))
+        log(f"first use: {label}, empty cache")
+        first = _from_urdf_in_child(path, tip, cache)
+        lazy = [_from_urdf_in_child(path, tip, cache) for _ in range(cached_trials)]
+        alone = [_from_urdf_in_child(path, tip, cache, imported=True) for _ in range(cached_trials)]
+        out.append({"case": label, "urdf": path.name, "model_id": first["model_id"],
+                    "derived": "generated" in first["steps"], "first": first,
+                    "first_from_urdf_s": first["from_urdf_s"],
+                    "cached_from_urdf_s": med([c["from_urdf_s"] for c in alone]),
+                    "cached_trials_s": [c["from_urdf_s"] for c in alone],
+                    "cached_with_imports_s": med([c["from_urdf_s"] for c in lazy]),
+                    "cached_with_imports_trials_s": [c["from_urdf_s"] for c in lazy],
+                    "cached_progress_lines": max(c["progress_lines"] for c in lazy + alone)})
+    return out
+
+
+_DERIVED = re.compile(r"^(\S+) -> (\S+): (.*); ([0-9.]+) s in all$")
+
+
+def bench_derive(robots=None) -> dict:
+    """Wall time of ``python -m derive`` (PYTHONHASHSEED=0, as ``make derive``) into a
+    temporary directory, and each robot's step times from its output."""
+    with tempfile.TemporaryDirectory(prefix="nsctrl-derive-") as tmp:
+        cmd = [sys.executable, "-m", "derive", "--out", tmp, *(["--robot", *robots] if robots else [])]
+        t0 = time.perf_counter()
+        res = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=1800,
+                             env={**os.environ, "PYTHONHASHSEED": "0"})
+        wall = time.perf_counter() - t0
+    if res.returncode:
+        raise RuntimeError(f"python -m derive failed: {res.stderr.strip()[-800:]}")
+    per = {}
+    for line in res.stdout.splitlines():
+        m = _DERIVED.match(line)
+        if m:
+            steps = {}
+            for part in m[3].split("; "):
+                sm = re.match(r"(?:\d+ )?(.*?) in ([0-9.]+) s", part)
+                if sm:
+                    steps[sm[1]] = float(sm[2])
+            per[m[1]] = {"model_id": m[2], "total_s": float(m[4]), "steps": steps}
+    generic = re.search(r"^generic: .*\(([0-9.]+) s\)$", res.stdout, re.M)
+    return {"robots": robots or "all shipped", "wall_s": wall, "per_robot": per,
+            "generic_proofs_s": float(generic[1]) if generic else None, "jobs": 2}
+
+
+def panda_targets(P: dict) -> list[dict]:
+    """The URDF targets of this run: each a value, its limit and whether it is met."""
+    rows = []
+
+    def add(key, what, value, unit):
+        limit = PANDA_TARGETS[key]
+        rows.append({"target": key, "what": what, "value": value, "limit": limit, "unit": unit,
+                     "met": None if value is None else value <= limit})
+
+    calls = P.get("calls")
+    for name in PANDA_CALLS:
+        add("call_vs_pinocchio", f"Robot.{name} / Pinocchio's {calls[f'pin_{name}_name'].split()[0]}",
+            calls[f"ratio_{name}"] if calls else None, "x")
+    mj, c = P.get("mujoco"), P.get("rk4_c")
+    add("rk4_vs_mujoco", "Panda RK4 step in C / MuJoCo rollout step",
+        c["rk4_ns"] / (1e3 * mj["us"]) if mj and c else None, "x")
+    for case in P.get("first_use") or []:
+        if case["derived"]:
+            add("first_from_urdf_s", f"first from_urdf, {case['case']}", case["first_from_urdf_s"], " s")
+    for case in P.get("first_use") or []:
+        add("cached_from_urdf_s", f"cached from_urdf call, {case['case']}", case["cached_from_urdf_s"], " s")
+        add("cached_from_urdf_s", "  the same with its first imports (numpy, URDF parser, nsctrl)",
+            case["cached_with_imports_s"], " s")
+    d = P.get("derive")
+    if d and d["robots"] == "all shipped":
+        add("derive_all_s", "python -m derive, every shipped robot", d["wall_s"], " s")
+    return rows
+
+
+def bench_panda(cfg: dict, quick: bool) -> dict:
+    from nsctrl.model import Robot
+
+    P = {}
+    log("(f) the Panda: model calls from Python vs Pinocchio")
+    P["calls"] = bench_panda_calls(cfg["python_calls"], cfg["python_trials"])
+    log("(f) the Panda: MuJoCo rollout of the bare Panda (RK4)")
+    P["mujoco"] = bench_panda_mujoco(cfg["mujoco_steps"], cfg["mujoco_trials"])
+    work = Path(tempfile.mkdtemp(prefix="nsctrl-bench-panda-"))
+    try:
+        log("(f) the Panda: its RK4 step in C (benchmarks/rk4_timing.c)")
+        P["rk4_c"] = bench_rk4_c(Robot.panda(), work, cfg["mujoco_steps"], cfg["harness_repeats"])
+        P["sizes"] = panda_sizes()
+        if quick:
+            log("(f) quick run: first use and python -m derive skipped")
+            P["first_use"], P["derive"] = None, None
+        else:
+            P["first_use"] = bench_first_use(work)
+            log("(f) python -m derive, every shipped robot (a few minutes)")
+            P["derive"] = bench_derive()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    P["targets"] = panda_targets(P)
+    return P
+
+
+# ---------------------------------------------------------------------------------------
 # report
 # ---------------------------------------------------------------------------------------
 def fmt(x, unit="", digits=3) -> str:
@@ -725,10 +1032,11 @@ def plot_scaling(rows, path: Path, refs=()) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fast smoke run (< 30 s)")
+    ap.add_argument("--quick", action="store_true", help="fast smoke run (~1 min)")
     ap.add_argument("--out", type=Path, default=Path("bench-results/bench.json"), help="JSON output")
     ap.add_argument("--plot", type=Path, default=Path("bench-results/scaling.png"), help="scaling plot")
     ap.add_argument("--no-profile", action="store_true", help="skip the callgrind profile")
+    ap.add_argument("--panda-only", action="store_true", help="only (f), the Panda (URDF) section")
     ap.add_argument("--memory-child", nargs=2, type=int, metavar=("PERIODS", "EVERY"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.memory_child:
@@ -753,6 +1061,14 @@ def main(argv=None) -> int:
     }
     log(f"{cfg['mode']} run; machine info")
     R = {"machine": machine_info(), "config": cfg}
+    if args.panda_only:
+        R["panda"] = bench_panda(cfg, quick)
+        R["elapsed_s"] = time.perf_counter() - T0
+        report_panda(R["panda"])
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(R, indent=1, default=float) + "\n")
+        print(f"\nJSON: {args.out}   ({R['elapsed_s']:.0f} s)")
+        return 0
 
     # (a) nsctrl.simulate
     R["simulate"] = {}
@@ -826,6 +1142,9 @@ def main(argv=None) -> int:
     log(f"batch: {cfg['batch_scenarios']} scenarios x {cfg['batch_duration_s']:g} s")
     R["batch"] = bench_batch(cfg["batch_scenarios"], cfg["batch_duration_s"], cfg["batch_trials"])
 
+    # (f) the Panda
+    R["panda"] = bench_panda(cfg, quick)
+
     # ratios and targets
     ratios, targets = {}, []
     for kind in CONTROLLERS:
@@ -866,6 +1185,54 @@ def main(argv=None) -> int:
     args.out.write_text(json.dumps(R, indent=1, default=float) + "\n")
     print(f"\nJSON: {args.out}   scaling plot: {args.plot}   ({R['elapsed_s']:.0f} s)")
     return 0
+
+
+def report_panda(P: dict) -> None:
+    c = P["calls"]
+    print("\n(f) The Panda (nsctrl/robots/panda.urdf, 7 joints, tip panda_link8): model calls from Python, "
+          "per call\n  (Pinocchio called directly, no lambda; fk/pose next to framesForwardKinematics without "
+          f"reading oMf: with it {fmt(c['pin_pose_read_us'], ' us')};\n  values equal to "
+          f"{fmt(c['max_rel_diff_vs_nsctrl'])} relative)")
+    rows = [[name, fmt(c[f"model_{name}_us"], " us"), fmt(c[f"pin_{name}_us"], " us"), fmt(c[f"ratio_{name}"], "x"),
+             c[f"pin_{name}_name"]] for name in PANDA_CALLS]
+    print(table(rows, ["Robot.", "nsctrl", "pinocchio", "ratio", "pinocchio function"]))
+    k, mj = P["rk4_c"], P["mujoco"]
+    ratio = k["rk4_ns"] / (1e3 * mj["us"]) if mj else None
+    print(f"\n  RK4 step in C (benchmarks/rk4_timing.c, {k['steps']:,.0f} steps of 1e-4 s from the ready pose, zero "
+          f"torque): {fmt(k['rk4_ns'], ' ns')} (forward dynamics alone {fmt(k['qdd_ns'], ' ns')});\n  MuJoCo rollout "
+          f"of the bare Panda (same URDF, RK4, same steps): {fmt(mj['us'] if mj else None, ' us')} per step; "
+          f"nsctrl / MuJoCo = {fmt(ratio, 'x')}")
+    print("\n  Expression sizes: operations in the Panda's generated C (inclusive of the functions each calls)")
+    rows = []
+    for name in PANDA_SIZES:
+        o = P["sizes"].get(name, {})
+        rows.append([name, o.get("mul"), o.get("add"), o.get("div"), o.get("neg"), o.get("sin"), o.get("cos"),
+                     o.get("sqrt"), o.get("flops")])
+    print(table(rows, ["function", "mul", "add", "div", "neg", "sin", "cos", "sqrt", "total"]))
+    if P.get("first_use"):
+        print("\n  First use of a URDF (new process, empty cache) and cached (new processes, median of 3: the "
+              "call alone, its modules imported first,\n  and with the first imports it triggers)")
+        rows = []
+        for u in P["first_use"]:
+            st = u["first"]["steps"]
+            rows.append([u["case"], "derived" if u["derived"] else "compiled only", fmt(u["first_from_urdf_s"], " s"),
+                         fmt(st.get("symbolic model")), fmt(st.get("CasADi functions")),
+                         fmt(st.get("identities checked numerically")), fmt(st.get("C generated")),
+                         fmt(st.get("compiled")), fmt(u["cached_from_urdf_s"], " s"),
+                         fmt(u["cached_with_imports_s"], " s")])
+        print(table(rows, ["URDF", "", "first", "symbolic", "CasADi", "checks", "C", "compile", "cached",
+                           "with imports"]))
+    d = P.get("derive")
+    if d:
+        print(f"\n  python -m derive ({d['robots']}, 2 jobs): {fmt(d['wall_s'], ' s')} wall (generic proofs "
+              f"{fmt(d['generic_proofs_s'], ' s')})")
+        rows = [[name, fmt(r["total_s"], " s"), "; ".join(f"{k} {v:g} s" for k, v in r["steps"].items())]
+                for name, r in d["per_robot"].items()]
+        print(table(rows, ["robot", "total", "steps"]))
+    print("\n  Targets for URDF arms (this run)")
+    rows = [[t["what"], fmt(t["value"], t["unit"]), f"<= {fmt(t['limit'], t['unit'])}",
+             {True: "met", False: "MISSED", None: "n/a"}[t["met"]]] for t in P["targets"]]
+    print(table(rows, ["target", "value", "limit", ""]))
 
 
 def report(R: dict, args) -> None:
@@ -992,10 +1359,14 @@ def report(R: dict, args) -> None:
     if busy and max(busy) > 0.1:
         print(f"\n  Note: other processes kept {100 * max(busy):.0f} % of the cores busy before or after "
               "the run: timings (the batch's first) may be inflated.")
+    report_panda(R["panda"])
     missed = [t for t in R["targets"] if t["met"] is False]
     print(f"\nTargets met: {sum(t['met'] is True for t in R['targets'])} of {len(R['targets'])}"
           + ("" if not missed else "; missed: " + ", ".join(t["target"] for t in missed)
              + " (see 'Where the time goes' and benchmarks/README.md)"))
+    pm = [t for t in R["panda"]["targets"] if t["met"] is False]
+    print(f"URDF targets met: {sum(t['met'] is True for t in R['panda']['targets'])} of {len(R['panda']['targets'])}"
+          + ("" if not pm else "; missed: " + ", ".join(t["what"] for t in pm)))
 
 
 if __name__ == "__main__":

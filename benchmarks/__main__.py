@@ -937,7 +937,7 @@ def panda_targets(P: dict) -> list[dict]:
             add("first_from_urdf_s", f"first from_urdf, {case['case']}", case["first_from_urdf_s"], " s")
     for case in P.get("first_use") or []:
         add("cached_from_urdf_s", f"cached from_urdf call, {case['case']}", case["cached_from_urdf_s"], " s")
-        add("cached_from_urdf_s", "  the same with its first imports (numpy, URDF parser, nsctrl)",
+        add("cached_from_urdf_s", f"cached, with the imports it triggers, {case['case']}",
             case["cached_with_imports_s"], " s")
     d = P.get("derive")
     if d and d["robots"] == "all shipped":

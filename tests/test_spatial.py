@@ -8,8 +8,10 @@ The arms:
   revolute, continuous and prismatic joints, massless fixed frames, fixed side links, a
   hand and two prismatic fingers, one a mimic), written to a file and loaded with
   ``Robot.from_urdf(path, tip="tip")``. Each is derived and compiled at its first use
-  (a few seconds to ~30 s), once per cache: the session fixture does that in two
-  subprocesses at a time. These cases are marked ``slow`` (CI runs them).
+  (5 to 70 s on the 2-core machine, mostly the C compiler), once per cache: the session
+  fixture does that in two subprocesses at a time, the largest first (about 2 min for
+  all six in an empty cache, seconds afterwards). These cases are marked ``slow`` (CI
+  runs them).
 
 The oracle is Pinocchio's own URDF parser, reduced to the chain from base to tip with
 every other joint locked at zero (:func:`urdf_gen.pinocchio_reference`), with
@@ -191,7 +193,7 @@ def _derive_in_subprocesses(paths, jobs: int = 2) -> None:
 def random_arms(tmp_path_factory) -> dict:
     """The random chains n = 2..7 as Robots with their references (derived once per cache)."""
     paths = _random_paths(tmp_path_factory.mktemp("urdf"))
-    _derive_in_subprocesses(list(paths.values()))
+    _derive_in_subprocesses([paths[n] for n in sorted(paths, reverse=True)])  # longest first
     arms = {}
     for n, path in paths.items():
         robot = nsctrl.Robot.from_urdf(path, tip="tip")

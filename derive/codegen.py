@@ -24,8 +24,8 @@ import sympy as sp
 
 from .controllers import KINDS, add_controller, tasks
 from .ident import source_hash
+from .lagrangian import SymbolicModel, jacobian
 from .sx import horner, ldl_solve, layout_size, split
-from .lagrangian import SymbolicModel
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -166,7 +166,7 @@ class Generator:
         pts = ca.vertcat(*[ca.horzcat(*[sx(c) for c in pt]) for pt in self.chain.joint_positions()])
         self.add("points", [("q", q), ("p", p)], [("points", pts)],
                  f"positions of the joints and the tip, (n+1) x {dim}, m")
-        self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(M.g.jacobian(self.chain.q)))],
+        self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(jacobian(M.g, self.chain.q)))],
                  "dg/dq (the Hessian of U), N m/rad")
         self.add_disturbance()
         self.qdd_sc = self.forward_dynamics_sincos()

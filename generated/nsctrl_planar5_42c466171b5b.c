@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c79325cac343a5cb132994622c5205e96983ac1327a1d7463f16a9f5acecf959
+ * derive sources sha256: 4311c11befe8634e2904ba9b49d9603584f1c27e36f5e869c64851e8aa4c6874
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -61,7 +61,7 @@ def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
 
         say(f"new model {mid} ({spec.n} joints, {spec.base} -> {spec.tip}): deriving R, S, g, U, "
             "h, J, the pose and the forward dynamics (SymPy), checking the identities, "
-            "generating C (about 15 s for 7 joints)")
+            "generating C (15-45 s for 7 joints, most of it compiling)")
         tmp = tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent)
         try:
             generate_robot(SpatialChain(spec.chain), tmp, log=say)

@@ -154,7 +154,7 @@ class Robot:
 
         The first use of a URDF whose kinematics nsctrl has not seen derives, checks,
         generates and compiles its model into the cache (a progress line on stderr,
-        about 15 s for 7 joints); later uses load it. Raises
+        15-45 s for 7 joints, most of it compiling); later uses load it. Raises
         :class:`derive.urdf.URDFError` (a ValueError) naming the file, the element and
         the problem for a URDF nsctrl cannot model.
         """

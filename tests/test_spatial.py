@@ -434,10 +434,7 @@ def test_pose_of_a_planar_arm_raises():
     ({"mass": 1.0, "colour": "red"}, r"payload\.colour = 'red': unknown key"),
     ("heavy", r"payload = 'heavy': expected a table"),
     (True, r"payload = True: expected a table"),
-    pytest.param({"mass": 1.0, "inertia": [1e-3, 0, 0, 1e-3, 0, 5e-3]}, r"payload\.inertia = .*triangle",
-                 marks=pytest.mark.xfail(strict=True, reason="nsctrl/robot_urdf.py checks a payload's "
-                                         "inertia for positive semidefiniteness only, not the triangle "
-                                         "inequality that derive/urdf.py enforces for a link's")),
+    ({"mass": 1.0, "inertia": [1e-3, 0, 0, 1e-3, 0, 5e-3]}, r"payload\.inertia = .*triangle"),
 ], ids=["negative", "negative-number", "nan", "com-length", "not-psd", "unknown-key", "text", "bool",
         "triangle"])
 def test_bad_payload_raises_value_error(payload, message):

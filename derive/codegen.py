@@ -28,6 +28,7 @@ from .lagrangian import SymbolicModel, jacobian
 from .sx import horner, ldl_solve, layout_size, split
 
 ROOT = Path(__file__).resolve().parent.parent
+INLINE_MAX = 1000  # operations of a forward dynamics that the RK4 step inlines (more: called)
 
 
 # -- SymPy -> CasADi ------------------------------------------------------------
@@ -217,7 +218,9 @@ class Generator:
             table[s_] = self.q[i]
         sx = SympyToSX(table)
         qdd = ldl_solve(sx(self.model.R), self.tau - sx(self.chain.bias_torque()))
-        return ca.Function("qdd_sc", [sq, cq, self.q, self.dq, self.tau, self.p], [qdd])
+        args = [sq, cq, self.q, self.dq, self.tau, self.p]
+        self.qdd_sc_cse = ca.Function(f"{self.prefix}_qdd_stage", args, ca.cse([qdd]))
+        return ca.Function("qdd_sc", args, [qdd])
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.
@@ -227,9 +230,18 @@ class Generator:
         (truncation below 2e-23 for |d| <= 0.1 rad, i.e. |dq| <= 1000 rad/s at
         dt = 1e-4 s: the result equals four direct evaluations to rounding). The
         forward dynamics of each stage is the same LDL^T / Newton-Euler form as ``qdd``.
+
+        Code shape: a forward dynamics of more than INLINE_MAX operations (the 7-joint
+        spatial arms) is called four times as one generated function instead of being
+        inlined four times: the inlined step would be larger than the processor's
+        instruction cache (the Panda's: 95 KB against 64 KB) and run slower.
         """
-        qdd_sc = self.qdd_sc
-        Q, DQ, TAU, P, dt = self.q, self.dq, self.tau, self.p, ca.SX.sym("dt")
+        big = self.qdd_sc.n_instructions() > INLINE_MAX
+        qdd_sc = self.qdd_sc_cse if big else self.qdd_sc
+        sym = ca.MX.sym if big else ca.SX.sym
+        Q, DQ, TAU, P, dt = (sym(name, *shape) for name, shape in (
+            ("q", self.q.shape), ("dq", self.dq.shape), ("tau", self.tau.shape),
+            ("p", self.p.shape), ("dt", (1, 1))))
         s0, c0 = ca.sin(Q), ca.cos(Q)
 
         def sc(d):  # sin, cos of Q + d from those of Q (d = O(dt dq) is small)
@@ -248,7 +260,8 @@ class Generator:
         k4q, k4v = rhs(dt * k3q, DQ + dt * k3v)
         q1 = Q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
         dq1 = DQ + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], ca.cse([q1, dq1]),
+        out = [q1, dq1] if big else ca.cse([q1, dq1])
+        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], out,
                         ["q", "dq", "tau", "dt", "p"], ["q_next", "dq_next"])
         self.functions.append(f)
         self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "

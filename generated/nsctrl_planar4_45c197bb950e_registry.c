@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4311c11befe8634e2904ba9b49d9603584f1c27e36f5e869c64851e8aa4c6874
+ * derive sources sha256: b6427754c596cb59078d70d77a4cfcd93e171d9e51841b26c20d67a0e5ca0f6b
  */
 #include "nsctrl_planar4_45c197bb950e.h"
 #include "nsctrl_registry.h"

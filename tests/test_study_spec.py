@@ -126,6 +126,36 @@ def test_monte_carlo_draws_are_seeded_and_drawn_together():
     assert abs(g.mean() - 300.0) < 5.0 and 5.0 < g.std() < 15.0  # 50 draws: wide, seeded bounds
 
 
+def test_integer_draws_seed_each_run_both_ends_included(tmp_path):
+    """``integers = { low, high }``: seeded integer draws (a noise seed per run), an Int64
+    column, the same draw for every controller of a point, accepted by the scenario."""
+    body = """
+        controllers = ["pid", "nso"]
+        seed = 3
+        [set.noise]
+        q_std = 1e-5
+        [sweeps.mc]
+        draws = 40
+        axes = [{ field = "noise.seed", integers = { low = 0, high = 3 } },
+                { field = "work.K_D[0]", uniform = { low = 40.0, high = 80.0 } }]
+    """
+    p = prepare(study(body, tmp_path))
+    seeds = [p.design.run(i).params["noise.seed"] for i in range(80)]
+    assert all(type(v) is int for v in seeds) and set(seeds) == {0, 1, 2, 3}  # 40 draws of 4
+    assert seeds[0::2] == seeds[1::2]  # pid and nso of a point share the draw
+    assert p.design.kinds["noise.seed"] == "int"
+    assert [sc.noise.seed for sc in p.scenarios] == seeds
+    again = Design(study(body, tmp_path), ("pid", "nso"), load_doc())
+    assert [again.run(i).params["noise.seed"] for i in range(80)] == seeds
+    wide = study(body.replace("high = 3", "high = 9223372036854775807"), tmp_path)
+    big = Design(wide, ("pid",), load_doc())
+    assert all(0 <= big.run(i).params["noise.seed"] < 2**63 for i in range(40))
+    for bad, field, value in (("high = 3", "high = 0", "0"), ("high = 3", "high = 3.5", "3.5")):
+        with pytest.raises(ConfigError) as e:
+            study(body.replace(bad, field), tmp_path)
+        assert e.value.field == "sweeps.mc.axes[0].integers.high" and repr(e.value.value) == value
+
+
 def load_doc() -> dict:
     import tomllib
     from importlib import resources

@@ -5,8 +5,8 @@ its axes with the first axis varying slowest (as nested loops written in file
 order), the Monte-Carlo axes of a sweep drawn together as one factor of ``draws``
 samples in the place of the first of them; within a point, the controllers in the
 study's order. The values are materialised here, once: grids by ``numpy.linspace``
-or ``numpy.geomspace`` (both ends exact), draws by NumPy's PCG64 generator seeded
-with ``(seed, sweep number, axis number)``, so the same study file gives the same
+or ``numpy.geomspace`` (both ends exact), draws (uniform, normal, or integers with both
+ends included) by NumPy's PCG64 generator seeded with ``(seed, sweep number, axis number)``, so the same study file gives the same
 runs on any machine.
 
 Each swept value becomes one table column per scenario field (a list value one per
@@ -58,6 +58,8 @@ def axis_values(axis: Axis, draws: int | None = None, rng: np.random.Generator |
         space = np.geomspace if scale == "log" else np.linspace
         return [float(v) for v in space(start, stop, num)]
     a, b = axis.spec
+    if axis.kind == "integers":  # both ends included
+        return [int(v) for v in rng.integers(a, b, size=draws, dtype=np.int64, endpoint=True)]
     draw = rng.uniform if axis.kind == "uniform" else rng.normal
     return [float(v) for v in draw(a, b, draws)]
 

@@ -30,7 +30,7 @@ from . import fields
 __all__ = ["Axis", "Sweep", "Check", "FigureSpec", "Study", "load_study", "study_from_text",
            "study_names"]
 
-DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
+DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "integers": ("low", "high")}
 KINDS = ("values", "grid", *DISTRIBUTIONS)
 
 
@@ -44,8 +44,9 @@ class Axis:
         The scenario fields set to the axis value (all to the same value).
     kind : str
         ``"values"`` (a list), ``"grid"`` (``start``, ``stop``, ``num``, ``scale``
-        linear or log, both ends included), ``"uniform"`` (``low``, ``high``) or
-        ``"normal"`` (``mean``, ``std``): the last two are drawn, ``draws`` times,
+        linear or log, both ends included), ``"uniform"`` (``low``, ``high``),
+        ``"normal"`` (``mean``, ``std``) or ``"integers"`` (``low``, ``high``, integers,
+        both ends included: a seed per run): the last three are drawn, ``draws`` times,
         from the study's seed.
     spec : tuple
         The values (``"values"``) or the parameters, in the order above.
@@ -197,7 +198,8 @@ def _axis(r: _Reader) -> Axis:
     kinds = [k for k in KINDS if k in r.d]
     if len(kinds) != 1:
         raise r.error(r.where, {k: r.d[k] for k in kinds} or r.d,
-                      "expected exactly one of values = [...], grid = {...}, uniform = {...}, normal = {...}")
+                      "expected exactly one of values = [...], grid = {...}, uniform = {...}, normal = {...}, "
+                      "integers = {...}")
     kind = kinds[0]
     if kind == "values":
         values = r.get("values", list)
@@ -217,7 +219,10 @@ def _axis(r: _Reader) -> Axis:
         return Axis(names, kind, (start, stop, num, scale), r.where)
     a, b = DISTRIBUTIONS[kind]
     d = r.table(kind, (a, b))
-    first, second = d.get(a, float), d.get(b, float)
+    number = int if kind == "integers" else float
+    first, second = d.get(a, number), d.get(b, number)
+    if kind == "integers" and not -2**63 <= first < second <= 2**63 - 1:
+        raise d.error(d.at(b), second, f"must be > low = {first!r}, both within -2**63 .. 2**63 - 1")
     if kind == "uniform" and not first < second:
         raise d.error(d.at(b), second, f"must be > low = {first!r}")
     if kind == "normal" and not second > 0:
@@ -241,9 +246,9 @@ def _sweep(r: _Reader, name: str) -> Sweep:
     random = any(a.random for a in parsed)
     draws = r.get("draws", int, default=None, check=_POSITIVE_INT)
     if random and draws is None:
-        raise r.error(r.at("draws"), MISSING, "required with uniform or normal axes (samples to draw)")
+        raise r.error(r.at("draws"), MISSING, "required with uniform, normal or integers axes (samples to draw)")
     if draws is not None and not random:
-        raise r.error(r.at("draws"), draws, "only for sweeps with uniform or normal axes")
+        raise r.error(r.at("draws"), draws, "only for sweeps with uniform, normal or integers axes")
     return Sweep(name, parsed, draws)
 
 

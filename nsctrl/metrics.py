@@ -81,6 +81,15 @@ def _reach(t: np.ndarray, error: np.ndarray) -> tuple[float | None, float | None
     return float(t[reached[0]]), float(error[reached[0]:].max())
 
 
+def disturbance_start(result) -> float | None:
+    """The earliest start of the scenario's disturbances (``[disturbance.tip_force]``,
+    ``[disturbance.joint_torque]``), s; None when it has none (or no scenario)."""
+    dist = getattr(getattr(result, "scenario", None), "disturbance", None)
+    loads = (getattr(dist, "tip_force", None), getattr(dist, "joint_torque", None))
+    starts = [float(load.start) for load in loads if load is not None]
+    return min(starts) if starts else None
+
+
 def orientation_error(result) -> np.ndarray | None:
     """The orientation error log(R_cmd R^T) as a rotation vector (N, 3), rad: the columns of
     ``result.e_x`` after the position; None when the task has no orientation."""
@@ -138,6 +147,17 @@ def compute_metrics(result, robot=None) -> dict:
             reached.
         ``orientation_reach_time_s``, ``peak_orientation_deviation_after_reach_rad`` (pose)
             The same for ``|e_o|``, s and rad.
+        ``disturbance_start_s`` : float, s (disturbance)
+            When the scenario has a ``[disturbance]`` (a tip force or joint torques, even of
+            zero amplitude): the earliest start t_d of its loads.
+        ``peak_work_deviation_after_disturbance_m`` : float or None, m (disturbance)
+            ``max e_x(t)`` over the samples with ``t >= t_d`` (None if the run ended
+            before t_d): the disturbance's effect on top of what is left of the error at
+            t_d.
+        ``peak_orientation_deviation_after_disturbance_rad`` (pose, disturbance)
+            The same for ``|e_o|``, rad.
+        ``peak_joint_deviation_after_disturbance_rad`` : dict of float, rad (disturbance)
+            ``max |q_j(t) - q_cmd_j(t)|`` over ``t >= t_d`` for each tracked joint j.
         ``settling_time_s`` : dict of (float or None), s
             2 % settling times of the position axes ``"x"``, ``"y"`` (, ``"z"``), of the
             orientation axes ``"rx"``, ``"ry"``, ``"rz"`` (pose) and of each tracked
@@ -210,6 +230,18 @@ def compute_metrics(result, robot=None) -> dict:
     if e_o is not None:
         m["orientation_reach_time_s"], m["peak_orientation_deviation_after_reach_rad"] = \
             _reach(t, e_o_norm)
+    t_d = disturbance_start(result)
+    if t_d is not None:
+        after = t >= t_d
+        some = bool(after.any())
+        m["disturbance_start_s"] = t_d
+        m["peak_work_deviation_after_disturbance_m"] = float(e_x[after].max()) if some else None
+        if e_o is not None:
+            m["peak_orientation_deviation_after_disturbance_rad"] = \
+                float(e_o_norm[after].max()) if some else None
+        m["peak_joint_deviation_after_disturbance_rad"] = {
+            q_names[j]: float(np.abs(q[after, j] - q_cmd[after, j]).max()) if some else None
+            for j in tracked}
     m["settling_time_s"] = settling
     m["rms_null_error_rad"] = float(np.sqrt(np.mean(np.sum(e_null**2, axis=1))))
     m["peak_tau_Nm"] = {tau_names[j]: float(v) for j, v in enumerate(peak_tau)}
@@ -238,6 +270,8 @@ def compute_metrics(result, robot=None) -> dict:
 #: The entries :func:`format_metrics` shows with ``summary=True`` (the headline values).
 SUMMARY = ("final_work_error_m", "final_orientation_error_rad", "final_joint_error_rad",
            "peak_work_deviation_after_reach_m", "peak_orientation_deviation_after_reach_rad",
+           "peak_work_deviation_after_disturbance_m", "peak_orientation_deviation_after_disturbance_rad",
+           "peak_joint_deviation_after_disturbance_rad",
            "settling_time_s", "rms_null_error_rad", "peak_tau_max_Nm", "peak_tau_fraction_max",
            "closest_limit_joint", "closest_limit_margin_rad", "left_limits")
 

@@ -127,3 +127,26 @@ def test_cli_bad_disturbance_exit_2(tmp_path):
     (line,) = r.stderr.splitlines()
     assert "sc.toml: noise.q_std = 'lots'" in line, line
     assert not (tmp_path / "out").exists()
+
+
+def test_metrics_peak_deviations_after_the_disturbance_start():
+    from nsctrl.metrics import compute_metrics
+
+    both = {"disturbance": {**FORCE["disturbance"], **TORQUE["disturbance"]}}
+    res = simulate(scenario(both))
+    m = compute_metrics(res)
+    after = res.t >= 0.5  # the earlier start: the joint torque's
+    assert m["disturbance_start_s"] == 0.5
+    e_x = np.linalg.norm(res.x - res.x_cmd, axis=1)
+    assert m["peak_work_deviation_after_disturbance_m"] == e_x[after].max()
+    assert m["peak_joint_deviation_after_disturbance_rad"] == {
+        f"q{j + 1}": np.abs(res.q[after, j] - res.q_cmd[after, j]).max() for j in (0, 3)}
+    assert "disturbance_start_s" not in compute_metrics(simulate(scenario({}, 0.5)))
+    late = {"disturbance": {"tip_force": {"force": [0.0, -1.0], "start": 3.0, "stop": 4.0}}}
+    m = compute_metrics(simulate(scenario(late)))  # the run ends at 2 s, before the force
+    assert m["peak_work_deviation_after_disturbance_m"] is None
+    assert m["peak_joint_deviation_after_disturbance_rad"] == {"q1": None, "q4": None}
+    pose = compute_metrics(simulate(scenario(
+        {"disturbance": {"tip_force": {"force": [0.0, 0.0, -5.0], "start": 0.5}}}, 1.0, "panda-pose")))
+    assert pose["peak_orientation_deviation_after_disturbance_rad"] > 0
+    assert list(pose["peak_joint_deviation_after_disturbance_rad"]) == ["panda_joint3"]

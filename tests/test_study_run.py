@@ -269,3 +269,28 @@ def test_plot_functions_take_an_axis_and_return_it():
     assert figures.plot_conditions(ax, table, "a", "b") == (ax, [])
     with pytest.raises(ValueError, match="one run per cell"):
         figures.grid(pd.concat([table, table]), "a", "b")
+
+
+def test_a_urdf_arm_study_keeps_its_text_and_flag_metrics(tmp_path):
+    """The Panda's metrics include joint names (closest_limit_joint, limit_side.*) and a flag
+    (left_limits): string and boolean columns, the same in every part, also next to a run
+    that ends early (no metrics; g_dis far beyond its limit) in its own task."""
+    path = write(tmp_path, """
+        scenario = "panda-pose"
+        controllers = ["nso"]
+        task_periods = 2000
+        [set]
+        duration = 0.2
+        [sweeps.a]
+        axes = [{ field = "dob.g_dis", values = [30000.0, 300.0, 250.0] }]
+    """)
+    one = run(path, out=tmp_path / "one", workers=1)
+    two = run(path, out=tmp_path / "two", workers=2)
+    pd.testing.assert_frame_equal(one, two, check_exact=True)
+    assert_same_files(tmp_path / "one", tmp_path / "two")
+    assert one["outcome"].iloc[0] in ("diverged", "stopped") and one["outcome"].iloc[1] == "unsettled"
+    assert str(one["closest_limit_joint"].dtype) == "string" and str(one["left_limits"].dtype) == "boolean"
+    assert str(one["limit_side.panda_joint4"].dtype) == "string"
+    assert one["closest_limit_joint"].isna().tolist() == [True, False, False]
+    assert one["limit_side.panda_joint4"].iloc[1] in ("lower", "upper") and not one["left_limits"].iloc[1]
+    assert str(one["final_work_error_m"].dtype) == "float64"

@@ -25,9 +25,24 @@ import time
 
 from .plan import Base
 
-__all__ = ["run_task", "CHECK_COLUMNS", "OUTCOMES"]
+__all__ = ["run_task", "CHECK_COLUMNS", "OUTCOMES", "metric_dtype"]
 
 OUTCOMES = ("settled", "unsettled", "diverged", "stopped")
+
+#: The metrics that are no numbers (nsctrl.metrics, an arm with joint limits): the joint
+#: names of ``closest_limit_joint`` and ``limit_side.<joint>``, and the flag ``left_limits``.
+TEXT_METRICS = ("closest_limit_joint", "limit_side.")
+FLAG_METRICS = ("left_limits",)
+
+
+def metric_dtype(column: str) -> str:
+    """The pandas dtype of a metric column, by its name alone (every part of a study gets
+    the same dtypes, whichever runs its task holds)."""
+    if column in FLAG_METRICS:
+        return "boolean"
+    if any(column == m or (m.endswith(".") and column.startswith(m)) for m in TEXT_METRICS):
+        return "string"
+    return "float64"
 
 #: The check columns and their pandas dtypes.
 CHECK_COLUMNS = {
@@ -97,7 +112,10 @@ def run_one(base: Base, index: int, sc) -> dict:
     row["t_end_s"] = float(result.t[-1]) if result is not None and len(result.t) else 0.0
     for key, value in _flatten(metrics).items():
         if key != "controller":
-            row[key] = math.nan if value is None else float(value)
+            if metric_dtype(key) != "float64":
+                row[key] = value
+            else:
+                row[key] = math.nan if value is None else float(value)
     if base.check is not None:
         row.update(_check(base, sc, result))
     return row

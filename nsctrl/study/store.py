@@ -31,7 +31,7 @@ import pandas as pd
 from ..config import ConfigError
 from ..io import atomic_path
 from .design import DTYPES
-from .runner import CHECK_COLUMNS
+from .runner import CHECK_COLUMNS, metric_dtype
 
 __all__ = ["PartStore", "FIXED"]
 
@@ -123,7 +123,8 @@ class PartStore:
             raise RuntimeError(f"task {task.start}-{task.stop - 1} came back with other runs")
         body = body.drop(columns="run")
         for column in body.columns:
-            body[column] = body[column].astype(OUTCOME.get(column) or CHECK_COLUMNS.get(column, "float64"))
+            body[column] = body[column].astype(OUTCOME.get(column) or CHECK_COLUMNS.get(column)
+                                               or metric_dtype(column))
         return pd.concat([head, body], axis=1)
 
     def write(self, task, rows: list[dict]) -> None:

@@ -269,6 +269,24 @@ def test_plot_functions_take_an_axis_and_return_it():
     assert figures.plot_conditions(ax, table, "a", "b") == (ax, [])
     with pytest.raises(ValueError, match="one run per cell"):
         figures.grid(pd.concat([table, table]), "a", "b")
+    mc = pd.DataFrame({"sweep": ["n", "n", "m", "m", "m", "m"], "controller": ["pid", "nso"] * 3,
+                       "outcome": ["settled", "settled", "unsettled", "diverged", "settled", "settled"],
+                       "reason": ["", "", "still outside the 2 % band at t = 1 s: x, q1", "diverged", "", ""],
+                       "e_m": [1e-6, 2e-6, 1e-3, np.nan, 1e-4, 3e-5],
+                       "g_rad.q1": [1e-3, 1e-3, 2e-3, np.nan, 1e-4, 1e-2], "g_rad.q4": [2e-3, 0, 1e-3, np.nan, 1e-2, 1e-4]})
+    ax = Figure().subplots()
+    assert figures.plot_outcome_shares(ax, mc) is ax
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["n: pid", "n: nso", "m: pid", "m: nso"]
+    assert any("outside: q1 1, x 1" in t.get_text() for t in ax.texts)
+    ax = Figure().subplots()
+    assert figures.plot_distributions(ax, mc, "e_m") is ax and ax.get_yscale() == "log"
+    assert ax.texts[0].get_text() == "no value (diverged or stopped): m, nso: 1 of 2 runs"
+    assert figures.metric_values(mc, "g_rad").tolist()[:3] == [2e-3, 1e-3, 2e-3]
+    ax = Figure().subplots()
+    assert figures.plot_distributions(ax, mc, "g_rad", sweeps=["m"], log=False) is ax
+    assert ax.get_yscale() == "linear" and [t.get_text() for t in ax.get_xticklabels()] == ["m"]
+    with pytest.raises(ValueError, match="no metric 'x_m'"):
+        figures.plot_distributions(ax, mc, "x_m")
 
 
 def test_a_urdf_arm_study_keeps_its_text_and_flag_metrics(tmp_path):

@@ -259,6 +259,33 @@ BAD = {
         x = "work.K_P[0]"
         y = "work.K_P[1]"
     """, "figures[0].y", "'work.K_P[1]'"),
+    "a figure of no such kind": ("""
+        [sweeps.a]
+        axes = [{ field = "dob.g_dis", values = [200.0] }]
+        [[figures]]
+        kind = "violin"
+    """, "figures[0].kind", "'violin'"),
+    "distributions without metrics": ("""
+        [sweeps.a]
+        axes = [{ field = "dob.g_dis", values = [200.0] }]
+        [[figures]]
+        kind = "distributions"
+    """, "figures[0].metrics", "<missing>"),
+    "a map's key in an outcomes figure": ("""
+        [sweeps.a]
+        axes = [{ field = "dob.g_dis", values = [200.0] }]
+        [[figures]]
+        kind = "outcomes"
+        x = "dob.g_dis"
+    """, "figures[0].x", "'dob.g_dis'"),
+    "a figure naming no such sweep": ("""
+        [sweeps.a]
+        axes = [{ field = "dob.g_dis", values = [200.0] }]
+        [[figures]]
+        kind = "distributions"
+        sweeps = ["a", "b"]
+        metrics = ["final_work_error_m"]
+    """, "figures[0].sweeps[1]", "'b'"),
     "not TOML": ("""
         [sweeps.a
     """, "<file>", "'s.toml'"),

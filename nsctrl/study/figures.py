@@ -1,7 +1,10 @@
 """Figures of a study: maps of the simulated outcome over two swept fields, with the
 conditions of ``[check]`` (Assumptions 1-4 and the joint DOB's limits, nsctrl.analysis)
 drawn over them, so that what the sufficient conditions promise and what the
-simulation does can be compared cell by cell.
+simulation does can be compared cell by cell; and, for Monte-Carlo studies such as
+``robustness``, the share of each outcome per sweep and controller
+(:func:`plot_outcome_shares`) and the distributions of metrics over the runs, the
+controllers side by side (:func:`plot_distributions`).
 
 The ``plot_*`` functions draw on a given :class:`matplotlib.axes.Axes` and return it;
 :func:`figure_map` builds a whole figure, :func:`save_figures` writes a study's. As
@@ -26,7 +29,8 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import FuncFormatter
 
 __all__ = ["OUTCOME_COLOURS", "grid", "plot_outcome_map", "plot_conditions", "plot_metric_map",
-           "figure_map", "save_figures"]
+           "figure_map", "metric_values", "plot_outcome_shares", "plot_distributions",
+           "figure_outcomes", "figure_distributions", "save_figures"]
 
 OUTCOME_COLOURS = {"settled": "#5aae61", "unsettled": "#f1b040", "diverged": "#d6604d",
                    "stopped": "#969696"}
@@ -284,6 +288,254 @@ def _assumption_notes(part, name: str) -> list[str]:
             f"covers {'none' if held == 0 else 'those'}); see python -m nsctrl.check for why"]
 
 
+# --------------------------------------------------------------------------
+# Monte-Carlo studies: outcome shares and distributions, controllers side by side
+# --------------------------------------------------------------------------
+
+#: Colours and names of the controllers in the outcome and distribution figures.
+CONTROLLER_COLOURS = {"pid": "#3b6fb6", "nso": "#c8553d"}
+CONTROLLER_NAMES = {"pid": "null-space PID (31)", "nso": "null-space observer (32)"}
+_OTHER_COLOURS = ("#5e8c31", "#7b4f9d", "#8c6d31", "#3d9a9a")
+
+#: Panel titles of the metrics the robustness studies show (others: the metric's name).
+METRIC_TITLES = {
+    "final_work_error_m": "final position error |x - x_cmd|",
+    "final_orientation_error_rad": "final orientation error",
+    "final_joint_error_rad": "final null-space joint error",
+    "peak_work_deviation_after_disturbance_m": "peak position error from the disturbance start on",
+    "peak_orientation_deviation_after_disturbance_rad": "peak orientation error from the disturbance start on",
+    "peak_joint_deviation_after_disturbance_rad": "peak null-space joint error from the disturbance start on",
+    "peak_work_deviation_after_reach_m": "peak position error after the reach time",
+    "rms_null_error_rad": "RMS null-space joint error",
+}
+
+
+def _controller_colour(name: str, order: list) -> str:
+    return CONTROLLER_COLOURS.get(name) or _OTHER_COLOURS[order.index(name) % len(_OTHER_COLOURS)]
+
+
+def _metric_unit(metric: str) -> str:
+    stem = metric.split(".")[0]
+    return next((u for suffix, u in (("_m", "m"), ("_rad", "rad"), ("_s", "s"), ("_Nm", "N m"))
+                 if stem.endswith(suffix)), "")
+
+
+def metric_values(table, metric: str) -> np.ndarray:
+    """A metric per row: its column, or for a group such as ``final_joint_error_rad``
+    (columns ``final_joint_error_rad.q1``, ...) the largest of its entries; NaN where a
+    run has none (it did not reach its end).
+
+    Raises
+    ------
+    ValueError
+        If the table has no such metric.
+    """
+    columns = [c for c in table.columns if c == metric or c.startswith(metric + ".")]
+    if not columns:
+        raise ValueError(f"no metric {metric!r} in the table")
+    values = table[columns].to_numpy(float)
+    with np.errstate(invalid="ignore"):
+        largest = np.where(np.isnan(values), -np.inf, values).max(axis=1)
+    return np.where(np.isneginf(largest), np.nan, largest)
+
+
+def _order(table, sweeps=(), controllers=None) -> tuple[list, list]:
+    present = list(dict.fromkeys(table["sweep"]))
+    chosen = [s for s in sweeps if s in present] if sweeps else present
+    names = list(controllers) if controllers else list(dict.fromkeys(table["controller"]))
+    return chosen, names
+
+
+def _late(part) -> str:
+    """What the unsettled runs of ``part`` left outside their band, most often first:
+    ``"; outside: ry 35, rx 30"`` (from the runs' reasons)."""
+    if "reason" not in part:
+        return ""
+    counts: dict = {}
+    for reason in part.loc[part["outcome"] == "unsettled", "reason"].dropna():
+        for signal in str(reason).rsplit(": ", 1)[-1].split(", "):
+            counts[signal] = counts.get(signal, 0) + 1
+    ranked = sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
+    return ("; outside: " + ", ".join(f"{k} {v}" for k, v in ranked[:4])) if ranked else ""
+
+
+def plot_outcome_shares(ax, table, sweeps=(), controllers=None):
+    """Per sweep and controller a horizontal bar of the share of each outcome
+    (:data:`OUTCOME_COLOURS`), with the count of settled runs (the success rate) and, for
+    the unsettled ones, how often each signal was outside its 2 % band at the end.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    table : pandas.DataFrame
+        The study's table (``sweep``, ``controller``, ``outcome``).
+    sweeps : sequence of str, optional
+        The sweeps, top to bottom (default: all, in table order).
+    controllers : sequence of str, optional
+        Default: those of the table, in table order.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    chosen, names = _order(table, sweeps, controllers)
+    ticks, labels, y = [], [], 0.0
+    for sweep in chosen:
+        for name in names:
+            part = table[(table["sweep"] == sweep) & (table["controller"] == name)]
+            n = len(part)
+            if n == 0:
+                continue
+            left = 0.0
+            for outcome, colour in OUTCOME_COLOURS.items():
+                share = 100.0 * float((part["outcome"] == outcome).sum()) / n
+                if share:
+                    ax.barh(y, share, left=left, height=0.8, color=colour, edgecolor="white", linewidth=0.5)
+                left += share
+            settled = int((part["outcome"] == "settled").sum())
+            ax.text(101.5, y, f"{settled}/{n} settled ({100.0 * settled / n:.0f} %)" + _late(part),
+                    va="center", fontsize=8.5)
+            ticks.append(y)
+            labels.append(f"{sweep}: {name}")
+            y += 1.0
+        y += 0.6
+    ax.set_yticks(ticks, labels, fontsize=9)
+    ax.set_ylim(y - 0.6 - 0.5, -0.5)
+    ax.set_xlim(0.0, 100.0)
+    ax.set_xlabel("share of the sweep's runs (%)")
+    present = [o for o in OUTCOME_COLOURS if (table["outcome"] == o).any()]
+    ax.legend(handles=[Patch(color=OUTCOME_COLOURS[o], label=o) for o in present], loc="upper left",
+              bbox_to_anchor=(1.0, -0.06), fontsize=8.5, frameon=False)
+    return ax
+
+
+def plot_distributions(ax, table, metric: str, sweeps=(), controllers=None, log: bool | None = None):
+    """The distribution of ``metric`` over the runs of each sweep, one box per controller
+    side by side: the box from the 25th to the 75th percentile, the line the median, the
+    whiskers the smallest and the largest value (the worst case), every run a dot; a
+    sweep of one run per controller is a diamond. Runs without the metric (diverged or
+    stopped) are left out and counted below the axis.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    table : pandas.DataFrame
+    metric : str
+        A metric column, or a group (its largest entry, :func:`metric_values`).
+    sweeps, controllers : sequence of str, optional
+        As for :func:`plot_outcome_shares`; the sweeps go left to right.
+    log : bool, optional
+        A log scale (default: where the positive values span more than a decade).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    chosen, names = _order(table, sweeps, controllers)
+    values = metric_values(table, metric)
+    finite = values[np.isfinite(values)]
+    if log is None:
+        positive = finite[finite > 0]
+        log = bool(positive.size and positive.max() / positive.min() > 10)
+    floor = finite[finite > 0].min() if log and (finite > 0).any() else None
+    width = 0.8 / len(names)
+    jitter = np.random.default_rng(0)
+    missing = []
+    for i, sweep in enumerate(chosen):
+        for j, name in enumerate(names):
+            mask = (table["sweep"] == sweep).to_numpy() & (table["controller"] == name).to_numpy()
+            v = values[mask]
+            if not mask.any():
+                continue
+            if np.isnan(v).any():
+                missing.append(f"{sweep}, {name}: {int(np.isnan(v).sum())} of {int(mask.sum())} runs")
+            v = v[np.isfinite(v)]
+            if log and floor is not None:
+                v = np.maximum(v, floor)
+            x = i + (j - (len(names) - 1) / 2) * width
+            colour = _controller_colour(name, names)
+            if len(v) > 1:
+                box = ax.boxplot([v], positions=[x], widths=width * 0.78, whis=(0, 100), showfliers=False,
+                                 patch_artist=True, manage_ticks=False)
+                for patch in box["boxes"]:
+                    patch.set(facecolor=colour, alpha=0.30, edgecolor=colour)
+                for part in ("whiskers", "caps"):
+                    for line in box[part]:
+                        line.set(color=colour, linewidth=1.0)
+                for line in box["medians"]:
+                    line.set(color=colour, linewidth=2.0)
+                ax.scatter(x + jitter.uniform(-0.28, 0.28, len(v)) * width, v, s=5, color=colour,
+                           alpha=0.55, linewidths=0, zorder=3)
+            elif len(v) == 1:
+                ax.scatter([x], v, marker="D", s=28, color=colour, zorder=3)
+    if log:
+        ax.set_yscale("log")
+    ax.set_xticks(range(len(chosen)), chosen, fontsize=9)
+    ax.set_xlim(-0.6, len(chosen) - 0.4)
+    ax.grid(axis="y", which="major", alpha=0.3)
+    unit = _metric_unit(metric)
+    ax.set_ylabel((unit or metric) + (" (log scale)" if log else ""), fontsize=9)
+    group = [c.split(".", 1)[1] for c in table.columns if c.startswith(metric + ".")]
+    title = METRIC_TITLES.get(metric, metric)
+    if group:
+        title += f" ({'largest of ' + ', '.join(group) if len(group) > 1 else group[0]})"
+    ax.set_title(title + (f", {unit}" if unit else ""), fontsize=10)
+    if missing:
+        ax.text(0.0, -0.16, "no value (diverged or stopped): " + "; ".join(missing), transform=ax.transAxes,
+                fontsize=7.5, va="top")
+    return ax
+
+
+def _controller_legend(fig, names: list, y: float) -> None:
+    handles = [Patch(facecolor=_controller_colour(n, names), alpha=0.6, label=f"{n}: {CONTROLLER_NAMES.get(n, n)}")
+               for n in names]
+    fig.legend(handles=handles, loc="upper center", ncol=len(names), fontsize=9.5, frameon=False,
+               bbox_to_anchor=(0.5, y))
+
+
+def figure_outcomes(study, table, spec) -> Figure:
+    """The outcome shares of ``spec.sweeps`` (default all), one bar per sweep and controller."""
+    chosen, names = _order(table, spec.sweeps)
+    bars = sum(1 for s in chosen for n in names
+               if ((table["sweep"] == s) & (table["controller"] == n)).any())
+    height = 1.3 + 0.28 * bars + 0.17 * len(chosen)
+    fig = Figure(figsize=(10.0, height), dpi=100)
+    ax = fig.subplots()
+    fig.subplots_adjust(left=0.17, right=0.64, top=1 - 0.55 / height, bottom=0.55 / height)
+    plot_outcome_shares(ax, table, chosen, names)
+    total = ", ".join(f"{n} {int(((table['controller'] == n) & (table['outcome'] == 'settled')).sum())}"
+                      f"/{int((table['controller'] == n).sum())}" for n in names)
+    fig.suptitle(f"{study.name}: outcome of every run (settled = every axis and tracked joint in its "
+                 f"2 % band at the end)\nsettled in all: {total}", fontsize=10)
+    return fig
+
+
+def figure_distributions(study, table, spec) -> Figure:
+    """One panel per metric of ``spec.metrics``, two columns: the distributions over the
+    runs of each sweep, the controllers side by side (:func:`plot_distributions`)."""
+    chosen, names = _order(table, spec.sweeps)
+    rows = (len(spec.metrics) + 1) // 2
+    cols = 1 if len(spec.metrics) == 1 else 2
+    height = 3.5 * rows + 1.0
+    fig = Figure(figsize=(6.4 * cols, height), dpi=100)
+    axes = fig.subplots(rows, cols, squeeze=False)
+    fig.subplots_adjust(left=0.07, right=0.98, top=1 - 0.95 / height, bottom=0.45 / height,
+                        wspace=0.2, hspace=0.42)
+    for ax, metric in zip(axes.flat, spec.metrics):
+        plot_distributions(ax, table, metric, chosen, names)
+    for ax in list(axes.flat)[len(spec.metrics):]:
+        ax.set_visible(False)
+    start = ""
+    if "disturbance_start_s" in table and table["disturbance_start_s"].notna().any():
+        starts = np.unique(table["disturbance_start_s"].dropna().to_numpy(float))
+        start = f"; disturbance start t = {', '.join(f'{v:g}' for v in starts)} s"
+    fig.suptitle(f"{study.name}: distributions over the runs of each sweep (box: quartiles and median; "
+                 f"whiskers: best and worst run; dots: every run{start})", fontsize=10.5,
+                 y=1 - 0.12 / height)
+    _controller_legend(fig, names, 1 - 0.42 / height)
+    return fig
+
+
 def save_figures(prepared, table, out, fmt: str = "png") -> list:
     """Write each figure of the study as ``<out>/<name>.<fmt>``; the paths."""
     from pathlib import Path
@@ -297,6 +549,12 @@ def save_figures(prepared, table, out, fmt: str = "png") -> list:
     paths = []
     for spec in study.figures:
         path = Path(out) / f"{spec.name}.{fmt}"
-        save_figure(figure_map(study, table, spec, region), path)
+        if spec.kind == "outcomes":
+            fig = figure_outcomes(study, table, spec)
+        elif spec.kind == "distributions":
+            fig = figure_distributions(study, table, spec)
+        else:
+            fig = figure_map(study, table, spec, region)
+        save_figure(fig, path)
         paths.append(path)
     return paths

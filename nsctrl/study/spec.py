@@ -9,7 +9,7 @@ sweep and the two fields of a map.
 
 Only the structure is checked here (unknown keys, types, empty axes, impossible
 grids or distributions, fields a sweep sets twice, figures naming what the study
-does not sweep); the values themselves are judged by the scenario's validator when
+does not sweep or of no such kind); the values themselves are judged by the scenario's validator when
 the runs are built (:mod:`nsctrl.study.design`). Every problem raises
 :class:`~nsctrl.config.ConfigError` with one line ``"<file>: <field> = <value>:
 <problem>"``.
@@ -90,16 +90,25 @@ class Check:
 
 @dataclass(frozen=True)
 class FigureSpec:
-    """A map figure: the outcome of each run of ``sweep`` over fields ``x`` and ``y``,
-    and ``metric`` (a metric of metrics.json; for a group such as
-    ``final_joint_error_rad``, the largest of its entries) in a second panel."""
+    """A figure of the study (:mod:`nsctrl.study.figures`), by ``kind``:
+
+    - ``"map"``: the outcome of each run of ``sweep`` over fields ``x`` and ``y``, and
+      ``metric`` (a metric of metrics.json; for a group such as ``final_joint_error_rad``,
+      the largest of its entries) in a second panel;
+    - ``"outcomes"``: per sweep of ``sweeps`` (default: all) and controller, the share of
+      each outcome (the success rate: settled);
+    - ``"distributions"``: per sweep and controller, side by side, the distribution over
+      the runs of each of ``metrics`` (a group: its largest entry), one panel each.
+    """
 
     name: str
     kind: str
-    sweep: str
-    x: str
-    y: str
-    metric: str
+    sweep: str | None = None
+    x: str | None = None
+    y: str | None = None
+    metric: str | None = None
+    sweeps: tuple[str, ...] = ()
+    metrics: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -262,6 +271,51 @@ def _flatten(d: dict, prefix: str = "") -> list[tuple[str, object]]:
     return out
 
 
+#: The keys of a [[figures]] entry, by kind.
+FIGURE_KEYS = {"map": ("name", "kind", "sweep", "x", "y", "metric"),
+               "outcomes": ("name", "kind", "sweeps"),
+               "distributions": ("name", "kind", "sweeps", "metrics")}
+
+
+def _names(r: _Reader, key: str, check) -> tuple[str, ...]:
+    """A non-empty list of distinct strings, each passing ``check`` (a pair as for get)."""
+    values = r.get(key, list)
+    if not values:
+        raise r.error(r.at(key), values, "empty: name at least one")
+    for i, v in enumerate(values):
+        if not isinstance(v, str) or values.index(v) != i:
+            raise r.error(f"{r.at(key)}[{i}]", v, "expected distinct strings")
+        if not check[0](v):
+            raise r.error(f"{r.at(key)}[{i}]", v, check[1])
+    return tuple(values)
+
+
+def _figure(file: str, f, where: str, raw: dict, sweeps: tuple[Sweep, ...]) -> FigureSpec:
+    """One [[figures]] entry (FigureSpec); the keys allowed follow its kind."""
+    kind = _Reader(file, f, where, tuple(dict.fromkeys(k for ks in FIGURE_KEYS.values() for k in ks))) \
+        .get("kind", str, default="map", check=(lambda s: s in FIGURE_KEYS,
+                                                 f"expected one of {', '.join(map(repr, FIGURE_KEYS))}"))
+    fr = _Reader(file, f, where, FIGURE_KEYS[kind])
+    known = (lambda s: s in raw, f"no such sweep (sweeps: {', '.join(raw)})")
+    if kind != "map":
+        chosen = _names(fr, "sweeps", known) if "sweeps" in fr.d else ()
+        metrics = _names(fr, "metrics", (lambda s: fields._PATH.fullmatch(s) is not None,
+                                         "not a metric name such as final_work_error_m")) \
+            if kind == "distributions" else ()
+        return FigureSpec(fr.get("name", str, default=kind), kind, sweeps=chosen, metrics=metrics)
+    sweep = fr.get("sweep", str, check=known)
+    axes = next(s for s in sweeps if s.name == sweep).axes
+    if len(axes) != 2 or any(a.random for a in axes):
+        raise fr.error(fr.at("sweep"), sweep, "a map needs a sweep of two axes of values or grids")
+    swept = [p for a in axes for p in a.fields]
+    xy = [fr.get(k, str, check=(lambda s: s in swept, f"not a field of sweep {sweep!r} "
+                                                       f"(its fields: {', '.join(swept)})")) for k in "xy"]
+    if any(xy[0] in a.fields and xy[1] in a.fields for a in axes):
+        raise fr.error(fr.at("y"), xy[1], f"on the same axis as x = {xy[0]!r}: a map needs both axes")
+    return FigureSpec(fr.get("name", str, default=f"{sweep}-map"), kind, sweep, *xy,
+                      fr.get("metric", str, default="final_joint_error_rad"))
+
+
 _STUDY_KEYS = ("name", "description", "scenario", "controllers", "seed", "task_periods", "set",
                "check", "sweeps", "figures")
 
@@ -291,22 +345,8 @@ def study_from_dict(d: dict, file: str = "<study>", text: str = "", base_dir: st
     if not raw:
         raise r.error("sweeps", raw, "empty: a study needs at least one sweep")
     sweeps = tuple(_sweep(_Reader(file, v, f"sweeps.{k}", ("axes", "draws")), k) for k, v in raw.items())
-    figures = []
-    for i, f in enumerate(r.get("figures", list, default=[])):
-        fr = _Reader(file, f, f"figures[{i}]", ("name", "kind", "sweep", "x", "y", "metric"))
-        sweep = fr.get("sweep", str, check=(lambda s: s in raw, f"no such sweep (sweeps: {', '.join(raw)})"))
-        axes = next(s for s in sweeps if s.name == sweep).axes
-        if len(axes) != 2 or any(a.random for a in axes):
-            raise fr.error(fr.at("sweep"), sweep, "a map needs a sweep of two axes of values or grids")
-        swept = [p for a in axes for p in a.fields]
-        xy = [fr.get(k, str, check=(lambda s: s in swept, f"not a field of sweep {sweep!r} "
-                                                           f"(its fields: {', '.join(swept)})")) for k in "xy"]
-        if any(xy[0] in a.fields and xy[1] in a.fields for a in axes):
-            raise fr.error(fr.at("y"), xy[1], f"on the same axis as x = {xy[0]!r}: a map needs both axes")
-        figures.append(FigureSpec(
-            fr.get("name", str, default=f"{sweep}-map"),
-            fr.get("kind", str, default="map", check=(lambda s: s == "map", 'expected "map"')),
-            sweep, *xy, fr.get("metric", str, default="final_joint_error_rad")))
+    figures = [_figure(file, f, f"figures[{i}]", raw, sweeps)
+               for i, f in enumerate(r.get("figures", list, default=[]))]
     names = [f.name for f in figures]
     for i, n in enumerate(names):
         if names.index(n) != i:

@@ -170,11 +170,11 @@ def wait_for_parts(out: Path, proc: subprocess.Popen, count: int = 1, limit: flo
 
 LONG = """
 scenario = "paper"
-task_periods = 10000
+task_periods = 40000
 [set]
-duration = 1.0
+duration = 4.0
 [sweeps.a]
-axes = [{ field = "dob.g_dis", grid = { start = 100.0, stop = 500.0, num = 80 } }]
+axes = [{ field = "dob.g_dis", grid = { start = 100.0, stop = 500.0, num = 160 } }]
 """
 
 
@@ -187,7 +187,7 @@ def test_resume_after_sigint_loses_no_run_and_runs_none_twice(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     kept = parts_rows(out)
-    assert 0 < len(kept) < 80 and len(set(kept)) == len(kept)
+    assert 0 < len(kept) < 160 and len(set(kept)) == len(kept)
     last = err.strip().splitlines()[-1]
     assert last == (f"python -m nsctrl.study: interrupted: {len(kept)} finished runs are kept in {out}/parts; "
                     "--resume runs only the others"), last
@@ -199,10 +199,10 @@ def test_resume_after_sigint_loses_no_run_and_runs_none_twice(tmp_path):
     stdout, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
     summary = json.loads((out / "study.json").read_text())
-    assert summary["this_session"] == {"runs": 80 - len(kept), "already_done": len(kept),
+    assert summary["this_session"] == {"runs": 160 - len(kept), "already_done": len(kept),
                                        "tasks": summary["this_session"]["tasks"]}
     table = pd.read_parquet(out / "results.parquet")
-    assert table["run"].tolist() == list(range(80))
+    assert table["run"].tolist() == list(range(160))
     fresh = run(path, out=tmp_path / "fresh", workers=2)
     pd.testing.assert_frame_equal(table, fresh, check_exact=True)
     assert_same_files(out, tmp_path / "fresh")
@@ -235,7 +235,7 @@ def test_a_killed_local_worker_is_replaced_and_the_study_completes(tmp_path):
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     summary = json.loads((out / "study.json").read_text())
-    assert summary["executor"]["restarts"] == 1 and summary["this_session"]["runs"] == 80
+    assert summary["executor"]["restarts"] == 1 and summary["this_session"]["runs"] == 160
     fresh = run(path, out=tmp_path / "fresh", workers=1)
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), fresh, check_exact=True)
 

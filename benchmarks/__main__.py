@@ -322,18 +322,19 @@ class Harness:
 
         self.build = build
         self.dir = workdir
-        self.objects: dict[int, Path] = {}
+        self.objects: dict[str, Path] = {}
         self.flags = [*HARNESS_CFLAGS, *shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))]
 
-    def precompile(self, sizes) -> None:
-        """Compile generated/nsctrl_<planar_id(n)>.c of each n to an object, two at a time."""
-        jobs, todo = [], [n for n in sizes if n not in self.objects]
-        gen = self.build.generated_dir()
+    def precompile(self, models) -> None:
+        """Compile nsctrl_<id>.c of each model id (an int n: the planar arm) to an object, two
+        at a time."""
+        models = [self.build.planar_id(m) if isinstance(m, int) else m for m in models]
+        jobs, todo = [], [m for m in models if m not in self.objects]
         while todo or jobs:
             while todo and len(jobs) < max(2, os.cpu_count() or 1):
                 n = todo.pop(0)
-                obj = self.dir / f"nsctrl_n{n}.o"
-                cmd = [*_cc(), *self.flags, "-c", str(gen / f"nsctrl_{self.build.planar_id(n)}.c"), "-o", str(obj)]
+                obj = self.dir / f"nsctrl_{n}.o"
+                cmd = [*_cc(), *self.flags, "-c", str(self.build.model_dir(n) / f"nsctrl_{n}.c"), "-o", str(obj)]
                 jobs.append((n, obj, cmd, subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)))
             n, obj, cmd, p = jobs.pop(0)
             err = p.communicate()[1]
@@ -344,18 +345,20 @@ class Harness:
     def executable(self, sc, tag: str) -> Path:
         from nsctrl.export import c_header
 
-        n = sc.n
-        self.precompile([n])
+        from nsctrl.model import model_id_of
+
+        mid = model_id_of(sc.robot)
+        self.precompile([mid])
         sub = self.dir / tag
         sub.mkdir(exist_ok=True)
         (sub / "scenario.h").write_text(c_header(sc, "python -m benchmarks"))
-        prefix = self.build.manifest(self.build.planar_id(n))["prefix"]
+        prefix = self.build.manifest(mid)["prefix"]
         fns = {"FK": "fk", "J": "J", "R": "R", "H": "h", "QDD": "qdd"}
         exe = sub / "harness"
-        cmd = [*_cc(), *self.flags, f"-I{sub}", f"-I{self.build.generated_dir()}",
+        cmd = [*_cc(), *self.flags, f"-I{sub}", f"-I{self.build.model_dir(mid)}",
                '-DNSCTRL_SCENARIO="scenario.h"',
                *(f"-DNSCTRL_{k}={prefix}_{v}" for k, v in fns.items()),
-               str(HARNESS_C), str(self.objects[n]), "-lm", "-o", str(exe)]
+               str(HARNESS_C), str(self.objects[mid]), "-lm", "-o", str(exe)]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode:
             raise RuntimeError(f"compiling the harness failed: {shlex.join(cmd)}\n{res.stderr}")
@@ -685,7 +688,13 @@ PANDA_TARGETS = {  # the issue's targets for URDF arms
     "first_from_urdf_s": 60.0,    # a new URDF's first from_urdf (derive + generate + compile)
     "cached_from_urdf_s": 0.1,    # a cached one, in a new process
     "derive_all_s": 120.0,        # python -m derive for every shipped robot
+    # the chapter's controllers on the Panda (panda-pose, panda-position; pid and nso)
+    "loop_vs_mujoco": 0.3,        # a closed-loop period of nsctrl.simulate <= 0.3 x MuJoCo's step
+    "baseline_over_loop": 1 / 25,  # >= 25 x faster than NumPy + Pinocchio (as loop / baseline <= 1/25)
+    "controller_c_us": 1.0,       # the generated controller alone in C
+    "controller_step_us": 3.0,    # Controller.step from Python
 }
+PANDA_SCENARIOS = ("panda-pose", "panda-position")
 
 
 def pinocchio_panda():
@@ -919,6 +928,32 @@ def bench_derive(robots=None) -> dict:
             "generic_proofs_s": float(generic[1]) if generic else None, "jobs": 2}
 
 
+def bench_panda_control(harness, trials: int, baseline_periods: int, calls: int) -> dict:
+    """The chapter's controllers on the Panda, per period: nsctrl.simulate end to end, the
+    C harness (controller alone, closed loop), the NumPy + Pinocchio loop of the same law
+    (benchmarks/baseline_spatial.py) and Controller.step from Python."""
+    from benchmarks.baseline_spatial import SpatialBaselineLoop
+    from nsctrl import Controller, load_scenario, simulate
+
+    out = {}
+    for name in PANDA_SCENARIOS:
+        for kind in CONTROLLERS:
+            sc = load_scenario(name, controller=kind)
+            simulate(sc)  # warm
+            walls = [simulate(sc).wall_time for _ in range(trials)]
+            c = Harness.run(harness.executable(sc, f"{name}-{kind}"), 20000, 3)
+            base = [SpatialBaselineLoop(sc).run(baseline_periods)["wall_time"] for _ in range(trials)]
+            ctrl = Controller(sc)
+            q, dq = np.array(sc.q0), np.zeros(sc.n)
+            step = time_calls(ctrl.step, [(q, dq)] * 100, calls, trials)
+            out[f"{name}/{kind}"] = {
+                "periods": sc.n_periods, "simulate_us": 1e6 * med(walls) / sc.n_periods,
+                "c_loop_us": c["loop_ns"] / 1e3, "c_controller_us": c["controller_ns"] / 1e3,
+                "c_plant_us": c["plant_ns"] / 1e3, "baseline_us": 1e6 * med(base) / baseline_periods,
+                "controller_step_us": 1e6 * step}
+    return out
+
+
 def panda_targets(P: dict) -> list[dict]:
     """The URDF targets of this run: each a value, its limit and whether it is met."""
     rows = []
@@ -945,6 +980,13 @@ def panda_targets(P: dict) -> list[dict]:
     d = P.get("derive")
     if d and d["robots"] == "all shipped":
         add("derive_all_s", "python -m derive, every shipped robot", d["wall_s"], " s")
+    for case, r in (P.get("control") or {}).items():
+        add("loop_vs_mujoco", f"{case}: nsctrl.simulate period / MuJoCo step",
+            r["simulate_us"] / mj["us"] if mj else None, "x")
+        add("baseline_over_loop", f"{case}: nsctrl.simulate / NumPy + Pinocchio period",
+            r["simulate_us"] / r["baseline_us"], "x")
+        add("controller_c_us", f"{case}: generated controller alone in C", r["c_controller_us"], " us")
+        add("controller_step_us", f"{case}: Controller.step from Python", r["controller_step_us"], " us")
     return rows
 
 
@@ -961,6 +1003,9 @@ def bench_panda(cfg: dict, quick: bool) -> dict:
         log("(f) the Panda: its RK4 step in C (benchmarks/rk4_timing.c)")
         P["rk4_c"] = bench_rk4_c(Robot.panda(), work, cfg["mujoco_steps"], cfg["harness_repeats"])
         P["sizes"] = panda_sizes()
+        log("(f) the Panda: the chapter's controllers, closed loop (nsctrl, C harness, NumPy + Pinocchio)")
+        P["control"] = bench_panda_control(Harness(work), cfg["simulate_trials"],
+                                           2000 if quick else 10000, cfg["python_calls"])
         if quick:
             log("(f) quick run: first use and python -m derive skipped")
             P["first_use"], P["derive"] = None, None
@@ -1238,6 +1283,15 @@ def report_panda(P: dict) -> None:
         rows = [[name, fmt(r["total_s"], " s"), "; ".join(f"{k} {v:g} s" for k, v in r["steps"].items())]
                 for name, r in d["per_robot"].items()]
         print(table(rows, ["robot", "total", "steps"]))
+    if P.get("control"):
+        print("\n  The chapter's controllers on the Panda, per 0.1 ms period (panda-pose: 6-D pose task; "
+              "panda-position: 3-D)")
+        rows = [[case, fmt(r["simulate_us"], " us"), fmt(r["c_loop_us"], " us"), fmt(r["c_controller_us"], " us"),
+                 fmt(r["baseline_us"], " us"), fmt(r["baseline_us"] / r["simulate_us"], "x"),
+                 fmt(r["simulate_us"] / mj["us"] if mj else None, "x"), fmt(r["controller_step_us"], " us")]
+                for case, r in P["control"].items()]
+        print(table(rows, ["scenario/controller", "simulate", "C loop", "controller (C)", "NumPy+Pinocchio",
+                           "speed-up", "/ MuJoCo step", "Controller.step"]))
     print("\n  Targets for URDF arms (this run)")
     rows = [[t["what"], fmt(t["value"], t["unit"]), f"<= {fmt(t['limit'], t['unit'])}",
              {True: "met", False: "MISSED", None: "n/a"}[t["met"]]] for t in P["targets"]]

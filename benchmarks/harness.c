@@ -266,7 +266,8 @@ NO_VECTORIZE static double fp_rate(void) {
 #error "define NSCTRL_FK, NSCTRL_J, NSCTRL_R, NSCTRL_H and NSCTRL_QDD (see profile())"
 #endif
 static void profile(long periods) {
-  double x2[2], J2n[2 * NSCTRL_N], R[NSCTRL_N * NSCTRL_N], hv[NSCTRL_N], qdd[NSCTRL_N];
+  /* room for any task: fk has 2 (planar) or 3 rows, J 2 or 6 */
+  double x2[3], J2n[6 * NSCTRL_N], R[NSCTRL_N * NSCTRL_N], hv[NSCTRL_N], qdd[NSCTRL_N];
   const casadi_real *a_q[MAX_ARG] = {q, nsctrl_p};
   const casadi_real *a_qdq[MAX_ARG] = {q, dq, nsctrl_p};
   const casadi_real *a_qdd[MAX_ARG] = {q, dq, tau, nsctrl_p};

@@ -117,9 +117,10 @@ def resolve(J, JJT, lam2):
     return lambda b: ca.mtimes(J.T, ldl_apply(factor, b))
 
 
-def pinv_times_J(J, solve):
-    """J+ J, column by column through ``solve``."""
-    return ca.horzcat(*[solve(J[:, j]) for j in range(J.shape[1])])
+def null_projector(J, solve):
+    """v -> N v = v - J+ (J v), N = I - J+ J applied without forming it (two products and
+    one m x m solve instead of n)."""
+    return lambda v: v - solve(ca.mtimes(J, v))
 
 
 # -- the task ----------------------------------------------------------------------------
@@ -147,7 +148,7 @@ def add_controller(gen, kind: str, task: str) -> None:
     s = ca.SX.sym("s", layout_size(lay["s"]))
     t = ca.SX.sym("t")
     C, X = split(c, lay["c"]), split(s, lay["s"])
-    Ts, I = C["Ts"], ca.SX.eye(n)
+    Ts = C["Ts"]
 
     # 1. velocity
     dq_u = ca.if_else(C["vel_mode"] > 0.5, C["g_v"] * (q - X["w"]), dq)
@@ -183,12 +184,11 @@ def add_controller(gen, kind: str, task: str) -> None:
         null_next = X["z"] + Ts * e
         qdd_dis_hat = ca.SX.zeros(n)
     else:  # (32) with the null-space observer
-        N = I - pinv_times_J(J, solve)
-        Ndq = ca.mtimes(N, dq_u)
+        N = null_projector(J, solve)  # held at its current value
+        Ndq = N(dq_u)
         qdd_dis_hat = X["xi_N"] - C["g_N"] * Ndq
         qdd_ref_null = C["K_P"] * e - C["K_D"] * dq_u + qdd_dis_hat
-        null_next = X["xi_N"] + Ts * C["g_N"] * (
-            ca.mtimes(N, qdd_ref_null) + C["g_N"] * Ndq - X["xi_N"])
+        null_next = X["xi_N"] + Ts * C["g_N"] * (N(qdd_ref_null) + C["g_N"] * Ndq - X["xi_N"])
     # 8. (14)
     qdd_ref = qdd_ref_work + qdd_ref_null
     # 9. joint disturbance observer
@@ -210,9 +210,7 @@ def add_controller(gen, kind: str, task: str) -> None:
     if kind == "pid":
         null0 = ca.SX.zeros(n)
     else:
-        JJ0 = ca.mtimes(J0, J0.T)
-        N0 = I - pinv_times_J(J0, resolve(J0, JJ0, 0))
-        null0 = C["g_N"] * ca.mtimes(N0, dq)
+        null0 = C["g_N"] * null_projector(J0, resolve(J0, ca.mtimes(J0, J0.T), 0))(dq)
     s0 = ca.vertcat(q, C["g_W"] * ca.mtimes(J0, dq), C["g_dis"] * C["J_n"] * dq + g_f(q, p), null0)
     gen.add(f"{law}_init", [("q", q), ("dq", dq), ("p", p), ("c", c)], [("s", s0)],
             f"rest-consistent initial state of the {NAMES[kind]} controller, task {task}")

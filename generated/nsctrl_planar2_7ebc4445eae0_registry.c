@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: b6427754c596cb59078d70d77a4cfcd93e171d9e51841b26c20d67a0e5ca0f6b
+ * derive sources sha256: 68d692b3aaba223a98af593e1d217f9172a925e221f32305c36b352cc2fcec6a
  */
 #include "nsctrl_planar2_7ebc4445eae0.h"
 #include "nsctrl_registry.h"

@@ -9,7 +9,7 @@ Flow of the package: ``build`` (compile the generated C) -> ``model``
 The names below are imported on first use, so ``import nsctrl`` compiles nothing.
 """
 
-from importlib import import_module
+from ._lazy import lazy
 
 __version__ = "0.1.0"
 
@@ -28,15 +28,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'nsctrl' has no attribute {name!r}")
-    return getattr(import_module(f".{module}", __name__), name)
-
-
-def __dir__():
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy(__name__, _EXPORTS)
 
 
 __all__ = sorted(_EXPORTS)

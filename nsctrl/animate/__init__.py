@@ -9,7 +9,7 @@ The names are imported on first use: ``import nsctrl.animate`` loads neither mat
 nor meshcat.
 """
 
-from importlib import import_module
+from .._lazy import lazy
 
 _EXPORTS = {
     "animate": "movie",
@@ -22,12 +22,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'nsctrl.animate' has no attribute {name!r}")
-    return getattr(import_module(f".{module}", __name__), name)
-
-
-def __dir__():
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy(__name__, _EXPORTS)

@@ -15,7 +15,7 @@ The package, by concept: :mod:`~nsctrl.study.spec` (the file), :mod:`~nsctrl.stu
 (:func:`run`), :mod:`~nsctrl.study.figures` and :mod:`~nsctrl.study.cli`.
 """
 
-from importlib import import_module
+from .._lazy import lazy
 
 _EXPORTS = {"run": "driver", "load_study": "spec", "study_names": "spec", "Study": "spec",
             "StudyFailed": "executors"}
@@ -23,12 +23,4 @@ _EXPORTS = {"run": "driver", "load_study": "spec", "study_names": "spec", "Study
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'nsctrl.study' has no attribute {name!r}")
-    return getattr(import_module(f".{module}", __name__), name)
-
-
-def __dir__():
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy(__name__, _EXPORTS)

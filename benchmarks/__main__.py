@@ -501,7 +501,8 @@ def profile_generated(harness: Harness, scenarios: dict, timing: dict, periods: 
                  "R": periods, "h": periods, "qdd": periods}
         rows = {}
         for short, ncalls in calls.items():
-            f = funcs.get(f"{prefix}_{short}")
+            # the planar laws are <kind>_position_step in the generated C
+            f = funcs.get(f"{prefix}_{short.replace('_step', '_position_step')}")
             if f is None:
                 continue
             libm = sum(ir for name, (ir, _) in f["callees"].items() if _is_libm(name))
@@ -659,7 +660,7 @@ def profile_extension(periods: int) -> dict | None:
     if not loop:
         return None
     n = periods + 1  # instants 0..N (the last one evaluates the controller only)
-    step, rk4 = funcs.get(f"{prefix}_pid_step", {}), funcs.get(f"{prefix}_rk4", {})
+    step, rk4 = funcs.get(f"{prefix}_pid_position_step", {}), funcs.get(f"{prefix}_rk4", {})
     helpers = {}  # CasADi's helper functions called (not inlined) from the generated code
     for f in (step, rk4, *(funcs.get(name, {}) for name in rk4.get("callees", {}))):
         for name, (ir, calls) in f.get("callees", {}).items():

@@ -218,9 +218,8 @@ class Generator:
             table[s_] = self.q[i]
         sx = SympyToSX(table)
         qdd = ldl_solve(sx(self.model.R), self.tau - sx(self.chain.bias_torque()))
-        args = [sq, cq, self.q, self.dq, self.tau, self.p]
-        self.qdd_sc_cse = ca.Function(f"{self.prefix}_qdd_stage", args, ca.cse([qdd]))
-        return ca.Function("qdd_sc", args, [qdd])
+        return ca.Function(f"{self.prefix}_qdd_stage", [sq, cq, self.q, self.dq, self.tau, self.p],
+                           ca.cse([qdd]))
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.
@@ -236,8 +235,8 @@ class Generator:
         inlined four times: the inlined step would be larger than the processor's
         instruction cache (the Panda's: 95 KB against 64 KB) and run slower.
         """
-        big = self.qdd_sc.n_instructions() > INLINE_MAX
-        qdd_sc = self.qdd_sc_cse if big else self.qdd_sc
+        qdd_sc = self.qdd_sc
+        big = qdd_sc.n_instructions() > INLINE_MAX
         sym = ca.MX.sym if big else ca.SX.sym
         Q, DQ, TAU, P, dt = (sym(name, *shape) for name, shape in (
             ("q", self.q.shape), ("dq", self.dq.shape), ("tau", self.tau.shape),

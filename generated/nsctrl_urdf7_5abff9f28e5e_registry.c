@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 68d692b3aaba223a98af593e1d217f9172a925e221f32305c36b352cc2fcec6a
+ * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
  */
 #include "nsctrl_urdf7_5abff9f28e5e.h"
 #include "nsctrl_registry.h"

@@ -109,8 +109,10 @@ class Robot:
     def __init__(self, spec):
         self.spec = spec
         self.n = spec.n
-        derived = not isinstance(spec, RobotSpec) and ensure_generated(spec)[1]
-        self.model_id = model_id_of(spec)
+        if isinstance(spec, RobotSpec):
+            self.model_id, derived = build.planar_id(self.n), False
+        else:
+            self.model_id, derived = ensure_generated(spec)
         t0 = time.perf_counter()
         self.lib = build.load(self.model_id)
         if derived:

@@ -162,10 +162,12 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     scenario : Scenario
         What to run (robot, gains, commands, Ts, duration, recording).
     plant : Robot, optional
-        The simulated robot; default the scenario's. A different ``model``
-        (the controller's) gives a model-error study.
+        The simulated robot; default the scenario's robot with its ``[plant]`` errors
+        (masses, inertias, payload). A different ``model`` (the controller's) gives a
+        model-error study.
     model : Robot, optional
-        The controller's model; default the plant.
+        The controller's model; default the scenario's robot when its ``[plant]`` makes
+        the default plant differ, else the plant.
     progress : bool, optional
         Print a progress line to stderr once the run has taken over a second
         (default: when stderr is a terminal).
@@ -180,11 +182,11 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         On divergence (non-finite state or |dq| > dq_limit), naming the time and
         the likely cause; ``.result`` holds the samples up to then.
     """
-    nominal = None
-    if model is None and plant is None and scenario.plant is not None:
-        nominal = Robot(scenario.robot)  # the controller's model; the plant is perturbed
-    plant = plant if plant is not None else Robot(perturbed(scenario.robot, scenario.plant))
-    model = model if model is not None else (nominal or plant)
+    if plant is None:
+        plant = Robot(perturbed(scenario.robot, scenario.plant))
+        if model is None and scenario.plant is not None:
+            model = Robot(scenario.robot)  # the controller's model; the plant is perturbed
+    model = plant if model is None else model
     check_feasible(scenario, plant)
     ctrl = Controller(scenario, model)
     vec = loop_vectors(scenario, plant, ctrl.model)

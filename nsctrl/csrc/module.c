@@ -332,7 +332,7 @@ static int io_index(const nsctrl_entry *e, const char *name, int out) {
   return -1;
 }
 
-/* Rows of the (column) argument `name` of e. */
+/* Rows of input (out = 0) or output (out = 1) number i of e (a column vector). */
 static casadi_int io_rows(const nsctrl_entry *e, int i, int out) {
   return (out ? e->sparsity_out(i) : e->sparsity_in(i))[0];
 }

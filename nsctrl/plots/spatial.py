@@ -160,32 +160,31 @@ def plot_tip_projection(ax, result, axes=(0, 1), instants: int = 6):
     return ax
 
 
+def _components(ax, t, values, labels, ylabel):
+    """Three components against time (red, green, blue) about a zero line; none if values is None."""
+    if values is not None:
+        for i, color in enumerate(AXIS_COLORS):
+            ax.plot(t, values[:, i], color=color, label=labels[i])
+    ax.axhline(0, color="0.6", linewidth=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="best")
+    return ax
+
+
 def plot_position_error(ax, result):
     """Components of the position error ``x_cmd - x`` against time, mm (x, y, z: red,
     green, blue). Returns ``ax`` with three lines."""
-    error = 1e3 * (result.x_cmd - result.x)
-    for i, color in enumerate(AXIS_COLORS):
-        ax.plot(result.t, error[:, i], color=color, label=f"{'xyz'[i]} cmd - {'xyz'[i]}")
-    ax.axhline(0, color="0.6", linewidth=0.8)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("position error [mm]")
-    ax.legend(loc="best")
-    return ax
+    return _components(ax, result.t, 1e3 * (result.x_cmd - result.x),
+                       [f"{a} cmd - {a}" for a in "xyz"], "position error [mm]")
 
 
 def plot_orientation_error(ax, result):
     """Components of the orientation error log(R_cmd R^T) (a rotation vector in the base
     frame) against time, rad (rx, ry, rz: red, green, blue). Returns ``ax`` with three
     lines (none for a result without an orientation error)."""
-    e_o = orientation_error(result)
-    if e_o is not None:
-        for i, color in enumerate(AXIS_COLORS):
-            ax.plot(result.t, e_o[:, i], color=color, label=f"r{'xyz'[i]}")
-    ax.axhline(0, color="0.6", linewidth=0.8)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("orientation error\nlog(R cmd R^T) [rad]")
-    ax.legend(loc="best")
-    return ax
+    return _components(ax, result.t, orientation_error(result), [f"r{a}" for a in "xyz"],
+                       "orientation error\nlog(R cmd R^T) [rad]")
 
 
 def plot_error_norm(ax, results: dict, kind: str = "position"):

@@ -56,14 +56,15 @@ def joint_labels(robot, n: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return tuple(f"q{j + 1}" for j in range(n)), tuple(f"tau{j + 1}" for j in range(n))
 
 
-def _settling_time(t: np.ndarray, y: np.ndarray, y0: float, y_final: float) -> float | None:
+def _settling_time(t: np.ndarray, y: np.ndarray, y0: float, y_final: float,
+                   floor: float = 0.0) -> float | None:
     """2 % settling time of the signal ``y`` towards ``y_final``.
 
-    Band half-width ``BAND_FRACTION * max(|y_final - y0|, MIN_STEP)``. Returns the
+    Band half-width ``max(BAND_FRACTION * max(|y_final - y0|, MIN_STEP), floor)``. Returns the
     time of the last sample outside the band, 0.0 if no sample is outside, and
     ``None`` if the last sample is still outside.
     """
-    band = BAND_FRACTION * max(abs(y_final - y0), MIN_STEP)
+    band = max(BAND_FRACTION * max(abs(y_final - y0), MIN_STEP), floor)
     outside = np.flatnonzero(np.abs(y - y_final) > band)
     if outside.size == 0:
         return 0.0
@@ -90,6 +91,14 @@ def disturbance_start(result) -> float | None:
     return min(starts) if starts else None
 
 
+def disturbance_end(result) -> float | None:
+    """The latest end (``stop``) of the scenario's disturbances, s; None when it has none."""
+    dist = getattr(getattr(result, "scenario", None), "disturbance", None)
+    loads = (getattr(dist, "tip_force", None), getattr(dist, "joint_torque", None))
+    stops = [float(load.stop) for load in loads if load is not None]
+    return max(stops) if stops else None
+
+
 def orientation_error(result) -> np.ndarray | None:
     """The orientation error log(R_cmd R^T) as a rotation vector (N, 3), rad: the columns of
     ``result.e_x`` after the position; None when the task has no orientation."""
@@ -106,7 +115,7 @@ def limit_margins(q: np.ndarray, lower, upper) -> tuple[np.ndarray, np.ndarray]:
     return q - np.asarray(lower, float), np.asarray(upper, float) - q
 
 
-def compute_metrics(result, robot=None) -> dict:
+def compute_metrics(result, robot=None, floors: dict | None = None) -> dict:
     """Performance metrics of one run.
 
     Parameters
@@ -121,6 +130,9 @@ def compute_metrics(result, robot=None) -> dict:
         The robot (``limits``, and ``spec.joint_names`` when its joints are named);
         default :func:`robot_of` ``(result)``. Without one there are no limits and the
         joints are ``q1..qn``.
+    floors : dict of str to float, optional
+        The smallest half-width of a settling band by signal name (``"x"``, ``"rz"``,
+        ``"q1"``, m or rad), e.g. a noise floor (nsctrl.study.outcome); default none.
 
     Returns
     -------
@@ -163,7 +175,7 @@ def compute_metrics(result, robot=None) -> dict:
             orientation axes ``"rx"``, ``"ry"``, ``"rz"`` (pose) and of each tracked
             joint. A position axis and a joint settle towards their final command
             ``c = x_cmd_i(T)`` (resp. ``q_cmd_j(T)``) within the band ``|y - c| <= 0.02
-            max(|c - y(0)|, 1e-3)`` (1e-3 m or rad); an orientation axis is the error
+            max(|c - y(0)|, 1e-3)`` (1e-3 m or rad), or ``floors[name]`` where that is wider; an orientation axis is the error
             component ``e_o,i`` settling to 0 within ``0.02 max(|e_o,i(0)|, 1e-3)``. The
             value is the time of the last sample outside the band (the settling time up
             to one sample period), 0.0 if never outside, None if still outside at T.
@@ -204,15 +216,16 @@ def compute_metrics(result, robot=None) -> dict:
     e_x = np.linalg.norm(x - x_cmd, axis=1)
     reach_time, peak_after = _reach(t, e_x)
 
+    floor = (floors or {}).get
     settling = {
-        name: _settling_time(t, x[:, i], x[0, i], x_cmd[-1, i])
+        name: _settling_time(t, x[:, i], x[0, i], x_cmd[-1, i], floor(name, 0.0))
         for i, name in enumerate(POSITION_AXES[: x.shape[1]])
     }
     if e_o is not None:
-        settling.update({name: _settling_time(t, e_o[:, i], e_o[0, i], 0.0)
+        settling.update({name: _settling_time(t, e_o[:, i], e_o[0, i], 0.0, floor(name, 0.0))
                          for i, name in enumerate(ORIENTATION_AXES)})
     settling.update({
-        q_names[j]: _settling_time(t, q[:, j], q[0, j], q_cmd[-1, j]) for j in tracked
+        q_names[j]: _settling_time(t, q[:, j], q[0, j], q_cmd[-1, j], floor(q_names[j], 0.0)) for j in tracked
     })
 
     e_null = q_cmd[:, tracked] - q[:, tracked]

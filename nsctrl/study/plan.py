@@ -25,6 +25,7 @@ from ..config import ConfigError, Scenario, load_scenario, scenario_from_dict, s
 from ..model import model_id_of
 from . import fields
 from .design import Design, Run
+from .outcome import OutcomeRules
 from .spec import Check, Study
 
 __all__ = ["Base", "Prepared", "prepare", "SAMPLED"]
@@ -51,6 +52,11 @@ class Base:
         Per-run Assumptions 1-4 and DOB limits.
     region : ndarray or None, rad
         The configurations of the base run (``check.region = "base"``).
+    rules : OutcomeRules
+        The study's ``[outcome]`` rules (nsctrl.study.outcome).
+    nominal : tuple of (str, float)
+        Per controller, the peak |tau| (N m) of the nominal run: the base scenario with
+        ``[set]``, which the torque rule compares each run with.
     """
 
     document: dict
@@ -58,6 +64,12 @@ class Base:
     directory: str
     check: Check | None = None
     region: np.ndarray | None = None
+    rules: OutcomeRules = OutcomeRules()
+    nominal: tuple[tuple[str, float], ...] = ()
+
+    def nominal_peak(self, controller: str) -> float | None:
+        """The nominal run's peak |tau| with ``controller`` (None if it has none)."""
+        return dict(self.nominal).get(controller)
 
     def scenario(self, run: Run) -> Scenario:
         """The validated scenario of ``run``."""
@@ -135,7 +147,7 @@ def prepare(study: Study) -> Prepared:
         One line: the study file, the field, the value and what is wrong.
     """
     from ..model import Robot
-    from ..simulation import SimulationError, check_feasible, simulate
+    from ..simulation import check_feasible
 
     label, source, directory = _source(study)
     load_scenario(source if isinstance(source, Path) else study.scenario)  # its own errors first
@@ -180,24 +192,40 @@ def prepare(study: Study) -> Prepared:
             raise _rejected(study, exc, _describe(run, label)) from None
         periods[i] = sc.n_periods
         scenarios.append(sc)
-    if study.check is not None and study.check.region == "base":
-        from ..analysis import region_from_result
+    base = _with_nominal(study, based, controllers, base, label)
+    return Prepared(study, base, design, scenarios, periods, _fingerprint(study, base, design), label,
+                    tuple({model_id_of(spec): spec for spec in reversed(robots)}.values()))
 
+
+def _with_nominal(study: Study, based: Scenario, controllers, base: Base, label: str) -> Base:
+    """``base`` with the nominal runs' peak torques (every controller's base run) and, for
+    ``check.region = "base"``, the configurations of the first one."""
+    from dataclasses import replace
+
+    from ..analysis import region_from_result
+    from ..simulation import SimulationError, simulate
+
+    peaks, region = [], None
+    for i, name in enumerate(controllers):
         try:
-            result = simulate(based.with_controller(controllers[0]), progress=False)
+            result = simulate(based.with_controller(name), progress=False)
         except SimulationError as exc:
             result = exc.result
         except ConfigError as exc:
-            raise _rejected(study, exc, f"the base run of check.region = \"base\"; {label}") from None
-        base = Base(document, label, directory, study.check,
-                    region_from_result(result, study.check.configurations))
-    return Prepared(study, base, design, scenarios, periods, _fingerprint(study, base, design), label,
-                    tuple({model_id_of(spec): spec for spec in reversed(robots)}.values()))
+            raise _rejected(study, exc, f"the nominal run of controller {name!r}; {label}") from None
+        if result is not None and len(result.t):
+            tau = np.abs(result.tau[np.all(np.isfinite(result.tau), axis=1)])
+            if tau.size:
+                peaks.append((name, float(tau.max())))
+        if i == 0 and study.check is not None and study.check.region == "base":
+            region = region_from_result(result, study.check.configurations)
+    return replace(base, region=region, rules=study.outcome, nominal=tuple(peaks))
 
 
 def _fingerprint(study: Study, base: Base, design: Design) -> str:
     from .. import __version__
 
     what = {"nsctrl": __version__, "document": base.document, "controllers": design.controllers,
-            "factors": design.factors, "check": asdict(study.check) if study.check else None}
+            "factors": design.factors, "check": asdict(study.check) if study.check else None,
+            "outcome": asdict(study.outcome)}
     return hashlib.sha256(json.dumps(what, sort_keys=True, default=repr).encode()).hexdigest()

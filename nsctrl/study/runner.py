@@ -1,17 +1,13 @@
 """One task of a study in a worker: its runs, one after the other, each a row.
 
-A row holds the run's index, its outcome and reason, the time it reached and the
-flattened metrics of ``metrics.json`` (nsctrl.metrics.compute_metrics), and with a
-``[check]`` the verdicts of Assumptions 1-4 and the DOB limits (nsctrl.analysis,
-as nsctrl.check computes them). The outcome is
-
-- ``settled``: ran to the end, x, y and every tracked joint inside its 2 % band
-  (every ``settling_time_s`` of metrics.json is a time);
-- ``unsettled``: ran to the end, some of them still outside their band (the reason
-  names them);
-- ``diverged``: nsctrl.simulate raised SimulationError for a divergence (the reason is
-  its message: the time and the likely cause);
-- ``stopped``: stopped at a near-singular configuration (``singularity.action = "stop"``).
+A row holds the run's index, its outcome, the rule that decided it and the reason
+with the numbers behind it (``outcome.envelope_ratio``, ``outcome.torque_ratio``,
+...: nsctrl.study.outcome, by the study's ``[outcome]`` rules), the time it reached
+and the flattened metrics of ``metrics.json`` (nsctrl.metrics.compute_metrics, with
+the settling bands widened to the run's noise floor), and with a ``[check]`` the
+verdicts of Assumptions 1-4 and the DOB limits (nsctrl.analysis, as nsctrl.check
+computes them). The outcome is computed here, from the whole Result, before it is
+reduced to a row.
 
 The metrics of a run that did not reach its end are left empty: final errors of a
 divergence are no result. The parameters of a row are added by the study's own
@@ -23,11 +19,10 @@ from __future__ import annotations
 import math
 import time
 
+from .outcome import NUMBERS, OUTCOMES, Verdict, classify, signals_of
 from .plan import Base
 
 __all__ = ["run_task", "CHECK_COLUMNS", "OUTCOMES", "metric_dtype"]
-
-OUTCOMES = ("settled", "unsettled", "diverged", "stopped")
 
 #: The metrics that are no numbers (nsctrl.metrics, an arm with joint limits): the joint
 #: names of ``closest_limit_joint`` and ``limit_side.<joint>``, and the flag ``left_limits``.
@@ -90,9 +85,22 @@ def _check(base: Base, sc, result) -> dict:
     return row
 
 
+def _judge(base: Base, sc, result) -> tuple[Verdict, dict]:
+    """The verdict of a run that reached its end (nsctrl.study.outcome) and its metrics, the
+    settling bands as wide as the verdict's."""
+    from ..metrics import compute_metrics, robot_of
+
+    robot = robot_of(result)
+    sig = signals_of(result, base.rules, robot=robot)
+    effort = getattr(getattr(robot, "limits", None), "effort", None)
+    verdict = classify(sig, base.rules, base.nominal_peak(result.controller), effort)
+    floors = {name: float(f) for name, f in zip(sig.names, sig.floor) if f > 0}
+    return verdict, compute_metrics(result, robot, floors=floors)
+
+
 def run_one(base: Base, index: int, sc) -> dict:
     """The row of run ``index``, scenario ``sc`` (without its parameters)."""
-    from ..metrics import _flatten, compute_metrics
+    from ..metrics import _flatten
     from ..simulation import SimulationError, simulate
 
     row = {"run": index}
@@ -100,16 +108,15 @@ def run_one(base: Base, index: int, sc) -> dict:
         result = simulate(sc, progress=False)
     except SimulationError as exc:
         result = exc.result
-        row["outcome"] = "stopped" if " stopped at t = " in str(exc) else "diverged"
-        row["reason"] = str(exc)
+        stopped = " stopped at t = " in str(exc)
+        verdict = Verdict("stopped" if stopped else "diverged", "simulator", str(exc),
+                          dict.fromkeys(NUMBERS, math.nan))
         metrics = {}
     else:
-        metrics = compute_metrics(result)
-        late = [k for k, v in metrics["settling_time_s"].items() if v is None]
-        row["outcome"] = "unsettled" if late else "settled"
-        row["reason"] = (f"still outside the 2 % band at t = {result.t[-1]:g} s: {', '.join(late)}"
-                         if late else "")
+        verdict, metrics = _judge(base, sc, result)
+    row.update(outcome=verdict.outcome, rule=verdict.rule, reason=verdict.reason)
     row["t_end_s"] = float(result.t[-1]) if result is not None and len(result.t) else 0.0
+    row.update({f"outcome.{k}": float(v) for k, v in verdict.numbers.items()})
     for key, value in _flatten(metrics).items():
         if key != "controller":
             if metric_dtype(key) != "float64":

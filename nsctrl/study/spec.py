@@ -26,6 +26,8 @@ from pathlib import Path
 
 from ..config import MISSING, ConfigError
 from . import fields
+from .outcome import SETTINGS as OUTCOME_SETTINGS
+from .outcome import OutcomeRules
 
 __all__ = ["Axis", "Sweep", "Check", "FigureSpec", "Study", "load_study", "study_from_text",
            "study_names"]
@@ -119,7 +121,8 @@ class Study:
     contents; ``scenario`` the base scenario as written, ``scenario_dir`` the
     directory a relative scenario path is taken from; ``controllers`` None means the
     scenario's selected one; ``set`` the changes for every run as (path, value) pairs;
-    ``task_periods`` the sampling periods a task aims at.
+    ``task_periods`` the sampling periods a task aims at; ``outcome`` the rules that
+    name each run's outcome (``[outcome]``, nsctrl.study.outcome).
     """
 
     name: str
@@ -135,6 +138,7 @@ class Study:
     check: Check | None
     figures: tuple[FigureSpec, ...]
     task_periods: int
+    outcome: OutcomeRules = OutcomeRules()
 
 
 class _Reader:
@@ -317,7 +321,16 @@ def _figure(file: str, f, where: str, raw: dict, sweeps: tuple[Sweep, ...]) -> F
 
 
 _STUDY_KEYS = ("name", "description", "scenario", "controllers", "seed", "task_periods", "set",
-               "check", "sweeps", "figures")
+               "check", "outcome", "sweeps", "figures")
+
+
+def _settings(r: _Reader, key: str, cls, settings: dict):
+    """A table of settings with defaults (``[outcome]``): ``cls`` built from the keys of
+    ``settings`` (key -> (type, (check, problem))) that the table gives."""
+    if key not in r.d:
+        return cls()
+    t = r.table(key, tuple(settings))
+    return cls(**{k: t.get(k, kind, check=check) for k, (kind, check) in settings.items() if k in t.d})
 
 
 def study_from_dict(d: dict, file: str = "<study>", text: str = "", base_dir: str = ".") -> Study:
@@ -359,6 +372,7 @@ def study_from_dict(d: dict, file: str = "<study>", text: str = "", base_dir: st
         seed=r.get("seed", int, default=0, check=(lambda x: x >= 0, "must be >= 0")),
         set=tuple(settings), sweeps=sweeps, check=check, figures=tuple(figures),
         task_periods=r.get("task_periods", int, default=1_000_000, check=_POSITIVE_INT),
+        outcome=_settings(r, "outcome", OutcomeRules, OUTCOME_SETTINGS),
     )
 
 

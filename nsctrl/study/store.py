@@ -12,7 +12,8 @@ When every run is in, the parts become ``<out>/results.parquet`` and
 parts are removed.
 
 Columns: ``run``, ``sweep``, ``controller``, the parameters (named by their scenario
-field; :mod:`nsctrl.study.design`), ``outcome``, ``reason``, ``t_end_s``, the metrics
+field; :mod:`nsctrl.study.design`), ``outcome``, ``rule``, ``reason``, ``t_end_s``, the
+numbers behind the outcome (``outcome.envelope_ratio``, ...), the metrics
 of metrics.json flattened (``final_joint_error_rad.q1``, ... in order of first
 appearance; floats, empty where a run has none) and the ``check.*`` columns
 (:data:`nsctrl.study.runner.CHECK_COLUMNS`). Timings are not part of the table
@@ -31,13 +32,14 @@ import pandas as pd
 from ..config import ConfigError
 from ..io import atomic_path
 from .design import DTYPES
+from .outcome import OUTCOME_COLUMNS
 from .runner import CHECK_COLUMNS, metric_dtype
 
 __all__ = ["PartStore", "FIXED"]
 
 #: Columns of the row around the parameters (dtypes).
 FIXED = {"run": "int64", "sweep": "string", "controller": "string"}
-OUTCOME = {"outcome": "string", "reason": "string", "t_end_s": "float64"}
+OUTCOME = OUTCOME_COLUMNS
 
 
 class PartStore:

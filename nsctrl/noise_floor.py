@@ -9,7 +9,8 @@ controller, then the RK4 plant with tau held) is
 
     x_{k+1} = A x_k + B w_k,    x = (q, dq, controller state),  w = (noise of q, of dq),
 
-with A and B by central differences. The covariance of the deviation the noise makes,
+with A and B by central differences (the controller with its model, the plant with
+the scenario's ``[plant]`` errors). The covariance of the deviation the noise makes,
 started from none, is ``P_N = sum_{k<N} A^k B W B^T (A^T)^k`` (W = diag(q_std^2,
 dq_std^2)), summed over the run's N periods by doubling (finite also for the loop's
 pure integrators, such as the integral of a joint with K_I = 0, which feed nothing
@@ -43,9 +44,10 @@ class NoiseFloor:
         self.task, self.joints = task, joints
 
 
-def _period_maps(scenario: Scenario, robot: Robot, step: float = 1e-7):
+def _period_maps(scenario: Scenario, robot: Robot, plant: Robot, step: float = 1e-7):
     """A and B of one period of the loop held at rest at the scenario's q(0) (see the
-    module docstring), by central differences."""
+    module docstring), by central differences: the controller with the model ``robot``,
+    the RK4 step of ``plant``."""
     from .controller import Controller
 
     ctrl = Controller(scenario, robot)
@@ -58,7 +60,7 @@ def _period_maps(scenario: Scenario, robot: Robot, step: float = 1e-7):
         tau = ctrl.step(q + w[:n], dq + w[n:])
         s_next = ctrl.s
         for _ in range(scenario.substeps):
-            q, dq = robot.rk4_step(q, dq, tau, dt)
+            q, dq = plant.rk4_step(q, dq, tau, dt)
         return np.concatenate([q, dq, s_next])
 
     def jacobian(f, z0):
@@ -87,7 +89,8 @@ def _covariance(A: np.ndarray, Q: np.ndarray, periods: int) -> np.ndarray:
     return P
 
 
-def noise_floor(scenario: Scenario, robot: Robot | None = None, q=None) -> NoiseFloor | None:
+def noise_floor(scenario: Scenario, robot: Robot | None = None, q=None,
+                plant: Robot | None = None) -> NoiseFloor | None:
     """The noise floor of ``scenario`` (see the module docstring), None without noise.
 
     Parameters
@@ -100,6 +103,9 @@ def noise_floor(scenario: Scenario, robot: Robot | None = None, q=None) -> Noise
         The configuration to linearise at, rad (default the final null-space command; a
         run's final q is the better choice where the task fixes the joints the null
         space leaves free).
+    plant : Robot, optional
+        The simulated plant (default the scenario's ``[plant]`` errors applied to
+        ``robot``, as nsctrl.simulate does).
 
     Returns
     -------
@@ -108,6 +114,7 @@ def noise_floor(scenario: Scenario, robot: Robot | None = None, q=None) -> Noise
         noise (an unstable loop has no floor).
     """
     from .analysis import hold_scenario
+    from .model import perturbed
 
     noise = scenario.noise
     if noise is None or not (any(noise.q_std) or any(noise.dq_std)):
@@ -115,7 +122,9 @@ def noise_floor(scenario: Scenario, robot: Robot | None = None, q=None) -> Noise
     robot = robot if robot is not None else Robot(scenario.robot)
     q = np.asarray(scenario.null.q_cmd if q is None else q, float)
     held = hold_scenario(scenario, robot, q)
-    A, B = _period_maps(held, robot)
+    if plant is None:
+        plant = robot if scenario.plant is None else Robot(perturbed(scenario.robot, scenario.plant))
+    A, B = _period_maps(held, robot, plant)
     W = np.diag(np.concatenate([noise.q_std, noise.dq_std]) ** 2)
     P = _covariance(A, B @ W @ B.T, scenario.n_periods)
     n = scenario.n

@@ -23,22 +23,24 @@ The rules, in this order (the first that applies decides; the row's ``rule`` nam
    ``diverged_ratio`` while outside the band (``runaway``).
 2. ``unstable``: the torques in the tail above ``torque_ratio`` times the nominal run's
    peak (``torque``) or above ``effort_ratio`` times a joint's effort limit
-   (``effort``); or the task lost: the position error |x - x_cmd| in the tail above
-   ``lost_ratio`` times its initial value or above ``work_bound_m``, a task axis
-   further than ``lost_ratio`` times its step from its command, or a joint further
-   than ``joint_lost_ratio`` times its step (``lost``).
-3. ``unstable``: every signal inside its band, but one oscillates with an envelope
-   growing by more than ``growing_ratio`` (``growing in band``: a loop too slowly
-   unstable to leave its band within the run).
+   (``effort``); or the task lost: the position error |x - x_cmd| or the orientation
+   error |e_o| in the tail above ``lost_ratio`` times its initial value, the position
+   error above ``work_bound_m``, or a joint further than ``joint_lost_ratio`` times its
+   step from its command (``lost``).
+3. ``unstable``: every signal inside its band, but one above its noise floor
+   oscillates with an envelope growing by more than ``growing_ratio`` (``growing in
+   band``: a loop too slowly unstable to leave its band within the run).
 4. ``settled``: every signal inside its band over the whole last window (``band``).
 5. ``converging``: every signal outside its band has an envelope ratio of at most
    ``converging_ratio`` (``envelope``).
 6. ``unstable``: a signal outside its band that oscillates (at least ``swings`` swings
    across its tail mean, from above to below half its tail amplitude or back) without
    a decreasing envelope (``oscillation``).
-7. ``converging``: a signal outside its band that neither oscillates nor grows by more
-   than ``growing_ratio`` over the tail: a mode slower than the tail, which the run is
-   too short to see turn (``slow``); else ``unstable`` (``growing``).
+7. ``converging``: outside its band, within its bounds (rule 2), but no oscillation
+   resolved in the tail (fewer than ``swings`` swings) and the envelope not decreasing:
+   a mode slower than the tail, which a run of this length cannot judge; it is counted
+   as still approaching (``slow``). A slow loop that is in fact unstable shows as
+   ``lost`` in a longer run.
 """
 
 from __future__ import annotations
@@ -65,17 +67,17 @@ class OutcomeRules:
     windows : int
         Windows of the tail (>= 2) for the envelope.
     converging_ratio, growing_ratio, diverged_ratio : float
-        Envelope ratios (last window over first): at most the first is decreasing; a
-        non-oscillating signal growing by more than the second is unstable; the third
-        is a runaway.
+        Envelope ratios (last window over first): at most the first is decreasing; an
+        oscillation inside its band growing by more than the second is unstable; the
+        third is a runaway.
     swings : int
         Swings across the tail mean that make an oscillation.
     torque_ratio, effort_ratio : float
         Peak |tau| in the tail over the nominal run's peak (the base scenario's run, per
         controller), and over a joint's effort limit.
     lost_ratio, joint_lost_ratio : float
-        Peak deviation in the tail over the signal's step max(|e_i(0)|, 1e-3) (for the
-        position error |x - x_cmd|: over its initial value), task axes and joints.
+        Peak in the tail of the position and orientation errors over their initial
+        values, and of a joint's deviation over its step max(|e_i(0)|, 1e-3).
     work_bound_m : float
         Peak position error |x - x_cmd| in the tail, m.
     noise_sigmas : float
@@ -89,13 +91,13 @@ class OutcomeRules:
     converging_ratio: float = 0.9
     growing_ratio: float = 1.5
     diverged_ratio: float = 100.0
-    swings: int = 3
+    swings: int = 4
     torque_ratio: float = 10.0
     effort_ratio: float = 2.0
     lost_ratio: float = 1.0
     joint_lost_ratio: float = 3.0
     work_bound_m: float = 0.1
-    noise_sigmas: float = 5.0
+    noise_sigmas: float = 8.0
     floor_position_m: float = 0.0
     floor_orientation_rad: float = 0.0
     floor_joint_rad: float = 0.0
@@ -216,6 +218,23 @@ def _nan_numbers() -> dict:
     return dict.fromkeys(NUMBERS, math.nan)
 
 
+def _lost(sig: Signals, rules: OutcomeRules, tail: np.ndarray) -> tuple[np.ndarray, list]:
+    """How far the run is from losing its task, on the scale of ``lost_ratio``: the peak
+    position error |x - x_cmd| and orientation error |e_o| in the tail over their initial
+    values (at least 1e-3 m or rad), and each joint's peak deviation over its step times
+    ``lost_ratio / joint_lost_ratio``."""
+    from ..metrics import ORIENTATION_AXES
+
+    orient = [i for i, n in enumerate(sig.names[:sig.task]) if n in ORIENTATION_AXES]
+    norms = [("|x - x_cmd|", sig.work)]
+    if orient:
+        norms.append(("|e_o|", np.linalg.norm(sig.errors[:, orient], axis=1)))
+    ratios = [float(v[tail].max() / max(float(v[0]), 1e-3)) for _, v in norms]
+    joints = np.abs(sig.errors[tail, sig.task:]).max(axis=0, initial=0.0) / sig.scale[sig.task:]
+    ratios += list(joints * rules.lost_ratio / rules.joint_lost_ratio)
+    return np.array(ratios), [n for n, _ in norms] + list(sig.names[sig.task:])
+
+
 def _measure(sig: Signals, rules: OutcomeRules, nominal_peak, effort) -> dict:
     """The numbers the rules compare (NUMBERS and what the reasons quote)."""
     tail = sig.t >= sig.t_tail
@@ -226,11 +245,8 @@ def _measure(sig: Signals, rules: OutcomeRules, nominal_peak, effort) -> dict:
         ratio = np.where(peaks[0] > 0, peaks[-1] / peaks[0], 1.0)
     late = peaks[-1] > band
     swings = np.array([_swings(sig.errors[tail, i]) for i in range(len(sig.names))])
-    lost = a[tail].max(axis=0) / scale
-    lost[sig.task:] *= rules.lost_ratio / rules.joint_lost_ratio  # joints: on the task's scale
-    work0 = max(float(sig.work[0]), 1e-3)
+    lost, lost_names = _lost(sig, rules, tail)
     work_peak = float(sig.work[tail].max())
-    lost = np.append(lost, work_peak / work0)
     tau_tail = np.abs(sig.tau[tail]).max(axis=0)
     num = _nan_numbers()
     num.update(band_ratio=float((peaks[-1] / band).max(initial=0.0)),
@@ -245,7 +261,7 @@ def _measure(sig: Signals, rules: OutcomeRules, nominal_peak, effort) -> dict:
     order = np.argsort(-(peaks[-1] / band))
     return dict(num=num, late=late, ratio=ratio, swings=swings, lost=lost, work_peak=work_peak,
                 tau_peak=float(tau_tail.max()), worst=sig.names[order[0]] if order.size else "",
-                lost_at=(list(sig.names) + ["|x - x_cmd|"])[int(np.argmax(lost))], peaks=peaks[-1])
+                lost_at=lost_names[int(np.argmax(lost))], peaks=peaks[-1])
 
 
 def classify(sig: Signals, rules: OutcomeRules, nominal_peak: float | None = None,
@@ -279,10 +295,11 @@ def classify(sig: Signals, rules: OutcomeRules, nominal_peak: float | None = Non
     if num["effort_ratio"] > rules.effort_ratio:
         return say("unstable", "effort", f"peak |tau| in the tail {num['effort_ratio']:.3g} x a joint's effort")
     if num["lost_ratio"] > rules.lost_ratio or m["work_peak"] > rules.work_bound_m:
-        return say("unstable", "lost", f"task lost: {m['lost_at']} at {num['lost_ratio']:.3g} x the bound of "
-                                       f"its step in the tail; |x - x_cmd| up to {m['work_peak']:.3g} m")
+        return say("unstable", "lost", f"task lost: {m['lost_at']} at {num['lost_ratio']:.3g} x its bound "
+                                       f"in the tail; |x - x_cmd| up to {m['work_peak']:.3g} m")
     if not late.any():
-        growing = (m["ratio"] > rules.growing_ratio) & (m["swings"] >= rules.swings)
+        growing = ((m["ratio"] > rules.growing_ratio) & (m["swings"] >= rules.swings)
+                   & (m["peaks"] > sig.floor))
         if growing.any():
             i = int(np.argmax(np.where(growing, m["ratio"], -np.inf)))
             return say("unstable", "growing in band", f"{sig.names[i]}: in its band, but an oscillation "
@@ -297,10 +314,8 @@ def classify(sig: Signals, rules: OutcomeRules, nominal_peak: float | None = Non
         kind = "growing" if env > 1 else "sustained"
         return say("unstable", "oscillation", f"{detail}, a {kind} oscillation ({int(num['swings'])} swings, "
                                               f"envelope ratio {env:.3g})")
-    if env <= rules.growing_ratio:
-        return say("converging", "slow", f"{detail}, no oscillation and an envelope ratio of {env:.3g}: "
-                                         f"slower than the tail")
-    return say("unstable", "growing", f"{detail}, grows {env:.3g}-fold over the tail")
+    return say("converging", "slow", f"{detail}, envelope ratio {env:.3g} and no oscillation resolved "
+                                     f"({int(num['swings'])} swings): slower than the tail")
 
 
 def signal_floors(result, rules: OutcomeRules, robot=None) -> np.ndarray:

@@ -83,8 +83,8 @@ def test_shortened_robustness_study_runs_with_its_figures(name, tmp_path):
     # outcomes: every run reaches its end (0.6 s: too short to settle, the reason says what)
     assert set(table["outcome"]) <= set(OUTCOMES) - {"diverged", "stopped"}
     assert table["t_end_s"].tolist() == pytest.approx([0.6] * 22, abs=2e-3)
-    late = table[table["outcome"] == "unsettled"]
-    assert late["reason"].str.startswith("still outside the 2 % band at t = ").all()
+    late = table[table["outcome"] != "settled"]
+    assert late["reason"].str.startswith("outside the band: ").all()
     # the metrics of the figures, from the disturbance start on
     assert (table["disturbance_start_s"] == 0.3).all()
     for metric in FIGURE_METRICS:

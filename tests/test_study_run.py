@@ -105,7 +105,7 @@ def test_python_api_without_out_leaves_nothing(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["small.toml"]
 
 
-def test_outcomes_settled_unsettled_stopped(tmp_path):
+def test_outcomes_settled_converging_stopped(tmp_path):
     path = write(tmp_path, """
         scenario = "paper"
         [set]
@@ -116,9 +116,13 @@ def test_outcomes_settled_unsettled_stopped(tmp_path):
                 { field = "duration", values = [0.3, 6.0] }]
     """)
     t = run(path, workers=2)
-    assert t["outcome"].tolist() == ["unsettled", "settled", "stopped", "stopped"]
-    assert "still outside the 2 % band" in t["reason"][0] and t["reason"][1] == ""
+    assert t["outcome"].tolist() == ["converging", "settled", "stopped", "stopped"]
+    assert t["rule"].tolist() == ["envelope", "band", "simulator", "simulator"]
+    assert t["reason"][0].startswith("outside the band: ") and "envelope ratio" in t["reason"][0]
+    assert t["reason"][1].startswith("every signal in its band over the last window")
     assert "near-singular configuration" in t["reason"][2]
+    assert t["outcome.envelope_ratio"][0] <= 0.9 and t["outcome.band_ratio"][1] <= 1.0
+    assert t[["outcome.envelope_ratio", "outcome.torque_ratio"]].iloc[2:].isna().all().all()
 
 
 def test_check_columns_are_nsctrl_analysis_for_the_same_gains(tmp_path):
@@ -261,17 +265,20 @@ def test_plot_functions_take_an_axis_and_return_it():
     from nsctrl.study import figures
 
     table = pd.DataFrame({"a": [1.0, 2.0, 1.0, 2.0], "b": [10.0, 10.0, 100.0, 100.0],
-                          "outcome": ["settled", "diverged", "unsettled", "stopped"],
+                          "outcome": ["settled", "diverged", "unstable", "stopped"],
                           "final_joint_error_rad.q1": [1e-3, np.nan, 1e-1, np.nan]})
     ax = Figure().subplots()
     assert figures.plot_outcome_map(ax, table, "a", "b") is ax
     assert figures.plot_metric_map(ax, table, "a", "b", "final_joint_error_rad")[0] is ax
     assert figures.plot_conditions(ax, table, "a", "b") == (ax, [])
+    edge_ax, edge = figures.plot_edge(ax, table, "a", "b")
+    assert edge_ax is ax and edge[0].get_label().startswith("simulated edge: settled or converging")
     with pytest.raises(ValueError, match="one run per cell"):
         figures.grid(pd.concat([table, table]), "a", "b")
     mc = pd.DataFrame({"sweep": ["n", "n", "m", "m", "m", "m"], "controller": ["pid", "nso"] * 3,
-                       "outcome": ["settled", "settled", "unsettled", "diverged", "settled", "settled"],
-                       "reason": ["", "", "still outside the 2 % band at t = 1 s: x, q1", "diverged", "", ""],
+                       "outcome": ["settled", "settled", "converging", "diverged", "settled", "settled"],
+                       "reason": ["", "", "outside the band: x, q1; x at 3 x its band, envelope ratio 0.5",
+                                  "diverged", "", ""],
                        "e_m": [1e-6, 2e-6, 1e-3, np.nan, 1e-4, 3e-5],
                        "g_rad.q1": [1e-3, 1e-3, 2e-3, np.nan, 1e-4, 1e-2], "g_rad.q4": [2e-3, 0, 1e-3, np.nan, 1e-2, 1e-4]})
     ax = Figure().subplots()
@@ -306,7 +313,7 @@ def test_a_urdf_arm_study_keeps_its_text_and_flag_metrics(tmp_path):
     two = run(path, out=tmp_path / "two", workers=2)
     pd.testing.assert_frame_equal(one, two, check_exact=True)
     assert_same_files(tmp_path / "one", tmp_path / "two")
-    assert one["outcome"].iloc[0] in ("diverged", "stopped") and one["outcome"].iloc[1] == "unsettled"
+    assert one["outcome"].iloc[0] in ("diverged", "stopped") and one["outcome"].iloc[1] == "converging"
     assert str(one["closest_limit_joint"].dtype) == "string" and str(one["left_limits"].dtype) == "boolean"
     assert str(one["limit_side.panda_joint4"].dtype) == "string"
     assert one["closest_limit_joint"].isna().tolist() == [True, False, False]

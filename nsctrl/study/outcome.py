@@ -25,8 +25,9 @@ The rules, in this order (the first that applies decides; the row's ``rule`` nam
    peak (``torque``) or above ``effort_ratio`` times a joint's effort limit
    (``effort``); or the task lost: the position error |x - x_cmd| or the orientation
    error |e_o| in the tail above ``lost_ratio`` times its initial value, the position
-   error above ``work_bound_m``, or a joint further than ``joint_lost_ratio`` times its
-   step from its command (``lost``).
+   error above ``work_bound_m``, or a joint further from its command than
+   ``joint_lost_ratio`` times the larger of its step and its largest deviation before
+   the tail (``lost``).
 3. ``unstable``: every signal inside its band, but one above its noise floor
    oscillates with an envelope growing by more than ``growing_ratio`` (``growing in
    band``: a loop too slowly unstable to leave its band within the run).
@@ -77,7 +78,8 @@ class OutcomeRules:
         controller), and over a joint's effort limit.
     lost_ratio, joint_lost_ratio : float
         Peak in the tail of the position and orientation errors over their initial
-        values, and of a joint's deviation over its step max(|e_i(0)|, 1e-3).
+        values, and of a joint's deviation over the larger of its step max(|e_i(0)|,
+        1e-3) and its peak deviation before the tail.
     work_bound_m : float
         Peak position error |x - x_cmd| in the tail, m.
     noise_sigmas : float
@@ -221,8 +223,9 @@ def _nan_numbers() -> dict:
 def _lost(sig: Signals, rules: OutcomeRules, tail: np.ndarray) -> tuple[np.ndarray, list]:
     """How far the run is from losing its task, on the scale of ``lost_ratio``: the peak
     position error |x - x_cmd| and orientation error |e_o| in the tail over their initial
-    values (at least 1e-3 m or rad), and each joint's peak deviation over its step times
-    ``lost_ratio / joint_lost_ratio``."""
+    values (at least 1e-3 m or rad), and each joint's peak deviation over the larger of
+    its step and its peak deviation before the tail (the task's motion moves the joints
+    too), times ``lost_ratio / joint_lost_ratio``."""
     from ..metrics import ORIENTATION_AXES
 
     orient = [i for i, n in enumerate(sig.names[:sig.task]) if n in ORIENTATION_AXES]
@@ -230,7 +233,9 @@ def _lost(sig: Signals, rules: OutcomeRules, tail: np.ndarray) -> tuple[np.ndarr
     if orient:
         norms.append(("|e_o|", np.linalg.norm(sig.errors[:, orient], axis=1)))
     ratios = [float(v[tail].max() / max(float(v[0]), 1e-3)) for _, v in norms]
-    joints = np.abs(sig.errors[tail, sig.task:]).max(axis=0, initial=0.0) / sig.scale[sig.task:]
+    a = np.abs(sig.errors[:, sig.task:])
+    before = a[~tail].max(axis=0, initial=0.0) if (~tail).any() else np.zeros(a.shape[1])
+    joints = a[tail].max(axis=0, initial=0.0) / np.maximum(sig.scale[sig.task:], before)
     ratios += list(joints * rules.lost_ratio / rules.joint_lost_ratio)
     return np.array(ratios), [n for n, _ in norms] + list(sig.names[sig.task:])
 

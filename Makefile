@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all sim test derive check-generated build bench example clean
+.PHONY: all sim test derive check-generated build bench example docs clean
 
 all: test
 
@@ -33,6 +33,9 @@ build: $(STAMP)  ## compile the generated libraries of every n into the cache
 bench: $(STAMP)  ## benchmarks (installs the bench extra: mujoco)
 	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test,bench]'
 	$(VPY) -m benchmarks
+
+docs: $(STAMP)  ## the documentation site in build/site (mkdocs, warnings are errors)
+	NO_MKDOCS_2_WARNING=1 $(VPY) -m mkdocs build --strict
 
 example: $(STAMP)  ## the generated controller in a plain C control loop
 	$(MAKE) -C examples run

@@ -210,8 +210,15 @@ def animate(result, path, *, fps: float = 25.0, size=None, dpi: float = 100) -> 
     size : (float, float), optional
         Figure size in inches; ``dpi`` its resolution (pixels = size x dpi).
 
-    Returns the path written. Raises :class:`~nsctrl.animate.frames.AnimationError` (a
-    ValueError) on a bad option or a missing ffmpeg, before anything is written.
+    Returns
+    -------
+    Path
+        The path written.
+
+    Raises
+    ------
+    AnimationError
+        (a ValueError) on a bad option or a missing ffmpeg, before anything is written.
     """
     return _write([result], path, fps, size, dpi)
 

@@ -244,8 +244,10 @@ def write_html(results, path, *, fps: float = 25.0) -> Path:
     fps : float
         Key frames per second of simulated time (the viewer interpolates between them).
 
-    Raises :class:`~nsctrl.animate.frames.AnimationError` when meshcat is missing or a
-    result is planar.
+    Raises
+    ------
+    AnimationError
+        When meshcat is missing or a result is planar.
     """
     meshcat, *_ = _meshcat()
     g, animation = meshcat.geometry, meshcat.animation

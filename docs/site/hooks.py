@@ -99,12 +99,19 @@ def on_files(files, config):
     return files
 
 
+#: the guides in reading order; a page of docs/ not listed here follows them alphabetically
+ORDER = ("interpretation.md", "controller.md", "spatial.md", "usage.md", "results.md",
+         "study-results.md", "studies.md", "performance.md", "development.md",
+         "troubleshooting.md")
+
+
 def on_config(config):
     top = [{f"nsctrl.{name}": f"api/nsctrl.{name}.md"} for name in exported()]
     api = [{"import nsctrl": top}] + [{name: f"api/{name}.md"} for name in public_modules()]
-    guides = [p for p in sorted((ROOT / "docs").glob("*.md"))]
+    pages = sorted(p.name for p in (ROOT / "docs").glob("*.md"))
+    guides = [p for p in ORDER if p in pages] + [p for p in pages if p not in ORDER]
     config["nav"] = [{"Home": "index.md"},
-                     {"Guides": [p.name for p in guides]},
+                     {"Guides": guides},
                      {"API reference": api}]
     return config
 

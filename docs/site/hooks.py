@@ -49,7 +49,7 @@ def front_page() -> str:
 
     def outside(m: re.Match) -> str:
         label, target = m.group(1), m.group(2)
-        if target.startswith(("http:", "https:", "#")) or (ROOT / "docs" / target).exists():
+        if target.startswith(("http:", "https:", "#")) or (ROOT / "docs" / target.split("#")[0]).exists():
             return m.group(0)
         return f"{label} (`{target}` in the repository)"
 

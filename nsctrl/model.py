@@ -199,72 +199,188 @@ class Robot:
 
     # -- the model ----------------------------------------------------------------
     def R(self, q) -> np.ndarray:
-        """Inertia matrix R(q) of (1), symmetric positive definite, kg m^2 (n x n)."""
+        """Inertia matrix R(q) of (1), symmetric positive definite, kg m^2 (n x n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._R(q)
 
     def S(self, q, dq) -> np.ndarray:
-        """Skew-symmetric S(q, dq) of (1)-(3): S = C - Rdot/2, kg m^2/s (n x n)."""
+        """Skew-symmetric S(q, dq) of (1)-(3): S = C - Rdot/2, kg m^2/s (n x n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._S(q, dq)
 
     def Rdot(self, q, dq) -> np.ndarray:
-        """Time derivative of R along dq, kg m^2/s (n x n)."""
+        """Time derivative of R along dq, kg m^2/s (n x n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._Rdot(q, dq)
 
     def g(self, q) -> np.ndarray:
-        """Gravity torque g(q) = dU/dq of (1), N m (n)."""
+        """Gravity torque g(q) = dU/dq of (1), N m (n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._g(q)
 
     def U(self, q) -> float:
-        """Potential energy U(q), J."""
+        """Potential energy U(q), J.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._U(q)
 
     def h(self, q, dq) -> np.ndarray:
-        """Coriolis, centrifugal and gravity torques 1/2 Rdot dq + S dq + g of (1), N m (n)."""
+        """Coriolis, centrifugal and gravity torques 1/2 Rdot dq + S dq + g of (1), N m (n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._h(q, dq)
 
     def fk(self, q) -> np.ndarray:
-        """End-effector (tip) position x = f(q) in the base frame, m (2 planar, 3 spatial)."""
+        """End-effector (tip) position x = f(q) in the base frame, m (2 planar, 3 spatial).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._fk(q)
 
     def pose(self, q) -> np.ndarray:
-        """4 x 4 homogeneous transform of the tip frame in the base frame (URDF arms)."""
+        """4 x 4 homogeneous transform of the tip frame in the base frame (URDF arms).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         if not hasattr(self, "_pose"):
             raise ValueError(f"pose(): {self.spec.name!r} is a planar arm (use fk)")
         return self._pose(q)
 
     def J(self, q) -> np.ndarray:
         """Jacobian of (6): planar df/dq (2 x n, m/rad); spatial the geometric Jacobian at the
-        tip origin in the base frame, linear rows first (6 x n; Pinocchio's LOCAL_WORLD_ALIGNED)."""
+        tip origin in the base frame, linear rows first (6 x n; Pinocchio's LOCAL_WORLD_ALIGNED).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._J(q)
 
     def task_jacobian(self, q, task: str = "position") -> np.ndarray:
         """The Jacobian of a task: ``position`` the rows of the tip position (2 planar, 3
-        spatial), ``pose`` all six rows of a spatial arm."""
+        spatial), ``pose`` all six rows of a spatial arm.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        task : {"position", "pose"}
+            The task (default ``position``).
+        """
         J = self._J(q)
         return J if task == "pose" else J[: self.manifest["task_dim"]]
 
     def Jdot(self, q, dq) -> np.ndarray:
-        """Time derivative of J (Jdot dq is the velocity-product term of (5)), same shape as J."""
+        """Time derivative of J (Jdot dq is the velocity-product term of (5)), same shape as J.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._Jdot(q, dq)
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
-        """Joint acceleration qdd = R^-1 (tau - 1/2 Rdot dq - S dq - g) from (1), rad/s^2 (n)."""
+        """Joint acceleration qdd = R^-1 (tau - 1/2 Rdot dq - S dq - g) from (1), rad/s^2 (n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        tau : array_like
+            Joint torques, N m, shape (n,).
+        """
         return self._qdd(q, dq, tau)
 
     def dgdq(self, q) -> np.ndarray:
-        """dg/dq, the Hessian of U, N m/rad (n x n); its norm bounds the Lipschitz constant of g."""
+        """dg/dq, the Hessian of U, N m/rad (n x n); its norm bounds the Lipschitz constant of g.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._dgdq(q)
 
     def points(self, q) -> np.ndarray:
-        """Positions of joints 1..n and of the tip, m ((n+1) x 2 planar, x 3 spatial), for drawing."""
+        """Positions of joints 1..n and of the tip, m ((n+1) x 2 planar, x 3 spatial), for drawing.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._points(q)
 
     def points_along(self, Q) -> np.ndarray:
-        """:meth:`points` for every row of Q (N x n), in one call into C: N x (n+1) x d, m."""
+        """:meth:`points` for every row of Q (N x n), in one call into C: N x (n+1) x d, m.
+
+        Parameters
+        ----------
+        Q : array_like
+            Joint positions, one configuration per row, shape (N, n).
+        """
         return self._points.map(Q).transpose(0, 2, 1)
 
     def rk4_step(self, q, dq, tau, dt) -> tuple[np.ndarray, np.ndarray]:
-        """One RK4 step of (1) of length dt (s) with tau held: returns (q, dq)."""
+        """One RK4 step of (1) of length dt (s) with tau held: returns (q, dq).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        tau : array_like
+            Joint torques, N m, shape (n,).
+        dt : float
+            Step length, s.
+        """
         return self._rk4(q, dq, tau, dt)
 
     def reach(self) -> tuple[float, float]:
@@ -278,7 +394,15 @@ class Robot:
         return max(0.0, 2 * l.max() - l.sum()), float(l.sum())
 
     def energy(self, q, dq) -> float:
-        """Total energy 1/2 dq^T R dq + U, J: its rate is dq^T tau (passivity of (1))."""
+        """Total energy 1/2 dq^T R dq + U, J: its rate is dq^T tau (passivity of (1)).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._energy(q, dq)
 
 

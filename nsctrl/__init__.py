@@ -17,7 +17,7 @@ _EXPORTS = {
     "Robot": "model",
     "Controller": "controller",
     "simulate": "simulation",
-    "simulate_torque_pid": "simulation",
+    "simulate_torque_pid": "torque_pid",
     "Result": "simulation",
     "SimulationError": "simulation",
     "load_scenario": "config",

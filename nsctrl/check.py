@@ -32,7 +32,8 @@ from . import analysis as an
 from .build import BuildError
 from .config import ConfigError, Scenario, load_scenario
 from .model import Robot
-from .simulation import SimulationError, simulate, simulate_torque_pid
+from .simulation import SimulationError, simulate
+from .torque_pid import simulate_torque_pid
 
 PROG = "python -m nsctrl.check"
 

@@ -14,30 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Scenario
+from .library import Library, offset, pack, unpack
 from .model import Robot
+
+__all__ = ["Controller", "LoopVectors", "controller_params", "disturbance_vector", "loop_vectors",
+           "nominal_inertia", "pack", "unpack"]  # pack, unpack: nsctrl.library's, re-exported
 
 KINDS = ("pid", "nso")
 NO_LIMIT = 1e300  # tau_max when the scenario has no torque limit (inputs must be finite)
-
-
-def unpack(vector: np.ndarray, layout) -> dict[str, np.ndarray]:
-    """Split a generated vector (or the last axis of an array of them) into named blocks."""
-    out, k = {}, 0
-    for name, size in layout:
-        out[name] = vector[..., k:k + size]
-        k += size
-    return out
-
-
-def pack(values: dict, layout) -> np.ndarray:
-    """Inverse of :func:`unpack`: a float vector from named blocks (checks each size)."""
-    parts = []
-    for name, size in layout:
-        v = np.asarray(values[name], float).reshape(-1)
-        if v.size != size:
-            raise ValueError(f"{name}: expected {size} entries, got {v.size}")
-        parts.append(v)
-    return np.concatenate(parts)
 
 
 def nominal_inertia(scenario: Scenario, model: Robot) -> np.ndarray:
@@ -71,21 +55,10 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
         values["g_N"] = gains.g_N
     if w.rpy is not None:
         values["R_cmd"] = np.array(w.R_cmd()).flatten(order="F")  # column-major, as CasADi
-    layouts = model.manifest["params"].get(scenario.law)
-    if layouts is None:
+    if not model.lib.has(scenario.law):
         raise ValueError(f"controller {scenario.controller!r}: no generated {scenario.law} law for "
                          f"robot {model.spec.name!r} (model {model.model_id})")
-    return pack(values, layouts["c"])
-
-
-def layout_offset(layout, name: str) -> int:
-    """Offset of block ``name`` in a vector with this layout."""
-    k = 0
-    for block, size in layout:
-        if block == name:
-            return k
-        k += size
-    raise KeyError(name)
+    return model.lib.pack(scenario.law, "c", values)
 
 
 @dataclass(frozen=True)
@@ -138,6 +111,16 @@ class LoopVectors:
     seed: int
     layouts: dict
 
+    #: The fields of :meth:`Library.simulate <nsctrl.library.Library.simulate>` these vectors give.
+    LOOP_FIELDS = ("p_plant", "p_ctrl", "c", "quantum", "cond_stop", "cond_index", "q_lower",
+                   "q_upper", "limit_stop", "d", "q_std", "dq_std", "seed")
+
+    def loop_fields(self) -> dict:
+        """The scenario's part of the compiled loop's named fields: the generated functions
+        (controller step, plant, disturbance) and :attr:`LOOP_FIELDS`."""
+        return {"step": Library.name(self.law, "step"), "plant": "rk4",
+                "disturbance": "disturbance", **{f: getattr(self, f) for f in self.LOOP_FIELDS}}
+
 
 def disturbance_vector(scenario: Scenario, plant: Robot) -> np.ndarray:
     """The vector d of the generated disturbance function for a scenario's ``[disturbance]``."""
@@ -150,8 +133,8 @@ def disturbance_vector(scenario: Scenario, plant: Robot) -> np.ndarray:
 
     F, F_on, F_freq = part(dist.tip_force, len(scenario.work.x_cmd))
     T, T_on, T_freq = part(dist.joint_torque, scenario.n)
-    return pack({"F": F, "F_on": F_on, "F_freq": F_freq, "T": T, "T_on": T_on, "T_freq": T_freq},
-                plant.manifest["params"]["disturbance"]["d"])
+    return plant.lib.pack("disturbance", "d", {"F": F, "F_on": F_on, "F_freq": F_freq, "T": T,
+                                               "T_on": T_on, "T_freq": T_freq})
 
 
 def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -> LoopVectors:
@@ -159,14 +142,14 @@ def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -
     export and the analysis all use it); ``model`` is the controller's (default the plant)."""
     model = plant if model is None else model
     c = controller_params(scenario, model)
-    layouts = model.manifest["params"][scenario.law]
+    layouts = model.lib.layouts(scenario.law)
     quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
                else np.zeros(scenario.n))
     sing, lim, noise = scenario.singularity, plant.limits, scenario.noise
     zeros = np.zeros(scenario.n)
     return LoopVectors(law=scenario.law, p_plant=plant.p, p_ctrl=model.p, c=c,
                        quantum=quantum, cond_stop=sing.cond_max if sing.action == "stop" else NO_LIMIT,
-                       cond_index=layout_offset(layouts["y"], "cond_JJT"), q_lower=lim.lower,
+                       cond_index=offset(layouts["y"], "cond_JJT"), q_lower=lim.lower,
                        q_upper=lim.upper, limit_stop=scenario.limits.action == "stop",
                        d=disturbance_vector(scenario, plant),
                        q_std=np.asarray(noise.q_std, float) if noise else zeros,
@@ -184,6 +167,10 @@ class Controller:
     model : Robot, optional
         The controller's model of the robot (kinematics, g(q0) for the initial
         observer state, diag R(q0) for J_n). Default: the scenario's robot.
+    vectors : LoopVectors, optional
+        The scenario's loop vectors with ``model`` as the controller's model, when the
+        caller has them (:func:`nsctrl.simulate` builds them once for its loop);
+        default :func:`loop_vectors` of the scenario and ``model``.
 
     Attributes
     ----------
@@ -199,18 +186,19 @@ class Controller:
         Diagnostics of the last step (x, xd, q_cmd, observer estimates, ...).
     """
 
-    def __init__(self, scenario: Scenario, model: Robot | None = None):
+    def __init__(self, scenario: Scenario, model: Robot | None = None, *,
+                 vectors: LoopVectors | None = None):
         self.scenario = scenario
         self.model = model if model is not None else Robot(scenario.robot)
-        self.vectors = loop_vectors(scenario, self.model)
+        self.vectors = loop_vectors(scenario, self.model) if vectors is None else vectors
         self.kind = scenario.gains.kind
         self.law = self.vectors.law
         self.c = self.vectors.c
         self.c.setflags(write=False)
         self.layouts = self.vectors.layouts
         lib = self.model.lib
-        self._step = lib.function(f"{self.law}_step", self.model.p, self.c)
-        self._init = lib.function(f"{self.law}_init", self.model.p, self.c)
+        self._step = lib.function(lib.name(self.law, "step"), self.model.p, self.c)
+        self._init = lib.function(lib.name(self.law, "init"), self.model.p, self.c)
         self.Ts = scenario.Ts
         self.reset()
 
@@ -227,9 +215,42 @@ class Controller:
         """Time of the next sampling instant, s."""
         return self.k * self.Ts
 
+    def period(self, q, dq, s, t: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One sampling period of the law as a pure map: (q, dq, s) at time t -> (tau, s_next, y).
+
+        The generated ``<kind>_<task>_step`` (docs/controller.md, "Steps" 1-9): the
+        velocity (pseudo-differentiation), the kinematics (6) and task error, the
+        blended joint command, the work-space PD (15) and observer (12), the
+        resolution (8), (12), (14), the null-space PID (31) with (19) or the
+        null-space observer (32), and the joint disturbance observer with the torque
+        limit. Neither the controller's own state nor its clock is touched
+        (:meth:`step` is this map on them).
+
+        Parameters
+        ----------
+        q : array of n floats
+            Measured joint positions, rad (m for a prismatic joint).
+        dq : array of n floats
+            Measured joint velocities, rad/s.
+        s : ndarray
+            Controller state at t (layout ``layouts["s"]``: w, eta_W, xi_d and z or xi_N).
+        t : float
+            Time of the sampling instant, s (it drives the command blend).
+
+        Returns
+        -------
+        tau : ndarray (n,)
+            Joint torque, N m, to hold over the period.
+        s_next : ndarray
+            The state at t + Ts.
+        y : ndarray
+            Diagnostics (layout ``layouts["y"]``).
+        """
+        return self._step(t, q, dq, s)
+
     def step(self, q, dq) -> np.ndarray:
         """One sampling period: measurements q (rad), dq (rad/s) -> joint torque tau (N m)."""
-        tau, self.s, self.y = self._step(self.k * self.Ts, q, dq, self.s)
+        tau, self.s, self.y = self.period(q, dq, self.s, self.k * self.Ts)
         self.k += 1
         return tau
 

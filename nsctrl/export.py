@@ -21,8 +21,9 @@ import numpy as np
 
 from .config import ConfigError, Scenario, load_scenario
 from .controller import loop_vectors, nominal_inertia
+from .dob import dob_margin
+from .library import offset
 from .model import Robot
-from .simulation import dob_margin
 
 PER_LINE = 4  # numbers per line in the arrays
 
@@ -62,13 +63,12 @@ def _define(name: str, value, note: str = "") -> str:
 
 def _offsets(vector: str, layout) -> list[str]:
     """``#define NSCTRL_<V>_<BLOCK> offset`` for each block of a layout."""
-    lines, k, seen = [], 0, set()
+    lines, seen = [], set()
     for block, size in layout:
         macro = f"NSCTRL_{vector}_{block.upper()}"
         assert macro not in seen, macro
         seen.add(macro)
-        lines.append(_define(macro, k, f"{block} ({size})"))
-        k += size
+        lines.append(_define(macro, offset(layout, block), f"{block} ({size})"))
     return lines
 
 
@@ -90,16 +90,16 @@ def c_header(scenario: Scenario, command: str | None = None) -> str:
     """
     model = Robot(scenario.robot)
     vec = loop_vectors(scenario, model)  # ValueError for a torque-level controller
-    c, kind, man, quantum = vec.c, vec.law, model.manifest, vec.quantum
-    prefix, n = man["prefix"], scenario.n
-    lay, robot_lay = vec.layouts, man["params"]["robot"]
-    ns, ny = (sum(size for _, size in lay[v]) for v in ("s", "y"))
-    margin = dob_margin(model, nominal_inertia(scenario, model), scenario.q0, scenario.Ts,
-                        scenario.dob.g_dis)
+    lib = model.lib
+    c, kind, man, quantum = vec.c, vec.law, lib.manifest, vec.quantum
+    prefix, n = lib.prefix, scenario.n
+    lay, robot_lay = vec.layouts, lib.layout("robot")
+    ns, ny = (lib.size(kind, v) for v in ("s", "y"))
+    margin = dob_margin(model, nominal_inertia(scenario, model), scenario.Ts, scenario.dob.g_dis,
+                        scenario.q0).margin
     if command is None:
         command = f"python -m nsctrl.export {shlex.quote(scenario.name)} --controller {scenario.controller}"
     guard = "NSCTRL_SCENARIO_H"
-    fn = lambda name: f"{prefix}_{name}"  # noqa: E731
     lines = [
         "/* GENERATED FILE - DO NOT EDIT.",
         f" * The numbers of scenario {scenario.name!r} for the generated {kind} controller",
@@ -125,13 +125,15 @@ def c_header(scenario: Scenario, command: str | None = None) -> str:
         "",
         f"/* The generated functions of the {kind} controller and of the plant (RK4 of (1)). */",
     ]
-    for macro, name in (("INIT", f"{kind}_init"), ("STEP", f"{kind}_step"), ("PLANT", "rk4")):
-        lines += [_define(f"NSCTRL_{macro}", fn(name)), _define(f"NSCTRL_{macro}_WORK", f"{fn(name)}_work")]
+    for macro, name in (("INIT", lib.name(kind, "init")), ("STEP", lib.name(kind, "step")),
+                        ("PLANT", "rk4")):
+        lines += [_define(f"NSCTRL_{macro}", lib.c_name(name)),
+                  _define(f"NSCTRL_{macro}_WORK", f"{lib.c_name(name)}_work")]
     lines += ["", "/* Offsets of the blocks of c, s and y. */"]
     lines += _offsets("C", lay["c"]) + _offsets("S", lay["s"]) + _offsets("Y", lay["y"])
     lines += ["", "/* Robot parameters p (SI units), the same layout for plant and controller. */"]
     lines += _array("nsctrl_p", model.p, robot_lay)
-    lines += ["", f"/* Controller parameters c of {fn(kind + '_step')}. */"]
+    lines += ["", f"/* Controller parameters c of {lib.c_name(lib.name(kind, 'step'))}. */"]
     lines += _array("nsctrl_c", c, lay["c"])
     lines += [""]
     lines += _array("nsctrl_q0", scenario.q0, note="initial joint angles, rad")

@@ -28,6 +28,7 @@ import numpy as np
 from . import build
 from .config import RobotSpec, load_robot, paper_robot, preset_robot, robot_from_dict
 from .derived import ensure_generated
+from .library import Library
 from .robot_urdf import urdf_spec
 
 _MODEL_FUNCTIONS = ("R", "S", "g", "U", "fk", "J", "Jdot", "Rdot", "h", "qdd", "points", "rk4",
@@ -44,12 +45,6 @@ def param_values(spec) -> dict:
             "I": [x for b in bodies for x in b.inertia],
             "payload_m": (pl.mass if pl else 0.0,), "payload_c": pl.com if pl else (0.0,) * 3,
             "payload_I": pl.inertia if pl else (0.0,) * 6, "g0": (spec.gravity,)}
-
-
-def param_vector(spec, layout) -> np.ndarray:
-    """Pack a robot into the generated parameter vector p (layout from the manifest)."""
-    values = param_values(spec)
-    return np.concatenate([np.asarray(values[name], float).reshape(size) for name, size in layout])
 
 
 def perturbed(spec, error):
@@ -100,8 +95,10 @@ class Robot:
         URDF: the parsed chain, gravity, payload).
     model_id : str
         The id of the generated model (a hash of the kinematic structure).
+    lib : Library
+        The generated model's interface (layouts, packing, functions, the compiled loops).
     manifest : dict
-        The generated model's interface: layouts and functions.
+        ``lib.manifest``: the generated model's layouts and functions.
     p : ndarray
         The parameter vector passed to the generated C.
     """
@@ -114,15 +111,15 @@ class Robot:
         else:
             self.model_id, derived = ensure_generated(spec)
         t0 = time.perf_counter()
-        self.lib = build.load(self.model_id)
+        self.lib = Library(self.model_id)
         if derived:
             print(f"nsctrl: {spec.urdf}: compiled in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr, flush=True)
-        self.manifest = build.manifest(self.model_id)
-        self.p = param_vector(spec, self.manifest["params"]["robot"])
+        self.manifest = self.lib.manifest
+        self.p = self.lib.pack("robot", None, param_values(spec))
         self.p.setflags(write=False)
         for name in _MODEL_FUNCTIONS:
-            if name in self.manifest["functions"]:
+            if self.lib.has_function(name):
                 setattr(self, f"_{name}", self.lib.function(name, self.p))
 
     # -- construction -----------------------------------------------------------

@@ -13,7 +13,7 @@ and prints a summary of the metrics; with ``--animate`` also the animations
 ``<controller>.html``).
 
 A ``torque-pid`` controller (``paper-torque-pid``, ``paper-torque-pid-gravity``)
-runs the torque-level closed loop (23) instead (nsctrl.simulation.simulate_torque_pid),
+runs the torque-level closed loop (23) instead (nsctrl.torque_pid.simulate_torque_pid),
 every RK4 step recorded, and writes ``DIR/pid.npz`` and ``.csv`` (t, z, q, dq, q_cmd,
 tau, S27, dS_ad, dS28, bound29, bound30, cross; the npz also alpha, gravity, K_P, K_I,
 K_D), its Lyapunov summary under ``lyapunov`` in ``metrics.json``, and the figures
@@ -35,10 +35,11 @@ try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceb
     from .animate import cli as animate_cli
     from .build import BuildError
     from .config import ConfigError, Scenario, load_scenario, scenario_names
+    from .feasibility import check_feasible
     from .io import write_csv, write_json, write_npz
     from .model import Robot
-    from .simulation import (Result, SimulationError, TorquePIDResult, check_feasible, simulate,
-                             simulate_torque_pid)
+    from .simulation import Result, SimulationError, simulate
+    from .torque_pid import TorquePIDResult, simulate_torque_pid
 except KeyboardInterrupt:
     if __name__ != "__main__":
         raise

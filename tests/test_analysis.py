@@ -14,9 +14,10 @@ from nsctrl import analysis as an
 from nsctrl import check
 from nsctrl import sim as sim_cli
 from nsctrl.config import PIDGains, load_scenario
-from nsctrl.controller import nominal_inertia, pack, unpack
+from nsctrl.controller import nominal_inertia
 from nsctrl.model import Robot
-from nsctrl.simulation import SimulationError, simulate, simulate_torque_pid
+from nsctrl.simulation import SimulationError, simulate
+from nsctrl.torque_pid import simulate_torque_pid
 
 PAPER_Q0 = np.array([math.pi / 3, -math.pi / 6, math.pi / 6, math.pi / 6])
 
@@ -91,16 +92,17 @@ def test_30_holds_within_the_cross_term_radius(runs):
     region = an.region_box(robot, samples=200, seed=5)
     radius = an.cross_term_radius(robot, r.K_D, r.alpha, region)
     assert radius > np.linalg.norm(r.q_cmd - r.q, axis=1).max()  # so no (30) violation in the run
-    layout = robot.manifest["params"]["tpid"]
+    lib = robot.lib
     rng = np.random.default_rng(11)
     worst = -np.inf
     for q in region:
         e = rng.normal(size=4)
         e *= radius * rng.uniform() / np.linalg.norm(e)
-        c = pack({"q_cmd": q + e, "K_P": r.K_P, "K_I": r.K_I, "K_D": r.K_D, "alpha": r.alpha}, layout["c"])
+        c = lib.pack("tpid", "c", {"q_cmd": q + e, "K_P": r.K_P, "K_I": r.K_I, "K_D": r.K_D,
+                                   "alpha": r.alpha})
         dq = rng.normal(size=4) * 10 ** rng.uniform(-2, 3)
-        y = unpack(robot.lib.function("tpid_out", robot.p, c)(np.concatenate([rng.normal(size=4), q, dq])),
-                   layout["y"])
+        y = lib.unpack("tpid", "y", lib.function(lib.name("tpid", "out"), robot.p, c)(
+            np.concatenate([rng.normal(size=4), q, dq])))
         worst = max(worst, float((y["dS28"] - y["bound30"])[0] / abs(y["bound30"][0])))
     assert worst <= 1e-12
     # at the top of (26) the velocity terms have no slack left: the radius is 0
@@ -205,7 +207,7 @@ def _hold(g_dis_factor: float, velocity_feedback: bool = True):
         hold = dataclasses.replace(
             hold, work=dataclasses.replace(hold.work, observer=False, K_D=(1e-9, 1e-9)),
             controllers=(("pid", PIDGains(g.K_P, g.K_I, (0.0,) * 4)),))
-    limit = an.dob_check(robot, nominal_inertia(hold, robot), hold.Ts, hold.dob.g_dis,
+    limit = an.dob_margin(robot, nominal_inertia(hold, robot), hold.Ts, hold.dob.g_dis,
                          [hold.q0]).max_stable_g_dis
     return dataclasses.replace(hold, dob=dataclasses.replace(hold.dob, g_dis=g_dis_factor * limit))
 
@@ -238,7 +240,7 @@ def test_linearised_loop_limit_is_sharp(kind):
     sc = load_scenario("paper", controller=kind)
     robot = Robot(sc.robot)
     limit = an.sampled_loop_limit(sc, robot, sc.q0)
-    formula = an.dob_check(robot, nominal_inertia(sc, robot), sc.Ts, sc.dob.g_dis,
+    formula = an.dob_margin(robot, nominal_inertia(sc, robot), sc.Ts, sc.dob.g_dis,
                            [sc.q0]).max_stable_g_dis
     assert 0.8 * formula < limit < formula  # measured: pid 0.924x, nso 0.871x
     hold = dataclasses.replace(an.hold_scenario(sc, robot, sc.q0), duration=2.0, dq0=(1e-6,) * 4)
@@ -256,7 +258,7 @@ def test_dob_margin_of_the_paper_run():
     sc = load_scenario("paper")
     robot = Robot(sc.robot)
     region = an.region_from_result(simulate(sc))
-    d = an.dob_check(robot, nominal_inertia(sc, robot), sc.Ts, sc.dob.g_dis, region)
+    d = an.dob_margin(robot, nominal_inertia(sc, robot), sc.Ts, sc.dob.g_dis, region)
     assert d.stable and 0.9 < d.margin < 1.0
     assert d.max_stable_g_dis == pytest.approx(2 * 300 / d.margin)
     assert d.margin == pytest.approx(d.per_q.max()) and d.worst_q.shape == (4,)

@@ -2,7 +2,7 @@
 controllers, every run built and validated, and the study's fingerprint.
 
 Every run is built here, in this process, before anything runs or is written: a
-value the scenario rejects (its validator, or :func:`nsctrl.simulation.check_feasible`:
+value the scenario rejects (its validator, or :func:`nsctrl.feasibility.check_feasible`:
 an unreachable x_cmd, a singular q(0)) stops the study with one line naming the
 study file, the scenario field and the value, and which run it is. The validated
 scenarios are kept (about 3 KB a run) and sent to the workers in their tasks, so that
@@ -135,7 +135,8 @@ def prepare(study: Study) -> Prepared:
         One line: the study file, the field, the value and what is wrong.
     """
     from ..model import Robot
-    from ..simulation import SimulationError, check_feasible, simulate
+    from ..feasibility import check_feasible
+    from ..simulation import SimulationError, simulate
 
     label, source, directory = _source(study)
     load_scenario(source if isinstance(source, Path) else study.scenario)  # its own errors first

@@ -1,0 +1,80 @@
+"""Checks around a run: the feasibility of a scenario before it runs, and the likely
+cause of a divergence after.
+
+:func:`check_feasible` rejects, with a one-line :class:`~nsctrl.config.ConfigError`
+naming the field, a command out of reach, q(0) outside the joint limits or a singular
+J J^T at q(0); :func:`likely_cause` words the diagnosis of a diverged run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import ConfigError, Scenario
+from .controller import Controller
+from .dob import dob_margin
+from .model import Robot
+
+
+def cond_JJT(robot: Robot, q, task: str = "position") -> float:
+    """Condition number of J(q) J(q)^T of a task (infinite at a singular configuration)."""
+    J = robot.task_jacobian(q, task)
+    return float(np.linalg.cond(J @ J.T))
+
+
+def likely_cause(ctrl: Controller, q_last) -> str:
+    """The likely cause of a divergence that ended at ``q_last`` (rad), as one clause.
+
+    The joint observer's sampling margin (:func:`nsctrl.dob.dob_margin`) when it is 1.5 or
+    more, a singular configuration when cond(J J^T) > 1e6, else the gains.
+    """
+    sc = ctrl.scenario
+    J_n = ctrl.model.lib.unpack(ctrl.law, "c", ctrl.c)["J_n"]
+    if np.all(np.isfinite(q_last)):
+        m = dob_margin(ctrl.model, J_n, sc.Ts, sc.dob.g_dis, q_last).margin
+        if m >= 1.5:
+            return (f"likely cause: the joint disturbance observer's sampling margin, "
+                    f"Ts*g_dis*rho(J_n R^-1) = {m:.2f} (the observer alone is stable below 2, the "
+                    "whole loop somewhat lower): lower dob.g_dis or Ts (python -m nsctrl.check shows "
+                    "the limits)")
+        if cond_JJT(ctrl.model, q_last, sc.work.task) > 1e6:
+            return "likely cause: a singular configuration (J J^T ill-conditioned)"
+    return "likely cause: gains too high for Ts, or an unstable null-space loop; check the gains"
+
+
+def check_feasible(scenario: Scenario, robot: Robot) -> None:
+    """Reject, before anything runs, a scenario the arm cannot do.
+
+    Raises :class:`~nsctrl.config.ConfigError` naming the field when the position
+    command lies outside the reach (planar: the annulus; spatial: the ball about the
+    first joint whose radius is the length of the chain of joint origins at q(0)),
+    when q(0) is outside a joint's position limits, or when J J^T is singular at q(0)
+    (condition number above ``singularity.cond_max``).
+    """
+    file = scenario.path or scenario.name
+    x_cmd = scenario.work.x_cmd
+    if len(x_cmd) == 2:
+        r_min, r_max = robot.reach()
+        r = float(np.hypot(*x_cmd))
+        if not r_min <= r <= r_max:
+            raise ConfigError(file, "work.x_cmd", x_cmd,
+                              f"outside the reachable annulus {r_min:.4g} m <= |x| <= {r_max:.4g} m "
+                              f"(|x_cmd| = {r:.4g} m)")
+    else:
+        pts = robot.points(scenario.q0)
+        reach = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+        r = float(np.linalg.norm(np.asarray(x_cmd) - pts[0]))
+        if r > reach:
+            raise ConfigError(file, "work.position", x_cmd,
+                              f"out of reach: {r:.4g} m from the first joint, the arm reaches "
+                              f"{reach:.4g} m")
+    lim = robot.limits
+    for i, (v, lo, hi) in enumerate(zip(scenario.q0, lim.lower, lim.upper)):
+        if not lo <= v <= hi:
+            raise ConfigError(file, f"initial.q[{i}]", v, f"outside the position limits "
+                              f"[{lo:g}, {hi:g}] of {robot.joint_names[i]}")
+    cond = cond_JJT(robot, scenario.q0, scenario.work.task)
+    if not cond <= scenario.singularity.cond_max:
+        raise ConfigError(file, "initial.q", scenario.q0,
+                          f"J J^T is singular there (condition number {cond:.3g} > "
+                          f"singularity.cond_max = {scenario.singularity.cond_max:g})")

@@ -1,0 +1,223 @@
+"""The generated interface of one model: its manifest and its compiled functions.
+
+:class:`Library` is the one reader of a model's manifest ``nsctrl_<id>.json``
+(docs/controller.md, "Layouts"; docs/controller.md, "The Library"): the layouts of
+the vectors p, c, s, y, d, x, packing values into them and unpacking them by block
+name, block offsets, the names of the generated functions, and the calls into the
+compiled extension (``csrc/module.c``): a function with bound trailing inputs, the
+closed loop ``simulate`` and the continuous loop ``integrate``, both by named
+fields. A layout or signature change of the generated code breaks here, naming
+the block or the field, and nowhere else.
+
+Vector groups (the keys of the manifest's ``params``): ``"robot"`` (p, one
+layout), ``"disturbance"`` (``d``), ``"<kind>_<task>"`` of a sampled law
+(``c``, ``s``, ``y``), ``"tpid"`` (``c``, ``x``, ``y``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import build
+
+Layout = list  # [(block name, size), ...] in vector order
+
+
+def unpack(vector: np.ndarray, layout) -> dict[str, np.ndarray]:
+    """Split a generated vector (or the last axis of an array of them) into named blocks.
+
+    Parameters
+    ----------
+    vector : ndarray, (..., size)
+        Its last axis has the layout's total size.
+    layout : list of (str, int)
+        Block names and sizes in order (from the manifest).
+
+    Returns
+    -------
+    dict of str to ndarray
+        Views of ``vector``, one per block, shape (..., block size).
+    """
+    out, k = {}, 0
+    for name, size in layout:
+        out[name] = vector[..., k:k + size]
+        k += size
+    return out
+
+
+def pack(values: dict, layout) -> np.ndarray:
+    """Inverse of :func:`unpack`: a float vector from named blocks.
+
+    Parameters
+    ----------
+    values : dict of str to array_like
+        One entry per block of ``layout`` (more entries are ignored).
+    layout : list of (str, int)
+
+    Raises
+    ------
+    ValueError
+        If a block is missing or has the wrong number of entries (names the block).
+    """
+    parts = []
+    for name, size in layout:
+        if name not in values:
+            raise ValueError(f"{name}: missing (the layout needs blocks "
+                             f"{', '.join(b for b, _ in layout)})")
+        v = np.asarray(values[name], float).reshape(-1)
+        if v.size != size:
+            raise ValueError(f"{name}: expected {size} entries, got {v.size}")
+        parts.append(v)
+    return np.concatenate(parts)
+
+
+def size(layout) -> int:
+    """Total number of entries of a layout."""
+    return sum(s for _, s in layout)
+
+
+def offset(layout, name: str) -> int:
+    """Offset of block ``name`` in a vector with this layout (KeyError naming it if absent)."""
+    k = 0
+    for block, s in layout:
+        if block == name:
+            return k
+        k += s
+    raise KeyError(f"no block {name!r} in the layout ({', '.join(b for b, _ in layout)})")
+
+
+class Library:
+    """The manifest and the compiled extension of one generated model.
+
+    Parameters
+    ----------
+    model_id : str
+        The generated model (``planar4_...``, ``urdf7_...``); compiled on first use
+        (:func:`nsctrl.build.load`).
+
+    Attributes
+    ----------
+    model_id, prefix : str
+        The model id and the C prefix ``nsctrl_<id>`` of its functions.
+    manifest : dict
+        The parsed ``nsctrl_<id>.json``.
+    n, task_dim : int
+        Joints, and the dimension of the position task (2 planar, 3 spatial).
+    """
+
+    def __init__(self, model_id: str):
+        self.model_id = model_id
+        self.manifest = build.manifest(model_id)
+        self.prefix = self.manifest["prefix"]
+        self.n = int(self.manifest["n"])
+        self.task_dim = int(self.manifest["task_dim"])
+        self._ext = build.load(model_id)
+
+    def __repr__(self) -> str:
+        return f"Library({self.model_id!r})"
+
+    # -- layouts ----------------------------------------------------------------
+    def has(self, group: str) -> bool:
+        """Whether the model has generated vectors of this group (``"pid_pose"``, ``"tpid"``, ...)."""
+        return group in self.manifest["params"]
+
+    def layout(self, group: str, vector: str | None = None) -> Layout:
+        """The layout of ``vector`` (``"c"``, ``"s"``, ``"y"``, ``"d"``, ``"x"``) of ``group``;
+        for ``group = "robot"`` (the one vector p) no ``vector``."""
+        params = self.manifest["params"]
+        if group not in params:
+            raise KeyError(f"model {self.model_id} has no generated {group!r} "
+                           f"(it has {', '.join(sorted(params))})")
+        entry = params[group]
+        if (vector is None) != (group == "robot"):
+            raise KeyError(f"model {self.model_id}: the robot group has the one vector p, any "
+                           f"other a vector name ({group!r}, {vector!r} given)")
+        if vector is None:
+            return [tuple(b) for b in entry]
+        if vector not in entry:
+            raise KeyError(f"model {self.model_id}: {group!r} has no vector {vector!r} "
+                           f"(it has {', '.join(entry)})")
+        return [tuple(b) for b in entry[vector]]
+
+    def layouts(self, group: str) -> dict[str, Layout]:
+        """Every vector layout of a group other than ``"robot"``, by vector name."""
+        return {v: self.layout(group, v) for v in self.layout_names(group)}
+
+    def layout_names(self, group: str) -> list[str]:
+        """The vectors of a group (``["c", "s", "y"]`` for a sampled law)."""
+        if group == "robot" or not self.has(group):
+            raise KeyError(f"model {self.model_id} has no generated {group!r} with named vectors")
+        return list(self.manifest["params"][group])
+
+    def size(self, group: str, vector: str | None = None) -> int:
+        """Entries of a vector of a group."""
+        return size(self.layout(group, vector))
+
+    def offset(self, group: str, vector: str | None, block: str) -> int:
+        """Offset of ``block`` in a vector of a group."""
+        return offset(self.layout(group, vector), block)
+
+    def pack(self, group: str, vector: str | None, values: dict) -> np.ndarray:
+        """Pack named values into a vector of a group (ValueError naming a wrong block)."""
+        try:
+            return pack(values, self.layout(group, vector))
+        except ValueError as exc:
+            where = group if vector is None else f"{group}.{vector}"
+            raise ValueError(f"{self.model_id} {where}: {exc}") from None
+
+    def unpack(self, group: str, vector: str | None, array: np.ndarray) -> dict[str, np.ndarray]:
+        """Split a vector of a group (or the last axis of an array of them) into named blocks."""
+        lay = self.layout(group, vector)
+        if np.shape(array)[-1] != size(lay):
+            where = group if vector is None else f"{group}.{vector}"
+            raise ValueError(f"{self.model_id} {where}: expected {size(lay)} entries, got "
+                             f"{np.shape(array)[-1]}")
+        return unpack(array, lay)
+
+    # -- functions ----------------------------------------------------------------
+    @staticmethod
+    def name(group: str, part: str) -> str:
+        """The generated function ``part`` of a group: ``<group>_<part>`` (``pid_pose_step``,
+        ``tpid_rk4``); the one place such names are built."""
+        return f"{group}_{part}"
+
+    def c_name(self, name: str) -> str:
+        """The C symbol of a generated function: ``<prefix>_<name>``."""
+        return f"{self.prefix}_{name}"
+
+    def has_function(self, name: str) -> bool:
+        """Whether the model has a generated function ``name``."""
+        return name in self.manifest["functions"]
+
+    def function(self, name: str, *bound):
+        """The generated function ``name`` with its trailing inputs bound to ``bound``.
+
+        The result is called with the remaining (leading) inputs, or ``.map`` over
+        rows of arrays (``csrc/module.c``); it raises ValueError naming an input of
+        the wrong size or a non-finite entry.
+        """
+        if name not in self.manifest["functions"]:
+            raise KeyError(f"model {self.model_id} has no generated function {name!r}")
+        return self._ext.function(name, *bound)
+
+    # -- closed loops ---------------------------------------------------------------
+    def simulate(self, **fields) -> tuple[int, int]:
+        """Run the compiled sampled closed loop (``csrc/module.c``, ``simulate``).
+
+        Every field is passed by name (the list and meaning are in module.c above
+        ``mod_simulate``); a missing or unknown field raises TypeError naming it, an
+        array of the wrong size TypeError naming the field and the size the
+        manifest's layouts give. Returns ``(status, k)``: status 0 ok, 1 non-finite
+        state, 2 speed limit, 3 cond(J J^T) stop, 4 joint limit stop; k the instant
+        reached. ``q``, ``dq``, ``s`` and the ``rec_*`` arrays are written in place.
+        """
+        return self._ext.simulate(**fields)
+
+    def integrate(self, **fields) -> tuple[int, int]:
+        """Run a compiled continuous closed loop by RK4 (``csrc/module.c``, ``integrate``).
+
+        Fields by name: ``group`` (``"tpid"``), ``n_steps``, ``dt``, ``x``, ``p``, ``c``,
+        ``rec_x``, ``rec_y``; TypeError names a missing, unknown or ill-sized field.
+        Returns ``(status, k)``: status 0 ok, 1 non-finite state.
+        """
+        return self._ext.integrate(**fields)

@@ -56,9 +56,7 @@ def _period_maps(scenario: Scenario, robot: Robot, plant: Robot, step: float = 1
 
     def F(x, w):
         q, dq = x[:n], x[n:2 * n]
-        ctrl.s, ctrl.k = x[2 * n:].copy(), 0
-        tau = ctrl.step(q + w[:n], dq + w[n:])
-        s_next = ctrl.s
+        tau, s_next, _ = ctrl.period(q + w[:n], dq + w[n:], x[2 * n:], 0.0)
         for _ in range(scenario.substeps):
             q, dq = plant.rk4_step(q, dq, tau, dt)
         return np.concatenate([q, dq, s_next])

@@ -346,7 +346,7 @@ def test_config_errors_are_value_errors():
 def test_readme_study_example_is_a_valid_study():
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    readme = (Path(__file__).resolve().parent.parent / "docs" / "study-results.md").read_text()  # the README example moved there
     block = readme.split("```toml\n", 1)[1].split("```", 1)[0]
     p = prepare(study_from_text(block, "README.md"))
     assert p.design.total == (9 * 3 + 200) * 2

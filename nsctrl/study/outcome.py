@@ -28,7 +28,7 @@ The rules, in this order (the first that applies decides; the row's ``rule`` nam
    error above ``work_bound_m``, or a joint further from its command than
    ``joint_lost_ratio`` times the larger of its step and its largest deviation before
    the tail (``lost``).
-3. ``unstable``: every signal inside its band, but one above its noise floor
+3. ``unstable``: every signal inside its band, but one above twice its floor
    oscillates with an envelope growing by more than ``growing_ratio`` (``growing in
    band``: a loop too slowly unstable to leave its band within the run).
 4. ``settled``: every signal inside its band over the whole last window (``band``).
@@ -304,7 +304,7 @@ def classify(sig: Signals, rules: OutcomeRules, nominal_peak: float | None = Non
                                        f"in the tail; |x - x_cmd| up to {m['work_peak']:.3g} m")
     if not late.any():
         growing = ((m["ratio"] > rules.growing_ratio) & (m["swings"] >= rules.swings)
-                   & (m["peaks"] > sig.floor))
+                   & (m["peaks"] > 2 * sig.floor))
         if growing.any():
             i = int(np.argmax(np.where(growing, m["ratio"], -np.inf)))
             return say("unstable", "growing in band", f"{sig.names[i]}: in its band, but an oscillation "

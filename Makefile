@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all sim test derive check-generated build bench example clean
+.PHONY: all sim test derive check-generated schema build bench example clean
 
 all: test
 
@@ -26,6 +26,9 @@ derive: $(STAMP)  ## regenerate generated/ from derive/ (SymPy -> CasADi C)
 check-generated: $(STAMP)  ## regenerate into a temporary directory; fail on any difference
 	@tmp=$$(mktemp -d) && PYTHONHASHSEED=0 $(VPY) -m derive --out $$tmp >/dev/null && \
 	  diff -r -x __pycache__ generated $$tmp && rm -rf $$tmp && echo "generated/ is up to date"
+
+schema: $(STAMP)  ## the JSON Schemas of robot, scenario and study files (nsctrl/schema/*.json)
+	$(VPY) -m nsctrl.schema
 
 build: $(STAMP)  ## compile the generated libraries of every n into the cache
 	$(VPY) -m nsctrl.build

@@ -147,7 +147,7 @@ def machine_info() -> dict:
 # scenarios
 # ---------------------------------------------------------------------------------------
 def paper(controller: str = "pid", **changes):
-    from nsctrl.config import load_scenario
+    from nsctrl.spec import load_scenario
 
     sc = load_scenario("paper", controller=controller)
     return dataclasses.replace(sc, **changes) if changes else sc
@@ -160,7 +160,7 @@ def arm_scenario(n: int, duration: float):
     (damping only for n = 2, which has no null space), g_dis lowered if the joint
     observer's sampling margin at q(0) would exceed 0.5 (stable below 2; the margin
     grows along the run, and 1 is not enough for n = 6)."""
-    from nsctrl.config import NullCommand, PIDGains, robot_from_dict
+    from nsctrl.spec import NullCommand, PIDGains, robot_from_dict
     from nsctrl.model import Robot
     from nsctrl.controller import nominal_inertia
     from nsctrl.simulation import dob_margin
@@ -643,7 +643,7 @@ def profile_extension(periods: int) -> dict | None:
     prefix = build.manifest(build.planar_id(4))["prefix"]
     with tempfile.TemporaryDirectory(prefix="nsctrl-bench-cg-") as tmp:
         out = Path(tmp) / "callgrind.out"
-        code = ("import dataclasses; from nsctrl.config import load_scenario; "
+        code = ("import dataclasses; from nsctrl.spec import load_scenario; "
                 "from nsctrl.simulation import simulate; "
                 f"simulate(dataclasses.replace(load_scenario('paper'), duration={periods} * 1e-4), "
                 "progress=False)")
@@ -828,7 +828,7 @@ import json, sys, time
 t0 = time.perf_counter()
 import nsctrl
 if sys.argv[3] == "imported":  # the modules from_urdf imports on first use, imported first
-    import derive.urdf, nsctrl.model
+    import nsctrl.spec.urdf, nsctrl.model
 t1 = time.perf_counter()
 robot = nsctrl.Robot.from_urdf(sys.argv[1], tip=sys.argv[2])
 t2 = time.perf_counter()

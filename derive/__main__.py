@@ -14,26 +14,26 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from .chain import N_MAX, N_MIN, PlanarChain
+from nsctrl.spec.planar import MAX_JOINTS, MIN_JOINTS
+from nsctrl.spec.robot import load_robot
+
 from .codegen import ROOT
 from .identities import IdentityError, check_all_generic
-from .pipeline import generate_robot
-from .spatial import SpatialChain
-from .urdf import load_chain
+from .pipeline import chain_for, generate_robot
 
 INIT = '''"""Generated C of nsctrl (package data). Regenerate with `make derive`; never edit."""
 '''
 ROBOTS = ROOT / "nsctrl" / "robots"
-# URDF robots shipped with generated code: name -> (file in nsctrl/robots, base, tip)
-URDF_ROBOTS = {"panda": ("panda.urdf", None, "panda_link8")}
-SHIPPED = [*(f"planar{n}" for n in range(N_MAX, N_MIN - 1, -1)), *URDF_ROBOTS]
+# URDF robots shipped with generated code: their robot files in nsctrl/robots (URDF, base, tip)
+URDF_ROBOTS = ("panda",)
+SHIPPED = [*(f"planar{n}" for n in range(MAX_JOINTS, MIN_JOINTS - 1, -1)), *URDF_ROBOTS]
 
 
 def chain_of(name: str):
+    """The symbolic chain of a shipped robot: ``planar<n>`` or a robot file's URDF chain."""
     if name in URDF_ROBOTS:
-        file, base, tip = URDF_ROBOTS[name]
-        return SpatialChain(load_chain(ROBOTS / file, base=base, tip=tip))
-    return PlanarChain(int(name.removeprefix("planar")))
+        return chain_for(load_robot(ROBOTS / f"{name}.toml").kinematics())
+    return chain_for(int(name.removeprefix("planar")))
 
 
 def one(name: str, out: str) -> tuple[str, float, str, list[str]]:
@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     try:
         generic = check_all_generic()
         print(f"generic: {len(generic)} identities proven for a symbolic symmetric R(q), "
-              f"n = 2..{N_MAX} ({time.perf_counter() - t0:.1f} s)", flush=True)
+              f"n = {MIN_JOINTS}..{MAX_JOINTS} ({time.perf_counter() - t0:.1f} s)", flush=True)
         with ProcessPoolExecutor(max_workers=args.jobs) as ex:
             for name, dt, mid, steps in ex.map(one, order, [args.out] * len(order)):
                 print(f"{name} -> {mid}: {'; '.join(steps)}; {dt:.1f} s in all", flush=True)

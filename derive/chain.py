@@ -17,10 +17,11 @@ from dataclasses import dataclass, field
 import sympy as sp
 from sympy.simplify.fu import TR8
 
-from .ident import planar_structure
+from nsctrl.spec.ident import planar_structure
+from nsctrl.spec.planar import MAX_JOINTS as N_MAX, MIN_JOINTS as N_MIN
+
 from .rnea import inverse_dynamics
 
-N_MIN, N_MAX = 2, 7
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ import casadi as ca
 import sympy as sp
 
 from .controllers import KINDS, add_controller, tasks
-from .ident import source_hash
+from nsctrl.spec.ident import source_hash
 from .lagrangian import SymbolicModel, jacobian
 from .sx import horner, ldl_solve, layout_size, split
 

@@ -11,7 +11,7 @@
 2. the CasADi functions of :class:`derive.codegen.Generator`;
 3. the numeric checks of :mod:`derive.checks` on those functions, including the
    agreement with the Lagrangian formulation; any failure stops;
-4. the C, header, registry and manifest, named by the model id (:mod:`derive.ident`).
+4. the C, header, registry and manifest, named by the model id (:mod:`nsctrl.spec.ident`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from sympy.core.parameters import distribute
 
 from . import checks, codegen, identities
 from .chain import PlanarChain
-from .ident import model_id
+from nsctrl.spec.ident import model_id
 from .lagrangian import derive, model_from, potential_energy
 from .spatial import SpatialChain
 
@@ -36,6 +36,12 @@ def symbolic_model(chain):
         R = chain.inertia_matrix_crba()
         T = (chain.dq.T * R * chain.dq)[0] / 2
         return model_from(chain, T, R, potential_energy(chain), h=chain.bias_torque())
+
+
+def chain_for(kinematics):
+    """The symbolic chain of a robot spec's ``kinematics()`` (nsctrl.spec.robot.RobotSpec): a
+    planar arm gives its number of links, a URDF arm its chain (:class:`nsctrl.spec.urdf.Chain`)."""
+    return PlanarChain(kinematics) if isinstance(kinematics, int) else SpatialChain(kinematics)
 
 
 def generate_robot(chain, outdir: Path, *, log=None) -> dict:
@@ -66,4 +72,4 @@ def generate_robot(chain, outdir: Path, *, log=None) -> dict:
     return manifest
 
 
-__all__ = ["generate_robot", "symbolic_model"]
+__all__ = ["chain_for", "generate_robot", "symbolic_model"]

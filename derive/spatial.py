@@ -37,7 +37,7 @@ import numpy as np
 import sympy as sp
 from sympy.core.parameters import distribute
 
-from .ident import urdf_structure
+from nsctrl.spec.ident import urdf_structure
 
 SNAP = 1e-14
 INERTIA_KEYS = ("xx", "xy", "xz", "yy", "yz", "zz")

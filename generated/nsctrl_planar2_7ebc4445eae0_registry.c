@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: 84caf31ec2e4099c495f8b1df4e2492125baebb11c426a2808d8912f21bd3924
  */
 #include "nsctrl_planar2_7ebc4445eae0.h"
 #include "nsctrl_registry.h"

@@ -20,10 +20,10 @@ _EXPORTS = {
     "simulate_torque_pid": "simulation",
     "Result": "simulation",
     "SimulationError": "simulation",
-    "load_scenario": "config",
-    "load_robot": "config",
-    "ConfigError": "config",
-    "Scenario": "config",
+    "load_scenario": "spec",
+    "load_robot": "spec",
+    "ConfigError": "spec",
+    "Scenario": "spec",
     "BuildError": "build",
 }
 

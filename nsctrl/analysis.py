@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .config import Scenario, matrix_rpy
+from .spec import Scenario, matrix_rpy
 from .controller import Controller, nominal_inertia
 from .model import Robot
 from .simulation import dob_margin

@@ -44,14 +44,14 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Sequence
 
-from .config import Scenario
+from .spec import Scenario
 from .model import model_id_of
 from .simulation import Result, SimulationError
 
 __all__ = ["simulate_batch"]
 
 
-def _start_method() -> str:
+def start_method() -> str:
     """``fork`` where the platform has it and no other Python thread runs (forking a
     threaded process can deadlock the child), else ``forkserver`` or ``spawn``;
     ``NSCTRL_BATCH_START`` overrides it."""
@@ -132,7 +132,7 @@ def _scratch_dir() -> str:
     return tempfile.mkdtemp(prefix="nsctrl-batch-", dir=base)
 
 
-class _Progress:
+class Progress:
     """A one-line text progress bar on stderr (redrawn in place on a terminal; on anything
     else a line per tenth of the batch). ``label``, ``unit`` and ``failed`` name the job,
     its items and its failures (nsctrl.study counts runs and divergences); ``item_rate``
@@ -220,7 +220,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, workers: int | None = None,
         build.load(mid)
     results: list = [None] * len(scenarios)
     periods = [sc.n_periods for sc in scenarios]
-    bar = _Progress(len(scenarios), sum(periods)) if progress else None
+    bar = Progress(len(scenarios), sum(periods)) if progress else None
     done = done_periods = failed = 0
 
     def finish(index, outcome):
@@ -244,7 +244,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, workers: int | None = None,
                 except SimulationError as exc:
                     finish(i, (str(exc), exc.result))
             return results
-        ctx = multiprocessing.get_context(_start_method())
+        ctx = multiprocessing.get_context(start_method())
         outdir = _scratch_dir()
         try:
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,

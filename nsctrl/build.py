@@ -1,10 +1,10 @@
 """Compile the generated C with the system C compiler and load it (cached).
 
 One extension module per robot model, keyed by its model id (a content hash of
-the kinematic structure, :mod:`derive.ident`): ``nsctrl_<id>.c`` (CasADi), its
+the kinematic structure, :mod:`nsctrl.spec.ident`): ``nsctrl_<id>.c`` (CasADi), its
 registry, and the hand-written ``csrc/module.c``. The generated files of the
 shipped robots are package data (``generated/``); those of a URDF derived at run
-time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.urdf`).
+time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.derived`).
 The compiled library is a build product: it lives in a per-user cache directory
 (``$NSCTRL_CACHE_DIR``, else ``$XDG_CACHE_HOME/nsctrl``, else ``~/.cache/nsctrl``)
 under a key that hashes the sources, the compiler, the flags, the Python ABI and
@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from derive import ident
+from .spec import ident
 
 # -fvisibility=hidden: only PyInit is exported, so the compiler may inline CasADi's helpers
 BASE_CFLAGS = ("-O3", "-fPIC", "-shared", "-fvisibility=hidden", "-fno-math-errno", "-std=c99")
@@ -75,8 +75,19 @@ def model_dir(model_id: str) -> Path:
         if (d / f"nsctrl_{model_id}.json").exists():
             return d
     raise BuildError(f"no generated model {model_id}: nsctrl_{model_id}.json is in neither "
-                     f"{generated_dir()} nor {derived_dir(model_id)}; run `make derive` "
-                     "(shipped robots) or nsctrl.Robot.from_urdf (a URDF)")
+                     f"{generated_dir()} nor {derived_dir(model_id)}; a shipped robot: "
+                     f"{SHIPPED_HINT}; a URDF: nsctrl.Robot.from_urdf derives it")
+
+
+SHIPPED_HINT = ("reinstall nsctrl (pip install --force-reinstall nsctrl), or run `make derive` in a "
+                "source checkout")
+
+
+def regenerate_hint(path: Path) -> str:
+    """What to do about a missing, corrupt or stale generated file at ``path``."""
+    if Path(path).resolve().is_relative_to(generated_dir().resolve()):
+        return SHIPPED_HINT
+    return f"delete {Path(path).parent} and use the URDF again (nsctrl.Robot.from_urdf derives it anew)"
 
 
 def shipped_models() -> list[str]:
@@ -96,7 +107,7 @@ def manifest(model_id: str) -> dict:
     try:
         return json.loads(path.read_text())
     except json.JSONDecodeError as exc:
-        raise BuildError(f"{path} is corrupt ({exc}); run `make derive`") from None
+        raise BuildError(f"{path} is corrupt ({exc}); {regenerate_hint(path)}") from None
 
 
 def sources(model_id: str) -> list[Path]:
@@ -113,10 +124,10 @@ def check_generated(model_id: str) -> dict:
     for name, digest in man["files_sha256"].items():
         path = d / name
         if not path.exists():
-            raise BuildError(f"{path} is missing; run `make derive`")
+            raise BuildError(f"{path} is missing; {regenerate_hint(path)}")
         if hashlib.sha256(path.read_bytes()).hexdigest() != digest:
             raise BuildError(f"{path} does not match its manifest (edited by hand or stale); "
-                             "run `make derive`")
+                             f"{regenerate_hint(path)}")
     return man
 
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from . import analysis as an
 from .build import BuildError
-from .config import ConfigError, Scenario, load_scenario
+from .spec import ConfigError, Scenario, load_scenario
 from .model import Robot
 from .simulation import SimulationError, simulate, simulate_torque_pid
 

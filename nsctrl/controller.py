@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Scenario
+from .spec import Scenario
 from .model import Robot
 
 KINDS = ("pid", "nso")

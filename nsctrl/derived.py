@@ -2,12 +2,16 @@
 
 The shipped robots' generated code is package data (``make derive``). For any other
 URDF, :func:`ensure_generated` runs the same pipeline as ``make derive``
-(:func:`derive.pipeline.generate_robot`: symbolic model, numeric identity checks,
+(:func:`nsctrl.derive.pipeline.generate_robot`: symbolic model, numeric identity checks,
 CasADi C) into the cache folder of its model id, ``<cache>/models/<id>-<derive
 hash>/``, once: written to a temporary folder and renamed into place under a file
 lock, so concurrent first uses derive it once. Later uses find it there; the
 compiled library is then built and cached by :mod:`nsctrl.build` like any other.
-Needs the ``derive`` extra (SymPy); a progress line goes to stderr.
+A progress line goes to stderr.
+
+This module is the one place the runtime reaches the generator: the repository's
+``derive/`` directory, installed as the package :mod:`nsctrl.derive` (setuptools'
+``package_dir``), imported here lazily, on the first use of a new model only.
 """
 
 from __future__ import annotations
@@ -24,12 +28,19 @@ from .build import BuildError
 
 
 def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
-    """Generate the code of a URDF robot's model if no generated code exists yet.
+    """Generate the code of a robot's model if no generated code exists yet.
+
+    Parameters
+    ----------
+    spec : nsctrl.spec.robot.RobotSpec
+        Any robot spec (its ``model_id()``, ``kinematics()``, ``source``, ``summary``).
+    progress : bool
+        Print progress lines to stderr while deriving.
 
     Returns ``(model_id, derived_now)``. Raises :class:`~nsctrl.build.BuildError`
     if SymPy is missing, the cache is not writable or an identity check fails.
     """
-    mid = spec.chain.model_id()
+    mid = spec.model_id()
     try:
         build.model_dir(mid)
         return mid, False
@@ -47,27 +58,27 @@ def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
         if (target / f"nsctrl_{mid}.json").exists():
             return mid, False
         try:
-            from derive.identities import IdentityError
-            from derive.pipeline import generate_robot
-            from derive.spatial import SpatialChain
+            from .derive.identities import IdentityError
+            from .derive.pipeline import chain_for, generate_robot
         except ImportError as exc:
-            raise BuildError(f"deriving the model of {spec.urdf} needs SymPy ({exc}); "
-                             "install nsctrl[derive] (pip install -e '.[derive]')") from None
+            raise BuildError(f"deriving the model of {spec.source} needs the generator "
+                             f"nsctrl.derive and SymPy ({exc}); reinstall nsctrl with its "
+                             "dependencies: pip install --force-reinstall nsctrl") from None
         t0 = time.perf_counter()
 
         def say(msg: str) -> None:
             if progress:
-                print(f"nsctrl: {spec.urdf}: {msg}", file=sys.stderr, flush=True)
+                print(f"nsctrl: {spec.source}: {msg}", file=sys.stderr, flush=True)
 
-        say(f"new model {mid} ({spec.n} joints, {spec.base} -> {spec.tip}): deriving R, S, g, U, "
+        say(f"new model {mid} ({spec.summary}): deriving R, S, g, U, "
             "h, J, the pose and the forward dynamics (SymPy), checking the identities, "
             "generating C (15-45 s for 7 joints, most of it compiling)")
         tmp = tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent)
         try:
-            generate_robot(SpatialChain(spec.chain), tmp, log=say)
+            generate_robot(chain_for(spec.kinematics()), tmp, log=say)
             os.replace(tmp, target)
         except IdentityError as exc:
-            raise BuildError(f"{spec.urdf}: {exc}") from None
+            raise BuildError(f"{spec.source}: {exc}") from None
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         say(f"generated in {time.perf_counter() - t0:.1f} s -> {target}")

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ConfigError, Scenario, load_scenario
+from .spec import ConfigError, Scenario, load_scenario
 from .controller import loop_vectors, nominal_inertia
 from .model import Robot
 from .simulation import dob_margin

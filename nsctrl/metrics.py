@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .spec.reader import flatten
+
 #: Fraction of the initial error that defines the reach time and the settling band.
 BAND_FRACTION = 0.02
 #: Lower bound of the step size used for a settling band (m for x, y, z; rad for the
@@ -50,9 +52,9 @@ def joint_labels(robot, n: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
     ``panda_joint3``, for angles and torques alike); otherwise 1-based ``q1..qn`` and
     ``tau1..taun`` (the planar arms, as the README quotes them).
     """
-    names = getattr(getattr(robot, "spec", None), "joint_names", None)
-    if names is not None and len(names) == n:
-        return tuple(names), tuple(names)
+    spec = getattr(robot, "spec", None)
+    if spec is not None and spec.n == n:
+        return spec.joint_labels()
     return tuple(f"q{j + 1}" for j in range(n)), tuple(f"tau{j + 1}" for j in range(n))
 
 
@@ -118,7 +120,7 @@ def compute_metrics(result, robot=None) -> dict:
         ``controller`` (str); optionally ``e_x`` (N, m), whose columns after the d
         position ones are the orientation error (pose task), and ``scenario``.
     robot : object, optional
-        The robot (``limits``, and ``spec.joint_names`` when its joints are named);
+        The robot (``limits``, and ``spec.joint_labels()``: the names of its joints);
         default :func:`robot_of` ``(result)``. Without one there are no limits and the
         joints are ``q1..qn``.
 
@@ -276,18 +278,6 @@ SUMMARY = ("final_work_error_m", "final_orientation_error_rad", "final_joint_err
            "closest_limit_joint", "closest_limit_margin_rad", "left_limits")
 
 
-def _flatten(metrics: dict, prefix: str = "") -> dict:
-    """Nested metrics as ``{"key.subkey": value}``, in insertion order."""
-    flat = {}
-    for key, value in metrics.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(_flatten(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
-
-
 def _format_value(value) -> str:
     """A metric value as text: 4 significant digits, ``-`` for None or missing, yes/no."""
     if value is None:
@@ -320,7 +310,7 @@ def format_metrics(metrics_by_controller: dict[str, dict], summary: bool = False
     if summary:
         metrics_by_controller = {name: {k: m[k] for k in SUMMARY if k in m}
                                  for name, m in metrics_by_controller.items()}
-    flat = {name: _flatten(m) for name, m in metrics_by_controller.items()}
+    flat = {name: flatten(m) for name, m in metrics_by_controller.items()}
     rows = list(dict.fromkeys(key for m in flat.values() for key in m if key != "controller"))
     header = ["metric", *flat]
     body = [[row, *(_format_value(m.get(row)) for m in flat.values())] for row in rows]

@@ -1,7 +1,8 @@
 """The robot model: the chapter's R, S, g, U, f, J evaluated by the generated C.
 
-One class for every robot: a planar arm (:class:`~nsctrl.config.RobotSpec`) or a
-serial arm from a URDF (:class:`~nsctrl.robot_urdf.URDFRobotSpec`). A robot is
+One class for every robot: a planar arm (:class:`~nsctrl.spec.planar.PlanarRobotSpec`) or a
+serial arm from a URDF (:class:`~nsctrl.spec.urdf_robot.URDFRobotSpec`), through the
+robot-spec interface (:class:`~nsctrl.spec.robot.RobotSpec`): nothing here asks which kind. A robot is
 identified by its model id (a hash of its kinematic structure); its generated
 code is found (or, for a new URDF, derived: :mod:`nsctrl.derived`), compiled and
 loaded by :mod:`nsctrl.build`, and its physical parameters are packed into the
@@ -26,51 +27,29 @@ from pathlib import Path
 import numpy as np
 
 from . import build
-from .config import RobotSpec, load_robot, paper_robot, preset_robot, robot_from_dict
 from .derived import ensure_generated
-from .robot_urdf import urdf_spec
+from .spec import load_robot, paper_robot, preset_robot, robot_from_dict, urdf_spec
 
 _MODEL_FUNCTIONS = ("R", "S", "g", "U", "fk", "J", "Jdot", "Rdot", "h", "qdd", "points", "rk4",
                     "energy", "dgdq", "pose")
 
 
-def param_values(spec) -> dict:
-    """The physical parameters of a robot by the block names of the manifest's ``params.robot``."""
-    if isinstance(spec, RobotSpec):
-        return {"l": spec.lengths, "lc": spec.com, "m": spec.masses, "I": spec.inertias,
-                "g0": (spec.gravity,)}
-    bodies, pl = spec.chain.bodies, spec.payload
-    return {"m": [b.mass for b in bodies], "c": [x for b in bodies for x in b.com],
-            "I": [x for b in bodies for x in b.inertia],
-            "payload_m": (pl.mass if pl else 0.0,), "payload_c": pl.com if pl else (0.0,) * 3,
-            "payload_I": pl.inertia if pl else (0.0,) * 6, "g0": (spec.gravity,)}
-
-
 def param_vector(spec, layout) -> np.ndarray:
-    """Pack a robot into the generated parameter vector p (layout from the manifest)."""
-    values = param_values(spec)
+    """Pack a robot spec's parameters (:meth:`~nsctrl.spec.robot.RobotSpec.param_values`) into
+    the generated parameter vector p (layout from the manifest)."""
+    values = spec.param_values()
     return np.concatenate([np.asarray(values[name], float).reshape(size) for name, size in layout])
 
 
 def perturbed(spec, error):
-    """The robot a :class:`~nsctrl.config.PlantError` makes of ``spec``: each link's (body's)
-    mass and inertia scaled, a URDF arm's payload replaced when one is given."""
-    if error is None:
-        return spec
-    ms, js = error.mass_scale, error.inertia_scale
-    if isinstance(spec, RobotSpec):
-        return replace(spec, masses=tuple(m * k for m, k in zip(spec.masses, ms)),
-                       inertias=tuple(i * k for i, k in zip(spec.inertias, js)))
-    bodies = tuple(replace(b, mass=b.mass * k, inertia=tuple(x * j for x in b.inertia))
-                   for b, k, j in zip(spec.chain.bodies, ms, js))
-    return replace(spec, chain=replace(spec.chain, bodies=bodies),
-                   payload=error.payload if error.payload is not None else spec.payload)
+    """The robot a :class:`~nsctrl.spec.disturbance.PlantError` makes of ``spec`` (each link's or
+    body's mass and inertia scaled, a URDF arm's payload replaced when one is given)."""
+    return spec.perturbed(error)
 
 
 def model_id_of(spec) -> str:
-    """The model id of a robot spec (a URDF nsctrl has not seen is derived first)."""
-    if isinstance(spec, RobotSpec):
-        return build.planar_id(spec.n)
+    """The model id of a robot spec (a URDF nsctrl has not seen is derived first), as
+    :class:`Robot` finds it."""
     return ensure_generated(spec)[0]
 
 
@@ -95,7 +74,7 @@ class Robot:
     ----------
     n : int
         Number of joints.
-    spec : RobotSpec or URDFRobotSpec
+    spec : RobotSpec
         The physical data (planar: lengths, masses, inertias, com, gravity, actuators;
         URDF: the parsed chain, gravity, payload).
     model_id : str
@@ -109,14 +88,11 @@ class Robot:
     def __init__(self, spec):
         self.spec = spec
         self.n = spec.n
-        if isinstance(spec, RobotSpec):
-            self.model_id, derived = build.planar_id(self.n), False
-        else:
-            self.model_id, derived = ensure_generated(spec)
+        self.model_id, derived = ensure_generated(spec)
         t0 = time.perf_counter()
         self.lib = build.load(self.model_id)
         if derived:
-            print(f"nsctrl: {spec.urdf}: compiled in {time.perf_counter() - t0:.1f} s",
+            print(f"nsctrl: {spec.source}: compiled in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr, flush=True)
         self.manifest = build.manifest(self.model_id)
         self.p = param_vector(spec, self.manifest["params"]["robot"])
@@ -152,12 +128,12 @@ class Robot:
         """The serial chain of a URDF from ``base`` (default: the root link) to ``tip``
         (default: the only leaf), gravity g0 (m/s^2) along -z of the base frame, and an
         optional payload at the tip: a mass (kg), a dict ``mass, com, inertia`` or a
-        :class:`~nsctrl.robot_urdf.Payload` (docs/spatial.md).
+        :class:`~nsctrl.spec.urdf_robot.Payload` (docs/spatial.md).
 
         The first use of a URDF whose kinematics nsctrl has not seen derives, checks,
         generates and compiles its model into the cache (a progress line on stderr,
         15-45 s for 7 joints, most of it compiling); later uses load it. Raises
-        :class:`derive.urdf.URDFError` (a ValueError) naming the file, the element and
+        :class:`nsctrl.spec.urdf.URDFError` (a ValueError) naming the file, the element and
         the problem for a URDF nsctrl cannot model.
         """
         return cls(urdf_spec(path, base=base, tip=tip, gravity=gravity, payload=payload))
@@ -180,22 +156,13 @@ class Robot:
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Joint names (the URDF's; ``joint1``... for a planar arm)."""
-        if isinstance(self.spec, RobotSpec):
-            return tuple(f"joint{i + 1}" for i in range(self.n))
         return self.spec.joint_names
 
     @property
     def limits(self) -> JointLimits:
         """Position, velocity and effort limits per joint (URDF ``<limit>``; a planar arm has
         only its torque limit K_t i_max, when its actuators give one)."""
-        inf = np.full(self.n, np.inf)
-        if isinstance(self.spec, RobotSpec):
-            effort = inf if self.spec.i_max is None or self.spec.K_t is None else \
-                np.asarray(self.spec.tau_max(), float)
-            return JointLimits(-inf, inf.copy(), inf.copy(), effort)
-        js = self.spec.chain.joints
-        return JointLimits(*(np.array([getattr(j, k) for j in js], float)
-                             for k in ("lower", "upper", "velocity", "effort")))
+        return JointLimits(*(np.array(v, float) for v in self.spec.limits()))
 
     # -- the model ----------------------------------------------------------------
     def R(self, q) -> np.ndarray:
@@ -272,10 +239,7 @@ class Robot:
 
         r_max = sum l_i; r_min = max(0, 2 max l_i - sum l_i).
         """
-        if not isinstance(self.spec, RobotSpec):
-            raise ValueError(f"reach(): {self.spec.name!r} is not a planar arm")
-        l = np.asarray(self.spec.lengths, float)
-        return max(0.0, 2 * l.max() - l.sum()), float(l.sum())
+        return self.spec.reach()
 
     def energy(self, q, dq) -> float:
         """Total energy 1/2 dq^T R dq + U, J: its rate is dq^T tau (passivity of (1))."""

@@ -34,7 +34,7 @@ PROG = "python -m nsctrl.sim"
 try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceback
     from .animate import cli as animate_cli
     from .build import BuildError
-    from .config import ConfigError, Scenario, load_scenario, scenario_names
+    from .spec import ConfigError, Scenario, load_scenario, scenario_names
     from .io import write_csv, write_json, write_npz
     from .model import Robot
     from .simulation import (Result, SimulationError, TorquePIDResult, check_feasible, simulate,

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import ConfigError, Scenario
+from .spec import ConfigError, Scenario
 from .controller import Controller, loop_vectors, pack, unpack
 from .model import Robot, perturbed
 
@@ -118,29 +118,17 @@ def _likely_cause(ctrl: Controller, q_last) -> str:
 def check_feasible(scenario: Scenario, robot: Robot) -> None:
     """Reject, before anything runs, a scenario the arm cannot do.
 
-    Raises :class:`~nsctrl.config.ConfigError` naming the field when the position
+    Raises :class:`~nsctrl.spec.ConfigError` naming the field when the position
     command lies outside the reach (planar: the annulus; spatial: the ball about the
     first joint whose radius is the length of the chain of joint origins at q(0)),
     when q(0) is outside a joint's position limits, or when J J^T is singular at q(0)
     (condition number above ``singularity.cond_max``).
     """
     file = scenario.path or scenario.name
-    x_cmd = scenario.work.x_cmd
-    if len(x_cmd) == 2:
-        r_min, r_max = robot.reach()
-        r = float(np.hypot(*x_cmd))
-        if not r_min <= r <= r_max:
-            raise ConfigError(file, "work.x_cmd", x_cmd,
-                              f"outside the reachable annulus {r_min:.4g} m <= |x| <= {r_max:.4g} m "
-                              f"(|x_cmd| = {r:.4g} m)")
-    else:
-        pts = robot.points(scenario.q0)
-        reach = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
-        r = float(np.linalg.norm(np.asarray(x_cmd) - pts[0]))
-        if r > reach:
-            raise ConfigError(file, "work.position", x_cmd,
-                              f"out of reach: {r:.4g} m from the first joint, the arm reaches "
-                              f"{reach:.4g} m")
+    x_cmd, spec = scenario.work.x_cmd, robot.spec
+    problem = spec.reach_problem(x_cmd, robot.points(scenario.q0).tolist())
+    if problem:
+        raise ConfigError(file, f"work.{spec.position_key}", x_cmd, problem)
     lim = robot.limits
     for i, (v, lo, hi) in enumerate(zip(scenario.q0, lim.lower, lim.upper)):
         if not lo <= v <= hi:

@@ -13,7 +13,7 @@ import pytest
 from nsctrl import analysis as an
 from nsctrl import check
 from nsctrl import sim as sim_cli
-from nsctrl.config import PIDGains, load_scenario
+from nsctrl.spec import PIDGains, load_scenario
 from nsctrl.controller import nominal_inertia, pack, unpack
 from nsctrl.model import Robot
 from nsctrl.simulation import SimulationError, simulate, simulate_torque_pid

@@ -13,7 +13,7 @@ import pytest
 
 import nsctrl
 from nsctrl.batch import simulate_batch
-from nsctrl.config import ConfigError, load_scenario
+from nsctrl.spec import ConfigError, load_scenario
 from nsctrl.simulation import Result, SimulationError, simulate
 
 FIELDS = Result.SIGNALS + ("state", "points")

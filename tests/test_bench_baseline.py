@@ -26,7 +26,7 @@ if str(REPO) not in sys.path:  # benchmarks/ is a top-level package of the repos
     sys.path.insert(0, str(REPO))
 
 from nsctrl import Robot  # noqa: E402
-from nsctrl.config import load_scenario  # noqa: E402
+from nsctrl.spec import load_scenario  # noqa: E402
 from nsctrl.simulation import simulate  # noqa: E402
 
 TOL_TRAJ = 1e-8

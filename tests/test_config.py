@@ -13,8 +13,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nsctrl import config
-from nsctrl.config import (
+from nsctrl import spec as config
+from nsctrl.spec import (
     ConfigError,
     NSOGains,
     PIDGains,

@@ -15,7 +15,7 @@ import pytest
 
 import nsctrl
 from nsctrl import Robot, simulate
-from nsctrl.config import ConfigError, scenario_from_dict
+from nsctrl.spec import ConfigError, scenario_from_dict
 
 BASE = files("nsctrl") / "scenarios"
 PAPER = tomllib.loads((BASE / "paper.toml").read_text())

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nsctrl.config import load_scenario
+from nsctrl.spec import load_scenario
 from nsctrl.controller import controller_params
 from nsctrl.export import c_header, main
 from nsctrl.model import Robot

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from nsctrl import metrics, plots  # noqa: E402
+from nsctrl.spec import load_scenario  # noqa: E402
 
 T, N = 10.0, 10001                       # 1 ms sampling
 DT = T / (N - 1)
@@ -47,7 +48,7 @@ def synthetic_result(controller="pid", tc_x=TC_X):
     x = X_CMD + (X0 - X_CMD) * np.exp(-t[:, None] / tc_x)
     zeros = np.zeros((N, 4))
     return SimpleNamespace(
-        controller=controller, t=t, q=q, dq=-(Q0 - Q_FINAL) * decay_q / TC_Q,
+        scenario=load_scenario("paper"), controller=controller, t=t, q=q, dq=-(Q0 - Q_FINAL) * decay_q / TC_Q,
         x=x, xd=np.gradient(x, t, axis=0), x_cmd=np.tile(X_CMD, (N, 1)),
         q_cmd=np.tile(Q_FINAL, (N, 1)), tau=-TAU_PEAK * np.exp(-t[:, None]),
         xdd_dis_hat=np.zeros((N, 2)), tau_dis_hat=zeros, qdd_ref_null=zeros,

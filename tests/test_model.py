@@ -21,7 +21,6 @@ error of the method, not from the observed error:
 from __future__ import annotations
 
 import hashlib
-import importlib
 import re
 import shutil
 from pathlib import Path
@@ -460,11 +459,8 @@ def test_planar_accepts_valid_data():
 def test_generated_code_up_to_date(n, monkeypatch):
     man = build.check_generated(build.planar_id(n))
     assert man["n"] == n and man["model_id"] == build.planar_id(n)
-    if not (REPO / "derive" / "codegen.py").is_file():
-        pytest.skip("the derive package is not importable: nsctrl installed without its sources "
-                    f"({REPO / 'derive'} missing), the derive hash cannot be checked")
-    monkeypatch.syspath_prepend(str(REPO))
-    ident = importlib.import_module("derive.ident")  # sources present: must import
+    from nsctrl.spec import ident  # the generator's sources ship with nsctrl (nsctrl.derive)
+
     assert man["derive_sha256"] == ident.source_hash(), (
         f"generated/nsctrl_{build.planar_id(n)}.json was generated from other derive/ sources: "
         "run `make derive`")
@@ -494,7 +490,7 @@ def test_tampered_generated_code_is_detected(tmp_path, monkeypatch):
     c_file.write_bytes(original)
     build.check_generated(n)
     (copy / f"nsctrl_{n}.h").unlink()
-    with pytest.raises(BuildError, match=r"is missing; run `make derive`"):
+    with pytest.raises(BuildError, match=r"is missing; reinstall nsctrl \(pip install --force-reinstall nsctrl\), or run `make derive`"):
         build.check_generated(n)
     (copy / f"nsctrl_{ids[5]}.json").write_text("{ not json")
     with pytest.raises(BuildError, match=r"corrupt.*make derive"):

@@ -30,7 +30,7 @@ import pytest
 import nsctrl
 from nsctrl import build
 from nsctrl.build import BuildError
-from nsctrl.config import load_scenario
+from nsctrl.spec import load_scenario
 
 P4 = build.planar_id(4)  # the model id of the 4-link planar arm
 from nsctrl.simulation import SimulationError, simulate
@@ -504,9 +504,9 @@ def test_stale_generated(stale_generated):
     with pytest.raises(BuildError) as e:
         nsctrl.Robot.paper()
     assert str(e.value) == (f"{c} does not match its manifest (edited by hand or stale); "
-                            "run `make derive`")
+                            f"{build.SHIPPED_HINT}")
     c.unlink()
-    with pytest.raises(BuildError, match=rf"^{re.escape(str(c))} is missing; run `make derive`$"):
+    with pytest.raises(BuildError, match=rf"^{re.escape(str(c))} is missing; {re.escape(build.SHIPPED_HINT)}$"):
         build.load(P4)
 
 
@@ -521,7 +521,7 @@ def test_stale_generated_cli(tmp_path, cache):
     r = python(code, gen, "paper", "--no-plots", "--out", "out", cwd=tmp_path, cache=cache)
     assert r.returncode == 2
     assert one_line(r.stderr) == (f"{PROG}: build error: {gen}/nsctrl_{P4}.c does not match its "
-                                  "manifest (edited by hand or stale); run `make derive`")
+                                  f"manifest (edited by hand or stale); {build.SHIPPED_HINT}")
     assert not (tmp_path / "out").exists()
 
 

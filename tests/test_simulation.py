@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from nsctrl.config import load_scenario
+from nsctrl.spec import load_scenario
 from nsctrl.controller import Controller, nominal_inertia
 from nsctrl.model import Robot
 from nsctrl.simulation import SimulationError, simulate

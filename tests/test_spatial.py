@@ -56,7 +56,7 @@ import pinocchio as pin
 import pytest
 
 import nsctrl
-from derive.urdf import load_chain
+from nsctrl.spec.urdf import load_chain
 from nsctrl import build
 from urdf_gen import pinocchio_q, pinocchio_reference, random_chain_urdf
 

@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 from nsctrl import Controller, Robot, load_scenario, simulate
-from nsctrl.config import matrix_rpy
+from nsctrl.spec import matrix_rpy
 from nsctrl.controller import nominal_inertia
 from reference_controller import ReferenceController
 

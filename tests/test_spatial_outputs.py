@@ -21,7 +21,7 @@ import pytest
 
 from nsctrl import metrics, plots
 from nsctrl import sim as cli
-from nsctrl.config import load_scenario
+from nsctrl.spec import load_scenario
 from nsctrl.model import Robot
 from nsctrl.simulation import simulate
 

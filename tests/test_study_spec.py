@@ -13,7 +13,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from nsctrl.config import ConfigError, load_scenario
+from nsctrl.spec import ConfigError, load_scenario
 from nsctrl.study import fields
 from nsctrl.study.cli import main
 from nsctrl.study.design import Design

@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from derive.urdf import URDFError, chain_from_string, load_chain
+from nsctrl.spec.urdf import URDFError, chain_from_string, load_chain
 from urdf_gen import pinocchio_q, pinocchio_reference, random_chain_urdf
 
 PANDA = Path(str(resources.files("nsctrl") / "robots" / "panda.urdf"))

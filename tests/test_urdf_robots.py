@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import nsctrl
-from nsctrl.config import ConfigError, load_robot, preset_robot
-from nsctrl.robot_urdf import URDFRobotSpec
+from nsctrl.spec import ConfigError, load_robot, preset_robot
+from nsctrl.spec import URDFRobotSpec
 
 PANDA_URDF = resources.files("nsctrl") / "robots" / "panda.urdf"
 PAPER = (resources.files("nsctrl") / "scenarios" / "paper.toml").read_text(encoding="utf-8")
@@ -89,7 +89,7 @@ def test_cli_planar_scenario_on_a_urdf_arm_names_the_field(tmp_path):
 
 
 def test_payload_inertia_must_satisfy_the_triangle_inequality():
-    from nsctrl.robot_urdf import Payload
+    from nsctrl.spec import Payload
 
     with pytest.raises(ConfigError, match="breaks the triangle inequality"):
         Payload.of({"mass": 1.0, "inertia": [1.0, 0, 0, 1.0, 0, 3.0]})

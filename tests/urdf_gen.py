@@ -9,7 +9,7 @@ written with ``repr``, so the file holds exactly the drawn numbers.
 :func:`pinocchio_reference` is the oracle: Pinocchio's own URDF parser, fixed
 base, every joint off the path from base to tip locked at its neutral
 configuration (zero) by ``buildReducedModel``; it does not use
-:mod:`derive.urdf`.
+:mod:`nsctrl.spec.urdf`.
 
 References: Pinocchio, ``buildModelFromUrdf`` and ``buildReducedModel``,
 https://stack-of-tasks.github.io/pinocchio/ ; URDF XML specification,

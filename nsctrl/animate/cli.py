@@ -72,7 +72,7 @@ def prepare(args, scenario) -> Plan | None:
             find_ffmpeg()
     except AnimationError as exc:
         raise AnimationError(f"--video {args.video}: {exc}") from None
-    html = len(scenario.work.x_cmd) == 3
+    html = scenario.robot.position_dim == 3
     if html:
         from .viewer import check_viewer
 

@@ -31,7 +31,7 @@ def _title(result) -> str:
 
 def _robot_of(result):
     """The Robot of a spatial result (for the tip frame), or None."""
-    if result.points.shape[-1] != 3:
+    if result.scenario.robot.position_dim != 3:
         return None
     from ..model import Robot
 
@@ -39,8 +39,8 @@ def _robot_of(result):
 
 
 def _figure(results, size, dpi):
-    spatial = results[0].points.shape[-1] == 3
-    if any((r.points.shape[-1] == 3) != spatial for r in results):
+    spatial = results[0].scenario.robot.position_dim == 3
+    if any((r.scenario.robot.position_dim == 3) != spatial for r in results):
         raise AnimationError("cannot animate planar and spatial results side by side")
     n = len(results)
     if size is None:

@@ -28,7 +28,7 @@ def cube_limits(points: np.ndarray, pad: float = 0.08) -> np.ndarray:
 
 def extent_of(results) -> np.ndarray:
     """Every point the runs visit or aim at, with the base (for common, fixed limits)."""
-    d = results[0].points.shape[-1]
+    d = results[0].scenario.robot.position_dim
     pts = [np.zeros((1, d))]
     for r in results:
         pts += [r.points.reshape(-1, d), np.asarray(r.x_cmd, float).reshape(-1, d)]

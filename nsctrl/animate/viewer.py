@@ -253,7 +253,7 @@ def write_html(results, path, *, fps: float = 25.0) -> Path:
         results = [results]
     results = list(results.values()) if isinstance(results, dict) else list(results)
     for r in results:
-        if r.points.shape[-1] != 3:
+        if r.scenario.robot.position_dim != 3:
             raise AnimationError(f"{r.scenario.name}/{r.controller}: the HTML view is for spatial "
                                  "arms (this run is planar)")
     fps = check_fps(fps)

@@ -33,8 +33,9 @@ from .spatial import (plot_arm_3d, plot_error_norm, plot_frame, plot_orientation
 
 
 def dimension(result) -> int:
-    """Dimension of the result's tip position: 2 (planar arm) or 3 (spatial arm)."""
-    return int(result.x.shape[1])
+    """Dimension of the result's tip position: 2 (planar arm) or 3 (spatial arm), as its
+    robot's spec declares it (:attr:`nsctrl.spec.robot.RobotSpec.position_dim`)."""
+    return result.scenario.robot.position_dim
 
 
 def figure_responses(result, robot=None):

@@ -23,7 +23,7 @@ from pathlib import Path
 PROG = "python -m nsctrl.study"
 
 from ..build import BuildError
-from ..config import ConfigError
+from ..spec import ConfigError
 from .executors import StudyFailed
 from .spec import load_study, study_names
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import ConfigError, eval_pi
+from ..spec import ConfigError, eval_pi
 from . import fields
 from .spec import Axis, Study, Sweep
 

@@ -2,7 +2,7 @@
 
 A study names the scenario fields it changes by these paths: table keys joined by
 dots, list entries by ``[i]``. They address the *document* (the parsed TOML), not
-the validated :class:`~nsctrl.config.Scenario`, so that any field the scenario
+the validated :class:`~nsctrl.spec.Scenario`, so that any field the scenario
 files have, or will have, can be set; the scenario's own validator then judges the
 result. Setting a key creates the tables on the way (``sensing.quantize`` in a
 scenario without ``[sensing]``); setting a list entry needs the list to be in the
@@ -13,11 +13,16 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["parse", "get", "assign", "assigned", "overlaps", "column_names"]
+__all__ = ["is_path", "parse", "get", "assign", "assigned", "overlaps", "column_names"]
 
 _KEY = r"[A-Za-z0-9_-]+"
 _PATH = re.compile(rf"{_KEY}(?:\.{_KEY}|\[\d+\])*")
 _PART = re.compile(rf"\.?({_KEY})|\[(\d+)\]")
+
+
+def is_path(text: object) -> bool:
+    """Whether ``text`` is a dotted path (keys of letters, digits, ``_``, ``-``; ``[index]``)."""
+    return isinstance(text, str) and _PATH.fullmatch(text) is not None
 
 
 def parse(path: str) -> tuple[str | int, ...]:
@@ -29,7 +34,7 @@ def parse(path: str) -> tuple[str | int, ...]:
         If ``path`` is not keys (letters, digits, ``_``, ``-``) joined by ``.``,
         each optionally followed by ``[index]``.
     """
-    if not isinstance(path, str) or not _PATH.fullmatch(path):
+    if not is_path(path):
         raise ValueError('not a field path such as "dob.g_dis" or "controllers.pid.K_P[0]"')
     return tuple(key if key else int(index) for key, index in _PART.findall(path))
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError, Scenario, load_scenario, scenario_from_dict, scenario_names
+from ..spec import ConfigError, Scenario, load_scenario, scenario_from_dict, scenario_names
 from ..model import model_id_of
 from . import fields
 from .design import Design, Run

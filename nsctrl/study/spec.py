@@ -9,22 +9,21 @@ sweep and the two fields of a map.
 
 Only the structure is checked here (unknown keys, types, empty axes, impossible
 grids or distributions, fields a sweep sets twice, figures naming what the study
-does not sweep or of no such kind); the values themselves are judged by the scenario's validator when
-the runs are built (:mod:`nsctrl.study.design`). Every problem raises
-:class:`~nsctrl.config.ConfigError` with one line ``"<file>: <field> = <value>:
-<problem>"``.
+does not sweep or of no such kind), with the reader toolkit of the robot and scenario
+files (:mod:`nsctrl.spec.reader`); the values themselves are judged by the scenario's
+validator when the runs are built (:mod:`nsctrl.study.design`). Every problem raises
+:class:`~nsctrl.spec.ConfigError` with one line ``"<file>: <field> = <value>: <problem>"``.
 """
 
 from __future__ import annotations
 
-import math
 import os
-import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
-from ..config import MISSING, ConfigError
+from ..spec.reader import (AT_LEAST_ONE, MISSING, NONNEGATIVE, ConfigError, Table, Where, data_dir,
+                           flatten, integer, is_name, mapping, parse_toml, read_bytes, real,
+                           shipped_names, strings, text)
 from . import fields
 
 __all__ = ["Axis", "Sweep", "Check", "FigureSpec", "Study", "load_study", "study_from_text",
@@ -137,138 +136,96 @@ class Study:
     task_periods: int
 
 
-class _Reader:
-    """A TOML table being read: unknown keys are rejected, values checked one by one."""
-
-    def __init__(self, file: str, d, where: str, allowed: tuple[str, ...]):
-        self.file, self.where = file, where
-        if not isinstance(d, dict):
-            raise self.error(where, d, f"expected a table with keys {', '.join(allowed)}")
-        for key in d:
-            if key not in allowed:
-                raise self.error(self.at(key), d[key], f"unknown key (allowed: {', '.join(allowed)})")
-        self.d = d
-
-    def at(self, key) -> str:
-        return f"{self.where}.{key}" if self.where else str(key)
-
-    def error(self, field: str, value, problem: str) -> ConfigError:
-        return ConfigError(self.file, field or "<file>", value, problem)
-
-    def get(self, key: str, kind, default=MISSING, check=None):
-        """``d[key]`` of type ``kind`` (``float`` accepts integers; ``bool`` is no number)."""
-        if key not in self.d:
-            if default is MISSING:
-                raise self.error(self.at(key), MISSING, "required key is missing")
-            return default
-        value = self.d[key]
-        if kind in (float, int):  # a bool is no number; a float field takes integers too
-            ok = isinstance(value, (int, float) if kind is float else int) and not isinstance(value, bool)
-        else:
-            ok = isinstance(value, kind)
-        if not ok:
-            raise self.error(self.at(key), value, f"expected {_KIND_NAMES[kind]}")
-        if kind is float:
-            value = float(value)
-            if not math.isfinite(value):
-                raise self.error(self.at(key), value, "must be finite")
-        if check is not None and not check[0](value):
-            raise self.error(self.at(key), value, check[1])
-        return value
-
-    def table(self, key: str, allowed: tuple[str, ...]) -> _Reader:
-        return _Reader(self.file, self.d[key], self.at(key), allowed)
+POSITIVE_INT = AT_LEAST_ONE
+AXIS_KEYS = ("field", "fields", *KINDS)
 
 
-_KIND_NAMES = {float: "a number", int: "an integer", str: "a string", bool: "true or false",
-               list: "a list", dict: "a table"}
-_POSITIVE_INT = (lambda x: x >= 1, "must be >= 1")
-
-
-def _field(reader: _Reader, where: str, path) -> str:
+def _field(path, where: Where) -> str:
+    """A scenario field path (:mod:`nsctrl.study.fields`)."""
     try:
         fields.parse(path)
     except ValueError as exc:
-        raise reader.error(where, path, str(exc)) from None
+        raise where.error(path, str(exc)) from None
     return path
 
 
-def _axis(r: _Reader) -> Axis:
-    given = [k for k in ("field", "fields") if k in r.d]
+def _axis_fields(t: Table) -> tuple[str, ...]:
+    given = [k for k in ("field", "fields") if k in t]
     if len(given) != 1:
-        raise r.error(r.where, r.d, 'expected one of field = "path" or fields = ["path", ...]')
+        raise t.where.error(t.d, 'expected one of field = "path" or fields = ["path", ...]')
     if given[0] == "field":
-        names = (_field(r, r.at("field"), r.get("field", str)),)
-    else:
-        names = r.get("fields", list)
-        if not names:
-            raise r.error(r.at("fields"), names, "empty: name at least one field")
-        names = tuple(_field(r, f"{r.at('fields')}[{i}]", f) for i, f in enumerate(names))
-    kinds = [k for k in KINDS if k in r.d]
-    if len(kinds) != 1:
-        raise r.error(r.where, {k: r.d[k] for k in kinds} or r.d,
-                      "expected exactly one of values = [...], grid = {...}, uniform = {...}, normal = {...}, "
-                      "integers = {...}")
-    kind = kinds[0]
-    if kind == "values":
-        values = r.get("values", list)
-        if not values:
-            raise r.error(r.at("values"), values, "empty axis: give at least one value")
-        return Axis(names, kind, tuple(values), r.where)
-    if kind == "grid":
-        g = r.table("grid", ("start", "stop", "num", "scale"))
-        start, stop = g.get("start", float), g.get("stop", float)
-        num = g.get("num", int, check=_POSITIVE_INT)
-        scale = g.get("scale", str, default="linear",
-                      check=(lambda s: s in ("linear", "log"), 'expected "linear" or "log"'))
-        if scale == "log" and not (start > 0 and stop > 0):
-            raise g.error(g.where, g.d, "a log grid needs start > 0 and stop > 0")
-        if num > 1 and start == stop:
-            raise g.error(g.at("stop"), stop, f"equals start: a grid of {num} equal values")
-        return Axis(names, kind, (start, stop, num, scale), r.where)
+        return (_field(t.get("field", text), t.where / "field"),)
+    names = t.list("fields", empty="empty: name at least one field")
+    return tuple(_field(f, (t.where / "fields").at(i)) for i, f in enumerate(names))
+
+
+def _grid(t: Table) -> tuple:
+    """``grid = { start, stop, num, scale }``: both ends included."""
+    g = t.table("grid", ("start", "stop", "num", "scale"))
+    start, stop = g.get("start", real), g.get("stop", real)
+    num = g.get("num", integer, check=POSITIVE_INT)
+    scale = g.get("scale", text, default="linear",
+                  check=(lambda s: s in ("linear", "log"), 'expected "linear" or "log"'))
+    if scale == "log" and not (start > 0 and stop > 0):
+        raise g.where.error(g.d, "a log grid needs start > 0 and stop > 0")
+    if num > 1 and start == stop:
+        raise (g.where / "stop").error(stop, f"equals start: a grid of {num} equal values")
+    return start, stop, num, scale
+
+
+def _distribution(t: Table, kind: str) -> tuple:
+    """``uniform``, ``normal`` or ``integers``: the two parameters of the draws."""
     a, b = DISTRIBUTIONS[kind]
-    d = r.table(kind, (a, b))
-    number = int if kind == "integers" else float
+    d = t.table(kind, (a, b))
+    number = integer if kind == "integers" else real
     first, second = d.get(a, number), d.get(b, number)
     if kind == "integers" and not -2**63 <= first < second <= 2**63 - 1:
-        raise d.error(d.at(b), second, f"must be > low = {first!r}, both within -2**63 .. 2**63 - 1")
+        raise (d.where / b).error(second, f"must be > low = {first!r}, both within -2**63 .. 2**63 - 1")
     if kind == "uniform" and not first < second:
-        raise d.error(d.at(b), second, f"must be > low = {first!r}")
+        raise (d.where / b).error(second, f"must be > low = {first!r}")
     if kind == "normal" and not second > 0:
-        raise d.error(d.at(b), second, "must be > 0")
-    return Axis(names, kind, (first, second), r.where)
+        raise (d.where / b).error(second, "must be > 0")
+    return first, second
 
 
-def _sweep(r: _Reader, name: str) -> Sweep:
-    axes = r.get("axes", list)
-    if not axes:
-        raise r.error(r.at("axes"), axes, "empty: a sweep needs at least one axis")
-    parsed = tuple(_axis(_Reader(r.file, a, f"{r.at('axes')}[{i}]",
-                                 ("field", "fields", *KINDS))) for i, a in enumerate(axes))
+def _axis(value, where: Where) -> Axis:
+    t = Table(value, where, AXIS_KEYS)
+    names = _axis_fields(t)
+    kinds = [k for k in KINDS if k in t]
+    if len(kinds) != 1:
+        raise where.error({k: t.d[k] for k in kinds} or t.d,
+                          "expected exactly one of values = [...], grid = {...}, uniform = {...}, "
+                          "normal = {...}, integers = {...}")
+    kind = kinds[0]
+    if kind == "values":
+        spec = tuple(t.list("values", empty="empty axis: give at least one value"))
+    elif kind == "grid":
+        spec = _grid(t)
+    else:
+        spec = _distribution(t, kind)
+    return Axis(names, kind, spec, where.field)
+
+
+def _sweep(value, where: Where, name: str) -> Sweep:
+    t = Table(value, where, ("axes", "draws"))
+    axes = t.list("axes", empty="empty: a sweep needs at least one axis")
+    parsed = tuple(_axis(a, (where / "axes").at(i)) for i, a in enumerate(axes))
     seen: list[str] = []
     for axis in parsed:
         for f in axis.fields:
             clash = next((s for s in seen if fields.overlaps(s, f)), None)
             if clash is not None:
-                raise r.error(axis.where, f, f"set twice in sweep {name!r} (also as {clash!r})")
+                raise Where(where.file, axis.where).error(
+                    f, f"set twice in sweep {name!r} (also as {clash!r})")
             seen.append(f)
     random = any(a.random for a in parsed)
-    draws = r.get("draws", int, default=None, check=_POSITIVE_INT)
+    draws = t.get("draws", integer, default=None, check=POSITIVE_INT)
     if random and draws is None:
-        raise r.error(r.at("draws"), MISSING, "required with uniform, normal or integers axes (samples to draw)")
+        raise (where / "draws").error(MISSING, "required with uniform, normal or integers axes "
+                                               "(samples to draw)")
     if draws is not None and not random:
-        raise r.error(r.at("draws"), draws, "only for sweeps with uniform, normal or integers axes")
+        raise (where / "draws").error(draws, "only for sweeps with uniform, normal or integers axes")
     return Sweep(name, parsed, draws)
-
-
-def _flatten(d: dict, prefix: str = "") -> list[tuple[str, object]]:
-    """``[set]`` as (path, value) pairs: tables are walked, anything else is a value; a
-    key may itself be a path (``"controllers.pid.K_P[0]" = 500.0``)."""
-    out = []
-    for key, value in d.items():
-        path = f"{prefix}.{key}" if prefix else key
-        out += _flatten(value, path) if isinstance(value, dict) else [(path, value)]
-    return out
 
 
 #: The keys of a [[figures]] entry, by kind.
@@ -277,104 +234,88 @@ FIGURE_KEYS = {"map": ("name", "kind", "sweep", "x", "y", "metric"),
                "distributions": ("name", "kind", "sweeps", "metrics")}
 
 
-def _names(r: _Reader, key: str, check) -> tuple[str, ...]:
-    """A non-empty list of distinct strings, each passing ``check`` (a pair as for get)."""
-    values = r.get(key, list)
-    if not values:
-        raise r.error(r.at(key), values, "empty: name at least one")
-    for i, v in enumerate(values):
-        if not isinstance(v, str) or values.index(v) != i:
-            raise r.error(f"{r.at(key)}[{i}]", v, "expected distinct strings")
-        if not check[0](v):
-            raise r.error(f"{r.at(key)}[{i}]", v, check[1])
-    return tuple(values)
+ALL_FIGURE_KEYS = tuple(dict.fromkeys(k for ks in FIGURE_KEYS.values() for k in ks))
 
 
-def _figure(file: str, f, where: str, raw: dict, sweeps: tuple[Sweep, ...]) -> FigureSpec:
+def _figure(value, where: Where, raw: dict, sweeps: tuple[Sweep, ...]) -> FigureSpec:
     """One [[figures]] entry (FigureSpec); the keys allowed follow its kind."""
-    kind = _Reader(file, f, where, tuple(dict.fromkeys(k for ks in FIGURE_KEYS.values() for k in ks))) \
-        .get("kind", str, default="map", check=(lambda s: s in FIGURE_KEYS,
-                                                 f"expected one of {', '.join(map(repr, FIGURE_KEYS))}"))
-    fr = _Reader(file, f, where, FIGURE_KEYS[kind])
+    kind = Table(value, where, ALL_FIGURE_KEYS).get(
+        "kind", text, default="map",
+        check=(lambda s: s in FIGURE_KEYS, f"expected one of {', '.join(map(repr, FIGURE_KEYS))}"))
+    t = Table(value, where, FIGURE_KEYS[kind])
     known = (lambda s: s in raw, f"no such sweep (sweeps: {', '.join(raw)})")
     if kind != "map":
-        chosen = _names(fr, "sweeps", known) if "sweeps" in fr.d else ()
-        metrics = _names(fr, "metrics", (lambda s: fields._PATH.fullmatch(s) is not None,
-                                         "not a metric name such as final_work_error_m")) \
+        chosen = t.get("sweeps", strings, default=(), check=known)
+        metrics = t.get("metrics", strings, check=(
+            fields.is_path, "not a metric name such as final_work_error_m")) \
             if kind == "distributions" else ()
-        return FigureSpec(fr.get("name", str, default=kind), kind, sweeps=chosen, metrics=metrics)
-    sweep = fr.get("sweep", str, check=known)
+        return FigureSpec(t.get("name", text, default=kind), kind, sweeps=chosen, metrics=metrics)
+    sweep = t.get("sweep", text, check=known)
     axes = next(s for s in sweeps if s.name == sweep).axes
     if len(axes) != 2 or any(a.random for a in axes):
-        raise fr.error(fr.at("sweep"), sweep, "a map needs a sweep of two axes of values or grids")
+        raise (where / "sweep").error(sweep, "a map needs a sweep of two axes of values or grids")
     swept = [p for a in axes for p in a.fields]
-    xy = [fr.get(k, str, check=(lambda s: s in swept, f"not a field of sweep {sweep!r} "
-                                                       f"(its fields: {', '.join(swept)})")) for k in "xy"]
+    xy = [t.get(k, text, check=(lambda s: s in swept, f"not a field of sweep {sweep!r} "
+                                                      f"(its fields: {', '.join(swept)})")) for k in "xy"]
     if any(xy[0] in a.fields and xy[1] in a.fields for a in axes):
-        raise fr.error(fr.at("y"), xy[1], f"on the same axis as x = {xy[0]!r}: a map needs both axes")
-    return FigureSpec(fr.get("name", str, default=f"{sweep}-map"), kind, sweep, *xy,
-                      fr.get("metric", str, default="final_joint_error_rad"))
+        raise (where / "y").error(xy[1], f"on the same axis as x = {xy[0]!r}: a map needs both axes")
+    return FigureSpec(t.get("name", text, default=f"{sweep}-map"), kind, sweep, *xy,
+                      t.get("metric", text, default="final_joint_error_rad"))
 
 
-_STUDY_KEYS = ("name", "description", "scenario", "controllers", "seed", "task_periods", "set",
-               "check", "sweeps", "figures")
+STUDY_KEYS = ("name", "description", "scenario", "controllers", "seed", "task_periods", "set",
+              "check", "sweeps", "figures")
 
 
-def study_from_dict(d: dict, file: str = "<study>", text: str = "", base_dir: str = ".") -> Study:
+def _check(t: Table) -> Check | None:
+    if "check" not in t:
+        return None
+    c = t.table("check", ("region", "configurations"))
+    return Check(c.get("region", text, default="base",
+                       check=(lambda s: s in ("base", "run"), 'expected "base" or "run"')),
+                 c.get("configurations", integer, default=200, check=POSITIVE_INT))
+
+
+def study_from_dict(d: dict, file: str = "<study>", text_: str = "", base_dir: str = ".") -> Study:
     """Check a parsed study file; ``base_dir`` is where a relative scenario path points."""
-    r = _Reader(file, d, "", _STUDY_KEYS)
-    scenario = r.get("scenario", str)
-    controllers = r.get("controllers", list, default=None)
-    if controllers is not None:
-        if not controllers:
-            raise r.error("controllers", controllers, "empty: name at least one controller")
-        for i, c in enumerate(controllers):
-            if not isinstance(c, str) or controllers.index(c) != i:
-                raise r.error(f"controllers[{i}]", c, "expected distinct controller names")
-        controllers = tuple(controllers)
-    settings = _flatten(r.get("set", dict, default={}))
+    t = Table(d, Where(file), STUDY_KEYS)
+    scenario = t.get("scenario", text)
+    controllers = t.get("controllers", strings, default=None,
+                        what="name at least one controller", distinct="expected distinct controller names")
+    settings = list(flatten(t.get("set", mapping, default={})).items())
     for path, _ in settings:
-        _field(r, f"set.{path}", path)
-    check = None
-    if "check" in r.d:
-        c = r.table("check", ("region", "configurations"))
-        check = Check(c.get("region", str, default="base",
-                            check=(lambda s: s in ("base", "run"), 'expected "base" or "run"')),
-                      c.get("configurations", int, default=200, check=_POSITIVE_INT))
-    raw = r.get("sweeps", dict)
+        _field(path, Where(file, f"set.{path}"))
+    check = _check(t)
+    raw = t.get("sweeps", mapping)
     if not raw:
-        raise r.error("sweeps", raw, "empty: a study needs at least one sweep")
-    sweeps = tuple(_sweep(_Reader(file, v, f"sweeps.{k}", ("axes", "draws")), k) for k, v in raw.items())
-    figures = [_figure(file, f, f"figures[{i}]", raw, sweeps)
-               for i, f in enumerate(r.get("figures", list, default=[]))]
+        raise (t.where / "sweeps").error(raw, "empty: a study needs at least one sweep")
+    sweeps = tuple(_sweep(v, t.where / "sweeps" / k, k) for k, v in raw.items())
+    figures = [_figure(f, (t.where / "figures").at(i), raw, sweeps)
+               for i, f in enumerate(t.list("figures", default=[]))]
     names = [f.name for f in figures]
     for i, n in enumerate(names):
         if names.index(n) != i:
-            raise r.error(f"figures[{i}].name", n, "used by an earlier figure")
+            raise ((t.where / "figures").at(i) / "name").error(n, "used by an earlier figure")
     return Study(
-        name=r.get("name", str, default=Path(file).stem),
-        description=r.get("description", str, default=""),
-        path=file, text=text, scenario=scenario, scenario_dir=str(base_dir),
+        name=t.get("name", text, default=Path(file).stem),
+        description=t.get("description", text, default=""),
+        path=file, text=text_, scenario=scenario, scenario_dir=str(base_dir),
         controllers=controllers,
-        seed=r.get("seed", int, default=0, check=(lambda x: x >= 0, "must be >= 0")),
+        seed=t.get("seed", integer, default=0, check=NONNEGATIVE),
         set=tuple(settings), sweeps=sweeps, check=check, figures=tuple(figures),
-        task_periods=r.get("task_periods", int, default=1_000_000, check=_POSITIVE_INT),
+        task_periods=t.get("task_periods", integer, default=1_000_000, check=POSITIVE_INT),
     )
 
 
-def study_from_text(text: str, file: str = "<study>", base_dir: str = ".") -> Study:
+def study_from_text(text_: str, file: str = "<study>", base_dir: str = ".") -> Study:
     """Parse and check the text of a study file."""
-    try:
-        d = tomllib.loads(text)
-    except (ValueError, RecursionError) as exc:  # tomllib.TOMLDecodeError is a ValueError
-        raise ConfigError(file, "<file>", file, f"not TOML: {exc}") from None
-    return study_from_dict(d, file, text, base_dir)
+    return study_from_dict(parse_toml(text_.encode("utf-8"), file, Where(file, "<file>")),
+                           file, text_, base_dir)
 
 
 def study_names() -> list[str]:
     """The studies shipped in ``nsctrl/studies/``."""
-    folder = resources.files("nsctrl") / "studies"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_names("studies")
 
 
 def load_study(name_or_path: str | os.PathLike) -> Study:
@@ -387,24 +328,20 @@ def load_study(name_or_path: str | os.PathLike) -> Study:
         For an unknown name and any unreadable or invalid file.
     """
     text_name = str(name_or_path)
-    if isinstance(name_or_path, str) and not text_name.endswith(".toml") and os.sep not in text_name \
-            and "/" not in text_name:
+    if is_name(name_or_path):
         names = study_names()
         if text_name not in names:
             raise ConfigError("<study>", "name", text_name, f"no such shipped study (available: "
                                                             f"{', '.join(names)}), and not a .toml path")
-        source, label, base = resources.files("nsctrl") / "studies" / f"{text_name}.toml", \
-            f"{text_name}.toml", resources.files("nsctrl") / "scenarios"
+        source, label, base = data_dir("studies") / f"{text_name}.toml", f"{text_name}.toml", \
+            data_dir("scenarios")
     else:
         source, label = Path(name_or_path), text_name
         base = source.parent
+    where = Where(label, "<file>")
+    data = read_bytes(source, where)
     try:
-        data = source.read_bytes()
-    except (OSError, ValueError) as exc:
-        raise ConfigError(label, "<file>", text_name,
-                          f"cannot read: {getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        text = data.decode("utf-8")
+        text_ = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ConfigError(label, "<file>", text_name, f"not UTF-8 text: {exc.reason}") from None
-    return study_from_text(text, label, str(base))
+        raise where.error(text_name, f"not UTF-8 text: {exc.reason}") from None
+    return study_from_text(text_, label, str(base))

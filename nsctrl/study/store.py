@@ -28,7 +28,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..config import ConfigError
+from ..spec import ConfigError
 from ..io import atomic_path
 from .design import DTYPES
 from .runner import CHECK_COLUMNS, metric_dtype

@@ -40,6 +40,7 @@ from urdf_parser_py import urdf as _urdf
 from urdf_parser_py.xml_reflection.core import ParseError as _ParseError
 
 from . import ident
+from .rotations import transform
 
 MOVING = ("revolute", "continuous", "prismatic")
 INERTIA_RTOL = 1e-9  # inertia checks, relative to the largest principal moment
@@ -118,8 +119,8 @@ class Chain:
                 "tip_offset": [h(r) for r in self.tip_offset]}
 
     def model_id(self) -> str:
-        """The id of this chain's generated model (:func:`derive.ident.model_id` of
-        :func:`derive.ident.urdf_structure`): ``urdf<n>_`` and 12 hex digits."""
+        """The id of this chain's generated model (:func:`nsctrl.spec.ident.model_id` of
+        :func:`nsctrl.spec.ident.urdf_structure`): ``urdf<n>_`` and 12 hex digits."""
         return ident.model_id(ident.urdf_structure(self))
 
 
@@ -141,13 +142,8 @@ def _pose(origin, file: str, element: str) -> tuple:
     """4x4 transform of ``<origin xyz rpy>`` (None: identity), R = Rz(y) Ry(p) Rx(r)."""
     if origin is None:
         return _EYE
-    x, y, z = _finite(origin.xyz, file, element, "origin xyz")
-    (cr, cp, cw), (sr, sp, sw) = ([f(a) for a in _finite(origin.rpy, file, element, "origin rpy")]
-                                  for f in (math.cos, math.sin))
-    return ((cw * cp, cw * sp * sr - sw * cr, cw * sp * cr + sw * sr, x),
-            (sw * cp, sw * sp * sr + cw * cr, sw * sp * cr - cw * sr, y),
-            (-sp, cp * sr, cp * cr, z),
-            (0.0, 0.0, 0.0, 1.0))
+    return transform(_finite(origin.xyz, file, element, "origin xyz"),
+                     _finite(origin.rpy, file, element, "origin rpy"))
 
 
 def _axis(joint, file: str, element: str) -> tuple:

@@ -6,19 +6,35 @@ the joint count: two URDFs with the same joints, origins, axes and tip frame
 share one library (their masses and inertias are runtime parameters), and any
 change of kinematics is another model. No SymPy here: nsctrl computes the id of
 a robot at run time to find its generated code.
+
+The generator (the repository's ``derive/``, installed as :mod:`nsctrl.derive`) is
+not imported: :func:`source_hash` only reads its files.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 from functools import lru_cache
 from pathlib import Path
 
-DERIVE_DIR = Path(__file__).resolve().parent
-# what generated/ is a function of (besides the chain and the pinned SymPy and CasADi)
+SPEC_DIR = Path(__file__).resolve().parent
+# what generated/ is a function of (besides the chain and the pinned SymPy and CasADi): the
+# generator's sources, and the reader of the chain it is given (this file, the URDF reader and
+# its rotations)
 DERIVE_SOURCES = ("chain.py", "spatial.py", "lagrangian.py", "rnea.py", "identities.py", "checks.py",
-                  "codegen.py", "controllers.py", "sx.py", "pipeline.py", "ident.py", "urdf.py")
+                  "codegen.py", "controllers.py", "sx.py", "pipeline.py")
+SPEC_SOURCES = ("ident.py", "urdf.py", "rotations.py")
+
+
+def derive_dir() -> Path:
+    """The generator's directory (``derive/`` of the repository, ``nsctrl/derive`` of a wheel),
+    found without importing it."""
+    found = importlib.util.find_spec("nsctrl.derive")
+    if found is None or not found.submodule_search_locations:
+        raise ImportError("the generator nsctrl.derive is not installed with nsctrl")
+    return Path(list(found.submodule_search_locations)[0])
 
 
 def model_id(structure: dict) -> str:
@@ -36,16 +52,18 @@ def planar_structure(n: int) -> dict:
 
 
 def urdf_structure(chain) -> dict:
-    """The structure of a URDF chain (:class:`derive.urdf.Chain`): joint kinds, origins, axes,
+    """The structure of a URDF chain (:class:`nsctrl.spec.urdf.Chain`): joint kinds, origins, axes,
     tip frame, exact (see ``Chain.structure``)."""
     return {"family": "urdf", "n": chain.n, **chain.structure()}
 
 
 @lru_cache(maxsize=None)
 def source_hash() -> str:
-    """SHA-256 of the derive sources (what generated code is a function of)."""
+    """SHA-256 of the derive sources and of the chain reader (what generated code is a
+    function of)."""
     h = hashlib.sha256()
-    for name in DERIVE_SOURCES:
-        h.update(name.encode())
-        h.update((DERIVE_DIR / name).read_bytes())
+    for folder, names in ((derive_dir(), DERIVE_SOURCES), (SPEC_DIR, SPEC_SOURCES)):
+        for name in names:
+            h.update(name.encode())
+            h.update((folder / name).read_bytes())
     return h.hexdigest()

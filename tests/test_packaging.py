@@ -1,0 +1,98 @@
+"""Packaging: the wheel installs the generator as nsctrl.derive (no top-level ``derive`` in
+site-packages), ships the JSON Schemas, and, installed with its dependencies from the
+package index into a fresh virtual environment, derives a URDF it has not seen
+(docs/configuration.md, issue 18)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import venv
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import nsctrl
+from urdf_gen import random_chain_urdf
+
+REPO = Path(__file__).resolve().parents[1]
+COPY_IGNORE = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "results",
+                                     ".hypothesis", ".pytest_cache", "__pycache__", "bin",
+                                     "bench-results", "*.so", "*.o")
+CHILD = r"""
+import json, sys
+import numpy as np
+import nsctrl
+robot = nsctrl.Robot.from_urdf(sys.argv[1], tip="tip")
+q = np.linspace(0.1, 0.4, robot.n)
+print(json.dumps({"model_id": robot.model_id, "fk": robot.fk(q).tolist(),
+                  "g": robot.g(q).tolist(), "nsctrl": nsctrl.__file__}))
+"""
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    """The wheel, built from a copy of the checkout without build isolation."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    src, dist = tmp / "src", tmp / "dist"
+    shutil.copytree(REPO, src, ignore=COPY_IGNORE)
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps",
+                        "--no-build-isolation", "--disable-pip-version-check", "-w", str(dist),
+                        str(src)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    (found,) = dist.glob("nsctrl-*.whl")
+    return found
+
+
+@pytest.mark.slow
+def test_wheel_has_no_top_level_derive_and_ships_the_generator_and_schemas(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    top = {n.split("/")[0] for n in names}
+    assert top == {"nsctrl", f"{wheel.name.split('-')[0]}-{wheel.name.split('-')[1]}.dist-info"}, top
+    for needed in ("nsctrl/derive/pipeline.py", "nsctrl/derive/codegen.py", "nsctrl/spec/ident.py",
+                   "nsctrl/spec/urdf.py", "nsctrl/schema/scenario.json", "nsctrl/schema/robot.json",
+                   "nsctrl/schema/study.json", "nsctrl/generated/__init__.py"):
+        assert needed in names, needed
+    meta = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("METADATA"))).decode()
+    assert "Requires-Dist: sympy==1.14.0" in meta.splitlines(), "SymPy must be a dependency"
+
+
+@pytest.mark.slow
+def test_wheel_in_a_fresh_venv_derives_a_new_urdf(wheel, tmp_path):
+    """pip install of the wheel (dependencies from the index) into an empty venv, then
+    Robot.from_urdf of a URDF no cache has seen, from a directory without the sources: it
+    derives, compiles and gives the model the development install gives."""
+    env_dir, work, cache = tmp_path / "venv", tmp_path / "work", tmp_path / "cache"
+    venv.EnvBuilder(with_pip=True, system_site_packages=False).create(env_dir)
+    py = env_dir / "bin" / "python"
+    r = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
+                        str(wheel)], capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stdout + r.stderr
+    work.mkdir()
+    urdf = work / "arm3.urdf"
+    urdf.write_text(random_chain_urdf(np.random.default_rng(20261217), 3, prismatic=False,
+                                      hand=False, fingers=False))
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
+    env.update(NSCTRL_CACHE_DIR=str(cache), PYTHONHASHSEED="0")
+    r = subprocess.run([str(py), "-c", CHILD, str(urdf)], cwd=work, env=env, capture_output=True,
+                       text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    assert "new model" in r.stderr and "deriving" in r.stderr, r.stderr  # derived there, now
+    got = json.loads(r.stdout)
+    assert Path(got["nsctrl"]).resolve().is_relative_to(env_dir.resolve()), got["nsctrl"]
+    no_derive = subprocess.run([str(py), "-c", "import derive"], cwd=work, env=env,
+                               capture_output=True, text=True)
+    assert no_derive.returncode != 0 and "No module named 'derive'" in no_derive.stderr
+
+    ours = nsctrl.Robot.from_urdf(urdf, tip="tip")  # the development install (its own cache)
+    q = np.linspace(0.1, 0.4, ours.n)
+    assert got["model_id"] == ours.model_id
+    # the same generated C from the same pinned SymPy/CasADi, compiled by the same compiler:
+    # equal to rounding (1e-12 relative, far below any physical meaning)
+    np.testing.assert_allclose(got["fk"], ours.fk(q), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(got["g"], ours.g(q), rtol=1e-12, atol=1e-12)

@@ -1,4 +1,4 @@
-"""Tests of nsctrl.config: shipped files, pi expressions, validation, fuzzing."""
+"""Tests of nsctrl.spec (robot and scenario files): shipped files, pi expressions, validation, fuzzing."""
 
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ a competent NumPy programmer would write a per-period loop:
 * the RK4 state (q, dq) is one stacked vector, halving the number of NumPy calls.
 
 It is independent of nsctrl's generated code (it reads only the
-:class:`nsctrl.config.Scenario` numbers), and since it is the same discrete law
+:class:`nsctrl.spec.Scenario` numbers), and since it is the same discrete law
 and the same plant, it reproduces ``nsctrl.simulate``'s trajectory to rounding:
 ``tests/test_bench_baseline.py`` checks q, dq and tau over 0.2 s of the paper
 scenario, both controllers, to 1e-8 (relative to the signal's scale). The
@@ -41,7 +41,7 @@ NO_LIMIT = 1e300
 
 
 def pinocchio_arm(spec):
-    """The planar arm of a :class:`nsctrl.config.RobotSpec` as a ``pinocchio.Model``.
+    """The planar arm of a :class:`nsctrl.spec.PlanarRobotSpec` as a ``pinocchio.Model``.
 
     Revolute-z joints, joint i+1 at (l_i, 0, 0) in the frame of link i, the centre of
     mass at (lc_i, 0, 0), inertia diag(I_i, I_i, I_i) about it (only the z entry acts in

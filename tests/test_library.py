@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nsctrl.config import load_scenario
+from nsctrl.spec import load_scenario
 from nsctrl.controller import Controller, loop_vectors
 from nsctrl.library import Library, offset, pack, size, unpack
 from nsctrl.model import Robot

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import Scenario
+from .spec import Scenario
 from .model import Robot
 
 __all__ = ["NoiseFloor", "noise_floor"]

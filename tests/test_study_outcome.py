@@ -8,7 +8,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from nsctrl.config import ConfigError
+from nsctrl.spec import ConfigError
 from nsctrl.study.outcome import OutcomeRules, Signals, classify, tail_start
 from nsctrl.study.spec import study_from_text
 
@@ -129,7 +129,7 @@ def test_noise_floor_of_the_linearised_loop_against_a_noisy_run():
     from dataclasses import replace
 
     from nsctrl.analysis import hold_scenario
-    from nsctrl.config import Noise, load_scenario
+    from nsctrl.spec import Noise, load_scenario
     from nsctrl.model import Robot
     from nsctrl.noise_floor import noise_floor
     from nsctrl.simulation import simulate

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Scenario
+from ..spec import Scenario
 from ..controller import nominal_inertia
 from ..dob import DOBMargin, dob_margin
 from ..model import Robot

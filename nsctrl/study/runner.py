@@ -100,7 +100,7 @@ def _judge(base: Base, sc, result) -> tuple[Verdict, dict]:
 
 def run_one(base: Base, index: int, sc) -> dict:
     """The row of run ``index``, scenario ``sc`` (without its parameters)."""
-    from ..metrics import _flatten
+    from ..spec.reader import flatten
     from ..simulation import SimulationError, simulate
 
     row = {"run": index}
@@ -117,7 +117,7 @@ def run_one(base: Base, index: int, sc) -> dict:
     row.update(outcome=verdict.outcome, rule=verdict.rule, reason=verdict.reason)
     row["t_end_s"] = float(result.t[-1]) if result is not None and len(result.t) else 0.0
     row.update({f"outcome.{k}": float(v) for k, v in verdict.numbers.items()})
-    for key, value in _flatten(metrics).items():
+    for key, value in flatten(metrics).items():
         if key != "controller":
             if metric_dtype(key) != "float64":
                 row[key] = value

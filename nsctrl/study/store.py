@@ -29,7 +29,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..config import ConfigError
+from ..spec import ConfigError
 from ..io import atomic_path
 from .design import DTYPES
 from .outcome import OUTCOME_COLUMNS

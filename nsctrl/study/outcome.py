@@ -14,8 +14,8 @@ its final command (an orientation axis: the error component itself), and the tor
 - The **band** of a signal is ``max(0.02 max(|e_i(0)|, 1e-3), floor_i)``: 2 % of its
   step (nsctrl.metrics), never narrower than its floor, the larger of the stated
   absolute floor of its kind (``floor_position_m``, ``floor_orientation_rad``,
-  ``floor_joint_rad``) and ``noise_sigmas`` standard deviations of what the scenario's
-  ``[noise]`` leaves in the loop (:func:`nsctrl.noise_floor.noise_floor`).
+  ``floor_joint_rad``) and ``noise_sigmas`` times the signal's noise level with the
+  scenario's ``[noise]`` (:func:`signal_floors`).
 
 The rules, in this order (the first that applies decides; the row's ``rule`` names it):
 
@@ -323,10 +323,19 @@ def classify(sig: Signals, rules: OutcomeRules, nominal_peak: float | None = Non
                                      f"({int(num['swings'])} swings): slower than the tail")
 
 
-def signal_floors(result, rules: OutcomeRules, robot=None) -> np.ndarray:
+#: How far the spread measured over a noisy run's tail may widen its band beyond the
+#: linearised noise floor (times that floor's standard deviation).
+TAIL_CAP = 10.0
+
+
+def signal_floors(result, rules: OutcomeRules, robot=None, spread=None) -> np.ndarray:
     """The smallest band of each signal of :func:`signals_of`: the stated absolute floor of
-    its kind, or ``noise_sigmas`` standard deviations of the noise floor
-    (:func:`nsctrl.noise_floor.noise_floor`, linearised at the run's final q), the larger."""
+    its kind, or, with ``[noise]``, ``noise_sigmas`` times the signal's noise level, the
+    larger. The noise level is the standard deviation sigma of the linearised loop
+    (:func:`nsctrl.noise_floor.noise_floor` at the run's final q), or the signal's own
+    spread over the tail (``spread``, its standard deviation about its tail mean) where
+    that is larger, but at most :data:`TAIL_CAP` sigma: the linearised loop underestimates
+    the simulated spread (up to 8-fold on the Panda where the noise on q dominates)."""
     from ..metrics import orientation_error
     from ..noise_floor import noise_floor
 
@@ -342,6 +351,8 @@ def signal_floors(result, rules: OutcomeRules, robot=None) -> np.ndarray:
     if nf is None:
         return floors
     sigma = np.concatenate([nf.task[:d + (3 if orient else 0)], nf.joints[tracked]])
+    if spread is not None:
+        sigma = np.minimum(np.maximum(sigma, spread), TAIL_CAP * sigma)
     return np.maximum(floors, rules.noise_sigmas * sigma)
 
 
@@ -365,7 +376,8 @@ def signals_of(result, rules: OutcomeRules, floor=None, robot=None) -> Signals:
     names += [q_names[j] for j in tracked]
     columns.append(q[:, tracked] - q_cmd[-1, tracked])
     errors = np.hstack(columns)
+    t_tail = tail_start(float(t[-1]), rules, disturbance_end(result))
     if floor is None:
-        floor = signal_floors(result, rules, robot)
-    return Signals(t, tuple(names), errors, np.asarray(floor, float), len(names) - len(tracked), np.linalg.norm(x - x_cmd, axis=1),
-                   np.asarray(result.tau, float), tail_start(float(t[-1]), rules, disturbance_end(result)))
+        floor = signal_floors(result, rules, robot, spread=errors[t >= t_tail].std(axis=0))
+    return Signals(t, tuple(names), errors, np.asarray(floor, float), len(names) - len(tracked),
+                   np.linalg.norm(x - x_cmd, axis=1), np.asarray(result.tau, float), t_tail)

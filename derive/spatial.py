@@ -1,6 +1,6 @@
 """A spatial serial chain from a URDF, symbolic (SymPy): kinematics and recursions.
 
-The chain (:class:`derive.urdf.Chain`) fixes the kinematics: each moving joint's
+The chain (:class:`nsctrl.spec.urdf.Chain`) fixes the kinematics: each moving joint's
 origin (a numeric 4 x 4 transform in the previous moving body's frame), its axis
 and kind (revolute or prismatic), and the tip frame in the last body's frame.
 The inertial data stay symbolic parameters: for every moving body i its mass m_i
@@ -89,7 +89,7 @@ class SpatialChain:
     Body i's entries of ``c`` are ``c[3i:3i+3]``, of ``I`` ``I[6i:6i+6]``.
     """
 
-    urdf: object  # derive.urdf.Chain
+    urdf: object  # nsctrl.spec.urdf.Chain
     n: int = field(init=False)
     q: sp.Matrix = field(init=False, repr=False)
     dq: sp.Matrix = field(init=False, repr=False)
@@ -138,7 +138,7 @@ class SpatialChain:
         return f"{self.n}-joint spatial serial chain from a URDF"
 
     def structure(self) -> dict:
-        """The kinematic structure (:func:`derive.ident.urdf_structure`): nothing inertial."""
+        """The kinematic structure (:func:`nsctrl.spec.ident.urdf_structure`): nothing inertial."""
         return urdf_structure(self.urdf)
 
     def sample_params(self, rng) -> list[float]:

@@ -37,8 +37,16 @@ def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
     progress : bool
         Print progress lines to stderr while deriving.
 
-    Returns ``(model_id, derived_now)``. Raises :class:`~nsctrl.build.BuildError`
-    if SymPy is missing, the cache is not writable or an identity check fails.
+    Returns
+    -------
+    tuple of (str, bool)
+        The model id, and whether it was derived now.
+
+    Raises
+    ------
+    nsctrl.build.BuildError
+        If the generator or SymPy is missing, the cache is not writable or an identity
+        check fails.
     """
     mid = spec.model_id()
     try:

@@ -161,6 +161,10 @@ def test_no_import_circles():
     assert _circles(EDGES) == []
 
 
+def test_nothing_in_nsctrl_uses_the_compatibility_module_nsctrl_config():
+    assert [m for m, targets in EDGES.items() if "nsctrl.config" in targets] == []
+
+
 def test_no_module_imports_another_modules_private_names():
     assert PRIVATE == []
 

@@ -35,6 +35,20 @@ print(json.dumps({"model_id": robot.model_id, "fk": robot.fk(q).tolist(),
 """
 
 
+def test_the_runtime_does_not_import_the_generator_or_sympy():
+    """Loading a shipped robot (and reading the Panda's URDF) imports neither nsctrl.derive nor
+    SymPy (a fresh interpreter; the generator is reached only for a URDF's first use,
+    nsctrl/derived.py)."""
+    code = ("import sys, nsctrl, nsctrl.build, nsctrl.model, nsctrl.simulation, nsctrl.spec\n"
+            "nsctrl.Robot.paper(); nsctrl.spec.preset_robot('panda').model_id()\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('derive', 'sympy')"
+            " or m == 'nsctrl.derive' or m.startswith('nsctrl.derive.')))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=REPO / "tests", capture_output=True,
+                       text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]", r.stdout
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     """The wheel, built from a copy of the checkout without build isolation."""

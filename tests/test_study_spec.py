@@ -343,11 +343,11 @@ def test_config_errors_are_value_errors():
         study("[sweeps]\n")
 
 
-def test_readme_study_example_is_a_valid_study():
+def test_docs_study_example_is_a_valid_study():
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    block = readme.split("```toml\n", 1)[1].split("```", 1)[0]
-    p = prepare(study_from_text(block, "README.md"))
+    page = (Path(__file__).resolve().parent.parent / "docs" / "study-results.md").read_text()
+    block = page.split("```toml\n", 1)[1].split("```", 1)[0]
+    p = prepare(study_from_text(block, "docs/study-results.md"))
     assert p.design.total == (9 * 3 + 200) * 2
     assert all(0.3 <= sc.robot.masses[3] < 0.6 for sc in p.scenarios[-400:])

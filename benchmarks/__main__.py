@@ -163,7 +163,7 @@ def arm_scenario(n: int, duration: float):
     from nsctrl.config import NullCommand, PIDGains, robot_from_dict
     from nsctrl.model import Robot
     from nsctrl.controller import nominal_inertia
-    from nsctrl.simulation import dob_margin
+    from nsctrl.dob import dob_margin
 
     base = paper("pid", duration=duration)
     if n == 4:
@@ -186,7 +186,7 @@ def arm_scenario(n: int, duration: float):
                              null=NullCommand(q_cmd=tuple(q_fin), blend_time=base.null.blend_time),
                              controllers=(("pid", gains),), controller="pid")
     robot = Robot(spec)
-    margin = dob_margin(robot, nominal_inertia(sc, robot), q0, sc.Ts, sc.dob.g_dis)
+    margin = dob_margin(robot, nominal_inertia(sc, robot), sc.Ts, sc.dob.g_dis, q0).margin
     if margin > 0.5:
         sc = dataclasses.replace(sc, dob=dataclasses.replace(sc.dob, g_dis=sc.dob.g_dis * 0.5 / margin))
     return sc

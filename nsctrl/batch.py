@@ -38,7 +38,6 @@ import multiprocessing
 import os
 import pickle
 import shutil
-import sys
 import tempfile
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -46,24 +45,11 @@ from typing import Sequence
 
 from .config import Scenario
 from .model import model_id_of
+from .progress import ProgressBar
 from .simulation import Result, SimulationError
+from .workers import start_method
 
 __all__ = ["simulate_batch"]
-
-
-def _start_method() -> str:
-    """``fork`` where the platform has it and no other Python thread runs (forking a
-    threaded process can deadlock the child), else ``forkserver`` or ``spawn``;
-    ``NSCTRL_BATCH_START`` overrides it."""
-    import threading
-
-    env = os.environ.get("NSCTRL_BATCH_START")
-    if env:
-        return env
-    methods = multiprocessing.get_all_start_methods()
-    if "fork" in methods and threading.active_count() == 1:
-        return "fork"
-    return "forkserver" if "forkserver" in methods else "spawn"
 
 
 def _init_worker(models: tuple[str, ...]) -> None:
@@ -132,50 +118,6 @@ def _scratch_dir() -> str:
     return tempfile.mkdtemp(prefix="nsctrl-batch-", dir=base)
 
 
-class _Progress:
-    """A one-line text progress bar on stderr (redrawn in place on a terminal; on anything
-    else a line per tenth of the batch). ``label``, ``unit`` and ``failed`` name the job,
-    its items and its failures (nsctrl.study counts runs and divergences); ``item_rate``
-    adds the items per second."""
-
-    WIDTH = 24
-
-    def __init__(self, total: int, periods: int, stream=None, *, label: str = "batch",
-                 unit: str = "scenarios", failed: str = "failed", item_rate: bool = False):
-        self.total, self.periods = total, periods
-        self.label, self.unit, self.failed_word, self.item_rate = label, unit, failed, item_rate
-        self.stream = stream if stream is not None else sys.stderr
-        self.tty = getattr(self.stream, "isatty", lambda: False)()
-        self.t0 = time.perf_counter()
-        self.shown_tenth = -1
-
-    def update(self, done: int, periods_done: int, failed: int) -> None:
-        elapsed = time.perf_counter() - self.t0
-        tenth = 10 * done // max(self.total, 1)
-        if not self.tty and tenth == self.shown_tenth and done < self.total:
-            return
-        self.shown_tenth = tenth
-        filled = self.WIDTH * done // max(self.total, 1)
-        rate = periods_done / elapsed if elapsed > 0 else 0.0
-        eta = (self.periods - periods_done) / rate if rate > 0 else float("nan")
-        bar = "#" * filled + "-" * (self.WIDTH - filled)
-        line = (f"{self.label} [{bar}] {done}/{self.total} {self.unit}"
-                + (f" ({failed} {self.failed_word})" if failed else "")
-                + (f", {done / elapsed:.1f} {self.unit}/s" if self.item_rate and elapsed > 0 else "")
-                + f", {rate / 1e6:.2f} M periods/s, {elapsed:.1f} s"
-                + (f", ~{eta:.1f} s left" if done < self.total and eta == eta else ""))
-        if self.tty:
-            self.stream.write("\r" + line + "\x1b[K")
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-
-    def close(self) -> None:
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 def simulate_batch(scenarios: Sequence[Scenario], *, workers: int | None = None,
                    progress: bool = True) -> list[Result | SimulationError]:
     """Run many scenarios, in parallel, as :func:`nsctrl.simulate` would one by one.
@@ -207,7 +149,6 @@ def simulate_batch(scenarios: Sequence[Scenario], *, workers: int | None = None,
         sampled one, a BuildError) is raised; the scenarios not yet started are cancelled.
     """
     from . import build
-    from .simulation import simulate
 
     scenarios = list(scenarios)
     if workers is None:
@@ -218,61 +159,82 @@ def simulate_batch(scenarios: Sequence[Scenario], *, workers: int | None = None,
     models = tuple(sorted({model_id_of(sc.robot) for sc in scenarios}))
     for mid in models:  # build here, once, not in every worker; raise build errors early
         build.load(mid)
-    results: list = [None] * len(scenarios)
-    periods = [sc.n_periods for sc in scenarios]
-    bar = _Progress(len(scenarios), sum(periods)) if progress else None
-    done = done_periods = failed = 0
-
-    def finish(index, outcome):
-        nonlocal done, done_periods, failed
-        if isinstance(outcome, tuple):
-            outcome = SimulationError(*outcome)
-            failed += 1
-        results[index] = outcome
-        done += 1
-        done_periods += periods[index]
-        if bar:
-            bar.update(done, done_periods, failed)
-
-    if bar:
-        bar.update(0, 0, 0)
+    tally = _Tally([sc.n_periods for sc in scenarios], progress)
     try:
         if workers == 1:
-            for i, sc in enumerate(scenarios):
-                try:
-                    finish(i, simulate(sc, progress=False))
-                except SimulationError as exc:
-                    finish(i, (str(exc), exc.result))
-            return results
-        ctx = multiprocessing.get_context(_start_method())
-        outdir = _scratch_dir()
-        try:
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
-                                     initargs=(models,)) as pool:
-                # With fork, the workers start at the first submit. Freezing the garbage
-                # collector's view of this process's objects across that moment keeps the
-                # workers' collections off the inherited heap (no copy-on-write of it).
-                frozen = ctx.get_start_method() == "fork"
-                if frozen:
-                    gc.freeze()
-                try:
-                    pending = {pool.submit(_run, i, sc, outdir) for i, sc in enumerate(scenarios)}
-                finally:
-                    if frozen:
-                        gc.unfreeze()
-                try:
-                    while pending:
-                        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                        for fut in finished:
-                            index, path = fut.result()
-                            finish(index, _collect(path))
-                except BaseException:
-                    for fut in pending:
-                        fut.cancel()
-                    raise
-        finally:
-            shutil.rmtree(outdir, ignore_errors=True)
-        return results
+            _run_here(scenarios, tally)
+        else:
+            _run_pool(scenarios, workers, models, tally)
+        return tally.results
     finally:
-        if bar:
-            bar.close()
+        tally.close()
+
+
+class _Tally:
+    """The results in scenario order, as they arrive, with the progress bar."""
+
+    def __init__(self, periods: list[int], progress: bool):
+        self.periods = periods
+        self.results: list = [None] * len(periods)
+        self.done = self.done_periods = self.failed = 0
+        self.bar = ProgressBar(len(periods), sum(periods)) if progress else None
+        if self.bar:
+            self.bar.update(0, 0, 0)
+
+    def finish(self, index: int, outcome) -> None:
+        """Scenario ``index`` gave a Result, or ``(message, partial Result)`` for a divergence."""
+        if isinstance(outcome, tuple):
+            outcome = SimulationError(*outcome)
+            self.failed += 1
+        self.results[index] = outcome
+        self.done += 1
+        self.done_periods += self.periods[index]
+        if self.bar:
+            self.bar.update(self.done, self.done_periods, self.failed)
+
+    def close(self) -> None:
+        if self.bar:
+            self.bar.close()
+
+
+def _run_here(scenarios: list[Scenario], tally: _Tally) -> None:
+    """One worker: the scenarios in this process, one after the other."""
+    from .simulation import simulate
+
+    for i, sc in enumerate(scenarios):
+        try:
+            tally.finish(i, simulate(sc, progress=False))
+        except SimulationError as exc:
+            tally.finish(i, (str(exc), exc.result))
+
+
+def _run_pool(scenarios: list[Scenario], workers: int, models: tuple, tally: _Tally) -> None:
+    """The scenarios in a pool of worker processes, results through a scratch directory."""
+    ctx = multiprocessing.get_context(start_method())
+    outdir = _scratch_dir()
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(models,)) as pool:
+            # With fork, the workers start at the first submit. Freezing the garbage
+            # collector's view of this process's objects across that moment keeps the
+            # workers' collections off the inherited heap (no copy-on-write of it).
+            frozen = ctx.get_start_method() == "fork"
+            if frozen:
+                gc.freeze()
+            try:
+                pending = {pool.submit(_run, i, sc, outdir) for i, sc in enumerate(scenarios)}
+            finally:
+                if frozen:
+                    gc.unfreeze()
+            try:
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for fut in finished:
+                        index, path = fut.result()
+                        tally.finish(index, _collect(path))
+            except BaseException:
+                for fut in pending:
+                    fut.cancel()
+                raise
+    finally:
+        shutil.rmtree(outdir, ignore_errors=True)

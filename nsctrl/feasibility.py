@@ -27,6 +27,13 @@ def likely_cause(ctrl: Controller, q_last) -> str:
 
     The joint observer's sampling margin (:func:`nsctrl.dob.dob_margin`) when it is 1.5 or
     more, a singular configuration when cond(J J^T) > 1e6, else the gains.
+
+    Parameters
+    ----------
+    ctrl : Controller
+        The run's controller (its scenario, model and parameter vector c).
+    q_last : array of n floats, rad
+        The last recorded configuration (non-finite entries: no margin is evaluated).
     """
     sc = ctrl.scenario
     J_n = ctrl.model.lib.unpack(ctrl.law, "c", ctrl.c)["J_n"]

@@ -4,9 +4,9 @@
 (docs/controller.md, "Layouts"; docs/controller.md, "The Library"): the layouts of
 the vectors p, c, s, y, d, x, packing values into them and unpacking them by block
 name, block offsets, the names of the generated functions, and the calls into the
-compiled extension (``csrc/module.c``): a function with bound trailing inputs, the
-closed loop ``simulate`` and the continuous loop ``integrate``, both by named
-fields. A layout or signature change of the generated code breaks here, naming
+compiled extension (``csrc/module.c``, ``csrc/loop.c``): a function with bound
+trailing inputs, the closed loop ``simulate`` and the continuous loop ``integrate``,
+both by named fields. A layout or signature change of the generated code breaks here, naming
 the block or the field, and nowhere else.
 
 Vector groups (the keys of the manifest's ``params``): ``"robot"`` (p, one
@@ -72,12 +72,29 @@ def pack(values: dict, layout) -> np.ndarray:
 
 
 def size(layout) -> int:
-    """Total number of entries of a layout."""
+    """Total number of entries of a layout.
+
+    Parameters
+    ----------
+    layout : list of (str, int)
+    """
     return sum(s for _, s in layout)
 
 
 def offset(layout, name: str) -> int:
-    """Offset of block ``name`` in a vector with this layout (KeyError naming it if absent)."""
+    """Offset of a block in a vector with this layout.
+
+    Parameters
+    ----------
+    layout : list of (str, int)
+    name : str
+        The block.
+
+    Raises
+    ------
+    KeyError
+        Naming the block if the layout has none of that name.
+    """
     k = 0
     for block, s in layout:
         if block == name:
@@ -118,12 +135,31 @@ class Library:
 
     # -- layouts ----------------------------------------------------------------
     def has(self, group: str) -> bool:
-        """Whether the model has generated vectors of this group (``"pid_pose"``, ``"tpid"``, ...)."""
+        """Whether the model has generated vectors of this group.
+
+        Parameters
+        ----------
+        group : str
+            ``"pid_pose"``, ``"tpid"``, ... (a key of the manifest's ``params``).
+        """
         return group in self.manifest["params"]
 
     def layout(self, group: str, vector: str | None = None) -> Layout:
-        """The layout of ``vector`` (``"c"``, ``"s"``, ``"y"``, ``"d"``, ``"x"``) of ``group``;
-        for ``group = "robot"`` (the one vector p) no ``vector``."""
+        """The layout of a vector of a group: ``[(block, size), ...]`` in vector order.
+
+        Parameters
+        ----------
+        group : str
+            A key of the manifest's ``params``: ``"robot"``, ``"disturbance"``, a
+            sampled law ``"<kind>_<task>"`` or ``"tpid"``.
+        vector : str or None
+            ``"c"``, ``"s"``, ``"y"``, ``"d"`` or ``"x"``; None for ``"robot"`` (p).
+
+        Raises
+        ------
+        KeyError
+            Naming the group or vector the model does not have.
+        """
         params = self.manifest["params"]
         if group not in params:
             raise KeyError(f"model {self.model_id} has no generated {group!r} "
@@ -140,25 +176,75 @@ class Library:
         return [tuple(b) for b in entry[vector]]
 
     def layouts(self, group: str) -> dict[str, Layout]:
-        """Every vector layout of a group other than ``"robot"``, by vector name."""
+        """Every vector layout of a group other than ``"robot"``, by vector name.
+
+        Parameters
+        ----------
+        group : str
+            A key of the manifest's ``params``: ``"robot"``, ``"disturbance"``, a
+            sampled law ``"<kind>_<task>"`` or ``"tpid"``.
+        """
         return {v: self.layout(group, v) for v in self.layout_names(group)}
 
     def layout_names(self, group: str) -> list[str]:
-        """The vectors of a group (``["c", "s", "y"]`` for a sampled law)."""
+        """The vectors of a group (``["c", "s", "y"]`` for a sampled law).
+
+        Parameters
+        ----------
+        group : str
+            A key of the manifest's ``params``: ``"robot"``, ``"disturbance"``, a
+            sampled law ``"<kind>_<task>"`` or ``"tpid"``.
+        """
         if group == "robot" or not self.has(group):
             raise KeyError(f"model {self.model_id} has no generated {group!r} with named vectors")
         return list(self.manifest["params"][group])
 
     def size(self, group: str, vector: str | None = None) -> int:
-        """Entries of a vector of a group."""
+        """Entries of a vector of a group.
+
+        Parameters
+        ----------
+        group : str
+            A key of the manifest's ``params``: ``"robot"``, ``"disturbance"``, a
+            sampled law ``"<kind>_<task>"`` or ``"tpid"``.
+        vector : str or None
+            ``"c"``, ``"s"``, ``"y"``, ``"d"`` or ``"x"``; None for ``"robot"`` (p).
+        """
         return size(self.layout(group, vector))
 
     def offset(self, group: str, vector: str | None, block: str) -> int:
-        """Offset of ``block`` in a vector of a group."""
+        """Offset of a block in a vector of a group.
+
+        Parameters
+        ----------
+        group : str
+            A key of the manifest's ``params``: ``"robot"``, ``"disturbance"``, a
+            sampled law ``"<kind>_<task>"`` or ``"tpid"``.
+        vector : str or None
+            ``"c"``, ``"s"``, ``"y"``, ``"d"`` or ``"x"``; None for ``"robot"`` (p).
+        block : str
+            The block's name (``"J_n"``, ``"cond_JJT"``, ``"z"``, ...).
+        """
         return offset(self.layout(group, vector), block)
 
     def pack(self, group: str, vector: str | None, values: dict) -> np.ndarray:
-        """Pack named values into a vector of a group (ValueError naming a wrong block)."""
+        """Pack named values into a vector of a group.
+
+        Parameters
+        ----------
+        group : str
+            A key of the manifest's ``params``: ``"robot"``, ``"disturbance"``, a
+            sampled law ``"<kind>_<task>"`` or ``"tpid"``.
+        vector : str or None
+            ``"c"``, ``"s"``, ``"y"``, ``"d"`` or ``"x"``; None for ``"robot"`` (p).
+        values : dict of str to array_like
+            One entry per block (SI units, as the layout's block).
+
+        Raises
+        ------
+        ValueError
+            Naming the model, the vector and a missing or ill-sized block.
+        """
         try:
             return pack(values, self.layout(group, vector))
         except ValueError as exc:
@@ -166,7 +252,23 @@ class Library:
             raise ValueError(f"{self.model_id} {where}: {exc}") from None
 
     def unpack(self, group: str, vector: str | None, array: np.ndarray) -> dict[str, np.ndarray]:
-        """Split a vector of a group (or the last axis of an array of them) into named blocks."""
+        """Split a vector of a group (or the last axis of an array of them) into named blocks.
+
+        Parameters
+        ----------
+        group : str
+            A key of the manifest's ``params``: ``"robot"``, ``"disturbance"``, a
+            sampled law ``"<kind>_<task>"`` or ``"tpid"``.
+        vector : str or None
+            ``"c"``, ``"s"``, ``"y"``, ``"d"`` or ``"x"``; None for ``"robot"`` (p).
+        array : ndarray, (..., size)
+            The vector(s); views of it are returned.
+
+        Raises
+        ------
+        ValueError
+            If the last axis is not the vector's size.
+        """
         lay = self.layout(group, vector)
         if np.shape(array)[-1] != size(lay):
             where = group if vector is None else f"{group}.{vector}"
@@ -177,24 +279,56 @@ class Library:
     # -- functions ----------------------------------------------------------------
     @staticmethod
     def name(group: str, part: str) -> str:
-        """The generated function ``part`` of a group: ``<group>_<part>`` (``pid_pose_step``,
-        ``tpid_rk4``); the one place such names are built."""
+        """The name of a generated function of a group: ``<group>_<part>``
+        (``pid_pose_step``, ``tpid_rk4``); the one place such names are built.
+
+        Parameters
+        ----------
+        group : str
+            ``"<kind>_<task>"`` or ``"tpid"``.
+        part : str
+            ``"step"``, ``"init"`` (a sampled law), ``"rk4"``, ``"out"`` (``"tpid"``).
+        """
         return f"{group}_{part}"
 
     def c_name(self, name: str) -> str:
-        """The C symbol of a generated function: ``<prefix>_<name>``."""
+        """The C symbol of a generated function: ``<prefix>_<name>``.
+
+        Parameters
+        ----------
+        name : str
+            The function's name without the prefix (``"rk4"``, ``"pid_position_step"``).
+        """
         return f"{self.prefix}_{name}"
 
     def has_function(self, name: str) -> bool:
-        """Whether the model has a generated function ``name``."""
+        """Whether the model has a generated function.
+
+        Parameters
+        ----------
+        name : str
+            The function's name without the prefix.
+        """
         return name in self.manifest["functions"]
 
     def function(self, name: str, *bound):
-        """The generated function ``name`` with its trailing inputs bound to ``bound``.
+        """A generated function with its trailing inputs bound.
 
         The result is called with the remaining (leading) inputs, or ``.map`` over
         rows of arrays (``csrc/module.c``); it raises ValueError naming an input of
         the wrong size or a non-finite entry.
+
+        Parameters
+        ----------
+        name : str
+            The function's name without the prefix (a key of the manifest's ``functions``).
+        *bound : array_like
+            Values of its last inputs (e.g. p, or p and c), copied once.
+
+        Raises
+        ------
+        KeyError
+            If the model has no such function.
         """
         if name not in self.manifest["functions"]:
             raise KeyError(f"model {self.model_id} has no generated function {name!r}")
@@ -202,22 +336,48 @@ class Library:
 
     # -- closed loops ---------------------------------------------------------------
     def simulate(self, **fields) -> tuple[int, int]:
-        """Run the compiled sampled closed loop (``csrc/module.c``, ``simulate``).
+        """Run the compiled sampled closed loop (``csrc/loop.c``, ``simulate``).
 
-        Every field is passed by name (the list and meaning are in module.c above
-        ``mod_simulate``); a missing or unknown field raises TypeError naming it, an
-        array of the wrong size TypeError naming the field and the size the
-        manifest's layouts give. Returns ``(status, k)``: status 0 ok, 1 non-finite
-        state, 2 speed limit, 3 cond(J J^T) stop, 4 joint limit stop; k the instant
-        reached. ``q``, ``dq``, ``s`` and the ``rec_*`` arrays are written in place.
+        Parameters
+        ----------
+        **fields
+            Every field by name (the list and meaning are in ``csrc/loop.c`` above
+            ``nsctrl_simulate``; :meth:`nsctrl.controller.LoopVectors.loop_fields`
+            gives the scenario's). ``q``, ``dq``, ``s`` and the ``rec_*`` arrays are
+            written in place.
+
+        Returns
+        -------
+        (status, k) : (int, int)
+            status 0 ok, 1 non-finite state, 2 speed limit, 3 cond(J J^T) stop, 4 joint
+            limit stop; k the instant reached.
+
+        Raises
+        ------
+        TypeError
+            Naming a missing, unknown or positional field, or an array whose size is
+            not the generated function's.
         """
         return self._ext.simulate(**fields)
 
     def integrate(self, **fields) -> tuple[int, int]:
-        """Run a compiled continuous closed loop by RK4 (``csrc/module.c``, ``integrate``).
+        """Run a compiled continuous closed loop by RK4 (``csrc/loop.c``, ``integrate``).
 
-        Fields by name: ``group`` (``"tpid"``), ``n_steps``, ``dt``, ``x``, ``p``, ``c``,
-        ``rec_x``, ``rec_y``; TypeError names a missing, unknown or ill-sized field.
-        Returns ``(status, k)``: status 0 ok, 1 non-finite state.
+        Parameters
+        ----------
+        **fields
+            By name: ``rk4``, ``out`` (the generated ``<group>_rk4`` and ``<group>_out``,
+            :meth:`name`), ``n_steps``, ``dt`` (s), ``x`` (written in place), ``p``, ``c``,
+            ``rec_x``, ``rec_y`` (every step recorded).
+
+        Returns
+        -------
+        (status, k) : (int, int)
+            status 0 ok, 1 non-finite state; k the step reached.
+
+        Raises
+        ------
+        TypeError
+            Naming a missing, unknown or ill-sized field.
         """
         return self._ext.integrate(**fields)

@@ -276,13 +276,13 @@ SUMMARY = ("final_work_error_m", "final_orientation_error_rad", "final_joint_err
            "closest_limit_joint", "closest_limit_margin_rad", "left_limits")
 
 
-def _flatten(metrics: dict, prefix: str = "") -> dict:
+def flatten(metrics: dict, prefix: str = "") -> dict:
     """Nested metrics as ``{"key.subkey": value}``, in insertion order."""
     flat = {}
     for key, value in metrics.items():
         name = f"{prefix}{key}"
         if isinstance(value, dict):
-            flat.update(_flatten(value, name + "."))
+            flat.update(flatten(value, name + "."))
         else:
             flat[name] = value
     return flat
@@ -320,7 +320,7 @@ def format_metrics(metrics_by_controller: dict[str, dict], summary: bool = False
     if summary:
         metrics_by_controller = {name: {k: m[k] for k in SUMMARY if k in m}
                                  for name, m in metrics_by_controller.items()}
-    flat = {name: _flatten(m) for name, m in metrics_by_controller.items()}
+    flat = {name: flatten(m) for name, m in metrics_by_controller.items()}
     rows = list(dict.fromkeys(key for m in flat.values() for key in m if key != "controller"))
     header = ["metric", *flat]
     body = [[row, *(_format_value(m.get(row)) for m in flat.values())] for row in rows]

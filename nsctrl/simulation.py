@@ -3,7 +3,7 @@
 The plant is continuous: (1) is integrated by RK4 (``substeps`` steps per
 sampling period) with tau held over each period (zero-order hold). The
 controller sees q (quantised when the scenario asks) and dq at the sampling
-instants. The loop runs in compiled code (``csrc/module.c``), in chunks so
+instants. The loop runs in compiled code (``csrc/loop.c``), in chunks so
 that a long run can report progress; Python never runs once per period.
 The scenario reaches the compiled loop through :func:`nsctrl.controller.loop_vectors`
 and :meth:`nsctrl.library.Library.simulate` (named fields). The checks before and

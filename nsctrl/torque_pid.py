@@ -1,6 +1,6 @@
 """The torque-level PID (20) on all joints: the continuous closed loop (23) of Proposition 1.
 
-Integrated in compiled code (``csrc/module.c``, ``integrate``) by RK4, with the
+Integrated in compiled code (``csrc/loop.c``, ``integrate``) by RK4, with the
 Lyapunov candidate (27) and the right-hand sides of (28)-(30) at every step, for
 :mod:`nsctrl.analysis.lyapunov`.
 """

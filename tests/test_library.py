@@ -1,4 +1,4 @@
-"""nsctrl.library.Library: the one reader of the manifest and the named calls into module.c.
+"""nsctrl.library.Library: the one reader of the manifest and the named calls into csrc/loop.c.
 
 A field of the compiled loop that is missing, unknown, passed by position or of the
 wrong size fails with a TypeError naming it; packing names a missing or ill-sized block.

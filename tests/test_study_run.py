@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 
 from nsctrl.analysis import analyse_scenario
-from nsctrl.metrics import _flatten, compute_metrics
+from nsctrl.metrics import compute_metrics, flatten
 from nsctrl.simulation import SimulationError, simulate
 from nsctrl.study import run
 from nsctrl.study.plan import prepare
@@ -75,7 +75,7 @@ def test_rows_are_the_single_runs_and_bitwise_equal_for_any_worker_count(tmp_pat
         sc = prepared.scenarios[i]
         row = one.iloc[i]
         try:
-            metrics = _flatten(compute_metrics(simulate(sc, progress=False)))
+            metrics = flatten(compute_metrics(simulate(sc, progress=False)))
         except SimulationError as exc:
             assert row["outcome"] == "diverged" and row["reason"] == str(exc)
             assert row["t_end_s"] == exc.result.t[-1] and math.isnan(row["final_work_error_m"])

@@ -23,7 +23,6 @@ from .regions import as_region
 GRAVITY_FACTOR = 16.0
 
 
-
 @dataclass(frozen=True)
 class GainDefiniteness:
     """Assumption 1: K_P, K_I, K_D positive definite diagonal matrices (20).
@@ -60,17 +59,16 @@ def assumption1(K_P, K_I, K_D) -> GainDefiniteness:
     if holds:
         detail = "K_P, K_I, K_D > 0 on every joint: positive definite"
     else:
-        zero = "; ".join(f"{k} = 0 on joints {joints_text(i for i in range(n) if not p[i])}"
+        zero = "; ".join(f"{k} = 0 on joints {_joints(i for i in range(n) if not p[i])}"
                          for k, p in positive.items() if not all(p))
-        span = f"span of joints {joints_text(joints)}" if joints else "no joint"
+        span = f"span of joints {_joints(joints)}" if joints else "no joint"
         detail = f"only semidefinite ({zero}); positive definite on the {span}"
         if not all(positive["K_I"]):
             detail += "; K_I singular: the equilibrium K_I^-1 g(q_cmd) of (23) is undefined"
     return GainDefiniteness(holds, float(min(g.min() for g in gains.values())), positive, joints, detail)
 
 
-def joints_text(indices) -> str:
-    """1-based joint numbers, comma-separated."""
+def _joints(indices) -> str:
     return ", ".join(str(i + 1) for i in indices)
 
 
@@ -156,7 +154,7 @@ def assumption2(robot: Robot, K_P, q_cmd, region) -> GravityCondition:
     k_g = float(np.max(np.linalg.norm(np.array([robot.dgdq(q) for q in Q]), ord=2, axis=(1, 2))))
     gnorm = float(np.linalg.norm(g_cmd))
     at_zero = gnorm <= 1e-9 * (1.0 + float(np.abs(G).max()))
-    radius = 0.0 if at_zero else fail_radius(robot, K, q_cmd, g_cmd / gnorm)
+    radius = 0.0 if at_zero else _fail_radius(robot, K, q_cmd, g_cmd / gnorm)
     worst = int(np.argmin(m24))
     failures = int(np.sum(m24 < 0))
     holds = bool(failures == 0 and at_zero)
@@ -176,7 +174,7 @@ def assumption2(robot: Robot, K_P, q_cmd, region) -> GravityCondition:
                             need, lam, bool(lam >= need), float(mdiff.min()), detail)
 
 
-def fail_radius(robot: Robot, K: np.ndarray, q_cmd: np.ndarray, u: np.ndarray) -> float:
+def _fail_radius(robot: Robot, K: np.ndarray, q_cmd: np.ndarray, u: np.ndarray) -> float:
     """First s > 0 where s u^T K u >= 16 u^T g(q_cmd - s u) ((24) at e = s u, divided by s)."""
     Ku = float(u @ (K * u))
 
@@ -237,16 +235,15 @@ class AlphaInterval:
     @property
     def torque(self) -> tuple[float, float] | None:
         """[lo, hi] of the torque-level loop (23), None if empty."""
-        return interval_of(self.lo, self.hi_torque)
+        return _interval(self.lo, self.hi_torque)
 
     @property
     def acceleration(self) -> tuple[float, float] | None:
         """[lo, hi] of the acceleration-level controller (31) (J_vn = I), None if empty."""
-        return interval_of(self.lo, self.hi_acceleration)
+        return _interval(self.lo, self.hi_acceleration)
 
 
-def interval_of(lo: float, hi: float) -> tuple[float, float] | None:
-    """[lo, hi] (1/s) when it is a non-empty interval of positive alpha, else None."""
+def _interval(lo: float, hi: float) -> tuple[float, float] | None:
     return (lo, hi) if math.isfinite(lo) and hi > 0 and lo <= hi else None
 
 

@@ -9,7 +9,6 @@ import numpy as np
 from ..model import Robot
 
 
-
 @dataclass(frozen=True)
 class LyapunovSummary:
     """(27)-(30) along a run of (23) (:func:`nsctrl.torque_pid.simulate_torque_pid`).

@@ -75,6 +75,15 @@ def region_box(robot: Robot, lo=-math.pi, hi=math.pi, samples: int = 2000, seed:
 def as_region(region) -> np.ndarray:
     """A region as an (M, n) float array of finite configurations (one configuration: one row).
 
+    Parameters
+    ----------
+    region : array_like, (M, n) or (n,), rad
+        Joint configurations, one per row.
+
+    Returns
+    -------
+    ndarray, (M, n), rad
+
     Raises
     ------
     ValueError

@@ -16,7 +16,6 @@ from .margins import sampled_loop_limit
 from .regions import as_region
 
 
-
 @dataclass(frozen=True)
 class Analysis:
     """Assumptions 1-4 and the DOB margin of one scenario over one region.

@@ -136,11 +136,11 @@ def run(study, client=None, *, out=None, scheduler: str | None = None, workers: 
 
 def _execute(prepared, store: PartStore, executor, done: set, progress: bool) -> dict:
     """Run the missing runs, writing each task's part as it arrives; counts and times."""
-    from ..batch import _Progress
+    from ..progress import ProgressBar
 
     missing = [i for i in range(prepared.design.total) if i not in done]
     store.begin()
-    bar = (_Progress(len(missing), int(prepared.periods[missing].sum()), label="study", unit="runs",
+    bar = (ProgressBar(len(missing), int(prepared.periods[missing].sum()), label="study", unit="runs",
                      failed="diverged", item_rate=True) if progress else None)
     count = periods = failed = n_tasks = 0
     busy = 0.0

@@ -108,9 +108,9 @@ class LocalExecutor:
         return {"kind": self.kind, "workers": self.workers, "restarts": self.restarts}
 
     def _start(self, base, robots):
-        from ..batch import _start_method
+        from ..workers import start_method
 
-        ctx = multiprocessing.get_context(_start_method())
+        ctx = multiprocessing.get_context(start_method())
         self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
                                         initializer=runner.init_worker, initargs=(base, robots))
         return ctx.get_start_method() == "fork"

@@ -92,7 +92,7 @@ def _check(base: Base, sc, result) -> dict:
 
 def run_one(base: Base, index: int, sc) -> dict:
     """The row of run ``index``, scenario ``sc`` (without its parameters)."""
-    from ..metrics import _flatten, compute_metrics
+    from ..metrics import compute_metrics, flatten
     from ..simulation import SimulationError, simulate
 
     row = {"run": index}
@@ -110,7 +110,7 @@ def run_one(base: Base, index: int, sc) -> dict:
         row["reason"] = (f"still outside the 2 % band at t = {result.t[-1]:g} s: {', '.join(late)}"
                          if late else "")
     row["t_end_s"] = float(result.t[-1]) if result is not None and len(result.t) else 0.0
-    for key, value in _flatten(metrics).items():
+    for key, value in flatten(metrics).items():
         if key != "controller":
             if metric_dtype(key) != "float64":
                 row[key] = value

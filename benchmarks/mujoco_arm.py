@@ -34,7 +34,7 @@ PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 
 def mjcf(spec, timestep: float = 1e-4) -> str:
-    """MJCF text of the planar arm of a :class:`nsctrl.config.RobotSpec`."""
+    """MJCF text of the planar arm of a :class:`nsctrl.spec.PlanarRobotSpec`."""
     def num(x):
         return repr(float(x))
 

@@ -43,7 +43,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Sequence
 
-from .config import Scenario
+from .spec import Scenario
 from .model import model_id_of
 from .progress import ProgressBar
 from .simulation import Result, SimulationError

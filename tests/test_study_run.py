@@ -20,7 +20,8 @@ import pandas as pd
 import pytest
 
 from nsctrl.analysis import analyse_scenario
-from nsctrl.metrics import compute_metrics, flatten
+from nsctrl.metrics import compute_metrics
+from nsctrl.spec.reader import flatten
 from nsctrl.simulation import SimulationError, simulate
 from nsctrl.study import run
 from nsctrl.study.plan import prepare

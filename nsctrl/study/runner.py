@@ -92,7 +92,8 @@ def _check(base: Base, sc, result) -> dict:
 
 def run_one(base: Base, index: int, sc) -> dict:
     """The row of run ``index``, scenario ``sc`` (without its parameters)."""
-    from ..metrics import compute_metrics, flatten
+    from ..metrics import compute_metrics
+    from ..spec.reader import flatten
     from ..simulation import SimulationError, simulate
 
     row = {"run": index}

@@ -1,13 +1,29 @@
-"""Shared fixtures. Model fixtures: seeded random planar arms for every n in 2..7."""
+"""Shared set-up: the repository on sys.path (``benchmarks`` is a top-level package of the
+checkout, imported by the bench tests also under a bare ``pytest``), the CI policy
+(tests/ci_policy.py), and model fixtures: seeded random planar arms for every n in 2..7."""
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import nsctrl
+from ci_policy import Policy, allowed_skips, in_ci
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
 
 ARM_NS = tuple(range(2, 8))
+
+
+def pytest_configure(config):
+    """In CI a skip, an xfail or a deselection fails the run unless tests/allowed_skips.toml
+    lists it with its reason (tests/ci_policy.py)."""
+    config.pluginmanager.register(Policy(allowed_skips(), enforce=in_ci()), "nsctrl-ci-policy")
 
 
 def random_arm_data(n: int, seed: int) -> dict:

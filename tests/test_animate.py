@@ -15,6 +15,7 @@ import nsctrl
 from nsctrl.animate import AnimationError, animate, animate_comparison, frame_times
 from nsctrl.animate.frames import check_fps, find_ffmpeg
 from nsctrl.animate.panels import ARM
+from ci_policy import missing
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +131,7 @@ def test_mp4_when_ffmpeg_is_there(paper, tmp_path):
     try:
         find_ffmpeg()
     except AnimationError as exc:
-        pytest.skip(f"no ffmpeg here: {exc}")
+        missing("ffmpeg (imageio-ffmpeg, test extra)", str(exc))
     path = animate(paper["nso"], tmp_path / "nso.mp4", fps=10)
     assert path.read_bytes()[4:8] == b"ftyp"  # an MP4 container
     assert mp4_frames(path) == 100

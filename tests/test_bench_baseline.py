@@ -5,7 +5,7 @@
   trajectory to rounding (tolerance 1e-8 relative to each signal's scale over 0.2 s;
   the observed difference is ~1e-13).
 * ``benchmarks/mujoco_arm.py`` (MJCF of the planar arm, MuJoCo's import of the Panda URDF
-  with the fingers locked; MuJoCo is a bench-only extra, so these tests skip without it):
+  with the fingers locked; MuJoCo and Pinocchio are in the test extra; without them these tests skip, and fail in CI):
   their inertia matrix and bias forces equal nsctrl's R and h (tolerance 1e-10, as the
   Pinocchio oracle in test_model.py), and their RK4 steps equal nsctrl's.
 
@@ -15,19 +15,14 @@ No timing is asserted here.
 from __future__ import annotations
 
 import dataclasses
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:  # benchmarks/ is a top-level package of the repository
-    sys.path.insert(0, str(REPO))
-
-from nsctrl import Robot  # noqa: E402
-from nsctrl.config import load_scenario  # noqa: E402
-from nsctrl.simulation import simulate  # noqa: E402
+from ci_policy import require
+from nsctrl import Robot
+from nsctrl.config import load_scenario
+from nsctrl.simulation import simulate
 
 TOL_TRAJ = 1e-8
 TOL_MODEL = 1e-10
@@ -46,7 +41,7 @@ def states(n: int, seed: int, k: int = 6):
 @pytest.mark.parametrize("name", ["paper", "paper-realistic"])
 @pytest.mark.parametrize("controller", ["pid", "nso"])
 def test_baseline_reproduces_nsctrl_trajectory(name, controller):
-    pytest.importorskip("pinocchio", reason="Pinocchio (pip package `pin`) is the baseline's plant")
+    require("pinocchio", part="Pinocchio (pip package `pin`)")
     from benchmarks.baseline import BaselineLoop
 
     sc = dataclasses.replace(load_scenario(name, controller=controller), duration=0.2,
@@ -63,7 +58,7 @@ def test_baseline_reproduces_nsctrl_trajectory(name, controller):
 
 
 def test_baseline_decimated_recording_matches():
-    pytest.importorskip("pinocchio")
+    require("pinocchio", part="Pinocchio (pip package `pin`)")
     from benchmarks.baseline import BaselineLoop
 
     sc = dataclasses.replace(load_scenario("paper"), duration=0.0503, record_every=10)
@@ -74,7 +69,7 @@ def test_baseline_decimated_recording_matches():
 
 
 def test_baseline_plant_is_nsctrl_dynamics():
-    pin = pytest.importorskip("pinocchio")
+    pin = require("pinocchio", part="Pinocchio (pip package `pin`)")
     from benchmarks.baseline import pinocchio_arm
 
     robot = Robot.paper()
@@ -89,7 +84,7 @@ def test_baseline_plant_is_nsctrl_dynamics():
 
 
 def test_mujoco_arm_inertia_and_bias_equal_nsctrl():
-    pytest.importorskip("mujoco", reason="MuJoCo is a bench-only extra (pip install '.[bench]')")
+    require("mujoco", part="MuJoCo")
     from benchmarks import mujoco_arm
 
     robot = Robot.paper()
@@ -104,7 +99,7 @@ def test_mujoco_arm_inertia_and_bias_equal_nsctrl():
 
 
 def test_mujoco_arm_options_and_rk4_step():
-    mujoco = pytest.importorskip("mujoco")
+    mujoco = require("mujoco", part="MuJoCo")
     from benchmarks import mujoco_arm
 
     robot = Robot.paper()
@@ -127,7 +122,7 @@ def test_mujoco_panda_equals_nsctrl():
     """MuJoCo's import of the Panda URDF (fingers locked: benchmarks/mujoco_arm.panda_model)
     is nsctrl's Robot.panda(): same joints and options, mj_fullM = R, qfrc_bias = h (and
     = g at dq = 0) to 1e-10, and 2000 RK4 steps with a held torque agree to rounding."""
-    mujoco = pytest.importorskip("mujoco", reason="MuJoCo is a bench-only extra (pip install '.[bench]')")
+    mujoco = require("mujoco", part="MuJoCo")
     from benchmarks import mujoco_arm
 
     robot = Robot.panda()

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ci_policy import require_program
 from nsctrl.config import load_scenario
 from nsctrl.controller import controller_params
 from nsctrl.export import c_header, main
@@ -63,9 +64,19 @@ def _value(text: str, key: str) -> np.ndarray:
     return np.array([float(v) for v in re.sub(r"\s+[a-z(].*$", "", line).split(",")])
 
 
-@pytest.mark.skipif(not (shutil.which("cc") and shutil.which("make")), reason="needs cc and make")
-def test_c_example_matches_python_simulation():
-    r = subprocess.run(["make", "-C", str(EXAMPLES), "run", f"PYTHON={sys.executable}"],
+def examples_copy(tmp_path: Path) -> Path:
+    """examples/ copied into tmp_path beside links to generated/ and nsctrl/ (the Makefile's
+    relative paths), so that building writes bin/ there, not into the checkout."""
+    for name in ("generated", "nsctrl"):
+        (tmp_path / name).symlink_to(ROOT / name, target_is_directory=True)
+    return Path(shutil.copytree(EXAMPLES, tmp_path / "examples", ignore=shutil.ignore_patterns("bin")))
+
+
+def test_c_example_matches_python_simulation(tmp_path):
+    require_program("cc", "apt-get install gcc")
+    require_program("make", "apt-get install make")
+    examples = examples_copy(tmp_path)
+    r = subprocess.run(["make", "-C", str(examples), "run", f"PYTHON={sys.executable}"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     out = r.stderr
@@ -82,7 +93,7 @@ def test_c_example_matches_python_simulation():
     assert re.search(r"^time_per_period = [\d.]+ us controller, [\d.]+ us controller \+ plant",
                      out, re.M)
 
-    csv = (EXAMPLES / "bin" / "control_loop.csv").read_text().splitlines()
+    csv = (examples / "bin" / "control_loop.csv").read_text().splitlines()
     assert csv[0] == "t,x1,x2,q1,q2,q3,q4"
     assert len(csv) == 1 + 101  # t = 0, 0.1, ..., 10 s
     last = np.array([float(v) for v in csv[-1].split(",")])

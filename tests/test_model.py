@@ -32,6 +32,7 @@ import pytest
 import nsctrl
 from nsctrl import build
 from nsctrl.build import BuildError
+from ci_policy import missing, require
 
 REPO = Path(__file__).resolve().parents[1]
 ARM_NS = tuple(range(2, 8))
@@ -230,8 +231,7 @@ def pinocchio_arm(pin, spec, rng):
 
 
 def test_against_pinocchio(random_arm):
-    pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip package `pin`, test extra) "
-                                                  "is the independent oracle")
+    pin = require("pinocchio", part="Pinocchio (pip package `pin`), the independent oracle")
     robot, n = random_arm, random_arm.n
     rng = np.random.default_rng([10, n])
     model, tip = pinocchio_arm(pin, robot.spec, rng)
@@ -461,8 +461,8 @@ def test_generated_code_up_to_date(n, monkeypatch):
     man = build.check_generated(build.planar_id(n))
     assert man["n"] == n and man["model_id"] == build.planar_id(n)
     if not (REPO / "derive" / "codegen.py").is_file():
-        pytest.skip("the derive package is not importable: nsctrl installed without its sources "
-                    f"({REPO / 'derive'} missing), the derive hash cannot be checked")
+        missing("the derive/ sources", f"nsctrl installed without its sources ({REPO / 'derive'} "
+                "missing): the derive hash cannot be checked")
     monkeypatch.syspath_prepend(str(REPO))
     ident = importlib.import_module("derive.ident")  # sources present: must import
     assert man["derive_sha256"] == ident.source_hash(), (

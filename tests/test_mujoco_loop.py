@@ -19,7 +19,9 @@ import pytest
 
 from nsctrl import Controller, Robot, load_scenario, simulate
 
-mujoco = pytest.importorskip("mujoco", reason="MuJoCo is in the test extra (pip install -e '.[test]')")
+from ci_policy import require  # noqa: E402
+
+mujoco = require("mujoco", part="MuJoCo")
 
 
 def mujoco_panda(timestep: float):

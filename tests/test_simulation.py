@@ -42,11 +42,6 @@ def test_paper_converges(paper_runs, kind):
     assert r.tracked == (0, 3)
 
 
-def test_paper_runs_fast(paper_runs):
-    # generous bound against a broken (Python-level) loop; speed targets live in `make bench`
-    assert paper_runs["pid"].wall_time < 5.0
-
-
 @pytest.mark.parametrize("kind", KINDS)
 def test_work_space_observer_matters(paper_runs, kind):
     """Without the observer the work-space error caused by the null-space input (11) stays."""

@@ -20,7 +20,9 @@ import pytest
 
 from nsctrl.study import run
 
-distributed = pytest.importorskip("distributed")
+from ci_policy import require  # noqa: E402
+
+distributed = require("distributed", part="Dask (dask[distributed])")
 
 STUDY = """
 scenario = "paper"
@@ -177,6 +179,15 @@ def test_python_api_with_a_client_leaves_it_open(cluster, study_file, local_tabl
         assert client.status == "running" and client.submit(sum, [1, 2]).result() == 3
 
 
+def rerun_tasks(dask_scheduler) -> int:
+    """On the scheduler: how many of the study's tasks went to ``processing`` more than once."""
+    from collections import Counter
+
+    sent = Counter(t.key for t in dask_scheduler.transition_log
+                   if t.finish == "processing" and str(t.key).startswith("nsctrl-study-"))
+    return sum(1 for count in sent.values() if count > 1)
+
+
 def test_a_worker_killed_during_the_study_the_study_completes_and_is_equal(fresh_cluster, study_file,
                                                                            local_table, tmp_path):
     cluster = fresh_cluster
@@ -199,6 +210,9 @@ def test_a_worker_killed_during_the_study_the_study_completes_and_is_equal(fresh
     same_files(local, out)
     with distributed.Client(cluster.address, timeout=30) as client:  # the other worker did the rest
         assert [w["name"] for w in client.scheduler_info()["workers"].values()] == ["w1"]
+        # a task was lost with the worker and run again: the scheduler sent it to processing
+        # twice (its transition log keeps every key's story)
+        assert client.run_on_scheduler(rerun_tasks) >= 1
 
 
 def test_scheduler_local_starts_and_closes_a_local_cluster(study_file, local_table, tmp_path):

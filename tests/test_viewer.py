@@ -16,8 +16,9 @@ import nsctrl
 from nsctrl.animate import AnimationError, write_html
 
 from browser import Browser, chromium
+from ci_policy import missing, require
 
-pytest.importorskip("meshcat", reason="the HTML view needs meshcat (the test extra installs it)")
+require("meshcat", part="meshcat (the HTML view)")
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +38,7 @@ def pages(panda_pose, tmp_path_factory):
 def browser():
     exe, reason = chromium()
     if exe is None:
-        pytest.skip(reason)
+        missing("chromium (Debian's package: apt-get install chromium)", reason)
     with Browser(exe, width=1000, height=700) as b:
         yield b
 

@@ -1,0 +1,107 @@
+"""The CI policy (tests/ci_policy.py) on small suites run in a child pytest: with CI=true a
+skip, an xfail, a deselection, a missing part or an empty collection fails the run; an
+allowed skip does not; outside CI skips are reported and the run passes."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+
+CONFTEST = """
+from ci_policy import Policy, allowed_skips, in_ci
+from pathlib import Path
+
+def pytest_configure(config):
+    config.pluginmanager.register(
+        Policy(allowed_skips(Path(__file__).with_name("allowed.toml")), enforce=in_ci()), "policy")
+"""
+
+SUITE = """
+import pytest
+from ci_policy import require
+
+def test_passes():
+    assert 1 + 1 == 2
+
+def test_skips():
+    pytest.skip("not here")
+
+def test_needs_a_part():
+    require("no_such_module_nsctrl", part="the Nosuch simulator")
+"""
+
+
+def run(tmp_path: Path, suite: str, ci: bool, *args: str, allowed: str = "skip = []") -> subprocess.CompletedProcess:
+    (tmp_path / "conftest.py").write_text(CONFTEST)
+    (tmp_path / "allowed.toml").write_text(allowed)
+    (tmp_path / "test_suite.py").write_text(suite)
+    env = {k: v for k, v in os.environ.items() if k != "CI"}
+    env["PYTHONPATH"] = str(HERE)
+    env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"  # the policy needs no plugin; a faster start
+    if ci:
+        env["CI"] = "true"
+    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs",
+                           str(tmp_path), *args], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_outside_ci_skips_pass_and_name_the_part(tmp_path):
+    r = run(tmp_path, SUITE, ci=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "1 passed, 2 skipped" in r.stdout and "the Nosuch simulator" in r.stdout
+
+
+def test_in_ci_a_missing_part_fails_naming_it_and_a_skip_fails_the_run(tmp_path):
+    r = run(tmp_path, SUITE, ci=True)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "1 failed, 1 passed, 1 skipped" in r.stdout
+    assert "missing part of the test set-up: the Nosuch simulator" in r.stdout
+    assert "CI policy: skipped or deselected tests fail in CI" in r.stdout
+    assert "test_suite.py::test_skips: skipped" in r.stdout
+
+
+def test_in_ci_an_allowed_skip_passes(tmp_path):
+    suite = SUITE.split("def test_needs_a_part")[0]
+    allowed = '[[skip]]\ntest = "test_suite.py::test_skips"\nreason = "a reason"\n'
+    r = run(tmp_path, suite, True, allowed=allowed)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "1 passed, 1 skipped" in r.stdout and "CI policy" not in r.stdout
+
+
+def test_in_ci_a_deselection_fails(tmp_path):
+    suite = SUITE.split("def test_skips")[0] + "def test_other():\n    pass\n"
+    assert run(tmp_path, suite, False, "-k", "passes").returncode == 0
+    r = run(tmp_path, suite, True, "-k", "passes")
+    assert r.returncode == 1 and "test_suite.py::test_other: deselected" in r.stdout, r.stdout
+
+
+def test_in_ci_a_module_skipped_at_collection_and_an_xfail_fail(tmp_path):
+    suite = ("import pytest\npytest.importorskip('no_such_module_nsctrl')\n"
+             "def test_never():\n    pass\n")
+    r = run(tmp_path, suite, True)
+    assert r.returncode == 1 and "skipped at collection" in r.stdout, r.stdout
+    suite = "import pytest\n@pytest.mark.xfail\ndef test_x():\n    assert False\n"
+    r = run(tmp_path, suite, True)
+    assert r.returncode == 1 and "xfailed" in r.stdout, r.stdout
+
+
+def test_in_ci_no_tests_fails(tmp_path):
+    r = run(tmp_path, "x = 1\n", True)
+    assert r.returncode != 0 and "no test was collected" in r.stdout, r.stdout
+
+
+def test_bad_allow_list_is_a_usage_error(tmp_path):
+    r = run(tmp_path, SUITE, True, allowed='[[skip]]\ntest = "x"\n')
+    assert r.returncode == 4 and "non-empty `reason`" in r.stderr, r.stdout + r.stderr
+
+
+def test_the_suites_allow_list_is_valid():
+    from ci_policy import allowed_skips
+
+    assert isinstance(allowed_skips(), dict)

@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all sim test derive check-generated build bench example clean
+.PHONY: all setup sim test derive check-generated build bench bench-quick example clean
 
 all: test
 
@@ -13,6 +13,8 @@ $(STAMP): pyproject.toml
 	@test -x $(VPY) || $(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test]'
 	@touch $(STAMP)
+
+setup: $(STAMP)  ## the virtual environment with the derive and test extras
 
 sim: $(STAMP)  ## run the chapter's scenario, both controllers, figures in $(OUT)/
 	$(VPY) -m nsctrl.sim paper --out $(OUT)
@@ -33,6 +35,9 @@ build: $(STAMP)  ## compile the generated libraries of every n into the cache
 bench: $(STAMP)  ## benchmarks (installs the bench extra: mujoco)
 	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test,bench]'
 	$(VPY) -m benchmarks
+
+bench-quick: $(STAMP)  ## the bench's smoke run (CI: its code exercised, its numbers not judged)
+	$(VPY) -m benchmarks --quick --no-profile --out bench-results/quick.json --plot bench-results/quick.png
 
 example: $(STAMP)  ## the generated controller in a plain C control loop
 	$(MAKE) -C examples run

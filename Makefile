@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all setup sim test derive check-generated build bench bench-quick example clean
+.PHONY: all setup sim test derive check-generated docs-results check-results build bench bench-quick example clean
 
 all: test
 
@@ -28,6 +28,12 @@ derive: $(STAMP)  ## regenerate generated/ from derive/ (SymPy -> CasADi C)
 check-generated: $(STAMP)  ## regenerate into a temporary directory; fail on any difference
 	@tmp=$$(mktemp -d) && PYTHONHASHSEED=0 $(VPY) -m derive --out $$tmp >/dev/null && \
 	  diff -r -x __pycache__ generated $$tmp && rm -rf $$tmp && echo "generated/ is up to date"
+
+docs-results: $(STAMP)  ## write the measured-results blocks of README.md and docs/ from fresh runs
+	$(VPY) -m docsgen
+
+check-results: $(STAMP)  ## compare those blocks with fresh runs (to their printed digits); fail on any difference
+	$(VPY) -m docsgen --check
 
 build: $(STAMP)  ## compile the generated libraries of every n into the cache
 	$(VPY) -m nsctrl.build

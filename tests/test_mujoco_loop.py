@@ -4,9 +4,13 @@ MuJoCo compiles the same URDF (no geometry in it; the finger joints made fixed, 
 its 7 joints are nsctrl's chain with the hand carried by link 7), integrates with
 RK4 at the sampling period, zero armature and damping, joint limits and contacts
 off, the torque held over each step (qfrc_applied). nsctrl.Controller runs one
-sampling period per MuJoCo step. The closed loop must settle where nsctrl's own
-plant settles: tip position within 1e-4 m, orientation within 1e-3 rad, the
-commanded joints within 1e-3 rad.
+sampling period per MuJoCo step. The closed loop must follow nsctrl's own closed loop
+sample by sample: q(t), tau(t) and the joint disturbance observer's estimate
+tau_dis_hat(t) over the whole run to 1e-9 of their scale (the two plants agree to 1e-12
+per evaluation and the loop is stable; measured ~1e-14). The disturbance observer
+cancels plant errors in the settled state, so comparing only the end could not tell
+a wrong plant: the trajectories can, and a test shows that a 1 % heavier arm or one
+link's inertia 10 % off breaks the comparison (by 1e-3 in tau: six orders above it).
 """
 
 from __future__ import annotations
@@ -54,30 +58,65 @@ def test_mujoco_panda_is_nsctrl_panda():
         assert np.abs(d.qfrc_bias - panda.h(q, dq)).max() <= 1e-12 * np.abs(d.qfrc_bias).max()
 
 
-def closed_loop_mujoco(sc):
-    """q and the controller's last diagnostics after the scenario's duration on MuJoCo."""
-    m = mujoco_panda(sc.Ts)
+#: Relative tolerance of the trajectory comparison: the plants agree to 1e-12 per
+#: evaluation (test_mujoco_panda_is_nsctrl_panda) and the stable loop does not amplify it
+#: (measured ~1e-14 in tau over 10 s); a 1 % plant error shows as ~5e-3.
+TOL_TRAJ = 1e-9
+
+
+def closed_loop_mujoco(sc, model=None) -> dict:
+    """q, tau and tau_dis_hat on MuJoCo at the samples nsctrl.simulate records (every
+    ``record_every``-th period and the last); ``model``: a MuJoCo model to use instead."""
+    m = mujoco_panda(sc.Ts) if model is None else model
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = sc.q0, sc.dq0
     ctrl = Controller(sc)
-    for _ in range(sc.n_periods):
-        d.qfrc_applied[:] = ctrl.step(d.qpos, d.qvel)
-        mujoco.mj_step(m, d)
-    ctrl.step(d.qpos, d.qvel)  # the final instant, as simulate records it
-    return d.qpos.copy(), ctrl.diagnostics
+    every, last = sc.record_every, sc.n_periods
+    out = {"q": [], "tau": [], "tau_dis_hat": []}
+    for k in range(last + 1):
+        tau = ctrl.step(d.qpos, d.qvel)  # at k = last: the final instant, as simulate records it
+        if k % every == 0 or k == last:
+            for key, v in (("q", d.qpos), ("tau", tau), ("tau_dis_hat", ctrl.diagnostics["tau_dis_hat"])):
+                out[key].append(np.array(v))
+        if k < last:
+            d.qfrc_applied[:] = tau
+            mujoco.mj_step(m, d)
+    return {key: np.array(v) for key, v in out.items()} | {"e_x": ctrl.diagnostics["e_x"]}
+
+
+def trajectory_differences(ours, theirs) -> dict:
+    """max |difference| / max |nsctrl's signal| of q, tau and tau_dis_hat over the run."""
+    return {key: float(np.abs(theirs[key] - getattr(ours, key)).max() / np.abs(getattr(ours, key)).max())
+            for key in ("q", "tau", "tau_dis_hat")}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["pid", "nso"])
 @pytest.mark.parametrize("name", ["panda-pose", "panda-position"])
-def test_mujoco_plant_settles_at_the_same_equilibrium(name, kind):
+def test_mujoco_closed_loop_follows_nsctrl_trajectory(name, kind):
     sc = load_scenario(name, controller=kind)
     ours = simulate(sc)
-    q, y = closed_loop_mujoco(sc)
-    e = y["e_x"]
-    assert np.linalg.norm(e[:3]) < 1e-4 and np.linalg.norm(ours.e_x[-1, :3]) < 1e-4
-    if sc.work.task == "pose":
-        assert np.linalg.norm(e[3:]) < 1e-3
-    tracked = list(sc.tracked)
-    assert np.abs(q[tracked] - ours.q[-1, tracked]).max() < 1e-3
-    assert np.abs(q - ours.q[-1]).max() < 1e-3, (q, ours.q[-1])
+    theirs = closed_loop_mujoco(sc)
+    assert theirs["q"].shape == ours.q.shape
+    diff = trajectory_differences(ours, theirs)
+    assert max(diff.values()) <= TOL_TRAJ, diff
+    # and it settles: the docs' final errors (README) are 9.4e-14 - 7.8e-6 m; 1e-5 m is their order
+    assert np.linalg.norm(theirs["e_x"][:3]) < 1e-5
+
+
+@pytest.mark.parametrize("wrong", ["mass +1 %", "inertia of link 4 +10 %"])
+def test_a_wrong_plant_breaks_the_trajectory_comparison(wrong):
+    """The same comparison on 0.5 s of panda-pose: the correct plant passes, a wrong one fails
+    by orders of magnitude (measured: tau 3e-3 to 6e-3 relative)."""
+    import dataclasses
+
+    sc = dataclasses.replace(load_scenario("panda-pose", controller="pid"), duration=0.5)
+    ours = simulate(sc)
+    assert max(trajectory_differences(ours, closed_loop_mujoco(sc)).values()) <= TOL_TRAJ
+    m = mujoco_panda(sc.Ts)
+    if wrong.startswith("mass"):
+        m.body_mass[:] *= 1.01
+    else:
+        m.body_inertia[4] *= 1.1
+    diff = trajectory_differences(ours, closed_loop_mujoco(sc, model=m))
+    assert diff["tau"] > 1e3 * TOL_TRAJ and diff["tau_dis_hat"] > 1e3 * TOL_TRAJ, diff

@@ -179,15 +179,6 @@ def test_python_api_with_a_client_leaves_it_open(cluster, study_file, local_tabl
         assert client.status == "running" and client.submit(sum, [1, 2]).result() == 3
 
 
-def rerun_tasks(dask_scheduler) -> int:
-    """On the scheduler: how many of the study's tasks went to ``processing`` more than once."""
-    from collections import Counter
-
-    sent = Counter(t.key for t in dask_scheduler.transition_log
-                   if t.finish == "processing" and str(t.key).startswith("nsctrl-study-"))
-    return sum(1 for count in sent.values() if count > 1)
-
-
 def test_a_worker_killed_during_the_study_the_study_completes_and_is_equal(fresh_cluster, study_file,
                                                                            local_table, tmp_path):
     cluster = fresh_cluster
@@ -212,7 +203,21 @@ def test_a_worker_killed_during_the_study_the_study_completes_and_is_equal(fresh
         assert [w["name"] for w in client.scheduler_info()["workers"].values()] == ["w1"]
         # a task was lost with the worker and run again: the scheduler sent it to processing
         # twice (its transition log keeps every key's story)
-        assert client.run_on_scheduler(rerun_tasks) >= 1
+        assert client.run_on_scheduler(rerun_tasks()) >= 1
+
+
+def rerun_tasks():
+    """A function for the scheduler: how many of the study's tasks went to ``processing`` more
+    than once. Made here (a closure) so that it is pickled by value: the scheduler's process
+    cannot import this test module."""
+    def count(dask_scheduler) -> int:
+        from collections import Counter
+
+        sent = Counter(t.key for t in dask_scheduler.transition_log
+                       if t.finish == "processing" and str(t.key).startswith("nsctrl-study-"))
+        return sum(1 for n in sent.values() if n > 1)
+
+    return count
 
 
 def test_scheduler_local_starts_and_closes_a_local_cluster(study_file, local_table, tmp_path):

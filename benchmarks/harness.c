@@ -42,6 +42,7 @@
 
 #include NSCTRL_SCENARIO
 #include NSCTRL_GENERATED_H
+#include "nsctrl_timing.h"  /* nsctrl/csrc: clock, median, work-array check */
 
 #define CHUNK 1000
 #define MAX_ARG 32
@@ -49,8 +50,6 @@
 #define MAX_IW 256
 #define MAX_W 8192
 
-#define STR_(x) #x
-#define STR(x) STR_(x)
 
 static casadi_int iw[MAX_IW];
 static casadi_real w[MAX_W];
@@ -69,35 +68,6 @@ static const casadi_real *step_arg[MAX_ARG] = {&t, q_m, dq_m, s, nsctrl_p, nsctr
 static casadi_real *step_res[MAX_RES] = {tau, s_next, y};
 static const casadi_real *plant_arg[MAX_ARG] = {q, dq, tau, &h, nsctrl_p};
 static casadi_real *plant_res[MAX_RES] = {q_next, dq_next};
-
-typedef int work_fn(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
-
-static int check_work(const char *name, work_fn *f) {
-  casadi_int n_arg, n_res, n_iw, n_w;
-  if (f(&n_arg, &n_res, &n_iw, &n_w) == 0 && n_arg <= MAX_ARG && n_res <= MAX_RES &&
-      n_iw <= MAX_IW && n_w <= MAX_W)
-    return 0;
-  fprintf(stderr, "harness: %s needs larger work arrays (arg %lld, res %lld, iw %lld, w %lld)\n",
-          name, (long long)n_arg, (long long)n_res, (long long)n_iw, (long long)n_w);
-  return 1;
-}
-
-static double now(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int by_value(const void *a, const void *b) {
-  double x = *(const double *)a, z = *(const double *)b;
-  return (x > z) - (x < z);
-}
-
-static double median(double *v, long n) {
-  if (n <= 0) return NAN;
-  qsort(v, (size_t)n, sizeof *v, by_value);
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 static void read_sensors(void) {
   for (int i = 0; i < NSCTRL_N; ++i) {
@@ -122,7 +92,7 @@ static void reset(void) {
 static long closed_loop(long periods, double *out, int keep) {
   long n_out = 0;
   reset();
-  double t0 = now();
+  double t0 = nsctrl_now();
   for (long k = 0; k < periods; ++k) {
     t = (double)k * NSCTRL_TS;
     read_sensors();
@@ -141,7 +111,7 @@ static long closed_loop(long periods, double *out, int keep) {
     }
     memcpy(s, s_next, sizeof s);
     if ((k + 1) % CHUNK == 0) {
-      double t1 = now();
+      double t1 = nsctrl_now();
       out[n_out++] = 1e9 * (t1 - t0) / CHUNK;
       t0 = t1;
     }
@@ -153,7 +123,7 @@ static long closed_loop(long periods, double *out, int keep) {
 static long controller_alone(long periods, double *out) {
   long n_out = 0;
   memcpy(s, s0, sizeof s);
-  double t0 = now();
+  double t0 = nsctrl_now();
   for (long k = 0; k < periods; ++k) {
     t = (double)k * NSCTRL_TS;
     memcpy(q_m, keep_q + k * NSCTRL_N, sizeof q_m);
@@ -161,7 +131,7 @@ static long controller_alone(long periods, double *out) {
     NSCTRL_STEP(step_arg, step_res, iw, w, 0);
     memcpy(s, s_next, sizeof s);
     if ((k + 1) % CHUNK == 0) {
-      double t1 = now();
+      double t1 = nsctrl_now();
       out[n_out++] = 1e9 * (t1 - t0) / CHUNK;
       t0 = t1;
     }
@@ -172,14 +142,14 @@ static long controller_alone(long periods, double *out) {
 /* The plant alone: one RK4 step per period from the kept states with the kept torques. */
 static long plant_alone(long periods, double *out) {
   long n_out = 0;
-  double t0 = now();
+  double t0 = nsctrl_now();
   for (long k = 0; k < periods; ++k) {
     memcpy(q, keep_qp + k * NSCTRL_N, sizeof q);
     memcpy(dq, keep_dqp + k * NSCTRL_N, sizeof dq);
     memcpy(tau, keep_tau + k * NSCTRL_N, sizeof tau);
     NSCTRL_PLANT(plant_arg, plant_res, iw, w, 0);
     if ((k + 1) % CHUNK == 0) {
-      double t1 = now();
+      double t1 = nsctrl_now();
       out[n_out++] = 1e9 * (t1 - t0) / CHUNK;
       t0 = t1;
     }
@@ -193,14 +163,14 @@ static long qdd_alone(long periods, double *out) {
   double qdd[NSCTRL_N];
   const casadi_real *a[MAX_ARG] = {q, dq, tau, nsctrl_p};
   casadi_real *r[MAX_RES] = {qdd};
-  double t0 = now();
+  double t0 = nsctrl_now();
   for (long k = 0; k < periods; ++k) {
     memcpy(q, keep_qp + k * NSCTRL_N, sizeof q);
     memcpy(dq, keep_dqp + k * NSCTRL_N, sizeof dq);
     memcpy(tau, keep_tau + k * NSCTRL_N, sizeof tau);
     NSCTRL_QDD(a, r, iw, w, 0);
     if ((k + 1) % CHUNK == 0) {
-      double t1 = now();
+      double t1 = nsctrl_now();
       out[n_out++] = 1e9 * (t1 - t0) / CHUNK;
       t0 = t1;
     }
@@ -215,15 +185,15 @@ static double sincos_ns(long periods) {
   long n = periods / CHUNK, m = 0;
   double *v = malloc(sizeof(double) * (n > 0 ? n : 1)), acc = 0;
   for (long c = 0; c < n; ++c) {
-    double t0 = now();
+    double t0 = nsctrl_now();
     for (long k = c * CHUNK; k < (c + 1) * CHUNK; ++k) {
       double x = keep_qp[k * NSCTRL_N];
       acc += sin(x) * cos(x);
     }
-    v[m++] = 1e9 * (now() - t0) / CHUNK;
+    v[m++] = 1e9 * (nsctrl_now() - t0) / CHUNK;
   }
   sink = acc;
-  double r = median(v, m);
+  double r = nsctrl_median(v, m);
   free(v);
   return r;
 }
@@ -244,7 +214,7 @@ NO_VECTORIZE static double fp_rate(void) {
   double a = 0.9999999, b = 1e-9, best = 0;
   const long iters = 4000000;
   for (int rep = 0; rep < 5; ++rep) {
-    double t0 = now();
+    double t0 = nsctrl_now();
 #if defined(__clang__)
 #pragma clang loop vectorize(disable) interleave(disable)
 #endif
@@ -252,7 +222,7 @@ NO_VECTORIZE static double fp_rate(void) {
       x0 *= a; y0 += b; x1 *= a; y1 += b; x2 *= a; y2 += b;
       x3 *= a; y3 += b; x4 *= a; y4 += b; x5 *= a; y5 += b;
     }
-    double rate = 12.0 * iters / (1e9 * (now() - t0));
+    double rate = 12.0 * iters / (1e9 * (nsctrl_now() - t0));
     if (rate > best) best = rate;
   }
   sink = x0 + x1 + x2 + x3 + x4 + x5 + y0 + y1 + y2 + y3 + y4 + y5;
@@ -296,8 +266,8 @@ int main(int argc, char **argv) {
     fprintf(stderr, "usage: harness PERIODS>=%d REPEATS>=1 [profile]\n", CHUNK);
     return 2;
   }
-  if (check_work(STR(NSCTRL_INIT), NSCTRL_INIT_WORK) || check_work(STR(NSCTRL_STEP), NSCTRL_STEP_WORK) ||
-      check_work(STR(NSCTRL_PLANT), NSCTRL_PLANT_WORK))
+  if (nsctrl_check_work("harness", NSCTRL_STR(NSCTRL_INIT), NSCTRL_INIT_WORK, MAX_ARG, MAX_RES, MAX_IW, MAX_W) || nsctrl_check_work("harness", NSCTRL_STR(NSCTRL_STEP), NSCTRL_STEP_WORK, MAX_ARG, MAX_RES, MAX_IW, MAX_W) ||
+      nsctrl_check_work("harness", NSCTRL_STR(NSCTRL_PLANT), NSCTRL_PLANT_WORK, MAX_ARG, MAX_RES, MAX_IW, MAX_W))
     return 1;
   keep_q = malloc(sizeof(double) * NSCTRL_N * periods);
   keep_dq = malloc(sizeof(double) * NSCTRL_N * periods);
@@ -339,10 +309,10 @@ int main(int argc, char **argv) {
     return 1;
   }
   printf("periods %ld\nrepeats %d\nchunk %d\nchunks %ld\n", periods, repeats, CHUNK, nl);
-  printf("loop_ns %.3f\n", median(c_loop, nl));
-  printf("controller_ns %.3f\n", median(c_ctrl, nc));
-  printf("plant_ns %.3f\n", median(c_plant, np_) * NSCTRL_SUBSTEPS);
-  printf("qdd_ns %.3f\n", median(c_qdd, nq));
+  printf("loop_ns %.3f\n", nsctrl_median(c_loop, nl));
+  printf("controller_ns %.3f\n", nsctrl_median(c_ctrl, nc));
+  printf("plant_ns %.3f\n", nsctrl_median(c_plant, np_) * NSCTRL_SUBSTEPS);
+  printf("qdd_ns %.3f\n", nsctrl_median(c_qdd, nq));
   printf("sincos_ns %.3f\n", sincos_ns(periods));
   printf("fp_ops_per_ns %.3f\n", fp_rate());
   printf("final_q0 %.17g\nfinal_s0 %.17g\n", qf, s[0]);

@@ -31,6 +31,7 @@
 
 #include NSCTRL_INPUTS
 #include NSCTRL_GENERATED_H
+#include "nsctrl_timing.h"  /* nsctrl/csrc: clock, median, work-array check */
 
 #define CHUNK 1000
 
@@ -39,27 +40,8 @@ static casadi_real qdd[NSCTRL_N];
 static casadi_real dt = NSCTRL_DT;
 static const casadi_real *const p = nsctrl_p;
 
-static double now(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int by_value(const void *a, const void *b) {
-  double x = *(const double *)a, z = *(const double *)b;
-  return (x > z) - (x < z);
-}
-
-static double median(double *v, long n) {
-  if (n <= 0) return NAN;
-  qsort(v, (size_t)n, sizeof *v, by_value);
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-typedef int work_fn(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
-
 /* Work arrays of the size a generated function asks for. */
-static int work(work_fn *f, const casadi_real ***arg, casadi_real ***res, casadi_int **iw, casadi_real **w) {
+static int work(nsctrl_work_fn *f, const casadi_real ***arg, casadi_real ***res, casadi_int **iw, casadi_real **w) {
   casadi_int n_arg, n_res, n_iw, n_w;
   if (f(&n_arg, &n_res, &n_iw, &n_w)) return 1;
   *arg = calloc((size_t)n_arg + 1, sizeof **arg);
@@ -102,13 +84,13 @@ int main(int argc, char **argv) {
   for (int r = 0; r < repeats; ++r) {
     memcpy(q, nsctrl_q0, sizeof q);
     memset(dq, 0, sizeof dq);
-    double t0 = now();
+    double t0 = nsctrl_now();
     for (long k = 0; k < steps; ++k) {
       NSCTRL_RK4(a_rk4, r_rk4, iw_rk4, w_rk4, 0);
       memcpy(q, q_next, sizeof q);
       memcpy(dq, dq_next, sizeof dq);
       if ((k + 1) % CHUNK == 0) {
-        double t1 = now();
+        double t1 = nsctrl_now();
         c_rk4[nr++] = 1e9 * (t1 - t0) / CHUNK;
         t0 = t1;
       }
@@ -131,22 +113,22 @@ int main(int argc, char **argv) {
   }
   double acc = 0;
   for (int r = 0; r < repeats; ++r) {
-    double t0 = now();
+    double t0 = nsctrl_now();
     for (long k = 0; k < steps; ++k) {
       memcpy(q, keep_q + k * NSCTRL_N, sizeof q);
       memcpy(dq, keep_dq + k * NSCTRL_N, sizeof dq);
       NSCTRL_QDD(a_qdd, r_qdd, iw_qdd, w_qdd, 0);
       acc += qdd[0];
       if ((k + 1) % CHUNK == 0) {
-        double t1 = now();
+        double t1 = nsctrl_now();
         c_qdd[nq++] = 1e9 * (t1 - t0) / CHUNK;
         t0 = t1;
       }
     }
   }
   printf("steps %ld\nrepeats %d\nchunk %d\nchunks %ld\n", steps, repeats, CHUNK, nr);
-  printf("rk4_ns %.3f\n", median(c_rk4, nr));
-  printf("qdd_ns %.3f\n", median(c_qdd, nq));
+  printf("rk4_ns %.3f\n", nsctrl_median(c_rk4, nr));
+  printf("qdd_ns %.3f\n", nsctrl_median(c_qdd, nq));
   printf("final_q0 %.17g\nfinal_dq0 %.17g\nqdd_checksum %.17g\n", qf, dqf, acc);
   return 0;
 }

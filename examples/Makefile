@@ -24,8 +24,8 @@ $(HEADER): $(wildcard ../nsctrl/*.py ../nsctrl/scenarios/*.toml ../nsctrl/robots
 	@mkdir -p bin
 	$(PYTHON) -m nsctrl.export $(SCENARIO) --controller $(CONTROLLER) --out $@
 
-bin/control_loop: control_loop.c $(HEADER) $(GEN).c $(GEN).h
-	$(CC) $(CFLAGS) -I bin -I ../generated -DNSCTRL_SCENARIO='"$(notdir $(HEADER))"' \
+bin/control_loop: control_loop.c ../nsctrl/csrc/nsctrl_timing.h $(HEADER) $(GEN).c $(GEN).h
+	$(CC) $(CFLAGS) -I bin -I ../generated -I ../nsctrl/csrc -DNSCTRL_SCENARIO='"$(notdir $(HEADER))"' \
 	  control_loop.c $(GEN).c -lm -o $@
 
 clean:

@@ -29,6 +29,7 @@
 #endif
 #include NSCTRL_SCENARIO   /* the exported scenario: NSCTRL_* and nsctrl_p, nsctrl_c, ... */
 #include NSCTRL_GENERATED_H /* "nsctrl_n<n>.h": the generated functions */
+#include "nsctrl_timing.h"  /* nsctrl/csrc: clock, median, work-array check */
 
 #define PRINT_EVERY 1000 /* periods between CSV rows */
 #define CHUNK 1000       /* periods per timing chunk */
@@ -62,22 +63,8 @@ static casadi_real *plant_res[MAX_RES] = {q_next, dq_next};
 
 static double chunk_ctrl[N_CHUNKS], chunk_loop[N_CHUNKS]; /* s per period, per chunk */
 
-typedef int work_fn(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
-
-/* 0 if the static work arrays are large enough for a generated function. */
-static int check_work(const char *name, work_fn *f) {
-  casadi_int n_arg, n_res, n_iw, n_w;
-  if (f(&n_arg, &n_res, &n_iw, &n_w) == 0 && n_arg <= MAX_ARG && n_res <= MAX_RES &&
-      n_iw <= MAX_IW && n_w <= MAX_W)
-    return 0;
-  fprintf(stderr, "control_loop: %s needs arg %lld, res %lld, iw %lld, w %lld; "
-          "raise MAX_ARG, MAX_RES, MAX_IW, MAX_W (%d, %d, %d, %d)\n", name, (long long)n_arg,
-          (long long)n_res, (long long)n_iw, (long long)n_w, MAX_ARG, MAX_RES, MAX_IW, MAX_W);
-  return 1;
-}
-#define STR(x) STR_(x)
-#define STR_(x) #x
-#define CHECK_WORK(f) check_work(STR(f), f)
+#define CHECK_WORK(f) \
+  nsctrl_check_work("control_loop", NSCTRL_STR(f), f, MAX_ARG, MAX_RES, MAX_IW, MAX_W)
 
 /* Simulated sensors: the plant's q (encoder-quantised if the scenario says so) and dq. */
 static void read_sensors(void) {
@@ -86,22 +73,6 @@ static void read_sensors(void) {
     q_m[i] = quantum > 0 ? quantum * nearbyint(q[i] / quantum) : q[i];
     dq_m[i] = dq[i];
   }
-}
-
-static double now(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int by_value(const void *a, const void *b) {
-  double x = *(const double *)a, y_ = *(const double *)b;
-  return (x > y_) - (x < y_);
-}
-
-static double median(double *v, int n) {
-  qsort(v, (size_t)n, sizeof *v, by_value);
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 static void print_row(void) {
@@ -122,7 +93,7 @@ int main(void) {
   memcpy(dq, nsctrl_dq0, sizeof dq);
   read_sensors();
   if (NSCTRL_INIT(init_arg, init_res, iw, w, 0)) { /* the rest-consistent state at t = 0 */
-    fprintf(stderr, "control_loop: " STR(NSCTRL_INIT) " failed\n");
+    fprintf(stderr, "control_loop: " NSCTRL_STR(NSCTRL_INIT) " failed\n");
     return 1;
   }
 
@@ -136,12 +107,12 @@ int main(void) {
     /* HARDWARE: wait here for the timer tick of instant k. */
     t = (double)k * NSCTRL_TS;
     read_sensors(); /* HARDWARE: read the encoders and velocities into q_m, dq_m. */
-    double t0 = now();
+    double t0 = nsctrl_now();
     if (NSCTRL_STEP(step_arg, step_res, iw, w, 0)) {
-      fprintf(stderr, "control_loop: " STR(NSCTRL_STEP) " failed at k = %ld\n", k);
+      fprintf(stderr, "control_loop: " NSCTRL_STR(NSCTRL_STEP) " failed at k = %ld\n", k);
       return 1;
     }
-    double t1 = now();
+    double t1 = nsctrl_now();
     if (k < NSCTRL_N_PERIODS) {
       /* HARDWARE: write tau to the drives. Here: the plant over one period, tau held. */
       for (int j = 0; j < NSCTRL_SUBSTEPS; ++j) {
@@ -150,7 +121,7 @@ int main(void) {
         memcpy(dq, dq_next, sizeof dq);
       }
     }
-    double t2 = now();
+    double t2 = nsctrl_now();
 
     if (k % PRINT_EVERY == 0 || k == NSCTRL_N_PERIODS) print_row();
     if (k == NSCTRL_N_PERIODS) break; /* the final instant: measured, not actuated */
@@ -179,8 +150,8 @@ int main(void) {
   }
   if (n_chunks > 0)
     fprintf(stderr, "time_per_period = %.3f us controller, %.3f us controller + plant "
-            "(median over %d chunks of %d periods)\n", 1e6 * median(chunk_ctrl, n_chunks),
-            1e6 * median(chunk_loop, n_chunks), n_chunks, CHUNK);
+            "(median over %d chunks of %d periods)\n", 1e6 * nsctrl_median(chunk_ctrl, n_chunks),
+            1e6 * nsctrl_median(chunk_loop, n_chunks), n_chunks, CHUNK);
   if (!isfinite(x[0]) || !isfinite(x[1])) {
     fprintf(stderr, "control_loop: the loop diverged\n");
     return 1;

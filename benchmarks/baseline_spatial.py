@@ -6,23 +6,32 @@ same discrete law as ``docs/controller.md`` for the ``position`` (m = 3) and ``p
 steps of ``Ts / substeps`` per period, torque held), written as a competent NumPy +
 Pinocchio programmer would:
 
-* Pinocchio does the kinematics: ``framesForwardKinematics`` and
-  ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) of the tip frame, ``log3`` for the
-  orientation error;
-* the m x m resolution is one ``np.linalg.solve`` (with ``J`` as a second right-hand
-  side for the null-space observer's N = I - J+ J, never inverted);
-* arrays are allocated once; joint-space updates are in place.
+* Pinocchio does the kinematics once per period: ``computeJointJacobians`` (forward
+  kinematics and every joint's Jacobian in one pass), ``updateFramePlacement`` of the tip
+  frame and ``getFrameJacobian`` (LOCAL_WORLD_ALIGNED), ``log3`` for the orientation
+  error (computing the frame Jacobian with ``computeFrameJacobian`` after
+  ``framesForwardKinematics`` would repeat the forward kinematics);
+* the m x m resolution is one ``np.linalg.inv`` of A = J J^T (the law needs A^-1 u_x and,
+  for the null-space observer's N = I - J+ J, A^-1 J: m + 1 + n right-hand sides, so the
+  inverse costs what the solve would);
+* the damping's condition number is ``cond(A, 'fro') = |A|_F |A^-1|_F`` (what
+  ``np.linalg.cond(A, 'fro')`` computes) from that inverse: two dot products, where
+  ``eigvalsh`` every period would cost about one more solve. It bounds cond_2 from above
+  (cond_2 <= cond_F <= m cond_2); nsctrl's generated law estimates cond_2 from below by 5
+  power and 5 inverse iterations (docs/controller.md step 6). Both switch the damping on
+  only near a singular configuration (cond_max = 1e4); on the shipped scenarios cond_2 <
+  100, the damping never switches on in either, and the laws are the same;
+* arrays are allocated once: A, A^-1 J, J+ J, N, the task error and the joint-space
+  vectors are written in place (``out=``) every period.
 
-The damped pseudo-inverse above ``singularity.cond_max`` uses the exact condition
-number (``eigvalsh``), where nsctrl's generated law estimates it (docs/controller.md
-step 6); on the shipped scenarios the arm stays far from singular (cond < 100), so the
-two laws are the same and the baseline reproduces ``nsctrl.simulate``'s trajectory to
-rounding (``tests/test_bench_spatial.py``). It reads only the scenario's numbers and the
-URDF, never nsctrl's generated code.
+benchmarks/README.md compares the loop line by line with nsctrl's law. It reproduces
+``nsctrl.simulate``'s trajectory to rounding (``tests/test_bench_spatial.py``), reads only
+the scenario's numbers and the URDF, never nsctrl's generated code.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -66,16 +75,17 @@ class SpatialBaselineLoop:
         effort = np.minimum(np.asarray(scenario.robot.tau_max(), float), NO_LIMIT)
         self.tau_max = effort if scenario.actuation.torque_limit else None
 
-    def _task(self, q, J6):
-        """(e_x, J_t) at q: the task error and Jacobian (J6 receives the 6 x n Jacobian)."""
-        pin, w = self.pin, self.sc.work
-        pin.framesForwardKinematics(self.model, self.data, q)
-        J6[:] = pin.computeFrameJacobian(self.model, self.data, q, self.fid,
-                                         pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        oMf = self.data.oMf[self.fid]
-        e = self.x_cmd - oMf.translation
+    def _task(self, q, J6, e):
+        """(e_x, J_t) at q: the task error (written into e) and Jacobian (J6 receives the
+        6 x n Jacobian); one forward kinematics."""
+        pin = self.pin
+        pin.computeJointJacobians(self.model, self.data, q)
+        oMf = pin.updateFramePlacement(self.model, self.data, self.fid)
+        J6[:] = pin.getFrameJacobian(self.model, self.data, self.fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        np.subtract(self.x_cmd, oMf.translation, out=e[:3])
         if self.pose:
-            return np.concatenate([e, pin.log3(self.R_cmd @ oMf.rotation.T)]), J6
+            e[3:] = pin.log3(self.R_cmd @ oMf.rotation.T)
+            return e, J6
         return e, J6[:3]
 
     def run(self, n_periods: int | None = None, dq_limit: float = 1e3) -> dict:
@@ -105,10 +115,12 @@ class SpatialBaselineLoop:
         tau_max = self.tau_max
         eye_m = np.eye(m)
 
-        J6 = np.empty((6, n))
+        J6, e_buf = np.empty((6, n)), np.empty(m)
+        A, JpJ, Nm, AinvJ = np.empty((m, m)), np.empty((n, n)), np.empty((n, n)), np.empty((m, n))
+        eye_n = np.eye(n)
         y = np.concatenate([self.q0, self.dq0])
         yq, yv = y[:n], y[n:]
-        e_x, J = self._task(yq, J6)
+        e_x, J = self._task(yq, J6, e_buf)
         eta_W = g_W * (J @ yv)
         xi_d = gJn * yv + self.g0
         if pid:
@@ -120,6 +132,7 @@ class SpatialBaselineLoop:
         h = Ts / sc.substeps
         k1, k2, k3, k4, yt = (np.empty(2 * n) for _ in range(5))
         model, data, aba = self.model, self.data, pin.aba
+        inv, vdot, sqrt = np.linalg.inv, np.vdot, math.sqrt
 
         def deriv(ys, ks):
             ks[:n] = ys[n:]
@@ -129,25 +142,26 @@ class SpatialBaselineLoop:
         for k in range(N + 1):
             t = k * Ts
             dq_u = yv
-            e_x, J = self._task(yq, J6)                       # 2
+            e_x, J = self._task(yq, J6, e_buf)                # 2
             xd = J @ dq_u
             u = 1.0 if T_blend <= 0 else min(max(t / T_blend, 0.0), 1.0)
             q_cmd = q_start + dq_fin * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5)   # 3
             u_x = KPw * e_x + KDw * (vc - xd) + wso * (eta_W - g_W * xd)          # 4, 5
             eta_W += Ts * g_W * (u_x + g_W * xd - eta_W)
-            A = J @ J.T                                       # 6
-            ev = np.linalg.eigvalsh(A)
-            if ev[-1] / max(ev[0], 1e-300) > cond_max:
-                A = A + lam2_on * eye_m
+            np.matmul(J, J.T, out=A)                          # 6
+            Ainv = inv(A)
+            if sqrt(vdot(A, A) * vdot(Ainv, Ainv)) > cond_max:  # cond(A, 'fro')
+                Ainv = inv(A + lam2_on * eye_m)
             err = q_cmd - yq
             if pid:                                           # 7, (31)
-                qdd_ref = J.T @ np.linalg.solve(A, u_x)
+                qdd_ref = J.T @ (Ainv @ u_x)
                 qn = KP * err + KI * null - KD * dq_u
                 null += Ts * err
             else:                                             # 7, (32)
-                sol = np.linalg.solve(A, np.column_stack([u_x, J]))
-                qdd_ref = J.T @ sol[:, 0]
-                Nm = np.eye(n) - J.T @ sol[:, 1:]
+                qdd_ref = J.T @ (Ainv @ u_x)
+                np.matmul(Ainv, J, out=AinvJ)
+                np.matmul(J.T, AinvJ, out=JpJ)
+                np.subtract(eye_n, JpJ, out=Nm)
                 Ndq = Nm @ dq_u
                 qn = KP * err - KD * dq_u + (null - g_N * Ndq)
                 null += Ts * g_N * (Nm @ qn + g_N * Ndq - null)

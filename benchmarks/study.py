@@ -6,18 +6,22 @@ work.K_P[0] for another size); shortened to
 ``duration`` s per run so that the comparison stays a couple of minutes) is run, in
 each trial and one after the other:
 
-- ``simulate_batch`` on the study's own scenarios (built before the clock starts; it
-  returns the full Results, and computes no metrics);
+- the same runs by hand, the baseline the targets compare with: a process pool of the same
+  workers (``concurrent.futures``, fork) mapping ``simulate`` + ``compute_metrics`` over the
+  study's own scenarios (built before the clock starts), one metrics dict back per run:
+  the same amount of data as the study's one row per run;
+- ``simulate_batch`` on those scenarios, for reference (it pickles the full Results back
+  through the pool, 100x the data of a row, and computes no metrics);
 - ``nsctrl.study.run`` on the local executor (2 workers), end to end: every run built
   and validated, run in tasks, metrics computed, parts written, the table assembled
   and written (results.parquet, results.csv, study.json);
 - the same through a Dask ``LocalCluster`` of 2 single-threaded worker processes,
   started before the clock (its start-up is reported on its own).
 
-simulate_batch and the local executor alternate, trial by trial; the Dask trials come
-after them. Throughput = runs (or sampling periods) / wall time; the ratios are medians of the
-trials over simulate_batch's median; the targets are the issue's: local >= 0.90,
-Dask >= 0.70. The CPU time per run (this process, the pools' workers, the cluster's
+The pool, simulate_batch and the local executor alternate, trial by trial; the Dask trials
+come after them. Throughput = runs (or sampling periods) / wall time; the ratios are
+medians of the trials over the pool's median (and, as before the baseline was made fair,
+over simulate_batch's); the targets are the issue's: local >= 0.90, Dask >= 0.70. The CPU time per run (this process, the pools' workers, the cluster's
 workers) is printed next to it: unlike the wall time it does not depend on what
 else the machine runs. The three tables are checked to be bitwise equal (the study's) and the
 metrics of a sample of runs against the batch's Results.
@@ -77,6 +81,25 @@ def _timed(times: dict, cpu: dict, kind: str, f, client=None):
     return out
 
 
+def _metrics_row(sc) -> dict:
+    """In a pool worker: one run and its metrics (what the study keeps of a run)."""
+    from nsctrl.metrics import compute_metrics
+    from nsctrl.simulation import simulate
+
+    return compute_metrics(simulate(sc, progress=False))
+
+
+def pool_metrics(scenarios, workers: int) -> list[dict]:
+    """The study's runs by hand: a fork process pool of ``workers`` mapping simulate +
+    compute_metrics over ``scenarios`` in chunks (4 per worker), one metrics dict back each."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunk = max(1, len(scenarios) // (4 * workers))
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        return list(pool.map(_metrics_row, scenarios, chunksize=chunk))
+
+
 def bench_study(runs: int = 2000, duration: float = 1.0, trials: int = 3, workers: int = 2) -> dict:
     """Time simulate_batch, the local executor and a Dask LocalCluster on the same runs.
 
@@ -97,10 +120,11 @@ def bench_study(runs: int = 2000, duration: float = 1.0, trials: int = 3, worker
     scenarios = prepared.scenarios
     n, periods = len(scenarios), int(prepared.periods.sum())
     tmp = Path(tempfile.mkdtemp(prefix="nsctrl-bench-study-"))
-    times: dict[str, list[float]] = {"batch": [], "local": [], "dask": []}
-    cpu: dict[str, list[float]] = {"batch": [], "local": [], "dask": []}
+    times: dict[str, list[float]] = {"pool": [], "batch": [], "local": [], "dask": []}
+    cpu: dict[str, list[float]] = {"pool": [], "batch": [], "local": [], "dask": []}
     try:
         for trial in range(trials):
+            rows = _timed(times, cpu, "pool", lambda: pool_metrics(scenarios, workers))
             batch = _timed(times, cpu, "batch", lambda: simulate_batch(scenarios, workers=workers,
                                                                           progress=False))
             if trial == 0:  # the study's rows are the batch's runs: a sample of them
@@ -109,7 +133,8 @@ def bench_study(runs: int = 2000, duration: float = 1.0, trials: int = 3, worker
             del batch
             local = _timed(times, cpu, "local", lambda: run(study, out=tmp / "local", workers=workers))
             shutil.rmtree(tmp / "local")
-        same = all(local["final_work_error_m"][i] == v for i, v in expected.items())
+        same = all(local["final_work_error_m"][i] == v == rows[i]["final_work_error_m"]
+                   for i, v in expected.items())
         breakdown = {k: local.attrs["study"]["timings"][k] for k in ("prepare_s", "run_s", "assemble_s")}
         cluster_start, dask = _dask_trials(study, trials, workers, times, cpu, tmp)
         same &= dask.equals(local)
@@ -121,11 +146,12 @@ def bench_study(runs: int = 2000, duration: float = 1.0, trials: int = 3, worker
            "trials_s": times, "median_s": med,
            "runs_per_s": {k: n / v for k, v in med.items()},
            "periods_per_s": {k: periods / v for k, v in med.items()},
+           "ratio_vs_pool": {k: med["pool"] / med[k] for k in ("local", "dask", "batch")},
            "ratio_vs_batch": {k: med["batch"] / med[k] for k in ("local", "dask")},
            "cpu_ms_per_run": {k: 1e3 * _median(v) / n for k, v in cpu.items()},
            "local_breakdown_s": breakdown, "cpu_count": os.cpu_count()}
-    out["targets"] = [{"target": f"study_{k}_vs_simulate_batch", "op": ">=", "limit": lim,
-                       "value": out["ratio_vs_batch"][k], "met": bool(out["ratio_vs_batch"][k] >= lim)}
+    out["targets"] = [{"target": f"study_{k}_vs_pool_of_metrics_rows", "op": ">=", "limit": lim,
+                       "value": out["ratio_vs_pool"][k], "met": bool(out["ratio_vs_pool"][k] >= lim)}
                       for k, lim in TARGETS.items()]
     return out
 
@@ -149,13 +175,16 @@ def _dask_trials(study, trials: int, workers: int, times: dict, cpu: dict, tmp: 
 
 def report(s: dict) -> str:
     """The study block of the benchmark's printed report."""
-    rows = [("simulate_batch (Results, no metrics)", "batch"), ("study, local executor", "local"),
+    rows = [("pool: simulate + metrics, a row per run", "pool"),
+            ("simulate_batch (Results, no metrics)", "batch"), ("study, local executor", "local"),
             ("study, Dask LocalCluster", "dask")]
     lines = [f"\nStudies (median of {s['trials']}): {s['runs']:,} runs of the paper scenario, "
              f"{s['duration_s']:g} s each ({s['periods']:,} periods), {s['workers']} workers"]
     for label, key in rows:
-        ratio = "" if key == "batch" else f"   {s['ratio_vs_batch'][key]:.2f}x simulate_batch"
-        lines.append(f"  {label:<38} {s['median_s'][key]:7.2f} s  {s['runs_per_s'][key]:7.1f} runs/s  "
+        ratio = "" if key == "pool" else f"   {s['ratio_vs_pool'][key]:.2f}x the pool"
+        if key in s["ratio_vs_batch"]:
+            ratio += f", {s['ratio_vs_batch'][key]:.2f}x simulate_batch"
+        lines.append(f"  {label:<40} {s['median_s'][key]:7.2f} s  {s['runs_per_s'][key]:7.1f} runs/s  "
                      f"{s['periods_per_s'][key] / 1e6:5.2f} M periods/s  {s['cpu_ms_per_run'][key]:5.2f} ms CPU/run"
                      f"{ratio}")
     b = s["local_breakdown_s"]

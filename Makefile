@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all setup sim test derive check-generated docs-results check-results build bench bench-quick example clean
+.PHONY: all setup sim test derive check-generated docs-results check-results build bench bench-quick example docs clean
 
 all: test
 
@@ -44,6 +44,9 @@ bench: $(STAMP)  ## benchmarks (installs the bench extra: mujoco)
 
 bench-quick: $(STAMP)  ## the bench's smoke run (CI: its code exercised, its numbers not judged)
 	$(VPY) -m benchmarks --quick --no-profile --out bench-results/quick.json --plot bench-results/quick.png
+
+docs: $(STAMP)  ## the documentation site in build/site (mkdocs, warnings are errors)
+	NO_MKDOCS_2_WARNING=1 $(VPY) -m mkdocs build --strict
 
 example: $(STAMP)  ## the generated controller in a plain C control loop
 	$(MAKE) -C examples run

@@ -37,6 +37,7 @@ CONFIG = {
     "study_runs": (240, 2000), "study_duration_s": (0.5, 1.0), "study_trials": (1, 3),
     "profile_periods": (2000, 5000),
     "panda_baseline_periods": (2000, 10000),
+    "panda_duration_s": (1.0, None),  # the Panda's scenarios shortened in a quick run (None: as shipped)
 }
 
 

@@ -154,11 +154,13 @@ def baseline_breakdown(loop, states, calls: int, trials: int) -> dict:
     return {"kinematics_us": 1e6 * kin, "plant_aba_us": 1e6 * 4 * loop.sc.substeps * aba}
 
 
-def bench_panda_control(harness, trials: int, baseline_periods: int, calls: int) -> dict:
+def bench_panda_control(harness, trials: int, baseline_periods: int, calls: int,
+                        duration: float | None = None) -> dict:
     """The chapter's controllers on the Panda, per period: nsctrl.simulate end to end (the
     whole call) and its C loop alone, the C harness (controller alone, closed loop), the
     NumPy + Pinocchio loop of the same law (benchmarks/baseline_spatial.py) with its cost
     broken down, and Controller.step from Python on 1,000 states of the run."""
+    import dataclasses
     import time
 
     from benchmarks.baseline_spatial import SpatialBaselineLoop
@@ -168,6 +170,8 @@ def bench_panda_control(harness, trials: int, baseline_periods: int, calls: int)
     for name in PANDA_SCENARIOS:
         for kind in CONTROLLERS:
             sc = load_scenario(name, controller=kind)
+            if duration is not None:
+                sc = dataclasses.replace(sc, duration=duration)
             simulate(sc)  # warm
             walls, loops = [], []
             for _ in range(trials):
@@ -245,7 +249,8 @@ def run(cfg: dict, ctx, R: dict) -> dict:
         P["sizes"] = panda_sizes()
         log("(f) the Panda: the chapter's controllers, closed loop (nsctrl, C harness, NumPy + Pinocchio)")
         P["control"] = bench_panda_control(Harness(work), cfg["simulate_trials"],
-                                           cfg["panda_baseline_periods"], cfg["python_calls"])
+                                           cfg["panda_baseline_periods"], cfg["python_calls"],
+                                           cfg["panda_duration_s"])
         if quick:
             log("(f) quick run: first use and python -m derive skipped")
             P["first_use"], P["derive"] = None, None

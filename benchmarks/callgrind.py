@@ -26,6 +26,18 @@ def _is_libm(fn: str) -> bool:
 _LINE = re.compile(r"^\s*([\d,]+)\s+\([\s\d.]+%\)\s+([*>])\s+(.*?)(?:\s+\(([\d,]+)x\))?\s+\[(.*)\]\s*$")
 
 
+def annotated_callgrind(out: Path, args: list[str], what: str, cwd=None) -> str | None:
+    """``valgrind --tool=callgrind`` of ``args`` into ``out``, then its ``callgrind_annotate
+    --inclusive=yes --tree=calling`` text; None (and a log line) if valgrind failed."""
+    res = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", *args],
+                         capture_output=True, text=True, timeout=600, cwd=cwd)
+    if res.returncode:
+        log(f"{what} failed: {res.stderr.strip()[-300:]}")
+        return None
+    return subprocess.run(["callgrind_annotate", "--inclusive=yes", "--tree=calling", str(out)],
+                          capture_output=True, text=True).stdout
+
+
 def parse_callgrind(text: str) -> dict:
     """Inclusive Ir and callees (Ir, calls) per function from ``callgrind_annotate
     --inclusive=yes --tree=calling``."""
@@ -114,13 +126,9 @@ def profile_generated(harness: Harness, scenarios: dict, timing: dict, periods: 
     for kind, sc in scenarios.items():
         exe = harness.executable(sc, f"profile-{kind}")
         cg = exe.parent / "callgrind.out"
-        res = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}", str(exe),
-                              str(periods), "1", "profile"], capture_output=True, text=True, timeout=600)
-        if res.returncode:
-            log(f"callgrind failed: {res.stderr.strip()[-300:]}")
+        ann = annotated_callgrind(cg, [str(exe), str(periods), "1", "profile"], "callgrind")
+        if ann is None:
             return None
-        ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--tree=calling", str(cg)],
-                             capture_output=True, text=True).stdout
         funcs = parse_callgrind(ann)
         total_calls: dict[str, int] = {}
         for f in funcs.values():
@@ -183,14 +191,10 @@ def profile_extension(periods: int) -> dict | None:
                 "from nsctrl.simulation import simulate; "
                 f"simulate(dataclasses.replace(load_scenario('paper'), duration={periods} * 1e-4), "
                 "progress=False)")
-        res = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
-                              "--toggle-collect=mod_simulate", sys.executable, "-c", code],
-                             capture_output=True, text=True, timeout=600, cwd=HERE.parent)
-        if res.returncode:
-            log(f"callgrind of the extension failed: {res.stderr.strip()[-300:]}")
+        ann = annotated_callgrind(out, ["--toggle-collect=mod_simulate", sys.executable, "-c", code],
+                                  "callgrind of the extension", cwd=HERE.parent)
+        if ann is None:
             return None
-        ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--tree=calling", str(out)],
-                             capture_output=True, text=True).stdout
     funcs = parse_callgrind(ann)
     loop = funcs.get("mod_simulate")
     if not loop:

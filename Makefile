@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all setup sim test derive check-generated docs-results check-results build bench bench-quick example docs clean
+.PHONY: all setup sim test derive check-generated docs-results check-results schema build bench bench-quick example docs clean
 
 all: test
 
@@ -34,6 +34,9 @@ docs-results: $(STAMP)  ## write the measured-results blocks of README.md and do
 
 check-results: $(STAMP)  ## compare those blocks with fresh runs (to their printed digits); fail on any difference
 	$(VPY) -m docsgen --check
+
+schema: $(STAMP)  ## the JSON Schemas of robot, scenario and study files (nsctrl/schema/*.json)
+	$(VPY) -m nsctrl.schema
 
 build: $(STAMP)  ## compile the generated libraries of every n into the cache
 	$(VPY) -m nsctrl.build

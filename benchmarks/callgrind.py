@@ -187,7 +187,7 @@ def profile_extension(periods: int) -> dict | None:
     prefix = build.manifest(build.planar_id(4))["prefix"]
     with tempfile.TemporaryDirectory(prefix="nsctrl-bench-cg-") as tmp:
         out = Path(tmp) / "callgrind.out"
-        code = ("import dataclasses; from nsctrl.config import load_scenario; "
+        code = ("import dataclasses; from nsctrl.spec import load_scenario; "
                 "from nsctrl.simulation import simulate; "
                 f"simulate(dataclasses.replace(load_scenario('paper'), duration={periods} * 1e-4), "
                 "progress=False)")

@@ -32,7 +32,7 @@ def med(xs) -> float:
 
 
 def paper(controller: str = "pid", **changes):
-    from nsctrl.config import load_scenario
+    from nsctrl.spec import load_scenario
 
     sc = load_scenario("paper", controller=controller)
     return dataclasses.replace(sc, **changes) if changes else sc
@@ -45,10 +45,10 @@ def arm_scenario(n: int, duration: float):
     (damping only for n = 2, which has no null space), g_dis lowered if the joint
     observer's sampling margin at q(0) would exceed 0.5 (stable below 2; the margin
     grows along the run, and 1 is not enough for n = 6)."""
-    from nsctrl.config import NullCommand, PIDGains, robot_from_dict
+    from nsctrl.spec import NullCommand, PIDGains, robot_from_dict
     from nsctrl.controller import nominal_inertia
     from nsctrl.model import Robot
-    from nsctrl.simulation import dob_margin
+    from nsctrl.dob import dob_margin
 
     base = paper("pid", duration=duration)
     if n == 4:
@@ -71,7 +71,7 @@ def arm_scenario(n: int, duration: float):
                              null=NullCommand(q_cmd=tuple(q_fin), blend_time=base.null.blend_time),
                              controllers=(("pid", gains),), controller="pid")
     robot = Robot(spec)
-    margin = dob_margin(robot, nominal_inertia(sc, robot), q0, sc.Ts, sc.dob.g_dis)
+    margin = dob_margin(robot, nominal_inertia(sc, robot), sc.Ts, sc.dob.g_dis, q0).margin
     if margin > 0.5:
         sc = dataclasses.replace(sc, dob=dataclasses.replace(sc.dob, g_dis=sc.dob.g_dis * 0.5 / margin))
     return sc

@@ -21,7 +21,7 @@ import json, sys, time
 t0 = time.perf_counter()
 import nsctrl
 if sys.argv[3] == "imported":  # the modules from_urdf imports on first use, imported first
-    import derive.urdf, nsctrl.model
+    import nsctrl.spec.urdf, nsctrl.model
 t1 = time.perf_counter()
 robot = nsctrl.Robot.from_urdf(sys.argv[1], tip=sys.argv[2])
 t2 = time.perf_counter()

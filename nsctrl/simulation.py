@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Scenario
+from .spec import Scenario
 from .controller import Controller, loop_vectors
 from .feasibility import check_feasible, cond_JJT, likely_cause
 from .model import Robot, perturbed

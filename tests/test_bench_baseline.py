@@ -21,7 +21,7 @@ import pytest
 
 from ci_policy import require
 from nsctrl import Robot
-from nsctrl.config import load_scenario
+from nsctrl.spec import load_scenario
 from nsctrl.simulation import simulate
 
 TOL_TRAJ = 1e-8

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ci_policy import require_program
-from nsctrl.config import load_scenario
+from nsctrl.spec import load_scenario
 from nsctrl.controller import controller_params
 from nsctrl.export import c_header, main
 from nsctrl.model import Robot

@@ -100,8 +100,8 @@ def on_files(files, config):
 
 
 #: the guides in reading order; a page of docs/ not listed here follows them alphabetically
-ORDER = ("interpretation.md", "controller.md", "spatial.md", "usage.md", "results.md",
-         "study-results.md", "studies.md", "performance.md", "development.md",
+ORDER = ("interpretation.md", "controller.md", "spatial.md", "usage.md", "configuration.md",
+         "results.md", "study-results.md", "studies.md", "performance.md", "development.md",
          "troubleshooting.md")
 
 

@@ -42,9 +42,9 @@ def test_the_robot_page_shows_its_methods_in_a_browser(site):
     from browser import Browser, chromium
     exe, reason = chromium()
     if exe is None:
-        if os.environ.get("CI"):
-            pytest.fail(f"chromium is needed for the site test: {reason}")
-        pytest.skip(reason)
+        from ci_policy import missing
+
+        missing("chromium (Debian's package: apt-get install chromium)", reason)
     with Browser(exe, width=1200, height=900) as b:
         b.open((site / "api" / "nsctrl.Robot.html").as_uri(), wait=1.0)
         title = b.evaluate("document.querySelector('h1').textContent")

@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all sim test derive check-generated schema build bench example docs clean
+.PHONY: all setup sim test derive check-generated docs-results check-results schema build bench bench-quick example docs clean
 
 all: test
 
@@ -13,6 +13,8 @@ $(STAMP): pyproject.toml
 	@test -x $(VPY) || $(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test]'
 	@touch $(STAMP)
+
+setup: $(STAMP)  ## the virtual environment with the derive and test extras
 
 sim: $(STAMP)  ## run the chapter's scenario, both controllers, figures in $(OUT)/
 	$(VPY) -m nsctrl.sim paper --out $(OUT)
@@ -27,6 +29,12 @@ check-generated: $(STAMP)  ## regenerate into a temporary directory; fail on any
 	@tmp=$$(mktemp -d) && PYTHONHASHSEED=0 $(VPY) -m derive --out $$tmp >/dev/null && \
 	  diff -r -x __pycache__ generated $$tmp && rm -rf $$tmp && echo "generated/ is up to date"
 
+docs-results: $(STAMP)  ## write the measured-results blocks of README.md and docs/ from fresh runs
+	$(VPY) -m docsgen
+
+check-results: $(STAMP)  ## compare those blocks with fresh runs (to their printed digits); fail on any difference
+	$(VPY) -m docsgen --check
+
 schema: $(STAMP)  ## the JSON Schemas of robot, scenario and study files (nsctrl/schema/*.json)
 	$(VPY) -m nsctrl.schema
 
@@ -36,6 +44,9 @@ build: $(STAMP)  ## compile the generated libraries of every n into the cache
 bench: $(STAMP)  ## benchmarks (installs the bench extra: mujoco)
 	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test,bench]'
 	$(VPY) -m benchmarks
+
+bench-quick: $(STAMP)  ## the bench's smoke run (CI: its code exercised, its numbers not judged)
+	$(VPY) -m benchmarks --quick --no-profile --out bench-results/quick.json --plot bench-results/quick.png
 
 docs: $(STAMP)  ## the documentation site in build/site (mkdocs, warnings are errors)
 	NO_MKDOCS_2_WARNING=1 $(VPY) -m mkdocs build --strict

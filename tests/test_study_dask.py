@@ -20,7 +20,9 @@ import pytest
 
 from nsctrl.study import run
 
-distributed = pytest.importorskip("distributed")
+from ci_policy import require  # noqa: E402
+
+distributed = require("distributed", part="Dask (dask[distributed])")
 
 STUDY = """
 scenario = "paper"
@@ -199,6 +201,23 @@ def test_a_worker_killed_during_the_study_the_study_completes_and_is_equal(fresh
     same_files(local, out)
     with distributed.Client(cluster.address, timeout=30) as client:  # the other worker did the rest
         assert [w["name"] for w in client.scheduler_info()["workers"].values()] == ["w1"]
+        # a task was lost with the worker and run again: the scheduler sent it to processing
+        # twice (its transition log keeps every key's story)
+        assert client.run_on_scheduler(rerun_tasks()) >= 1
+
+
+def rerun_tasks():
+    """A function for the scheduler: how many of the study's tasks went to ``processing`` more
+    than once. Made here (a closure) so that it is pickled by value: the scheduler's process
+    cannot import this test module."""
+    def count(dask_scheduler) -> int:
+        from collections import Counter
+
+        sent = Counter(t.key for t in dask_scheduler.transition_log
+                       if t.finish == "processing" and str(t.key).startswith("nsctrl-study-"))
+        return sum(1 for n in sent.values() if n > 1)
+
+    return count
 
 
 def test_scheduler_local_starts_and_closes_a_local_cluster(study_file, local_table, tmp_path):

@@ -31,6 +31,7 @@ import pytest
 import nsctrl
 from nsctrl import build
 from nsctrl.build import BuildError
+from ci_policy import require
 
 REPO = Path(__file__).resolve().parents[1]
 ARM_NS = tuple(range(2, 8))
@@ -229,8 +230,7 @@ def pinocchio_arm(pin, spec, rng):
 
 
 def test_against_pinocchio(random_arm):
-    pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip package `pin`, test extra) "
-                                                  "is the independent oracle")
+    pin = require("pinocchio", part="Pinocchio (pip package `pin`), the independent oracle")
     robot, n = random_arm, random_arm.n
     rng = np.random.default_rng([10, n])
     model, tip = pinocchio_arm(pin, robot.spec, rng)

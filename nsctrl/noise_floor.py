@@ -48,6 +48,7 @@ def _period_maps(scenario: Scenario, robot: Robot, plant: Robot, step: float = 1
     """A and B of one period of the loop held at rest at the scenario's q(0) (see the
     module docstring), by central differences: the controller with the model ``robot``,
     the RK4 step of ``plant``."""
+    from .analysis.margins import central_jacobian
     from .controller import Controller
 
     ctrl = Controller(scenario, robot)
@@ -61,17 +62,8 @@ def _period_maps(scenario: Scenario, robot: Robot, plant: Robot, step: float = 1
             q, dq = plant.rk4_step(q, dq, tau, dt)
         return np.concatenate([q, dq, s_next])
 
-    def jacobian(f, z0):
-        out = np.empty((x0.size, z0.size))
-        for j in range(z0.size):
-            h = step * max(1.0, abs(z0[j]))
-            e = np.zeros_like(z0)
-            e[j] = h
-            out[:, j] = (f(z0 + e) - f(z0 - e)) / (2 * h)
-        return out
-
     w0 = np.zeros(2 * n)
-    return jacobian(lambda x: F(x, w0), x0), jacobian(lambda w: F(x0, w), w0)
+    return central_jacobian(lambda x: F(x, w0), x0, step), central_jacobian(lambda w: F(x0, w), w0, step)
 
 
 def _covariance(A: np.ndarray, Q: np.ndarray, periods: int) -> np.ndarray:

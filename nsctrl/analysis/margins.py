@@ -18,8 +18,8 @@ from ..controller import Controller, nominal_inertia
 from ..dob import DOB_LIMIT, DOBMargin, dob_margin
 from ..model import Robot
 
-__all__ = ["DOB_LIMIT", "DOBMargin", "dob_margin", "hold_scenario", "period_map_radius",
-           "sampled_loop_limit"]
+__all__ = ["DOB_LIMIT", "DOBMargin", "dob_margin", "hold_scenario", "central_jacobian",
+           "period_map_radius", "sampled_loop_limit"]
 
 
 def hold_scenario(scenario: Scenario, robot: Robot, q) -> Scenario:
@@ -31,6 +31,18 @@ def hold_scenario(scenario: Scenario, robot: Robot, q) -> Scenario:
     return replace(scenario, q0=q, dq0=(0.0,) * scenario.n,
                    work=replace(w, x_cmd=tuple(robot.fk(q)), xd_cmd=(0.0,) * w.m, rpy=rpy),
                    null=replace(scenario.null, q_cmd=q, blend_time=0.0))
+
+
+def central_jacobian(f, x0: np.ndarray, step: float = 1e-7) -> np.ndarray:
+    """The Jacobian of ``f`` at ``x0`` by central differences, the step of entry j being
+    ``step * max(1, |x0_j|)``; (len(f(x0)), len(x0))."""
+    columns = []
+    for j in range(x0.size):
+        h = step * max(1.0, abs(x0[j]))
+        e = np.zeros_like(x0)
+        e[j] = h
+        columns.append((f(x0 + e) - f(x0 - e)) / (2 * h))
+    return np.stack(columns, axis=1)
 
 
 def period_map_radius(scenario: Scenario, robot: Robot, step: float = 1e-7) -> float:
@@ -53,12 +65,7 @@ def period_map_radius(scenario: Scenario, robot: Robot, step: float = 1e-7) -> f
             q, dq = robot.rk4_step(q, dq, tau, dt)
         return np.concatenate([q, dq, s_next])
 
-    A = np.empty((x0.size, x0.size))
-    for j in range(x0.size):
-        h = step * max(1.0, abs(x0[j]))
-        e = np.zeros_like(x0)
-        e[j] = h
-        A[:, j] = (F(x0 + e) - F(x0 - e)) / (2 * h)
+    A = central_jacobian(F, x0, step)
     # the integral z_i of a joint with K_I,i = 0 feeds nothing back: a pure integrator
     # (eigenvalue 1) that does not take part in the loop; leave it out
     keep = np.ones(x0.size, bool)

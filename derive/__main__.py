@@ -25,7 +25,7 @@ INIT = '''"""Generated C of nsctrl (package data). Regenerate with `make derive`
 '''
 ROBOTS = ROOT / "nsctrl" / "robots"
 # URDF robots shipped with generated code: name -> (file in nsctrl/robots, base, tip)
-URDF_ROBOTS = {"panda": ("panda.urdf", None, "panda_link8")}
+URDF_ROBOTS = {"panda": ("panda.urdf", None, "panda_link8"), "fr3": ("fr3.urdf", None, "link8")}
 SHIPPED = [*(f"planar{n}" for n in range(N_MAX, N_MIN - 1, -1)), *URDF_ROBOTS]
 
 

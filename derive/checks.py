@@ -85,7 +85,8 @@ def check_numeric(gen, seed: int = 0) -> list[str]:
     tpid = next((f for f in gen.functions if f.name().endswith("_tpid_out")), None)
     worst["(28) dS/dt along (23)"] = 0.0
     for _ in range(POINTS):
-        p = np.array(gen.chain.sample_params(rng))
+        p = np.concatenate([gen.chain.sample_params(rng),  # the rigid arm (1): no drive terms
+                            np.zeros(gen.p.shape[0] - len(gen.chain.params))])
         x = [rng.uniform(-np.pi, np.pi, gen.n), rng.uniform(-2, 2, gen.n),
              rng.uniform(-20, 20, gen.n), p]
         for k, f in fns.items():

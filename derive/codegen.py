@@ -29,6 +29,9 @@ from .sx import horner, ldl_solve, layout_size, split
 
 ROOT = Path(__file__).resolve().parent.parent
 INLINE_MAX = 1000  # operations of a forward dynamics that the RK4 step inlines (more: called)
+# the plant's drive terms per joint, appended to p after the chain's parameters (docs/franka.md)
+JOINT_DYNAMICS = ("armature", "damping", "friction")
+FRICTION_VELOCITY = 0.01  # rad/s: Coulomb friction F tanh(dq / FRICTION_VELOCITY)
 
 
 # -- SymPy -> CasADi ------------------------------------------------------------
@@ -118,7 +121,8 @@ class Generator:
         self.q = ca.SX.sym("q", n)
         self.dq = ca.SX.sym("dq", n)
         self.tau = ca.SX.sym("tau", n)
-        self.p = ca.SX.sym("p", len(chain.params))
+        self.p = ca.SX.sym("p", len(chain.params) + len(JOINT_DYNAMICS) * n)
+        self.param_layout = [*chain.param_layout, *((k, n) for k in JOINT_DYNAMICS)]
         table = {s: self.q[i] for i, s in enumerate(chain.q)}
         table.update({s: self.dq[i] for i, s in enumerate(chain.dq)})
         table.update({s: self.p[i] for i, s in enumerate(chain.params)})
@@ -204,6 +208,10 @@ class Generator:
         """qdd(sin q, cos q, q, dq, tau, p) = R^-1 (tau - h) from (1), by LDL^T, with h by
         recursive Newton-Euler (O(n), proven or checked equal to the Lagrangian h).
 
+        The plant's drive terms (p's last blocks, zero for the rigid arm (1), and then
+        bitwise the same result): (R + diag(armature)) qdd = tau - h - damping dq -
+        friction tanh(dq / FRICTION_VELOCITY).
+
         Revolute joint angles enter only through their sin and cos (every angle of R and
         of the recursion is a joint angle or a sum of them, expanded by the angle-sum
         identity), so the RK4 stages can supply them without evaluating sin and cos
@@ -217,7 +225,11 @@ class Generator:
             table[("sincos", s_)] = (sq[i], cq[i])
             table[s_] = self.q[i]
         sx = SympyToSX(table)
-        qdd = ldl_solve(sx(self.model.R), self.tau - sx(self.chain.bias_torque()))
+        D = split(self.p[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])
+        R = sx(self.model.R) + ca.diag(D["armature"])
+        rhs = (self.tau - sx(self.chain.bias_torque()) - D["damping"] * self.dq
+               - D["friction"] * ca.tanh(self.dq / FRICTION_VELOCITY))
+        qdd = ldl_solve(R, rhs)
         return ca.Function(f"{self.prefix}_qdd_stage", [sq, cq, self.q, self.dq, self.tau, self.p],
                            ca.cse([qdd]))
 
@@ -378,7 +390,7 @@ def generate(gen: Generator, outdir: Path, identities: list[str] = ()) -> dict:
         "tools": {"sympy": sp.__version__, "casadi": ca.__version__},
         "derive_sha256": source_hash(),
         "identities": list(identities),
-        "params": {"robot": gen.chain.param_layout,
+        "params": {"robot": gen.param_layout,
                    **{k: v for k, v in gen.layouts.items()}},
         "functions": {f.name()[len(prefix) + 1:]: {
             "doc": gen.docs[f.name()[len(prefix) + 1:]],

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: def3f02fcce4c3dba2b17841dabbe4ea2c5e42e36936e1c48875828511dd5a2c
  */
 #include "nsctrl_planar5_42c466171b5b.h"
 #include "nsctrl_registry.h"

@@ -211,7 +211,7 @@ def main(argv=None) -> int:
     try:
         args = ap.parse_args(argv)
         scenario = load_scenario(args.scenario, controller=args.controller)
-        robot = Robot(scenario.robot)
+        robot = Robot(scenario.robot, scenario.plant)  # the DOB margin: R + armature
         checked = args.controller or an.pid_controller(scenario)
         if args.region == "box":
             region = an.region_box(robot, samples=args.samples, seed=args.seed)

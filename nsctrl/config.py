@@ -616,11 +616,16 @@ class Noise:
 @dataclass(frozen=True)
 class PlantError:
     """The simulated plant differs from the controller's model: masses and inertias scaled
-    per link or body, and (URDF arms) a payload at the tip the controller does not know."""
+    per link or body, (URDF arms) a payload at the tip the controller does not know, and
+    per joint the drive's armature (kg m^2, added to the diagonal of R), viscous damping
+    (N m s/rad) and Coulomb friction (N m) of the plant (docs/franka.md)."""
 
     mass_scale: tuple[float, ...]
     inertia_scale: tuple[float, ...]
     payload: object = None
+    armature: tuple[float, ...] = ()
+    damping: tuple[float, ...] = ()
+    friction: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -913,7 +918,8 @@ class Scenario:
 _SCENARIO_KEYS = ("name", "description", "duration", "Ts", "substeps", "record_every",
                   "controller", "robot", "initial", "work", "null", "dob", "sensing",
                   "actuation", "singularity", "limits", "disturbance", "noise", "plant",
-                  "controllers")
+                  "controllers",
+                  "franka")  # the robot loop's table: validated by nsctrl/franka/spec.py
 
 
 def _per_joint(value: object, where: _Where, n: int, check: Check | None = None) -> tuple:
@@ -955,7 +961,8 @@ def _disturbances(t: _Table, robot, n: int, duration: float):
                                   check=(lambda x: 0 <= x < 2**63, "must be in 0 .. 2**63 - 1")))
     plant = None
     if "plant" in t:
-        pt = t.table("plant", ("mass_scale", "inertia_scale", "payload"))
+        pt = t.table("plant", ("mass_scale", "inertia_scale", "payload", "armature", "damping",
+                               "friction"))
         payload = None
         if "payload" in pt:
             if isinstance(robot, RobotSpec):
@@ -967,7 +974,9 @@ def _disturbances(t: _Table, robot, n: int, duration: float):
             mass_scale=pt.get("mass_scale", _per_joint, default=(1.0,) * n, n=n, check=_POSITIVE),
             inertia_scale=pt.get("inertia_scale", _per_joint, default=(1.0,) * n, n=n,
                                  check=_POSITIVE),
-            payload=payload)
+            payload=payload,
+            **{k: pt.get(k, _per_joint, default=(0.0,) * n, n=n, check=_NONNEGATIVE)
+               for k in ("armature", "damping", "friction")})
     return disturbance, noise, plant
 
 

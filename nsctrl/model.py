@@ -46,9 +46,20 @@ def param_values(spec) -> dict:
             "payload_I": pl.inertia if pl else (0.0,) * 6, "g0": (spec.gravity,)}
 
 
-def param_vector(spec, layout) -> np.ndarray:
-    """Pack a robot into the generated parameter vector p (layout from the manifest)."""
+JOINT_DYNAMICS = ("armature", "damping", "friction")
+
+
+def param_vector(spec, layout, joint_dynamics=None) -> np.ndarray:
+    """Pack a robot into the generated parameter vector p (layout from the manifest).
+
+    ``joint_dynamics`` (anything with per-joint ``armature``, kg m^2, ``damping``, N m s/rad,
+    and ``friction``, N m, such as a scenario's ``[plant]``) gives the plant's drive terms of
+    the generated forward dynamics; default (and empty entries) zero: the rigid arm (1).
+    """
     values = param_values(spec)
+    for name in JOINT_DYNAMICS:
+        v = getattr(joint_dynamics, name, ()) if joint_dynamics is not None else ()
+        values[name] = v if len(v) else (0.0,) * spec.n
     return np.concatenate([np.asarray(values[name], float).reshape(size) for name, size in layout])
 
 
@@ -104,10 +115,14 @@ class Robot:
         The generated model's interface: layouts and functions.
     p : ndarray
         The parameter vector passed to the generated C.
+    joint_dynamics : object or None
+        The drive terms of a plant (per-joint ``armature``, ``damping``, ``friction``, e.g. a
+        scenario's ``[plant]``) in its forward dynamics and RK4; None: the rigid arm (1).
     """
 
-    def __init__(self, spec):
+    def __init__(self, spec, joint_dynamics=None):
         self.spec = spec
+        self.joint_dynamics = joint_dynamics
         self.n = spec.n
         if isinstance(spec, RobotSpec):
             self.model_id, derived = build.planar_id(self.n), False
@@ -119,7 +134,7 @@ class Robot:
             print(f"nsctrl: {spec.urdf}: compiled in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr, flush=True)
         self.manifest = build.manifest(self.model_id)
-        self.p = param_vector(spec, self.manifest["params"]["robot"])
+        self.p = param_vector(spec, self.manifest["params"]["robot"], joint_dynamics)
         self.p.setflags(write=False)
         for name in _MODEL_FUNCTIONS:
             if name in self.manifest["functions"]:
@@ -167,6 +182,11 @@ class Robot:
         """The Franka Emika Panda (``nsctrl/robots/panda.toml``: flange as the tip, docs/interpretation.md
         section 5)."""
         return cls(preset_robot("panda"))
+
+    @classmethod
+    def fr3(cls) -> "Robot":
+        """The Franka Research 3 (``nsctrl/robots/fr3.toml``: flange as the tip, docs/franka.md)."""
+        return cls(preset_robot("fr3"))
 
     def with_gravity(self, gravity: float) -> "Robot":
         """The same arm with another g0 >= 0, m/s^2 (0: horizontal plane)."""

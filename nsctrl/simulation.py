@@ -90,8 +90,13 @@ def n_records(n_periods: int, record_every: int) -> int:
 
 
 def dob_margin(model: Robot, J_n: np.ndarray, q, Ts: float, g_dis: float) -> float:
-    """Ts g_dis rho(J_n R(q)^-1), stable while below 2 (docs/interpretation.md section 3.5)."""
-    return Ts * g_dis * float(np.max(np.abs(np.linalg.eigvals(np.diag(J_n) @ np.linalg.inv(model.R(q))))))
+    """Ts g_dis rho(J_n R(q)^-1), stable while below 2 (docs/interpretation.md section 3.5);
+    R(q) + diag(armature) for a plant with drive armature (docs/franka.md)."""
+    R = model.R(q)
+    armature = getattr(model.joint_dynamics, "armature", ())
+    if len(armature):
+        R = R + np.diag(armature)
+    return Ts * g_dis * float(np.max(np.abs(np.linalg.eigvals(np.diag(J_n) @ np.linalg.inv(R)))))
 
 
 def cond_JJT(robot: Robot, q, task: str = "position") -> float:
@@ -163,7 +168,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         What to run (robot, gains, commands, Ts, duration, recording).
     plant : Robot, optional
         The simulated robot; default the scenario's robot with its ``[plant]`` errors
-        (masses, inertias, payload). A different ``model`` (the controller's) gives a
+        (masses, inertias, payload, the joints' armature, damping and friction). A different ``model`` (the controller's) gives a
         model-error study.
     model : Robot, optional
         The controller's model; default the scenario's robot when its ``[plant]`` makes
@@ -183,7 +188,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         the likely cause; ``.result`` holds the samples up to then.
     """
     if plant is None:
-        plant = Robot(perturbed(scenario.robot, scenario.plant))
+        plant = Robot(perturbed(scenario.robot, scenario.plant), scenario.plant)
         if model is None and scenario.plant is not None:
             model = Robot(scenario.robot)  # the controller's model; the plant is perturbed
     model = plant if model is None else model

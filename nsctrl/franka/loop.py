@@ -1,0 +1,167 @@
+"""The 1 kHz torque loop: one code path for the robot and for nsctrl's simulation of it.
+
+Each cycle (docs/franka.md): read the state (libfranka's ``readOnce``, or the simulated
+plant), run the generated controller step (:class:`nsctrl.Controller`'s law, parameter row
+k of :func:`~nsctrl.franka.commands.parameter_table`), limit the torque and correct the
+observer (:class:`~nsctrl.franka.safety.TorqueLimiter`), check the guards, write the torque
+(``motion_finished`` on the last cycle, at a guard, or when a stop was asked for), record.
+The compute time of a cycle is from the state's arrival to the write call. The loop runs
+with the garbage collector off and allocates only what the generated step and the
+robot's bindings return.
+
+:class:`PlantIO` is the simulated robot: nsctrl's generated plant with the scenario's
+``[plant]`` armature, damping and friction and without gravity (the Franka compensates it),
+integrated by RK4 with the torque held over the cycle.
+"""
+
+from __future__ import annotations
+
+import gc
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import Robot
+
+
+class Recorder:
+    """Every cycle's signals in preallocated arrays (rows 0..k-1 are complete).
+
+    t (s), q (rad), dq (rad/s), tau_law (the law's torque before the limits), tau (sent),
+    tau_J (measured), tau_ext (the robot's external-torque estimate), N m; y and s (the
+    controller's diagnostics and state after the step), bite (largest torque cut by a limit,
+    N m), compute_us (state arrival -> write call), duration_ms (libfranka's Duration since
+    the previous state), success (control command success rate).
+    """
+
+    def __init__(self, rows: int, n: int, ny: int, ns: int):
+        z = lambda *shape: np.zeros(shape)  # noqa: E731
+        self.t, self.q, self.dq, self.tau_law, self.tau = z(rows), z(rows, n), z(rows, n), \
+            z(rows, n), z(rows, n)
+        self.tau_J, self.tau_ext, self.y, self.s = z(rows, n), z(rows, n), z(rows, ny), z(rows, ns)
+        self.bite, self.compute_us, self.duration_ms, self.success = z(rows), z(rows), z(rows), \
+            z(rows)
+        self.k = 0
+
+    NAMES = ("t", "q", "dq", "tau_law", "tau", "tau_J", "tau_ext", "y", "s", "bite",
+             "compute_us", "duration_ms", "success")
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The complete rows (copies)."""
+        return {name: getattr(self, name)[:self.k].copy() for name in self.NAMES}
+
+
+@dataclass
+class Stop:
+    """Set ``requested`` (a signal handler) to finish the motion at the next cycle."""
+
+    requested: bool = False
+    signal: int = 0
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a loop ended: ``done`` (duration over), ``stopped`` (a stop was asked for) or
+    ``guard`` (with the guard's line in ``message``); cycles run."""
+
+    reason: str
+    cycles: int
+    message: str = ""
+
+
+def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
+    """Run the loop until the parameter table ends, a guard trips or a stop is asked for.
+
+    ``law`` is a :class:`Law`; ``io`` has ``read() -> (q, dq, duration_ms)``, ``extras(rec,
+    row)`` (tau_J, tau_ext, success into the recorder) and ``write(tau, finished)``. The
+    robot's time is the sum of the Durations (a lost cycle advances the commands by two
+    periods, as libfranka's examples do); the law runs at t = k Ts with row k of the
+    parameter table. Exceptions of ``io`` (a reflex, the network) propagate; the rows
+    recorded until then stay complete.
+    """
+    step, p, C, Ts, N = law.step, law.p, law.C, law.Ts, law.C.shape[0] - 1
+    s = law.s0.copy()
+    clock, period_ms = time.perf_counter_ns, Ts * 1e3
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        r, k, why = 0, 0, None
+        while True:
+            q, dq, dur = io.read()
+            t0 = clock()
+            if r:
+                k = min(N, k + max(1, int(dur / period_ms + 0.5)))
+            tau, s_next, y = step(k * Ts, q, dq, s, p, C[k])
+            bite = limiter.apply(tau, s_next)
+            why = guards.check(q, dq)
+            finished = k >= N or stop.requested or why is not None or r + 1 >= len(rec.t)
+            t1 = clock()
+            io.write(limiter.sent, finished)
+            rec.t[r] = k * Ts
+            rec.q[r], rec.dq[r], rec.tau_law[r], rec.tau[r] = q, dq, tau, limiter.sent
+            rec.y[r], rec.s[r], rec.bite[r] = y, s_next, bite
+            rec.compute_us[r], rec.duration_ms[r] = (t1 - t0) * 1e-3, dur
+            io.extras(rec, r)
+            rec.k = r = r + 1
+            s = s_next
+            if finished:
+                break
+    finally:
+        if enabled:
+            gc.enable()
+    if why is not None:
+        return Outcome("guard", rec.k, why)
+    return Outcome("stopped" if stop.requested and k < N else "done", rec.k)
+
+
+@dataclass(frozen=True)
+class Law:
+    """The generated controller step with its robot vector p, parameter table C (rows k),
+    initial state s0 and Ts."""
+
+    step: object
+    p: np.ndarray
+    C: np.ndarray
+    s0: np.ndarray
+    Ts: float
+
+
+def make_law(model: Robot, law: str, C: np.ndarray, q0, Ts: float) -> Law:
+    """The law ``<kind>_<task>`` of ``model`` (unbound: p and c passed each cycle) with its
+    rest-consistent initial state at q0 (docs/controller.md)."""
+    step = model.lib.function(f"{law}_step")
+    init = model.lib.function(f"{law}_init", model.p, C[0])
+    s0 = np.asarray(init(np.asarray(q0, float), np.zeros(model.n)), float)
+    return Law(step=step, p=model.p, C=C, s0=s0, Ts=Ts)
+
+
+class PlantIO:
+    """The simulated robot: ``plant`` (gravity-free, with its drive terms) from (q0, dq0),
+    RK4 with ``substeps`` steps per cycle, the torque held over the cycle."""
+
+    def __init__(self, plant: Robot, q0, dq0, Ts: float, substeps: int = 4, delay: int = 1):
+        self.plant, self.Ts, self.substeps = plant, Ts, substeps
+        self.q, self.dq = np.array(q0, float), np.array(dq0, float)
+        self._rk4 = plant.lib.function("rk4", plant.p)
+        self._queue = [np.zeros(plant.n) for _ in range(delay + 1)]
+        self._last = self._queue[0]
+
+    def read(self):
+        return self.q.copy(), self.dq.copy(), self.Ts * 1e3
+
+    def write(self, tau, finished: bool) -> None:
+        """Integrate one cycle with the torque sent ``delay`` cycles before (the FCI applies
+        a command from the next cycle on: the state of cycle k is published before the
+        command answering it arrives)."""
+        self._queue.append(np.array(tau, float))
+        self._last = tau = self._queue.pop(0)
+        dt = self.Ts / self.substeps
+        for _ in range(self.substeps):
+            self.q, self.dq = self._rk4(self.q, self.dq, tau, dt)
+        if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.dq))):
+            raise FloatingPointError("the simulated plant diverged (a non-finite state)")
+
+    def extras(self, rec: Recorder, k: int) -> None:
+        rec.tau_J[k] = self._last
+        rec.success[k] = 1.0

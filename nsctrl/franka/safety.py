@@ -1,0 +1,100 @@
+"""What the robot needs between the law and the wire: torque limits and guards (docs/franka.md).
+
+* :class:`TorqueLimiter`: the sent torque changes by at most ``torque_rate`` Ts per cycle
+  per joint (the FCI aborts above 1000 N m/s), starting from zero, and stays within the
+  effort limits; the joint disturbance observer is then fed the torque actually sent
+  (docs/controller.md, "On the robot"), so a limit that bites causes no wind-up.
+* :class:`Guards`: a joint nearer its position limit than ``joint_margin`` or faster than
+  ``velocity_fraction`` of its velocity limit ends the motion, naming the joint.
+
+Both work in place on preallocated arrays: the 1 kHz loop allocates nothing here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..controller import layout_offset
+
+
+class TorqueLimiter:
+    """Per-cycle torque rate and effort limits, and the observer's correction.
+
+    Parameters
+    ----------
+    n : int
+        Joints.
+    rate : float
+        Largest change of the sent torque per second, N m/s (per cycle: rate Ts).
+    tau_max : array
+        Effort limits, N m.
+    Ts : float
+        Sampling period, s.
+    g_dis : float
+        Joint observer cut-off, rad/s.
+    state_layout : list
+        The controller state's layout (the observer's block ``xi_d``).
+    """
+
+    def __init__(self, n: int, rate: float, tau_max, Ts: float, g_dis: float, state_layout):
+        self.step = rate * Ts
+        self.tau_max = np.asarray(tau_max, float)
+        self.gain = Ts * g_dis  # d xi_d / d tau in step 9 of docs/controller.md
+        o = layout_offset(state_layout, "xi_d")
+        self.xi = slice(o, o + n)
+        self.prev = np.zeros(n)  # the first command starts from zero
+        self.sent = np.zeros(n)
+        self._lo, self._hi, self._diff, self._abs = (np.zeros(n) for _ in range(4))
+
+    def reset(self) -> None:
+        self.prev[:] = 0.0
+
+    def apply(self, tau: np.ndarray, s_next: np.ndarray) -> float:
+        """Limit ``tau`` into ``self.sent``; correct the observer state ``s_next`` in place.
+
+        The joint observer's update (docs/controller.md step 9) is linear in the applied
+        torque, xi_d' = xi_d + Ts g_dis (tau + ...): replacing the law's tau by the sent one
+        adds Ts g_dis (tau_sent - tau). Returns the largest |tau - tau_sent| (N m), 0 when
+        no limit bit.
+        """
+        np.subtract(self.prev, self.step, out=self._lo)
+        np.add(self.prev, self.step, out=self._hi)
+        np.maximum(self._lo, -self.tau_max, out=self._lo)
+        np.minimum(self._hi, self.tau_max, out=self._hi)
+        np.clip(tau, self._lo, self._hi, out=self.sent)
+        np.subtract(self.sent, tau, out=self._diff)
+        bite = float(np.abs(self._diff, out=self._abs).max())
+        if bite > 0.0:
+            self._diff *= self.gain
+            s_next[self.xi] += self._diff
+        self.prev[:] = self.sent
+        return bite
+
+
+class Guards:
+    """Ends the motion before a joint reaches its limits or its speed limit.
+
+    ``check(q, dq)`` returns None or one line naming the joint and by how much.
+    """
+
+    def __init__(self, names, lower, upper, velocity, margin: float, fraction: float):
+        self.names = tuple(names)
+        self.lo = np.asarray(lower, float) + margin
+        self.hi = np.asarray(upper, float) - margin
+        self.vmax = np.asarray(velocity, float) * fraction
+        self.margin, self.fraction = margin, fraction
+        self.velocity = np.asarray(velocity, float)
+
+    def check(self, q, dq) -> str | None:
+        if np.all(q >= self.lo) and np.all(q <= self.hi) and np.all(np.abs(dq) <= self.vmax):
+            return None
+        q, dq = np.asarray(q), np.asarray(dq)
+        for j in range(len(self.names)):
+            if not self.lo[j] <= q[j] <= self.hi[j]:
+                side = "lower" if q[j] < self.lo[j] else "upper"
+                limit = self.lo[j] - self.margin if side == "lower" else self.hi[j] + self.margin
+                return (f"joint {self.names[j]} at {q[j]:.4f} rad, nearer its {side} limit "
+                        f"{limit:g} rad than the margin {self.margin:g} rad")
+        j = int(np.argmax(np.abs(dq) / self.vmax))
+        return (f"joint {self.names[j]} at {dq[j]:.3f} rad/s, faster than {self.fraction:g} of "
+                f"its velocity limit {self.velocity[j]:g} rad/s")

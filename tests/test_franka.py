@@ -1,0 +1,247 @@
+"""python -m nsctrl.franka against franka-sim, the FCI protocol simulator (docs/franka.md).
+
+Real parts, nothing mocked: franka-sim 1.1.7 in its own cached environment (created once by
+nsctrl.franka.simserver), its MJCF written offline from nsctrl/robots/fr3.urdf with the
+scenarios' [plant] armature, damping and friction, the server bound to 127.0.0.1:1337 with
+the comm-constraint and motion-limit rules enforced and stopped after each test; the
+command line runs as a user runs it (pylibfranka 0.21.3, --realtime ignore: no real-time
+kernel here). The runs are real time (1 kHz), hence slow.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pylibfranka", reason="pylibfranka (nsctrl[franka], in the test extra)")
+
+from nsctrl.config import load_scenario  # noqa: E402
+from nsctrl.franka import simserver  # noqa: E402
+from nsctrl.franka.commands import rotation_vector  # noqa: E402
+from nsctrl.model import Robot  # noqa: E402
+
+HOST = "127.0.0.1"
+DATA = Path(__file__).parent / "data"
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def mjcf(tmp_path_factory) -> Path:
+    plant = load_scenario("fr3-pose").plant
+    out = tmp_path_factory.mktemp("fr3") / "fr3.xml"
+    return simserver.write_mjcf(out, plant.armature, plant.damping, plant.friction)
+
+
+@pytest.fixture
+def sim(mjcf):
+    with simserver.FrankaSim(HOST, mjcf) as server:
+        yield server
+
+
+def franka(*args, timeout: float = 240.0, popen: bool = False):
+    cmd = [sys.executable, "-m", "nsctrl.franka", *map(str, args)]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "MPLBACKEND": "Agg"}
+    if popen:
+        return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+    return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def load(path: Path) -> dict:
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def complete(run: dict) -> int:
+    """Every per-cycle signal has the same number of finite rows; returns it."""
+    rows = len(run["t"])
+    for k in ("q", "dq", "tau", "tau_J", "tau_ext", "e_x", "compute_us", "duration_ms", "success"):
+        assert len(run[k]) == rows, k
+        assert np.all(np.isfinite(run[k])), k
+    return rows
+
+
+def wait_for(sim, text: str, timeout: float = 60.0) -> None:
+    t0 = time.monotonic()
+    while text not in sim.log_path.read_text():
+        assert time.monotonic() - t0 < timeout, f"no {text!r} in the server log"
+        time.sleep(0.05)
+
+
+def flange_errors(model: Robot, q, p_target, R_target):
+    T = model.pose(q)
+    return (float(np.linalg.norm(T[:3, 3] - p_target)),
+            float(np.linalg.norm(rotation_vector(R_target @ T[:3, :3].T))))
+
+
+# -- the scenarios on the robot ---------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["fr3-pose", "fr3-null-sweep"])
+@pytest.mark.parametrize("controller", ["pid", "nso"])
+def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
+    r = franka(scenario, "--host", HOST, "--controller", controller, "--out", tmp_path,
+               "--realtime", "ignore", "--no-plots")
+    assert r.returncode == 0, r.stderr
+    assert "done" in r.stdout
+    robot, pred = load(tmp_path / f"{controller}.npz"), load(tmp_path / f"preflight_{controller}.npz")
+    complete(robot)
+    import json
+    info = json.loads((tmp_path / "metrics.json").read_text())[controller]["robot"]
+    assert info["outcome"] == "done"
+    model = Robot.fr3()
+    tg = info["targets"]
+    p1 = np.asarray(tg["p_target"])
+    x_cmd_end = robot["x_cmd"][-1]
+    assert np.allclose(x_cmd_end, p1, atol=1e-12)  # the blend ended at the target
+    R1 = np.asarray(tg["R_target"])
+    q3_target = tg["waypoints"][-1][1][2]
+    # settled at the end: 0.1 mm, 1 mrad, joint 3 within 1 mrad (the issue's figures)
+    dp, dr = flange_errors(model, robot["q"][-1], p1, R1)
+    assert dp < 1e-4 and dr < 1e-3, (dp, dr)
+    assert abs(robot["q"][-1, 2] - q3_target) < 1e-3
+    if scenario == "fr3-null-sweep":  # the pose held within those during the whole sweep
+        pos = np.linalg.norm(robot["e_x"][:, :3], axis=1)
+        rot = np.linalg.norm(robot["e_x"][:, 3:], axis=1)
+        assert pos.max() < 1e-4 and rot.max() < 1e-3, (pos.max(), rot.max())
+        assert robot["q"][:, 2].max() - robot["q"][0, 2] > 0.39  # it swept joint 3
+        assert robot["q"][0, 2] - robot["q"][:, 2].min() > 0.39
+    # nsctrl's own simulation (the pre-flight, same [plant]) agrees with the robot run:
+    # final flange within 0.05 mm / 0.5 mrad of each other, the error curves within 2 mm and
+    # 20 mrad, joint 3 within 5 mrad over the run (MuJoCo's Euler step, its friction-loss
+    # constraint and the float32 state of the wire against nsctrl's RK4 and tanh friction)
+    n = min(len(robot["t"]), len(pred["t"]))
+    Tr, Tp = model.pose(robot["q"][-1]), model.pose(pred["q"][-1])
+    assert np.linalg.norm(Tr[:3, 3] - Tp[:3, 3]) < 5e-5
+    assert np.linalg.norm(rotation_vector(Tr[:3, :3] @ Tp[:3, :3].T)) < 5e-4
+    tr, tp = robot["t"][:n], pred["t"][:n]
+    ep = np.array([np.interp(tr, tp, pred["e_x"][:n, i]) for i in range(6)]).T
+    assert np.abs(robot["e_x"][:n, :3] - ep[:, :3]).max() < 2e-3
+    assert np.abs(robot["e_x"][:n, 3:] - ep[:, 3:]).max() < 2e-2
+    assert np.abs(robot["q"][:n, 2] - np.interp(tr, tp, pred["q"][:n, 2])).max() < 5e-3
+    # the robot's own signals: measured torques, external-torque estimate, success rate
+    assert info["timing"]["success_rate"]["min"] > 0.9
+    assert np.abs(robot["tau_J"]).max() > 0.01
+
+
+
+# -- faults -----------------------------------------------------------------------------------
+def _started_run(sim, tmp_path, *extra):
+    proc = franka("fr3-null-sweep", "--host", HOST, "--out", tmp_path, "--realtime", "ignore",
+                  "--no-plots", *extra, popen=True)
+    wait_for(sim, "Motion started", timeout=120)
+    time.sleep(1.0)  # a second of the motion
+    return proc
+
+
+@pytest.mark.slow
+def test_server_killed_mid_run(sim, tmp_path):
+    proc = _started_run(sim, tmp_path)
+    sim.kill()
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    line = err.strip().splitlines()[-1]
+    assert "stopped at t = " in line and "Exception" in line, line
+    run = load(tmp_path / "pid.npz")
+    rows = complete(run)
+    assert 100 < rows < 19000  # the cycles up to the server's end, then nothing
+    t_line = float(line.split("stopped at t = ")[1].split()[0])
+    assert abs(run["t"][-1] - t_line) < 1e-9
+
+
+@pytest.mark.slow
+def test_ctrl_c_finishes_the_motion(sim, tmp_path):
+    proc = _started_run(sim, tmp_path)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "SIGINT: motion finished at t = " in err
+    wait_for(sim, "Motion finished", timeout=10)  # motion_finished reached the robot
+    run = load(tmp_path / "pid.npz")
+    rows = complete(run)
+    assert rows > 100 and run["t"][-1] < 19.0
+    import json
+    info = json.loads((tmp_path / "metrics.json").read_text())["pid"]["robot"]
+    assert info["outcome"] == "stopped" and info["timing"]["cycles"] == rows
+
+
+@pytest.mark.slow
+def test_limit_breaking_command(sim, tmp_path):
+    """tests/data/fr3-fast.toml turns joint 3 by 1.5 rad in 0.4 s (peak 7 rad/s against the
+    FCI's 2.62): the pre-flight refuses it (exit 2, nothing moved); without the pre-flight
+    (and its guards beyond the robot's limits) the robot's reflex stops it, named."""
+    r = franka(DATA / "fr3-fast.toml", "--host", HOST, "--out", tmp_path, "--realtime", "ignore",
+               "--no-plots")
+    assert r.returncode == 2, r.stderr
+    assert "pre-flight: the prediction exceeds the velocity limit 2.62 rad/s of joint" \
+        in r.stderr
+    assert r.stderr.count("\n") == 1
+    assert "Motion started" not in sim.log_path.read_text()
+    r = franka(DATA / "fr3-fast.toml", "--host", HOST, "--out", tmp_path, "--realtime", "ignore",
+               "--no-plots", "--no-preflight")
+    assert r.returncode == 1, r.stderr
+    assert "joint_velocity_violation" in r.stderr, r.stderr
+    complete(load(tmp_path / "pid.npz"))
+
+
+@pytest.mark.slow
+def test_robot_in_reflex_mode_is_refused(sim, mjcf):
+    """A real Reflex: a 5 N m torque step trips controller_torque_discontinuity; the check
+    before the motion then refuses the robot, in one line."""
+    import pylibfranka as franka_
+
+    from nsctrl.franka.checks import require_idle
+    from nsctrl.franka.robot import CheckError
+
+    arm = franka_.Robot(HOST, franka_.RealtimeConfig.kIgnore)
+    control = arm.start_torque_control()
+    with pytest.raises(franka_.ControlException, match="controller_torque_discontinuity"):
+        for _ in range(10):
+            control.readOnce()
+            control.writeOnce(franka_.Torques([5.0] * 7))
+    state = arm.read_once()
+    assert state.robot_mode == franka_.RobotMode.Reflex
+    with pytest.raises(CheckError, match="the robot is in Reflex mode, not Idle"):
+        require_idle(state)
+
+
+@pytest.mark.slow
+def test_checks_before_the_motion(sim, tmp_path):
+    r = franka(DATA / "fr3-far.toml", "--host", HOST, "--realtime", "ignore", "--out", tmp_path)
+    assert r.returncode == 2 and "work.position" in r.stderr and "out of reach" in r.stderr, r.stderr
+    r = franka(DATA / "fr3-payload.toml", "--host", HOST, "--realtime", "ignore", "--out", tmp_path)
+    assert r.returncode == 2 and "mass matrix at the measured q differs" in r.stderr, r.stderr
+    assert "Motion started" not in sim.log_path.read_text()
+
+
+def test_refused_connection_and_bad_input(tmp_path):
+    r = franka("fr3-pose", "--host", "127.0.0.9", "--realtime", "ignore", "--out", tmp_path)
+    assert r.returncode == 2 and "cannot connect to 127.0.0.9" in r.stderr, r.stderr
+    assert r.stderr.count("\n") == 1
+    r = franka(DATA / "fr3-fast-ts.toml", "--host", HOST, "--realtime", "ignore")
+    assert r.returncode == 2 and "Ts" in r.stderr and "must be 0.001 s" in r.stderr, r.stderr
+
+
+def test_without_pylibfranka_says_how_to_install(tmp_path):
+    code = ("import sys; sys.modules['pylibfranka'] = None; from nsctrl.franka.cli import main; "
+            f"sys.exit(main(['fr3-pose', '--host', '{HOST}', '--out', '{tmp_path}']))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2
+    assert "pip install 'nsctrl[franka]'" in r.stderr
+
+
+def test_dob_margin_at_1ms():
+    """nsctrl.check on the robot scenarios: the joint observer's sampled margin at Ts = 1 ms,
+    with the plant's armature in R, is below 2 (docs/interpretation.md section 3.5)."""
+    import json
+    r = subprocess.run([sys.executable, "-m", "nsctrl.check", "fr3-pose", "--json"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    margin = json.loads(r.stdout)["dob"]["margin"]
+    assert 0 < margin < 1.0, margin  # below 2 with room (the whole loop, with the FCI's one-cycle delay, needs it)

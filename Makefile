@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all sim test derive check-generated build bench example clean
+.PHONY: all sim test derive check-generated schema build bench example docs clean
 
 all: test
 
@@ -27,12 +27,19 @@ check-generated: $(STAMP)  ## regenerate into a temporary directory; fail on any
 	@tmp=$$(mktemp -d) && PYTHONHASHSEED=0 $(VPY) -m derive --out $$tmp >/dev/null && \
 	  diff -r -x __pycache__ generated $$tmp && rm -rf $$tmp && echo "generated/ is up to date"
 
+schema: $(STAMP)  ## the JSON Schemas of robot, scenario and study files (nsctrl/schema/*.json)
+	$(VPY) -m nsctrl.schema
+
 build: $(STAMP)  ## compile the generated libraries of every n into the cache
 	$(VPY) -m nsctrl.build
 
 bench: $(STAMP)  ## benchmarks (installs the bench extra: mujoco)
 	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test,bench]'
 	$(VPY) -m benchmarks
+	$(VPY) -m benchmarks.franka --seconds 60 --out bench-results/franka.json  # docs/franka.md
+
+docs: $(STAMP)  ## the documentation site in build/site (mkdocs, warnings are errors)
+	NO_MKDOCS_2_WARNING=1 $(VPY) -m mkdocs build --strict
 
 example: $(STAMP)  ## the generated controller in a plain C control loop
 	$(MAKE) -C examples run

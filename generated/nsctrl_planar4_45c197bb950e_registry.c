@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: def3f02fcce4c3dba2b17841dabbe4ea2c5e42e36936e1c48875828511dd5a2c
+ * derive sources sha256: 86e62e7f3c660ed6be8476b403a818533b7026c7e3f6c87bf08b24a43534dda6
  */
 #include "nsctrl_planar4_45c197bb950e.h"
 #include "nsctrl_registry.h"

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: def3f02fcce4c3dba2b17841dabbe4ea2c5e42e36936e1c48875828511dd5a2c
+ * derive sources sha256: 84caf31ec2e4099c495f8b1df4e2492125baebb11c426a2808d8912f21bd3924
  */
 #include "nsctrl_planar7_fcefa2b58c85.h"
 #include "nsctrl_registry.h"

@@ -17,13 +17,13 @@ _EXPORTS = {
     "Robot": "model",
     "Controller": "controller",
     "simulate": "simulation",
-    "simulate_torque_pid": "simulation",
+    "simulate_torque_pid": "torque_pid",
     "Result": "simulation",
     "SimulationError": "simulation",
-    "load_scenario": "config",
-    "load_robot": "config",
-    "ConfigError": "config",
-    "Scenario": "config",
+    "load_scenario": "spec",
+    "load_robot": "spec",
+    "ConfigError": "spec",
+    "Scenario": "spec",
     "BuildError": "build",
 }
 

@@ -1,7 +1,8 @@
 """The robot model: the chapter's R, S, g, U, f, J evaluated by the generated C.
 
-One class for every robot: a planar arm (:class:`~nsctrl.config.RobotSpec`) or a
-serial arm from a URDF (:class:`~nsctrl.robot_urdf.URDFRobotSpec`). A robot is
+One class for every robot: a planar arm (:class:`~nsctrl.spec.planar.PlanarRobotSpec`) or a
+serial arm from a URDF (:class:`~nsctrl.spec.urdf_robot.URDFRobotSpec`), through the
+robot-spec interface (:class:`~nsctrl.spec.robot.RobotSpec`): nothing here asks which kind. A robot is
 identified by its model id (a hash of its kinematic structure); its generated
 code is found (or, for a new URDF, derived: :mod:`nsctrl.derived`), compiled and
 loaded by :mod:`nsctrl.build`, and its physical parameters are packed into the
@@ -25,63 +26,37 @@ from pathlib import Path
 
 import numpy as np
 
-from . import build
-from .config import RobotSpec, load_robot, paper_robot, preset_robot, robot_from_dict
 from .derived import ensure_generated
-from .robot_urdf import urdf_spec
+from .library import Library
+from .spec import load_robot, paper_robot, preset_robot, robot_from_dict, urdf_spec
 
 _MODEL_FUNCTIONS = ("R", "S", "g", "U", "fk", "J", "Jdot", "Rdot", "h", "qdd", "points", "rk4",
                     "energy", "dgdq", "pose")
 
 
-def param_values(spec) -> dict:
-    """The physical parameters of a robot by the block names of the manifest's ``params.robot``."""
-    if isinstance(spec, RobotSpec):
-        return {"l": spec.lengths, "lc": spec.com, "m": spec.masses, "I": spec.inertias,
-                "g0": (spec.gravity,)}
-    bodies, pl = spec.chain.bodies, spec.payload
-    return {"m": [b.mass for b in bodies], "c": [x for b in bodies for x in b.com],
-            "I": [x for b in bodies for x in b.inertia],
-            "payload_m": (pl.mass if pl else 0.0,), "payload_c": pl.com if pl else (0.0,) * 3,
-            "payload_I": pl.inertia if pl else (0.0,) * 6, "g0": (spec.gravity,)}
-
-
 JOINT_DYNAMICS = ("armature", "damping", "friction")
 
 
-def param_vector(spec, layout, joint_dynamics=None) -> np.ndarray:
-    """Pack a robot into the generated parameter vector p (layout from the manifest).
-
-    ``joint_dynamics`` (anything with per-joint ``armature``, kg m^2, ``damping``, N m s/rad,
-    and ``friction``, N m, such as a scenario's ``[plant]``) gives the plant's drive terms of
-    the generated forward dynamics; default (and empty entries) zero: the rigid arm (1).
-    """
-    values = param_values(spec)
+def joint_dynamics_values(n: int, joint_dynamics=None) -> dict:
+    """The plant's drive terms of p (manifest blocks ``armature``, kg m^2, ``damping``,
+    N m s/rad, ``friction``, N m) from anything with those per-joint attributes, such as a
+    scenario's ``[plant]``; missing or empty: zero, the rigid arm (1)."""
+    out = {}
     for name in JOINT_DYNAMICS:
         v = getattr(joint_dynamics, name, ()) if joint_dynamics is not None else ()
-        values[name] = v if len(v) else (0.0,) * spec.n
-    return np.concatenate([np.asarray(values[name], float).reshape(size) for name, size in layout])
+        out[name] = tuple(v) if len(v) else (0.0,) * n
+    return out
 
 
 def perturbed(spec, error):
-    """The robot a :class:`~nsctrl.config.PlantError` makes of ``spec``: each link's (body's)
-    mass and inertia scaled, a URDF arm's payload replaced when one is given."""
-    if error is None:
-        return spec
-    ms, js = error.mass_scale, error.inertia_scale
-    if isinstance(spec, RobotSpec):
-        return replace(spec, masses=tuple(m * k for m, k in zip(spec.masses, ms)),
-                       inertias=tuple(i * k for i, k in zip(spec.inertias, js)))
-    bodies = tuple(replace(b, mass=b.mass * k, inertia=tuple(x * j for x in b.inertia))
-                   for b, k, j in zip(spec.chain.bodies, ms, js))
-    return replace(spec, chain=replace(spec.chain, bodies=bodies),
-                   payload=error.payload if error.payload is not None else spec.payload)
+    """The robot a :class:`~nsctrl.spec.disturbance.PlantError` makes of ``spec`` (each link's or
+    body's mass and inertia scaled, a URDF arm's payload replaced when one is given)."""
+    return spec.perturbed(error)
 
 
 def model_id_of(spec) -> str:
-    """The model id of a robot spec (a URDF nsctrl has not seen is derived first)."""
-    if isinstance(spec, RobotSpec):
-        return build.planar_id(spec.n)
+    """The model id of a robot spec (a URDF nsctrl has not seen is derived first), as
+    :class:`Robot` finds it."""
     return ensure_generated(spec)[0]
 
 
@@ -106,13 +81,15 @@ class Robot:
     ----------
     n : int
         Number of joints.
-    spec : RobotSpec or URDFRobotSpec
+    spec : RobotSpec
         The physical data (planar: lengths, masses, inertias, com, gravity, actuators;
         URDF: the parsed chain, gravity, payload).
     model_id : str
         The id of the generated model (a hash of the kinematic structure).
+    lib : Library
+        The generated model's interface (layouts, packing, functions, the compiled loops).
     manifest : dict
-        The generated model's interface: layouts and functions.
+        ``lib.manifest``: the generated model's layouts and functions.
     p : ndarray
         The parameter vector passed to the generated C.
     joint_dynamics : object or None
@@ -124,20 +101,18 @@ class Robot:
         self.spec = spec
         self.joint_dynamics = joint_dynamics
         self.n = spec.n
-        if isinstance(spec, RobotSpec):
-            self.model_id, derived = build.planar_id(self.n), False
-        else:
-            self.model_id, derived = ensure_generated(spec)
+        self.model_id, derived = ensure_generated(spec)
         t0 = time.perf_counter()
-        self.lib = build.load(self.model_id)
+        self.lib = Library(self.model_id)
         if derived:
-            print(f"nsctrl: {spec.urdf}: compiled in {time.perf_counter() - t0:.1f} s",
+            print(f"nsctrl: {spec.source}: compiled in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr, flush=True)
-        self.manifest = build.manifest(self.model_id)
-        self.p = param_vector(spec, self.manifest["params"]["robot"], joint_dynamics)
+        self.manifest = self.lib.manifest
+        self.p = self.lib.pack("robot", None, {**spec.param_values(),
+                                               **joint_dynamics_values(spec.n, joint_dynamics)})
         self.p.setflags(write=False)
         for name in _MODEL_FUNCTIONS:
-            if name in self.manifest["functions"]:
+            if self.lib.has_function(name):
                 setattr(self, f"_{name}", self.lib.function(name, self.p))
 
     # -- construction -----------------------------------------------------------
@@ -167,12 +142,12 @@ class Robot:
         """The serial chain of a URDF from ``base`` (default: the root link) to ``tip``
         (default: the only leaf), gravity g0 (m/s^2) along -z of the base frame, and an
         optional payload at the tip: a mass (kg), a dict ``mass, com, inertia`` or a
-        :class:`~nsctrl.robot_urdf.Payload` (docs/spatial.md).
+        :class:`~nsctrl.spec.urdf_robot.Payload` (docs/spatial.md).
 
         The first use of a URDF whose kinematics nsctrl has not seen derives, checks,
         generates and compiles its model into the cache (a progress line on stderr,
         15-45 s for 7 joints, most of it compiling); later uses load it. Raises
-        :class:`derive.urdf.URDFError` (a ValueError) naming the file, the element and
+        :class:`nsctrl.spec.urdf.URDFError` (a ValueError) naming the file, the element and
         the problem for a URDF nsctrl cannot model.
         """
         return cls(urdf_spec(path, base=base, tip=tip, gravity=gravity, payload=payload))
@@ -200,91 +175,198 @@ class Robot:
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Joint names (the URDF's; ``joint1``... for a planar arm)."""
-        if isinstance(self.spec, RobotSpec):
-            return tuple(f"joint{i + 1}" for i in range(self.n))
         return self.spec.joint_names
 
     @property
     def limits(self) -> JointLimits:
         """Position, velocity and effort limits per joint (URDF ``<limit>``; a planar arm has
         only its torque limit K_t i_max, when its actuators give one)."""
-        inf = np.full(self.n, np.inf)
-        if isinstance(self.spec, RobotSpec):
-            effort = inf if self.spec.i_max is None or self.spec.K_t is None else \
-                np.asarray(self.spec.tau_max(), float)
-            return JointLimits(-inf, inf.copy(), inf.copy(), effort)
-        js = self.spec.chain.joints
-        return JointLimits(*(np.array([getattr(j, k) for j in js], float)
-                             for k in ("lower", "upper", "velocity", "effort")))
+        return JointLimits(*(np.array(v, float) for v in self.spec.limits()))
 
     # -- the model ----------------------------------------------------------------
     def R(self, q) -> np.ndarray:
-        """Inertia matrix R(q) of (1), symmetric positive definite, kg m^2 (n x n)."""
+        """Inertia matrix R(q) of (1), symmetric positive definite, kg m^2 (n x n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._R(q)
 
     def S(self, q, dq) -> np.ndarray:
-        """Skew-symmetric S(q, dq) of (1)-(3): S = C - Rdot/2, kg m^2/s (n x n)."""
+        """Skew-symmetric S(q, dq) of (1)-(3): S = C - Rdot/2, kg m^2/s (n x n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._S(q, dq)
 
     def Rdot(self, q, dq) -> np.ndarray:
-        """Time derivative of R along dq, kg m^2/s (n x n)."""
+        """Time derivative of R along dq, kg m^2/s (n x n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._Rdot(q, dq)
 
     def g(self, q) -> np.ndarray:
-        """Gravity torque g(q) = dU/dq of (1), N m (n)."""
+        """Gravity torque g(q) = dU/dq of (1), N m (n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._g(q)
 
     def U(self, q) -> float:
-        """Potential energy U(q), J."""
+        """Potential energy U(q), J.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._U(q)
 
     def h(self, q, dq) -> np.ndarray:
-        """Coriolis, centrifugal and gravity torques 1/2 Rdot dq + S dq + g of (1), N m (n)."""
+        """Coriolis, centrifugal and gravity torques 1/2 Rdot dq + S dq + g of (1), N m (n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._h(q, dq)
 
     def fk(self, q) -> np.ndarray:
-        """End-effector (tip) position x = f(q) in the base frame, m (2 planar, 3 spatial)."""
+        """End-effector (tip) position x = f(q) in the base frame, m (2 planar, 3 spatial).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._fk(q)
 
     def pose(self, q) -> np.ndarray:
-        """4 x 4 homogeneous transform of the tip frame in the base frame (URDF arms)."""
+        """4 x 4 homogeneous transform of the tip frame in the base frame (URDF arms).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         if not hasattr(self, "_pose"):
             raise ValueError(f"pose(): {self.spec.name!r} is a planar arm (use fk)")
         return self._pose(q)
 
     def J(self, q) -> np.ndarray:
         """Jacobian of (6): planar df/dq (2 x n, m/rad); spatial the geometric Jacobian at the
-        tip origin in the base frame, linear rows first (6 x n; Pinocchio's LOCAL_WORLD_ALIGNED)."""
+        tip origin in the base frame, linear rows first (6 x n; Pinocchio's LOCAL_WORLD_ALIGNED).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._J(q)
 
     def task_jacobian(self, q, task: str = "position") -> np.ndarray:
         """The Jacobian of a task: ``position`` the rows of the tip position (2 planar, 3
-        spatial), ``pose`` all six rows of a spatial arm."""
+        spatial), ``pose`` all six rows of a spatial arm.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        task : {"position", "pose"}
+            The task (default ``position``).
+        """
         J = self._J(q)
         return J if task == "pose" else J[: self.manifest["task_dim"]]
 
     def Jdot(self, q, dq) -> np.ndarray:
-        """Time derivative of J (Jdot dq is the velocity-product term of (5)), same shape as J."""
+        """Time derivative of J (Jdot dq is the velocity-product term of (5)), same shape as J.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._Jdot(q, dq)
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
-        """Joint acceleration qdd = R^-1 (tau - 1/2 Rdot dq - S dq - g) from (1), rad/s^2 (n)."""
+        """Joint acceleration qdd = R^-1 (tau - 1/2 Rdot dq - S dq - g) from (1), rad/s^2 (n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        tau : array_like
+            Joint torques, N m, shape (n,).
+        """
         return self._qdd(q, dq, tau)
 
     def dgdq(self, q) -> np.ndarray:
-        """dg/dq, the Hessian of U, N m/rad (n x n); its norm bounds the Lipschitz constant of g."""
+        """dg/dq, the Hessian of U, N m/rad (n x n); its norm bounds the Lipschitz constant of g.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._dgdq(q)
 
     def points(self, q) -> np.ndarray:
-        """Positions of joints 1..n and of the tip, m ((n+1) x 2 planar, x 3 spatial), for drawing."""
+        """Positions of joints 1..n and of the tip, m ((n+1) x 2 planar, x 3 spatial), for drawing.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        """
         return self._points(q)
 
     def points_along(self, Q) -> np.ndarray:
-        """:meth:`points` for every row of Q (N x n), in one call into C: N x (n+1) x d, m."""
+        """:meth:`points` for every row of Q (N x n), in one call into C: N x (n+1) x d, m.
+
+        Parameters
+        ----------
+        Q : array_like
+            Joint positions, one configuration per row, shape (N, n).
+        """
         return self._points.map(Q).transpose(0, 2, 1)
 
     def rk4_step(self, q, dq, tau, dt) -> tuple[np.ndarray, np.ndarray]:
-        """One RK4 step of (1) of length dt (s) with tau held: returns (q, dq)."""
+        """One RK4 step of (1) of length dt (s) with tau held: returns (q, dq).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        tau : array_like
+            Joint torques, N m, shape (n,).
+        dt : float
+            Step length, s.
+        """
         return self._rk4(q, dq, tau, dt)
 
     def reach(self) -> tuple[float, float]:
@@ -292,13 +374,18 @@ class Robot:
 
         r_max = sum l_i; r_min = max(0, 2 max l_i - sum l_i).
         """
-        if not isinstance(self.spec, RobotSpec):
-            raise ValueError(f"reach(): {self.spec.name!r} is not a planar arm")
-        l = np.asarray(self.spec.lengths, float)
-        return max(0.0, 2 * l.max() - l.sum()), float(l.sum())
+        return self.spec.reach()
 
     def energy(self, q, dq) -> float:
-        """Total energy 1/2 dq^T R dq + U, J: its rate is dq^T tau (passivity of (1))."""
+        """Total energy 1/2 dq^T R dq + U, J: its rate is dq^T tau (passivity of (1)).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, rad (m for a prismatic joint), shape (n,).
+        dq : array_like
+            Joint velocities, rad/s, shape (n,).
+        """
         return self._energy(q, dq)
 
 

@@ -2,7 +2,7 @@
 
 Modules, in the order a run uses them:
 
-* :mod:`~nsctrl.franka.spec`: the ``[franka]`` table of a robot scenario;
+* :mod:`~nsctrl.franka.table`: the ``[franka]`` table of a robot scenario;
 * :mod:`~nsctrl.franka.robot`: pylibfranka (connection, the loop's robot I/O, faults);
 * :mod:`~nsctrl.franka.checks`: robot mode and the robot's model against the scenario's;
 * :mod:`~nsctrl.franka.commands`: targets relative to the measured start, smooth blends, the

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..model import Robot
 from .robot import CheckError, pylibfranka
-from .spec import FrankaSpec
+from .table import FrankaSpec
 
 
 def require_idle(state) -> None:

@@ -62,7 +62,7 @@ def prepare(args):
     Refused on a failure)."""
     from ..model import Robot
     from . import checks, commands, loop, preflight, robot
-    from .spec import load
+    from .table import load
 
     scenario, spec = load(args.scenario, controller=args.controller)
     robot.pylibfranka()
@@ -71,13 +71,15 @@ def prepare(args):
     arm = robot.connect(args.host, args.realtime)
     state = arm.read_once()
     checks.require_idle(state)
-    diffs = checks.compare_model(arm, state, model, spec, scenario.robot.urdf)
+    diffs = checks.compare_model(arm, state, model, spec, scenario.robot.source)
     tg = commands.targets(scenario, spec, ctrl_model, state.q)
     run = commands.check_targets(scenario, spec, ctrl_model, tg)
     C = commands.parameter_table(run, spec, ctrl_model, tg)
     law = loop.make_law(ctrl_model, run.law, C, tg.q0, run.Ts)
-    ctx = dict(scenario=scenario, spec=spec, model=ctrl_model, arm=arm, run=run, C=C, law=law,
-               targets=tg, info={"model_check": diffs, "targets": tg, "host": args.host})
+    ctx = dict(scenario=scenario, spec=spec, model=ctrl_model, run=run, C=C, law=law,
+               targets=tg, args=args,
+               info={"model_check": diffs, "targets": tg, "host": args.host})
+    del arm  # disconnected while the pre-flight runs: no states queue up meanwhile
     if not args.no_preflight:
         plant = preflight.robot_plant(scenario)
         ctx["prediction"] = preflight.preflight(run, spec, ctrl_model, plant, law, tg.q0,
@@ -86,13 +88,18 @@ def prepare(args):
 
 
 def still(ctx, tolerance: float = 1e-3) -> None:
-    """The arm is where the checks and the pre-flight started it (read_once also drops the
-    states queued while the pre-flight ran); CheckError otherwise."""
+    """Connect again (``ctx["arm"]``) and check the arm is where the checks and the pre-flight
+    started it; CheckError otherwise."""
     import numpy as np
 
+    from . import checks, robot
     from .robot import CheckError
 
-    q = np.asarray(ctx["arm"].read_once().q, float)
+    args = ctx["args"]
+    ctx["arm"] = robot.connect(args.host, args.realtime)
+    state = ctx["arm"].read_once()
+    checks.require_idle(state)
+    q = np.asarray(state.q, float)
     moved = np.abs(q - ctx["targets"].q0)
     if moved.max() > tolerance:
         j = int(np.argmax(moved))
@@ -109,7 +116,8 @@ def move(ctx, out: Path, plots: bool) -> tuple[int, str]:
     code, line, outcome = 1, "", None
     t0 = time.monotonic()
     try:
-        with _Signals(stop):
+        with _Signals(stop), loop.realtime_priority() as rt:
+            ctx["info"]["sched_fifo"] = rt
             control = ctx["arm"].start_torque_control()
             outcome = loop.run(robot.RobotIO(control), law, preflight.limiter_for(run, spec, model),
                                preflight.guards_for(spec, model), rec, stop)
@@ -155,7 +163,7 @@ def _prediction_out(ctx, out: Path, plots: bool) -> None:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from ..build import BuildError
-    from ..config import ConfigError
+    from ..spec import ConfigError
     from .preflight import Refused
     from .robot import CheckError
 

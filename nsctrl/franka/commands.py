@@ -20,11 +20,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..config import ConfigError, Scenario
-from ..controller import controller_params, layout_offset
+from ..spec import ConfigError, Scenario
+from ..controller import controller_params
+from ..library import offset as layout_offset
 from ..model import Robot
-from ..simulation import check_feasible
-from .spec import FrankaSpec
+from ..feasibility import check_feasible
+from .table import FrankaSpec
 
 
 def quintic(u):

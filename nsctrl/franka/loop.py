@@ -17,7 +17,9 @@ integrated by RK4 with the torque held over the cycle.
 from __future__ import annotations
 
 import gc
+import os
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,6 +115,24 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
     if why is not None:
         return Outcome("guard", rec.k, why)
     return Outcome("stopped" if stop.requested and k < N else "done", rec.k)
+
+
+@contextmanager
+def realtime_priority(priority: int = 20):
+    """SCHED_FIFO at ``priority`` for the calling thread while the loop runs, when the system
+    permits it (best effort: libfranka's ``--realtime enforce`` does this on a real-time
+    kernel; with ``ignore`` a loaded machine would otherwise stall the loop for tens of ms,
+    and the robot aborts after 20 lost cycles). Yields whether it took effect."""
+    try:
+        old = os.sched_getscheduler(0), os.sched_getparam(0)
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, PermissionError, OSError):
+        yield False
+        return
+    try:
+        yield True
+    finally:
+        os.sched_setscheduler(0, old[0], old[1])
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Scenario
-from ..controller import unpack
+from ..spec import Scenario
+from ..library import unpack
 from ..io import save_figure, write_csv, write_json, write_npz
 from ..metrics import compute_metrics
 from ..model import Robot

@@ -2,7 +2,8 @@
 
 The same loop (:func:`nsctrl.franka.loop.run`), law, parameter table, torque limiter and
 guards as on the robot, against nsctrl's plant: the scenario's robot without gravity (the
-Franka compensates it) with the ``[plant]`` armature, damping and Coulomb friction. The
+Franka compensates it) with the ``[plant]`` armature, damping and Coulomb friction, each
+torque applied one cycle late as by the FCI. The
 run is refused (:class:`Refused`, exit 2) when the prediction leaves the joint limits,
 exceeds the FCI's velocity limits or its torque rate, trips a guard or diverges.
 """
@@ -13,11 +14,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..config import Scenario
+from ..spec import Scenario
 from ..model import Robot
 from . import loop
 from .safety import Guards, TorqueLimiter
-from .spec import FCI_TORQUE_RATE, FrankaSpec
+from .table import FCI_TORQUE_RATE, FrankaSpec
 
 DIVERGED = 10.0  # a joint faster than this many times its velocity limit: divergence
 
@@ -61,9 +62,10 @@ class Prediction:
 
 
 def simulate_run(run: Scenario, spec: FrankaSpec, model: Robot, plant: Robot, law: loop.Law,
-                 q0, dq0, substeps: int = 4) -> Prediction:
-    """The robot run on nsctrl's plant (no stop request, no robot): the prediction."""
-    io = loop.PlantIO(plant, q0, dq0, run.Ts, substeps)
+                 q0, dq0) -> Prediction:
+    """The robot run on nsctrl's plant (no stop request, no robot): the prediction, RK4 with
+    the scenario's ``substeps`` per cycle."""
+    io = loop.PlantIO(plant, q0, dq0, run.Ts, run.substeps)
     rec = recorder_for(run, model, law.C.shape[0])
     try:
         outcome = loop.run(io, law, limiter_for(run, spec, model), guards_for(spec, model), rec,

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..controller import layout_offset
+from ..library import offset as layout_offset
 
 
 class TorqueLimiter:

@@ -46,6 +46,10 @@ def stop(*_):
     os._exit(0)
 signal.signal(signal.SIGTERM, stop)
 signal.signal(signal.SIGINT, stop)
+try:  # the physics loop paced at 1 kHz: real-time priority where permitted (best effort)
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+except (AttributeError, PermissionError, OSError):
+    pass
 print("nsctrl-franka-sim: starting", flush=True)
 server.start()
 """
@@ -223,7 +227,7 @@ def main(argv=None) -> int:
     ap.add_argument("--host", default="127.0.0.1", help="loopback address (default 127.0.0.1)")
     ap.add_argument("--scenario", default="fr3-pose", help="whose [plant] (default fr3-pose)")
     args = ap.parse_args(argv)
-    from ..config import load_scenario
+    from ..spec import load_scenario
     plant = load_scenario(args.scenario).plant
     out = Path(tempfile.mkdtemp(prefix="nsctrl-fr3-")) / "fr3.xml"
     write_mjcf(out, plant.armature, plant.damping, plant.friction)

@@ -31,7 +31,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import ConfigError, Scenario, eval_pi, load_scenario
+from ..spec import ConfigError, Scenario, eval_pi, load_scenario
 
 FCI_TORQUE_RATE = 1000.0  # N m/s, the FCI's limit on the commanded torque's rate
 KEYS = ("targets", "task_blend", "torque_rate", "joint_margin", "velocity_fraction",

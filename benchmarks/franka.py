@@ -11,8 +11,9 @@ Side by side, against one franka-sim server (both enforce flags on, bound to ``-
 
 Each runs ``--seconds`` of robot time. Reported per loop: compute time per cycle (readOnce
 returning -> writeOnce called; median, p99, p99.9, max, us), libfranka's Durations (cycles
-longer than 1 ms, lost cycles) and the command success rate (min); and nsctrl's added
-median. Timings on a shared machine are noisy: the two loops run back to back in one
+longer than 1 ms, lost cycles), the command success rate (min) and a reflex that ended a loop
+early (``fault``, e.g. the comm-constraint violation of a loaded machine); and nsctrl's
+added median. Timings on a shared machine are noisy: the two loops run back to back in one
 process, and the figures to compare are the ratios of one run.
 """
 
@@ -49,6 +50,7 @@ def bare_loop(host: str, cycles: int) -> dict:
     zeros = [0.0] * 7
     clock = time.perf_counter_ns
     gc.disable()
+    k, fault = 0, None
     try:
         for k in range(cycles):
             state, duration = control.readOnce()
@@ -59,9 +61,12 @@ def bare_loop(host: str, cycles: int) -> dict:
             comp[k] = (clock() - t0) * 1e-3
             control.writeOnce(cmd)
             dur[k], succ[k] = duration.to_sec() * 1e3, state.control_command_success_rate
+        k = cycles
+    except franka.ControlException as exc:  # reported, not hidden: the cycles up to it count
+        fault = str(exc)
     finally:
         gc.enable()
-    return stats(comp, dur, succ)
+    return {**stats(comp[:max(k, 2)], dur[:max(k, 2)], succ[:max(k, 2)]), "fault": fault}
 
 
 def nsctrl_loop(host: str, cycles: int) -> dict:
@@ -79,12 +84,18 @@ def nsctrl_loop(host: str, cycles: int) -> dict:
     C = np.vstack([C, np.repeat(C[-1:], max(0, cycles - len(C)), axis=0)])[:cycles]
     law = loop.make_law(model, run.law, C, tg.q0, run.Ts)
     rec = preflight.recorder_for(run, model, cycles)
+    fault = None
     with loop.realtime_priority():
         control = arm.start_torque_control()
-        loop.run(robot.RobotIO(control), law, preflight.limiter_for(run, spec, model),
-                 preflight.guards_for(spec, model), rec, loop.Stop())
+        try:
+            loop.run(robot.RobotIO(control), law, preflight.limiter_for(run, spec, model),
+                     preflight.guards_for(spec, model), rec, loop.Stop())
+        except Exception as exc:  # noqa: BLE001 - a reflex: reported with the cycles before it
+            if not robot.is_fault(exc):
+                raise
+            fault = str(exc)
     a = rec.arrays()
-    return stats(a["compute_us"], a["duration_ms"], a["success"])
+    return {**stats(a["compute_us"], a["duration_ms"], a["success"]), "fault": fault}
 
 
 def main(argv=None) -> int:

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 84caf31ec2e4099c495f8b1df4e2492125baebb11c426a2808d8912f21bd3924
+ * derive sources sha256: 86e62e7f3c660ed6be8476b403a818533b7026c7e3f6c87bf08b24a43534dda6
  */
 #include "nsctrl_planar7_fcefa2b58c85.h"
 #include "nsctrl_registry.h"

@@ -252,3 +252,26 @@ def test_dob_margin_at_1ms():
     assert r.returncode == 0, r.stderr
     margin = json.loads(r.stdout)["dob"]["margin"]
     assert 0 < margin < 1.0, margin  # below 2 with room (the whole loop, with the FCI's one-cycle delay, needs it)
+
+
+def test_plant_drive_terms():
+    """The generated forward dynamics with [plant] armature A, damping D, Coulomb friction F:
+    (R + diag A) qdd = tau - h - D dq - F tanh(dq / 0.01) (docs/controller.md), against the
+    same formula from nsctrl's R and h in NumPy (rounding: 1e-9 relative); zero terms give
+    bitwise the rigid arm's qdd."""
+    from nsctrl.spec import PlantError
+
+    rng = np.random.default_rng(15)
+    plant = load_scenario("fr3-pose").plant
+    rigid = Robot.fr3()
+    driven = Robot(rigid.spec, plant)
+    zero = Robot(rigid.spec, PlantError(mass_scale=(1.0,) * 7, inertia_scale=(1.0,) * 7))
+    A, D, F = (np.asarray(getattr(plant, k)) for k in ("armature", "damping", "friction"))
+    for _ in range(5):
+        q, dq, tau = rng.uniform(-1, 1, 7), rng.uniform(-0.05, 0.05, 7), rng.uniform(-5, 5, 7)
+        want = np.linalg.solve(rigid.R(q) + np.diag(A),
+                               tau - rigid.h(q, dq) - D * dq - F * np.tanh(dq / 0.01))
+        got = driven.forward_dynamics(q, dq, tau)
+        assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+        assert zero.forward_dynamics(q, dq, tau).tobytes() == \
+            rigid.forward_dynamics(q, dq, tau).tobytes()

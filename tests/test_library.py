@@ -125,7 +125,7 @@ def test_pack_names_a_missing_or_ill_sized_block(setup):
         lib.pack("disturbance", "d", values)
     with pytest.raises(ValueError, match="disturbance.d: T: expected 4 entries, got 3"):
         lib.pack("disturbance", "d", {**values, "T_freq": 0.0, "T": np.zeros(3)})
-    with pytest.raises(ValueError, match="robot: expected 17 entries, got 8"):  # 4 l, lc, m, I; g0
+    with pytest.raises(ValueError, match="robot: expected 29 entries, got 8"):  # 4 l, lc, m, I; g0; 4 armature, damping, friction
         lib.unpack("robot", None, np.zeros(8))
     with pytest.raises(KeyError, match="no generated 'pid_pose'"):
         lib.layout("pid_pose", "c")

@@ -39,7 +39,8 @@ def robot_plant(scenario: Scenario) -> Robot:
 
 def limiter_for(run: Scenario, spec: FrankaSpec, model: Robot) -> TorqueLimiter:
     return TorqueLimiter(run.n, spec.torque_rate, model.limits.effort, run.Ts, run.dob.g_dis,
-                         model.manifest["params"][run.law]["s"])
+                         model.manifest["params"][run.law]["s"],
+                         law_clips=run.actuation.torque_limit)
 
 
 def guards_for(spec: FrankaSpec, model: Robot) -> Guards:

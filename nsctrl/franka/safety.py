@@ -34,11 +34,18 @@ class TorqueLimiter:
         Joint observer cut-off, rad/s.
     state_layout : list
         The controller state's layout (the observer's block ``xi_d``).
+    law_clips : bool
+        Whether the law's own torque is within ``tau_max`` already (the scenario's
+        ``actuation.torque_limit`` with the same limits).
     """
 
-    def __init__(self, n: int, rate: float, tau_max, Ts: float, g_dis: float, state_layout):
+    def __init__(self, n: int, rate: float, tau_max, Ts: float, g_dis: float, state_layout,
+                 law_clips: bool = False):
         self.step = rate * Ts
         self.tau_max = np.asarray(tau_max, float)
+        # a law that clips at tau_max already: the rate clip keeps the sent torque between the
+        # previous one and the law's, so within the effort limits (one NumPy call less a cycle)
+        self.clip_effort = not law_clips
         self.gain = Ts * g_dis  # d xi_d / d tau in step 9 of docs/controller.md
         o = layout_offset(state_layout, "xi_d")
         self.xi = slice(o, o + n)
@@ -59,14 +66,16 @@ class TorqueLimiter:
         """
         np.subtract(self.prev, self.step, out=self._lo)
         np.add(self.prev, self.step, out=self._hi)
-        np.maximum(self._lo, -self.tau_max, out=self._lo)
-        np.minimum(self._hi, self.tau_max, out=self._hi)
         np.clip(tau, self._lo, self._hi, out=self.sent)
+        if self.clip_effort:  # the generated law clips at tau_max itself (step 9)
+            np.clip(self.sent, -self.tau_max, self.tau_max, out=self.sent)
         np.subtract(self.sent, tau, out=self._diff)
+        if not self._diff.any():
+            self.prev[:] = self.sent
+            return 0.0
         bite = float(np.abs(self._diff, out=self._abs).max())
-        if bite > 0.0:
-            self._diff *= self.gain
-            s_next[self.xi] += self._diff
+        self._diff *= self.gain
+        s_next[self.xi] += self._diff
         self.prev[:] = self.sent
         return bite
 

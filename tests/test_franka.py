@@ -45,7 +45,7 @@ def sim(mjcf):
         yield server
 
 
-def franka(*args, timeout: float = 240.0, popen: bool = False):
+def franka(*args, timeout: float = 900.0, popen: bool = False):  # a first run compiles the FR3
     cmd = [sys.executable, "-m", "nsctrl.franka", *map(str, args)]
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "MPLBACKEND": "Agg"}
     if popen:

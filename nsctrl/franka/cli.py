@@ -66,11 +66,11 @@ def prepare(args):
 
     scenario, spec = load(args.scenario, controller=args.controller)
     robot.pylibfranka()
-    model = Robot(scenario.robot)
-    ctrl_model = model.with_gravity(0.0)  # the Franka adds g(q): the law's torque excludes it
-    arm = robot.connect(args.host, args.realtime)
+    arm = robot.connect(args.host, args.realtime)  # first: a refused host costs no compilation
     state = arm.read_once()
     checks.require_idle(state)
+    model = Robot(scenario.robot)
+    ctrl_model = model.with_gravity(0.0)  # the Franka adds g(q): the law's torque excludes it
     diffs = checks.compare_model(arm, state, model, spec, scenario.robot.source)
     tg = commands.targets(scenario, spec, ctrl_model, state.q)
     run = commands.check_targets(scenario, spec, ctrl_model, tg)

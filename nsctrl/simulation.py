@@ -106,7 +106,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         What to run (robot, gains, commands, Ts, duration, recording).
     plant : Robot, optional
         The simulated robot; default the scenario's robot with its ``[plant]`` errors
-        (masses, inertias, payload). A different ``model`` (the controller's) gives a
+        (masses, inertias, payload, the joints' armature, damping and friction). A different ``model`` (the controller's) gives a
         model-error study.
     model : Robot, optional
         The controller's model; default the scenario's robot when its ``[plant]`` makes
@@ -126,7 +126,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         the likely cause; ``.result`` holds the samples up to then.
     """
     if plant is None:
-        plant = Robot(perturbed(scenario.robot, scenario.plant))
+        plant = Robot(perturbed(scenario.robot, scenario.plant), scenario.plant)
         if model is None and scenario.plant is not None:
             model = Robot(scenario.robot)  # the controller's model; the plant is perturbed
     model = plant if model is None else model

@@ -9,6 +9,8 @@ parts = {  # module -> part
     "mujoco": "MuJoCo", "distributed": "Dask (dask[distributed])", "pandas": "pandas",
     "pyarrow": "pyarrow", "meshcat": "meshcat", "imageio_ffmpeg": "ffmpeg (imageio-ffmpeg)",
     "sympy": "SymPy (derive extra)", "psutil": "psutil",
+    "pylibfranka": "pylibfranka (franka extra)", "jsonschema": "jsonschema",
+    "mkdocs": "MkDocs (docs extra)", "mkdocstrings_handlers.python": "mkdocstrings-python",
 }
 bad = []
 for module, part in parts.items():

@@ -144,7 +144,8 @@ class Scenario:
 SCENARIO_KEYS = ("name", "description", "duration", "Ts", "substeps", "record_every",
                   "controller", "robot", "initial", "work", "null", "dob", "sensing",
                   "actuation", "singularity", "limits", "disturbance", "noise", "plant",
-                  "controllers")
+                  "controllers",
+                  "franka")  # the robot loop's table: validated by nsctrl/franka/table.py
 
 
 def select(name: object, controllers: tuple, where: Where) -> str:

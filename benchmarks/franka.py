@@ -1,0 +1,134 @@
+"""The Franka torque loop's timing against franka-sim (docs/franka.md, benchmarks/README.md).
+
+    python -m benchmarks.franka [--seconds 60] [--host 127.0.0.2] [--out FILE.json]
+
+Side by side, against one franka-sim server (both enforce flags on, bound to ``--host``):
+
+* a bare pylibfranka torque loop: the state to NumPy (q, dq), zero Torques, GC off;
+* nsctrl's loop (:func:`nsctrl.franka.loop.run`): the fr3-null-sweep controller (null-space
+  observer), its parameter table held at its last row past the scenario's 20 s, the torque
+  limiter, the guards, the recording.
+
+Each runs ``--seconds`` of robot time. Reported per loop: compute time per cycle (readOnce
+returning -> writeOnce called; median, p99, p99.9, max, us), libfranka's Durations (cycles
+longer than 1 ms, lost cycles), the command success rate (min) and a reflex that ended a loop
+early (``fault``, e.g. the comm-constraint violation of a loaded machine); and nsctrl's
+added median. Timings on a shared machine are noisy: the two loops run back to back in one
+process, and the figures to compare are the ratios of one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def stats(compute_us, duration_ms, success) -> dict:
+    c, d = np.asarray(compute_us), np.asarray(duration_ms)[1:]
+    r = np.rint(d).astype(int)
+    return {"cycles": int(len(c)), "compute_us": {
+        "median": float(np.median(c)), "p99": float(np.percentile(c, 99)),
+        "p99.9": float(np.percentile(c, 99.9)), "max": float(np.max(c))},
+        "durations_over_1ms": int(np.sum(r > 1)), "lost_cycles": int(np.sum(np.maximum(r - 1, 0))),
+        "success_min": float(np.min(success))}
+
+
+def bare_loop(host: str, cycles: int) -> dict:
+    """Zero torques, the state to NumPy, GC off."""
+    import pylibfranka as franka
+
+    robot = franka.Robot(host, franka.RealtimeConfig.kIgnore)
+    control = robot.start_torque_control()
+    comp, dur, succ = np.zeros(cycles), np.zeros(cycles), np.zeros(cycles)
+    zeros = [0.0] * 7
+    clock = time.perf_counter_ns
+    gc.disable()
+    k, fault = 0, None
+    try:
+        for k in range(cycles):
+            state, duration = control.readOnce()
+            t0 = clock()
+            q, dq = np.asarray(state.q, float), np.asarray(state.dq, float)  # noqa: F841
+            cmd = franka.Torques(zeros)
+            cmd.motion_finished = k == cycles - 1
+            comp[k] = (clock() - t0) * 1e-3
+            control.writeOnce(cmd)
+            dur[k], succ[k] = duration.to_sec() * 1e3, state.control_command_success_rate
+        k = cycles
+    except franka.ControlException as exc:  # reported, not hidden: the cycles up to it count
+        fault = str(exc)
+    finally:
+        gc.enable()
+    return {**stats(comp[:max(k, 2)], dur[:max(k, 2)], succ[:max(k, 2)]), "fault": fault}
+
+
+def nsctrl_loop(host: str, cycles: int) -> dict:
+    """nsctrl's loop with the fr3-null-sweep observer controller, ``cycles`` long."""
+    from nsctrl.franka import commands, loop, preflight, robot
+    from nsctrl.franka.table import load
+    from nsctrl.model import Robot
+
+    scenario, spec = load("fr3-null-sweep", controller="nso")
+    model = Robot(scenario.robot).with_gravity(0.0)
+    arm = robot.connect(host, "ignore")
+    tg = commands.targets(scenario, spec, model, arm.read_once().q)
+    run = commands.check_targets(scenario, spec, model, tg)
+    C = commands.parameter_table(run, spec, model, tg)
+    C = np.vstack([C, np.repeat(C[-1:], max(0, cycles - len(C)), axis=0)])[:cycles]
+    law = loop.make_law(model, run.law, C, tg.q0, run.Ts)
+    rec = preflight.recorder_for(run, model, cycles)
+    fault = None
+    with loop.realtime_priority():
+        control = arm.start_torque_control()
+        try:
+            loop.run(robot.RobotIO(control), law, preflight.limiter_for(run, spec, model),
+                     preflight.guards_for(spec, model), rec, loop.Stop())
+        except Exception as exc:  # noqa: BLE001 - a reflex: reported with the cycles before it
+            if not robot.is_fault(exc):
+                raise
+            fault = str(exc)
+    a = rec.arrays()
+    return {**stats(a["compute_us"], a["duration_ms"], a["success"]), "fault": fault}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.franka", description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--host", default="127.0.0.2", help="a loopback address (default 127.0.0.2)")
+    ap.add_argument("--out", help="JSON file")
+    args = ap.parse_args(argv)
+    from nsctrl.franka import simserver
+    from nsctrl.spec import load_scenario
+
+    cycles = int(args.seconds * 1000)
+    plant = load_scenario("fr3-pose").plant
+    mjcf = simserver.write_mjcf(Path(tempfile.mkdtemp(prefix="nsctrl-bench-")) / "fr3.xml",
+                                plant.armature, plant.damping, plant.friction)
+    out = {}
+    with simserver.FrankaSim(args.host, mjcf):
+        with loop_priority():
+            out["bare"] = bare_loop(args.host, cycles)
+        out["nsctrl"] = nsctrl_loop(args.host, cycles)
+    out["added_median_us"] = out["nsctrl"]["compute_us"]["median"] - out["bare"]["compute_us"]["median"]
+    text = json.dumps(out, indent=2)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    return 0
+
+
+def loop_priority():
+    from nsctrl.franka.loop import realtime_priority
+
+    return realtime_priority()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from .command import null_command, r_layout, task_command
 from .sx import layout_size, ldl_apply, ldl_factor, split
 
 KINDS = ("pid", "nso")
@@ -37,17 +38,16 @@ def tasks(chain) -> dict[str, int]:
 
 
 def layouts(kind: str, n: int, p: int, m: int) -> dict:
-    """Layouts of c, s and y for a task with p position and m task coordinates."""
-    rot = [("R_cmd", 9)] if m > p else []
-    c = ([("x_cmd", p), *rot, ("xd_cmd", m), ("K_Pw", m), ("K_Dw", m), ("g_W", 1), ("wso_on", 1),
-          ("g_dis", 1), ("J_n", n), ("q_start", n), ("q_final", n), ("T_blend", 1),
+    """Layouts of c, s, y and the command r for a task with p position and m task coordinates."""
+    c = ([("K_Pw", m), ("K_Dw", m), ("g_W", 1), ("wso_on", 1),
+          ("g_dis", 1), ("J_n", n), ("q_start", n), ("q_final", n), ("T_blend", 1), ("null_ref", 1),
           ("vel_mode", 1), ("g_v", 1), ("tau_max", n), ("Ts", 1), ("cond_max", 1), ("damping", 1)]
          + ([("K_P", n), ("K_I", n), ("K_D", n)] if kind == "pid" else
             [("K_P", n), ("K_D", n), ("g_N", 1)]))
     s = [("w", n), ("eta_W", m), ("xi_d", n), ("z" if kind == "pid" else "xi_N", n)]
     y = [("x", p), ("e_x", m), ("xd", m), ("q_cmd", n), ("xdd_dis_hat", m), ("tau_dis_hat", n),
          ("qdd_ref_work", n), ("qdd_ref_null", n), ("qdd_dis_hat", n), ("cond_JJT", 1)]
-    return {"c": c, "s": s, "y": y}
+    return {"c": c, "s": s, "y": y, "r": r_layout(n, p, m)}
 
 
 # -- orientation ---------------------------------------------------------------------
@@ -146,8 +146,10 @@ def add_controller(gen, kind: str, task: str) -> None:
     lay = layouts(kind, n, pm, m)
     c = ca.SX.sym("c", layout_size(lay["c"]))
     s = ca.SX.sym("s", layout_size(lay["s"]))
+    r = ca.SX.sym("r", layout_size(lay["r"]))
     t = ca.SX.sym("t")
-    C, X = split(c, lay["c"]), split(s, lay["s"])
+    C, X, Rv = split(c, lay["c"]), split(s, lay["s"]), split(r, lay["r"])
+    x_cmd, R_cmd, xd_cmd, xdd_cmd = task_command(Rv, pm, m)
     Ts = C["Ts"]
 
     # 1. velocity
@@ -155,18 +157,14 @@ def add_controller(gen, kind: str, task: str) -> None:
     w_next = X["w"] + Ts * C["g_v"] * (q - X["w"])
     # 2. kinematics (6): task position, task error, task velocity
     x, J = fk_f(q, p), J_f(q, p)
-    e_x = C["x_cmd"] - x
+    e_x = x_cmd - x
     if R_f is not None:
-        R_cmd = ca.reshape(C["R_cmd"], 3, 3)  # column-major
         e_x = ca.vertcat(e_x, rotation_log(ca.mtimes(R_cmd, R_f(q, p).T)))
     xd = ca.mtimes(J, dq_u)
-    # 3. joint command (quintic blend)
-    u = ca.if_else(C["T_blend"] > 0, t / ca.fmax(C["T_blend"], 1e-300), 1)
-    u = ca.fmin(ca.fmax(u, 0), 1)
-    sigma = 10 * u**3 - 15 * u**4 + 6 * u**5
-    q_cmd = C["q_start"] + (C["q_final"] - C["q_start"]) * sigma
-    # 4. work-space PD (15)
-    xdd_ref = C["K_Pw"] * e_x + C["K_Dw"] * (C["xd_cmd"] - xd)
+    # 3. joint command: the quintic blend or r's, with its velocity and acceleration
+    q_cmd, qd_cmd, qdd_cmd = null_command(Rv, C, t)
+    # 4. work-space PD (15) with the command's acceleration as feedforward
+    xdd_ref = C["K_Pw"] * e_x + C["K_Dw"] * (xd_cmd - xd) + xdd_cmd
     # 5. work-space observer (12)
     xdd_dis_hat = C["wso_on"] * (X["eta_W"] - C["g_W"] * xd)
     u_x = xdd_ref + xdd_dis_hat
@@ -180,14 +178,14 @@ def add_controller(gen, kind: str, task: str) -> None:
     # 7. null space
     e = q_cmd - q
     if kind == "pid":  # (31), J_vn = I
-        qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] - C["K_D"] * dq_u
+        qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] + C["K_D"] * (qd_cmd - dq_u) + qdd_cmd
         null_next = X["z"] + Ts * e
         qdd_dis_hat = ca.SX.zeros(n)
     else:  # (32) with the null-space observer
         N = null_projector(J, solve)  # held at its current value
         Ndq = N(dq_u)
         qdd_dis_hat = X["xi_N"] - C["g_N"] * Ndq
-        qdd_ref_null = C["K_P"] * e - C["K_D"] * dq_u + qdd_dis_hat
+        qdd_ref_null = C["K_P"] * e + C["K_D"] * (qd_cmd - dq_u) + qdd_dis_hat + qdd_cmd
         null_next = X["xi_N"] + Ts * C["g_N"] * (N(qdd_ref_null) + C["g_N"] * Ndq - X["xi_N"])
     # 8. (14)
     qdd_ref = qdd_ref_work + qdd_ref_null
@@ -201,7 +199,7 @@ def add_controller(gen, kind: str, task: str) -> None:
     s_next = ca.vertcat(w_next, eta_next, xi_d_next, null_next)
     diag = ca.vertcat(x, e_x, xd, q_cmd, xdd_dis_hat, tau_dis_hat, qdd_ref_work, qdd_ref_null,
                       qdd_dis_hat, cond)
-    gen.add(f"{law}_step", [("t", t), ("q", q), ("dq", dq), ("s", s), ("p", p), ("c", c)],
+    gen.add(f"{law}_step", [("t", t), ("q", q), ("dq", dq), ("s", s), ("r", r), ("p", p), ("c", c)],
             [("tau", tau), ("s_next", s_next), ("y", diag)],
             f"one sampling period of the {NAMES[kind]} controller, task {task} (m = {m}; "
             "docs/controller.md)")

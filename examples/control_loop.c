@@ -55,7 +55,7 @@ static casadi_real h = NSCTRL_TS / NSCTRL_SUBSTEPS;    /* plant step, s */
 
 static const casadi_real *init_arg[MAX_ARG] = {q_m, dq_m, nsctrl_p, nsctrl_c};
 static casadi_real *init_res[MAX_RES] = {s};
-static const casadi_real *step_arg[MAX_ARG] = {&t, q_m, dq_m, s, nsctrl_p, nsctrl_c};
+static const casadi_real *step_arg[MAX_ARG] = {&t, q_m, dq_m, s, nsctrl_r, nsctrl_p, nsctrl_c};
 static casadi_real *step_res[MAX_RES] = {tau, s_next, y};
 static const casadi_real *plant_arg[MAX_ARG] = {q, dq, tau, &h, nsctrl_p};
 static casadi_real *plant_res[MAX_RES] = {q_next, dq_next};

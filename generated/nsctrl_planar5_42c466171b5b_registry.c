@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: 2a41533eee0763fb7ef8f2d2d79dbb3c8a7b5679a5cf22f2437515d4034ba74a
  */
 #include "nsctrl_planar5_42c466171b5b.h"
 #include "nsctrl_registry.h"

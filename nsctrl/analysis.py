@@ -503,8 +503,8 @@ def hold_scenario(scenario: Scenario, robot: Robot, q) -> Scenario:
     w = scenario.work
     rpy = matrix_rpy(robot.pose(q)[:3, :3].tolist()) if w.rpy is not None else None
     return replace(scenario, q0=q, dq0=(0.0,) * scenario.n,
-                   work=replace(w, x_cmd=tuple(robot.fk(q)), xd_cmd=(0.0,) * w.m, rpy=rpy),
-                   null=replace(scenario.null, q_cmd=q, blend_time=0.0))
+                   work=replace(w, x_cmd=tuple(robot.fk(q)), xd_cmd=(0.0,) * w.m, rpy=rpy, path=None),
+                   null=replace(scenario.null, q_cmd=q, blend_time=0.0, path=None))
 
 
 def period_map_radius(scenario: Scenario, robot: Robot, step: float = 1e-7) -> float:
@@ -522,7 +522,7 @@ def period_map_radius(scenario: Scenario, robot: Robot, step: float = 1e-7) -> f
 
     def F(x):
         q, dq, s = x[:n], x[n:2 * n], x[2 * n:]
-        tau, s_next, _ = ctrl._step(0.0, q, dq, s)
+        tau, s_next, _ = ctrl._step(0.0, q, dq, s, ctrl.r)
         for _ in range(scenario.substeps):
             q, dq = robot.rk4_step(q, dq, tau, dt)
         return np.concatenate([q, dq, s_next])

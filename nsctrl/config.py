@@ -38,6 +38,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, ClassVar
 
+from .trajectory import spec as trajectory_spec
+from .trajectory.spec import MotionLimits, Trajectory
+
 __all__ = [
     "ConfigError",
     "RobotSpec",
@@ -546,6 +549,8 @@ class WorkSpace:
     observer: bool
     task: str = "position"
     rpy: tuple[float, float, float] | None = None
+    path: Trajectory | None = None            # a moving command (nsctrl/trajectory/spec.py)
+    motion_limits: MotionLimits | None = None  # of online targets (Controller.set_target)
 
     @property
     def m(self) -> int:
@@ -667,6 +672,8 @@ class NullCommand:
 
     q_cmd: tuple[float, ...]
     blend_time: float
+    path: Trajectory | None = None            # [[null.waypoints]] (nsctrl/trajectory/spec.py)
+    motion_limits: MotionLimits | None = None  # of online targets (Controller.set_null_target)
 
 
 @dataclass(frozen=True)
@@ -971,10 +978,10 @@ def _disturbances(t: _Table, robot, n: int, duration: float):
     return disturbance, noise, plant
 
 
-def _work(t: _Table, planar: bool) -> WorkSpace:
+def _work(t: _Table, planar: bool, base) -> WorkSpace:
     """``[work]``: planar ``x_cmd`` (m = 2); URDF arms ``task``, ``position`` and, for the pose
-    task, ``rpy`` (m = 3 or 6)."""
-    common = ("xd_cmd", "K_P", "K_D", "g_W", "observer", "task")
+    task, ``rpy`` (m = 3 or 6); a moving command (:mod:`nsctrl.trajectory.spec`)."""
+    common = ("xd_cmd", "K_P", "K_D", "g_W", "observer", "task", *trajectory_spec.WORK_KEYS)
     w = t.table("work", ("x_cmd", *common) if planar else ("position", "rpy", *common),
                 required=True)
     task = w.get("task", _text, default="position" if planar else "pose",
@@ -984,15 +991,24 @@ def _work(t: _Table, planar: bool) -> WorkSpace:
     what = "x, y" if planar else ("x, y, z" if m == 3 else "x, y, z, then about x, y, z")
     if not planar and task == "position" and "rpy" in w:
         raise (w.where / "rpy").error(w.d["rpy"], 'only for task = "pose"')
+    try:
+        path, limits = trajectory_spec.work_path(w.d, w.where.file, base, p, m > p)
+    except trajectory_spec.PathError as e:
+        raise ConfigError(e.file, e.field, e.value, e.problem) from None
+    end = path.points[-1] if path is not None else MISSING  # the final command (offset if relative)
     return WorkSpace(
-        x_cmd=w.get("x_cmd" if planar else "position", _vector, n=p, what="x, y" if planar else "x, y, z"),
+        path=path, motion_limits=limits,
+        x_cmd=w.get("x_cmd" if planar else "position", _vector, n=p, what="x, y" if planar else "x, y, z",
+                    default=end),
         xd_cmd=w.get("xd_cmd", _vector, default=(0.0,) * m, n=m, what=what),
         K_P=w.get("K_P", _vector, n=m, what=what, check=_POSITIVE),
         K_D=w.get("K_D", _vector, n=m, what=what, check=_POSITIVE),
         g_W=w.get("g_W", _number, check=_POSITIVE),
         observer=w.get("observer", _flag, default=True),
         task=task,
-        rpy=w.get("rpy", _vector, n=3, what="roll, pitch, yaw") if task == "pose" else None,
+        rpy=(w.get("rpy", _vector, n=3, what="roll, pitch, yaw",
+                   default=path.rotation[-1] if path and path.rotation else MISSING)
+             if task == "pose" else None),
     )
 
 
@@ -1062,13 +1078,18 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
         lambda x: 0 < x <= duration and math.isfinite(duration / x),
         f"must be > 0 and <= duration = {duration!r} (and duration / Ts finite)"))
 
-    work = _work(t, isinstance(robot, RobotSpec))
+    work = _work(t, isinstance(robot, RobotSpec), Path(file).parent if base is None else base)
     o = t.table("dob", ("g_dis", "J_n"), required=True)
     dob = JointDOB(g_dis=o.get("g_dis", _number, check=_POSITIVE),
                    J_n=o.get("J_n", _vector, default=None, n=n, check=_POSITIVE))
-    c = t.table("null", ("q_cmd", "blend_time"))
+    c = t.table("null", ("q_cmd", "blend_time", *trajectory_spec.NULL_KEYS))
+    try:
+        null_path, null_limits = trajectory_spec.null_path(c.d, file, n)
+    except trajectory_spec.PathError as e:
+        raise ConfigError(e.file, e.field, e.value, e.problem) from None
     null = NullCommand(q_cmd=c.get("q_cmd", _vector, default=q0, n=n),
-                       blend_time=c.get("blend_time", _number, default=0.0, check=_NONNEGATIVE))
+                       blend_time=c.get("blend_time", _number, default=0.0, check=_NONNEGATIVE),
+                       path=null_path, motion_limits=null_limits)
     s = t.table("sensing", ("quantize", "velocity", "g_v"))
     sensing = Sensing(
         quantize=s.get("quantize", _flag, default=False),

@@ -15,6 +15,8 @@ import numpy as np
 
 from .config import Scenario
 from .model import Robot
+from .trajectory.command import Command, blend, resolve
+from .trajectory.online import OnlineTargets
 
 KINDS = ("pid", "nso")
 NO_LIMIT = 1e300  # tau_max when the scenario has no torque limit (inputs must be finite)
@@ -57,10 +59,11 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
     tau_max = (np.minimum(np.asarray(scenario.robot.tau_max(), float), NO_LIMIT)
                if scenario.actuation.torque_limit else np.full(scenario.n, NO_LIMIT))
     values = {
-        "x_cmd": w.x_cmd, "xd_cmd": w.xd_cmd, "K_Pw": w.K_P, "K_Dw": w.K_D, "g_W": w.g_W,
+        "K_Pw": w.K_P, "K_Dw": w.K_D, "g_W": w.g_W,
         "wso_on": float(w.observer), "g_dis": scenario.dob.g_dis,
         "J_n": nominal_inertia(scenario, model), "q_start": scenario.q0,
         "q_final": scenario.null.q_cmd, "T_blend": scenario.null.blend_time,
+        "null_ref": float(scenario.null.path is not None),
         "vel_mode": float(scenario.sensing.velocity == "pseudo-diff"), "g_v": scenario.sensing.g_v,
         "tau_max": tau_max, "Ts": scenario.Ts, "cond_max": scenario.singularity.cond_max,
         "damping": scenario.singularity.damping, "K_P": gains.K_P, "K_D": gains.K_D,
@@ -69,8 +72,6 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
         values["K_I"] = gains.K_I
     else:
         values["g_N"] = gains.g_N
-    if w.rpy is not None:
-        values["R_cmd"] = np.array(w.R_cmd()).flatten(order="F")  # column-major, as CasADi
     layouts = model.manifest["params"].get(scenario.law)
     if layouts is None:
         raise ValueError(f"controller {scenario.controller!r}: no generated {scenario.law} law for "
@@ -119,7 +120,9 @@ class LoopVectors:
     seed : int
         Seed of the noise.
     layouts : dict
-        The manifest's layouts of c, s and y for this controller.
+        The manifest's layouts of c, s, y and r for this controller.
+    command : Command
+        The command r of every sampling instant (constant, or a path).
     """
 
     law: str
@@ -137,6 +140,7 @@ class LoopVectors:
     dq_std: np.ndarray
     seed: int
     layouts: dict
+    command: Command
 
 
 def disturbance_vector(scenario: Scenario, plant: Robot) -> np.ndarray:
@@ -158,6 +162,7 @@ def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -
     """The one translation of a scenario into the vectors of a loop (simulate, Controller,
     export and the analysis all use it); ``model`` is the controller's (default the plant)."""
     model = plant if model is None else model
+    scenario = resolve(scenario, model)
     c = controller_params(scenario, model)
     layouts = model.manifest["params"][scenario.law]
     quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
@@ -171,7 +176,8 @@ def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -
                        d=disturbance_vector(scenario, plant),
                        q_std=np.asarray(noise.q_std, float) if noise else zeros,
                        dq_std=np.asarray(noise.dq_std, float) if noise else zeros,
-                       seed=noise.seed if noise else 0, layouts=layouts)
+                       seed=noise.seed if noise else 0, layouts=layouts,
+                       command=Command(scenario, layouts["r"]))
 
 
 class Controller:
@@ -200,14 +206,16 @@ class Controller:
     """
 
     def __init__(self, scenario: Scenario, model: Robot | None = None):
-        self.scenario = scenario
         self.model = model if model is not None else Robot(scenario.robot)
+        self.scenario = scenario = resolve(scenario, self.model)
         self.vectors = loop_vectors(scenario, self.model)
         self.kind = scenario.gains.kind
         self.law = self.vectors.law
         self.c = self.vectors.c
         self.c.setflags(write=False)
         self.layouts = self.vectors.layouts
+        self.command = self.vectors.command
+        self.online = None  # a jerk-limited online target (set_target), nsctrl/trajectory/online.py
         lib = self.model.lib
         self._step = lib.function(f"{self.law}_step", self.model.p, self.c)
         self._init = lib.function(f"{self.law}_init", self.model.p, self.c)
@@ -221,6 +229,11 @@ class Controller:
         self.s = self._init(q, dq)
         self.k = 0
         self.y = None
+        self.r = self.command.r0.copy()
+        self.online = None
+        if self.c is not self.vectors.c:  # set_null_target switched to r's joint command
+            self.c = self.vectors.c
+            self._step = self.model.lib.function(f"{self.law}_step", self.model.p, self.c)
 
     @property
     def t(self) -> float:
@@ -228,10 +241,48 @@ class Controller:
         return self.k * self.Ts
 
     def step(self, q, dq) -> np.ndarray:
-        """One sampling period: measurements q (rad), dq (rad/s) -> joint torque tau (N m)."""
-        tau, self.s, self.y = self._step(self.k * self.Ts, q, dq, self.s)
+        """One sampling period: measurements q (rad), dq (rad/s) -> joint torque tau (N m).
+
+        The command r is the scenario's at t (constant or a path), or the online target's
+        motion once :meth:`set_target` or :meth:`set_null_target` was called."""
+        t = self.k * self.Ts
+        if self.online is not None:
+            self.online.advance(self.r)
+        elif not self.command.constant:
+            self.r = self.command.samples(t)[0]
+        tau, self.s, self.y = self._step(t, q, dq, self.s, self.r)
         self.k += 1
         return tau
+
+    def set_target(self, position, rpy=None) -> None:
+        """A new task target, reached by a jerk-limited motion of the command from its current
+        state under ``[work.motion_limits]`` (Ruckig; nsctrl/trajectory/online.py).
+
+        position: m, base frame (2 planar, 3 spatial); rpy: rad (pose task), None keeps the
+        orientation target. Takes effect from the next :meth:`step`."""
+        self._online().set_task(self.r, position, rpy)
+
+    def set_null_target(self, q) -> None:
+        """A new null-space joint target q (rad), reached as :meth:`set_target` under
+        ``[null.motion_limits]``, from the current joint command (the blend's state)."""
+        cv = unpack(np.asarray(self.c), self.layouts["c"])
+        if cv["null_ref"][0] == 0:  # from the chapter's blend to r's command
+            o = self.command.offsets
+            self.r[o["q_cmd"]], self.r[o["qd_cmd"]], self.r[o["qdd_cmd"]] = blend(
+                cv["q_start"], cv["q_final"], float(cv["T_blend"][0]), self.t)
+            c = np.array(self.c)
+            c[layout_offset(self.layouts["c"], "null_ref")] = 1.0
+            c.setflags(write=False)
+            self.c = c
+            self._step = self.model.lib.function(f"{self.law}_step", self.model.p, self.c)
+        self._online().set_null(self.r, q)
+
+    def _online(self) -> OnlineTargets:
+        if self.online is None:
+            sc = self.scenario
+            self.online = OnlineTargets(self.command.offsets, self.Ts, sc.work.motion_limits,
+                                        sc.null.motion_limits)
+        return self.online
 
     @property
     def state(self) -> dict[str, np.ndarray]:

@@ -1,7 +1,8 @@
 """Export a scenario's numbers as a C header for the generated controller.
 
 ``python -m nsctrl.export [SCENARIO] [--controller pid|nso] [--out FILE]`` writes
-the robot parameters p, the controller parameters c, q(0), dq(0), Ts, the number
+the robot parameters p, the controller parameters c, the (constant) command r, q(0), dq(0),
+Ts, the number
 of periods, the sizes and block offsets of the vectors (docs/controller.md) and
 macros naming the generated functions of the chosen controller
 (``NSCTRL_STEP``, ``NSCTRL_INIT``, ...), so that a C program such as
@@ -120,6 +121,7 @@ def c_header(scenario: Scenario, command: str | None = None) -> str:
         _define("NSCTRL_SUBSTEPS", scenario.substeps, "plant RK4 steps per period (simulation)"),
         _define("NSCTRL_NP", len(model.p), "robot parameters p"),
         _define("NSCTRL_NC", len(c), "controller parameters c"),
+        _define("NSCTRL_NR", len(vec.command.r0), "command r (constant; docs/controller.md)"),
         _define("NSCTRL_NS", ns, "controller state s"),
         _define("NSCTRL_NY", ny, "diagnostics y"),
         "",
@@ -128,11 +130,14 @@ def c_header(scenario: Scenario, command: str | None = None) -> str:
     for macro, name in (("INIT", f"{kind}_init"), ("STEP", f"{kind}_step"), ("PLANT", "rk4")):
         lines += [_define(f"NSCTRL_{macro}", fn(name)), _define(f"NSCTRL_{macro}_WORK", f"{fn(name)}_work")]
     lines += ["", "/* Offsets of the blocks of c, s and y. */"]
-    lines += _offsets("C", lay["c"]) + _offsets("S", lay["s"]) + _offsets("Y", lay["y"])
+    lines += (_offsets("C", lay["c"]) + _offsets("R", lay["r"]) + _offsets("S", lay["s"])
+              + _offsets("Y", lay["y"]))
     lines += ["", "/* Robot parameters p (SI units), the same layout for plant and controller. */"]
     lines += _array("nsctrl_p", model.p, robot_lay)
     lines += ["", f"/* Controller parameters c of {fn(kind + '_step')}. */"]
     lines += _array("nsctrl_c", c, lay["c"])
+    lines += ["", "/* The command r at t = 0 (a moving command changes it every period). */"]
+    lines += _array("nsctrl_r", vec.command.r0, lay["r"])
     lines += [""]
     lines += _array("nsctrl_q0", scenario.q0, note="initial joint angles, rad")
     lines += _array("nsctrl_dq0", scenario.dq0, note="initial joint velocities, rad/s")

@@ -131,11 +131,19 @@ def save_figures(results: dict[str, Result], out: Path, fmt: str, robot: Robot |
         path = out / f"comparison.{fmt}"
         save_figure(plots.figure_comparison(results, robot=robot), path)
         written.append(path)
+    first = next(iter(results.values()))
+    if first.scenario.work.path is not None:  # a moving command: the controllers' tracking
+        from .plots.tracking import figure_tracking
+
+        path = out / f"tracking.{fmt}"
+        save_figure(figure_tracking(results), path)
+        written.append(path)
     return written
 
 
 def run(args) -> int:
     from .metrics import compute_metrics, format_metrics
+    from .trajectory.tracking import tracking_metrics
 
     base = load_scenario(args.scenario)
     scenarios = select(base, args.controller)
@@ -158,6 +166,8 @@ def run(args) -> int:
     metrics = {name: compute_metrics(r, robot) for name, r in results.items()}
     for name, r in results.items():
         metrics[name]["wall_time_s"] = r.wall_time
+        if (tracking := tracking_metrics(r, robot)) is not None:
+            metrics[name]["tracking"] = tracking
     for r in results.values():
         save_result(r, out)
     write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics,

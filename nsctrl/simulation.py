@@ -18,6 +18,7 @@ import numpy as np
 from .config import ConfigError, Scenario
 from .controller import Controller, loop_vectors, pack, unpack
 from .model import Robot, perturbed
+from .trajectory.command import check_paths, resolve
 
 CHUNK = 20_000  # sampling periods per call into C between progress reports
 
@@ -124,6 +125,7 @@ def check_feasible(scenario: Scenario, robot: Robot) -> None:
     when q(0) is outside a joint's position limits, or when J J^T is singular at q(0)
     (condition number above ``singularity.cond_max``).
     """
+    scenario = resolve(scenario, robot)  # relative paths from the start pose
     file = scenario.path or scenario.name
     x_cmd = scenario.work.x_cmd
     if len(x_cmd) == 2:
@@ -146,6 +148,7 @@ def check_feasible(scenario: Scenario, robot: Robot) -> None:
         if not lo <= v <= hi:
             raise ConfigError(file, f"initial.q[{i}]", v, f"outside the position limits "
                               f"[{lo:g}, {hi:g}] of {robot.joint_names[i]}")
+    check_paths(scenario, robot)
     cond = cond_JJT(robot, scenario.q0, scenario.work.task)
     if not cond <= scenario.singularity.cond_max:
         raise ConfigError(file, "initial.q", scenario.q0,
@@ -187,6 +190,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         if model is None and scenario.plant is not None:
             model = Robot(scenario.robot)  # the controller's model; the plant is perturbed
     model = plant if model is None else model
+    scenario = resolve(scenario, plant)
     check_feasible(scenario, plant)
     ctrl = Controller(scenario, model)
     vec = loop_vectors(scenario, plant, ctrl.model)
@@ -209,10 +213,12 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     try:  # in chunks of CHUNK periods, with a progress line after the first second
         while k <= N and status == 0:
             k1 = min(k + CHUNK, N + 1)
+            cmd = vec.command  # r: one row, or one per instant of the chunk
+            r = cmd.r0 if cmd.constant else cmd.samples(np.arange(k, k1) * scenario.Ts)
             status, k = plant.lib.simulate(
                 vec.law, k, k1, N, scenario.substeps, scenario.Ts, every, dq_limit, vec.cond_stop,
                 vec.cond_index, vec.limit_stop, vec.seed, q, dq, s, vec.p_plant, vec.p_ctrl, vec.c,
-                vec.quantum, vec.q_lower, vec.q_upper, vec.d, vec.q_std, vec.dq_std,
+                r, vec.quantum, vec.q_lower, vec.q_upper, vec.d, vec.q_std, vec.dq_std,
                 rec["t"], rec["q"], rec["dq"], rec["tau"], rec["s"], rec["y"], rec["q_meas"],
                 rec["dq_meas"])
             elapsed = time.perf_counter() - t0
@@ -255,9 +261,10 @@ def _make_result(scenario, ctrl, plant, vec, rec, kept, wall, completed) -> Resu
     d = len(scenario.work.x_cmd)
     points = plant.points_along(q) if np.all(np.isfinite(q)) else \
         np.full((kept, scenario.n + 1, d), np.nan)
-    x_cmd = np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, d)).copy()
     z = s["z"] if "z" in s else np.zeros_like(q)
     t = rec["t"][:kept]
+    x_cmd = (np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, d)).copy()
+             if vec.command.constant else vec.command.position(t))
     tau_ext = np.zeros_like(q)
     if np.any(vec.d) and np.all(np.isfinite(q)):  # what the plant received at the samples
         tau_ext = plant.lib.function("disturbance", vec.p_plant, vec.d).map(t[:, None], q)

@@ -354,7 +354,7 @@ static double gauss(uint64_t seed, long long k, long long j) {
 }
 
 /* simulate(ctrl_name, k0, k1, n_periods, substeps, Ts, record_every, dq_limit, cond_stop,
- *          cond_index, limit_stop, seed, q, dq, s, p_plant, p_ctrl, c, quantum, q_lower,
+ *          cond_index, limit_stop, seed, q, dq, s, p_plant, p_ctrl, c, r, quantum, q_lower,
  *          q_upper, d, q_std, dq_std, rec_t, rec_q, rec_dq, rec_tau, rec_s, rec_y, rec_qm,
  *          rec_dqm) -> (status, k)
  *
@@ -365,7 +365,9 @@ static double gauss(uint64_t seed, long long k, long long j) {
  *
  * Runs sampling instants k = k0 .. k1-1 (and k = n_periods itself when k1 > n_periods:
  * controller evaluated and recorded, no integration). q, dq, s are updated in place.
- * At instant k the controller <ctrl_name>_step maps (t, quantised q, dq, s, p, c) to
+ * r is the command: one row (a constant command) or one row per instant k0, k0 + 1, ...
+ * (a moving command, evaluated by the caller for this chunk).
+ * At instant k the controller <ctrl_name>_step maps (t, quantised q, dq, s, r, p, c) to
  * (tau, s_next, y); the plant rk4 maps (q, dq, tau, dt, p) to (q_next, dq_next) (arguments
  * found by name). Samples with k % record_every == 0 or k == n_periods are recorded at
  * row r = ceil(k / record_every).
@@ -378,11 +380,11 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   unsigned long long seed;
   int limit_stop;
   double Ts, dq_limit, cond_stop;
-  PyObject *oq, *odq, *os, *opp, *opc, *oc, *oquant, *olo, *ohi, *od, *oqs, *odqs, *ot, *orq,
+  PyObject *oq, *odq, *os, *opp, *opc, *oc, *or_, *oquant, *olo, *ohi, *od, *oqs, *odqs, *ot, *orq,
       *ordq, *ortau, *ors, *ory, *orqm, *ordqm;
-  if (!PyArg_ParseTuple(args, "sLLLLdLddLpKOOOOOOOOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods,
+  if (!PyArg_ParseTuple(args, "sLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOO", &cname, &k0, &k1, &n_periods,
                         &substeps, &Ts, &record_every, &dq_limit, &cond_stop, &cond_index,
-                        &limit_stop, &seed, &oq, &odq, &os, &opp, &opc, &oc, &oquant, &olo, &ohi,
+                        &limit_stop, &seed, &oq, &odq, &os, &opp, &opc, &oc, &or_, &oquant, &olo, &ohi,
                         &od, &oqs, &odqs, &ot, &orq, &ordq, &ortau, &ors, &ory, &orqm, &ordqm))
     return NULL;
   char step_name[64], rk_name[] = "rk4";
@@ -394,7 +396,7 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
     return NULL;
   }
   int ci_t = io_index(ctrl, "t", 0), ci_q = io_index(ctrl, "q", 0), ci_dq = io_index(ctrl, "dq", 0),
-      ci_s = io_index(ctrl, "s", 0), ci_p = io_index(ctrl, "p", 0), ci_c = io_index(ctrl, "c", 0),
+      ci_s = io_index(ctrl, "s", 0), ci_r = io_index(ctrl, "r", 0), ci_p = io_index(ctrl, "p", 0), ci_c = io_index(ctrl, "c", 0),
       co_tau = io_index(ctrl, "tau", 1), co_s = io_index(ctrl, "s_next", 1),
       co_y = io_index(ctrl, "y", 1), pi_q = io_index(rk4, "q", 0), pi_dq = io_index(rk4, "dq", 0),
       pi_tau = io_index(rk4, "tau", 0), pi_dt = io_index(rk4, "dt", 0), pi_p = io_index(rk4, "p", 0),
@@ -405,18 +407,18 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   casadi_int nd = io_rows(dist, di_d, 0);
   casadi_int n = io_rows(rk4, pi_q, 0);
   casadi_int ns = io_rows(ctrl, ci_s, 0), ny = io_rows(ctrl, co_y, 1);
-  casadi_int np = io_rows(rk4, pi_p, 0), nc = io_rows(ctrl, ci_c, 0);
+  casadi_int np = io_rows(rk4, pi_p, 0), nc = io_rows(ctrl, ci_c, 0), nr = io_rows(ctrl, ci_r, 0);
   if (cond_index < 0 || cond_index >= ny) {
     PyErr_Format(PyExc_ValueError, "simulate: cond_index %lld outside y (%lld entries)",
                  cond_index, (long long)ny);
     return NULL;
   }
   long long n_rec = n_periods / record_every + 1 + (n_periods % record_every != 0);
-  double *q, *dq, *s, *pp, *pc, *c, *quant, *lo, *hi, *dd, *qs, *dqs, *rt, *rq, *rdq, *rtau, *rs,
+  double *q, *dq, *s, *pp, *pc, *c, *rr, *quant, *lo, *hi, *dd, *qs, *dqs, *rt, *rq, *rdq, *rtau, *rs,
       *ry, *rqm = NULL, *rdqm = NULL;
   if (check_vec(oq, n, "q!", &q) || check_vec(odq, n, "dq!", &dq) || check_vec(os, ns, "s!", &s) ||
       check_vec(opp, np, "p_plant", &pp) || check_vec(opc, np, "p_ctrl", &pc) ||
-      check_vec(oc, nc, "c", &c) || check_vec(oquant, n, "quantum", &quant) ||
+      check_vec(oc, nc, "c", &c) || check_vec(or_, nr, "r", &rr) || check_vec(oquant, n, "quantum", &quant) ||
       check_vec(olo, n, "q_lower", &lo) || check_vec(ohi, n, "q_upper", &hi) ||
       check_vec(od, nd, "d", &dd) || check_vec(oqs, n, "q_std", &qs) ||
       check_vec(odqs, n, "dq_std", &dqs) ||
@@ -424,6 +426,9 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
       check_vec(ordq, n_rec * n, "rec_dq!", &rdq) || check_vec(ortau, n_rec * n, "rec_tau!", &rtau) ||
       check_vec(ors, n_rec * ns, "rec_s!", &rs) || check_vec(ory, n_rec * ny, "rec_y!", &ry))
     return NULL;
+  long long k_stop = k1 > n_periods ? n_periods : k1 - 1;
+  casadi_int r_stride = PyArray_SIZE((PyArrayObject *)or_) == nr ? 0 : nr; /* 0: constant */
+  if (r_stride && check_vec(or_, (k_stop - k0 + 1) * nr, "r (one row per instant)", &rr)) return NULL;
   int noisy = 0;
   for (casadi_int i = 0; i < n; ++i) noisy |= qs[i] > 0 || dqs[i] > 0;
   if (noisy && (check_vec(orqm, n_rec * n, "rec_qm!", &rqm) || check_vec(ordqm, n_rec * n, "rec_dqm!", &rdqm)))
@@ -449,8 +454,7 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
   int status = 0;
   long long k = k0;
   Py_BEGIN_ALLOW_THREADS
-  long long k_last = k1 > n_periods ? n_periods : k1 - 1;
-  for (k = k0; k <= k_last; ++k) {
+  for (k = k0; k <= k_stop; ++k) {
     t = (double)k * Ts;
     for (casadi_int i = 0; i < n; ++i) {
       double qn = q[i], dqn = dq[i];
@@ -461,6 +465,7 @@ static PyObject *mod_simulate(PyObject *mod, PyObject *args) {
       qm[i] = quant[i] > 0 ? quant[i] * nearbyint(qn / quant[i]) : qn;
       dqm[i] = dqn;
     }
+    carg[ci_r] = rr + (k - k0) * r_stride;
     ctrl->eval(carg, cres, iw_c, w_c, 0);
     if (y[cond_index] > cond_stop) {
       status = 3;

@@ -17,6 +17,8 @@ limits of the orientation rows bound dphi and its derivatives.
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 from ruckig import InputParameter, OutputParameter, Result, Ruckig
 
@@ -39,6 +41,12 @@ class _Axis:
         self.inp.max_acceleration = list(limits.acceleration)
         self.inp.max_jerk = list(limits.jerk)
         self.pos, self.vel, self.acc = blocks
+        # position, velocity and acceleration contiguous in r: written by one struct.pack_into
+        # into r's buffer per period (cheaper than NumPy assignments from Ruckig's lists)
+        assert self.pos.stop == self.vel.start and self.vel.stop == self.acc.start
+        self.packer = struct.Struct(f"{3 * self.dofs}d")
+        self.byte_offset = 8 * self.pos.start
+        self.r = self.buffer = None
         self.active = False
 
     def start(self, r: np.ndarray, target) -> None:
@@ -58,7 +66,10 @@ class _Axis:
         if res < 0:
             raise ValueError(f"Ruckig could not plan the motion to the target (result {res})")
         out = self.out
-        r[self.pos], r[self.vel], r[self.acc] = out.new_position, out.new_velocity, out.new_acceleration
+        if r is not self.r:
+            self.r, self.buffer = r, memoryview(r).cast("B")
+        self.packer.pack_into(self.buffer, self.byte_offset, *out.new_position, *out.new_velocity,
+                              *out.new_acceleration)
         out.pass_to_input(self.inp)
         self.active = res != FINISHED
 

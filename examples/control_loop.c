@@ -165,7 +165,7 @@ int main(void) {
   }
 
   /* Final errors, from the last step's diagnostics y (x = f(q), q_cmd) and c (x_cmd). */
-  const double *x = y + NSCTRL_Y_X, *x_cmd = nsctrl_c + NSCTRL_C_X_CMD, *q_cmd = y + NSCTRL_Y_Q_CMD;
+  const double *x = y + NSCTRL_Y_X, *x_cmd = nsctrl_r + NSCTRL_R_X_CMD, *q_cmd = y + NSCTRL_Y_Q_CMD;
   fprintf(stderr, "final_t = %.17g s\n", t);
   fprintf(stderr, "final_x = %.17g, %.17g m\n", x[0], x[1]);
   fprintf(stderr, "final_q =");

@@ -37,12 +37,12 @@ def lag(t, x, command: Command) -> float:
 
 def tracking_metrics(result, robot) -> dict | None:
     """The metrics above for a :class:`~nsctrl.simulation.Result` of a scenario with a path
-    (None without one); ``robot`` gives the manifest's layout of r."""
+    (None without one); ``robot`` gives the layout of r (its Library)."""
     sc = result.scenario
     span = window(sc)
     if span is None:
         return None
-    cmd = Command(sc, robot.manifest["params"][sc.law]["r"])
+    cmd = Command(sc, robot.lib.layout(sc.law, "r"))
     t = np.asarray(result.t)
     sel = (t >= span[0]) & (t <= span[1])
     out = {"window_s": [float(span[0]), float(span[1])]}

@@ -29,7 +29,7 @@ def held(sc, robot):
     path = sc.work.path
     rpy = sc.work.rpy
     if path.rotation is not None:
-        from nsctrl.config import matrix_rpy
+        from nsctrl.spec import matrix_rpy
         from nsctrl.trajectory import so3
 
         rpy = matrix_rpy(so3.exp(np.asarray(path.rotation[0])).tolist())
@@ -80,8 +80,8 @@ def bench_step(calls: int, rounds: int) -> dict:
     targets = x0 + np.random.default_rng(0).uniform(-0.05, 0.05, (calls, 3))
     out = {"alone": [], "moving": [], "replan": []}
     for _ in range(rounds):
-        ctrl = Controller(const, robot)
-        out["alone"].append(_per_call(ctrl, q, dq, calls))
+        ctrl = Controller(const, robot)  # the same per-call overhead of the loop as below
+        out["alone"].append(_per_call(ctrl, q, dq, calls, lambda k: k % 100 == 0 and None))
         ctrl = Controller(const, robot)
         ctrl.set_target(targets[0])
         out["moving"].append(_per_call(

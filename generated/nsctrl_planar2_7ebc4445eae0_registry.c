@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 2a41533eee0763fb7ef8f2d2d79dbb3c8a7b5679a5cf22f2437515d4034ba74a
+ * derive sources sha256: 5a9fe7279857e656a0532c14a8e80cf3ec283c5d22f45fa92e5703c7b73884f1
  */
 #include "nsctrl_planar2_7ebc4445eae0.h"
 #include "nsctrl_registry.h"

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ConfigError, Scenario, load_scenario
+from .spec import ConfigError, Scenario, load_scenario
 from .controller import loop_vectors, nominal_inertia
 from .dob import dob_margin
 from .library import offset

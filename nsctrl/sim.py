@@ -34,7 +34,7 @@ PROG = "python -m nsctrl.sim"
 try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceback
     from .animate import cli as animate_cli
     from .build import BuildError
-    from .config import ConfigError, Scenario, load_scenario, scenario_names
+    from .spec import ConfigError, Scenario, load_scenario, scenario_names
     from .feasibility import check_feasible
     from .io import write_csv, write_json, write_npz
     from .model import Robot
@@ -175,6 +175,13 @@ def run(args) -> int:
                                       **({"lyapunov": lyapunov} if lyapunov else {})})
     if metrics:
         print(format_metrics(metrics, summary=True))
+        for name, m in metrics.items():
+            if "rms_position_error_m" in m.get("tracking", {}):
+                tr = m["tracking"]
+                print(f"tracking {name}: position RMS {1e3 * tr['rms_position_error_m']:.3g} mm, "
+                      f"peak {1e3 * tr['peak_position_error_m']:.3g} mm, lag {1e3 * tr['lag_s']:.3g} ms"
+                      + (f"; orientation RMS {1e3 * tr['rms_orientation_error_rad']:.3g} mrad"
+                         if "rms_orientation_error_rad" in tr else ""))
         print(f"all metrics: {out / 'metrics.json'}")
     if not args.no_plots and results:
         figs = save_figures(results, out, args.format, robot)

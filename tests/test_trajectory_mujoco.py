@@ -61,6 +61,6 @@ def test_streamed_targets_track_the_same_on_mujoco(kind):
     e_ns = np.linalg.norm(X_ns - C_ns, axis=1)
     # Both plants are RK4 of the same dynamics at the same step (M and the bias forces equal
     # to 1e-12, test_mujoco_loop.py): the paths agree to far below the tracking error.
-    assert np.abs(X_mj - X_ns).max() < 1e-6                       # m
+    assert np.abs(X_mj - X_ns).max() < 1e-9                       # m (measured: 3e-16)
     rms_mj, rms_ns = np.sqrt(np.mean(e_mj**2)), np.sqrt(np.mean(e_ns**2))
     assert abs(rms_mj - rms_ns) < 1e-3 * rms_ns and rms_ns < 2e-3  # the arm follows (m)

@@ -105,7 +105,7 @@ def test_pose_targets_every_10_ms_keep_the_limits_and_the_panda_follows():
         if k < 10000:
             x = T0[:3, 3] + rng.uniform(-0.05, 0.05, 3)
             R = so3.exp(rng.uniform(-0.2, 0.2, 3)) @ T0[:3, :3]
-            from nsctrl.config import matrix_rpy
+            from nsctrl.spec import matrix_rpy
 
             rpy = matrix_rpy(R.tolist())
             last.update(x=x, R=R)

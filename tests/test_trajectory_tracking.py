@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from nsctrl import Robot, load_scenario, simulate
-from nsctrl.config import scenario_from_dict
+from nsctrl.spec import scenario_from_dict
 from nsctrl.trajectory.tracking import tracking_metrics
 
 # Tracking errors of the shipped scenarios (metrics of nsctrl.trajectory.tracking; measured:

@@ -437,7 +437,6 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
   if (check_vec(A->q, n, f, "q", 1, &L->q) || check_vec(A->dq, n, f, "dq", 1, &L->dq) ||
       check_vec(A->s, L->ns, f, "s", 1, &L->s) || check_vec(A->pp, L->np, f, "p_plant", 0, &L->pp) ||
       check_vec(A->pc, L->np, f, "p_ctrl", 0, &L->pc) || check_vec(A->c, L->nc, f, "c", 0, &L->c) ||
-      check_vec(A->r, L->nr, f, "r", 0, &L->r) ||
       check_vec(A->quant, n, f, "quantum", 0, &L->quant) ||
       check_vec(A->lo, n, f, "q_lower", 0, &L->lo) || check_vec(A->hi, n, f, "q_upper", 0, &L->hi) ||
       check_vec(A->d, L->nd, f, "d", 0, &L->dd) || check_vec(A->qs, n, f, "q_std", 0, &L->qs) ||
@@ -450,8 +449,9 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
     return -1;
   /* r: one row (a constant command) or one row per instant k0 .. the last of this call */
   long long rows = (L->k1 > L->n_periods ? L->n_periods : L->k1 - 1) - L->k0 + 1;
-  L->r_stride = PyArray_SIZE((PyArrayObject *)A->r) == L->nr ? 0 : L->nr;
-  if (L->r_stride && check_vec(A->r, rows * L->nr, f, "r", 0, &L->r)) return -1;
+  int one_row = PyArray_Check(A->r) && PyArray_SIZE((PyArrayObject *)A->r) == L->nr;
+  L->r_stride = one_row ? 0 : L->nr;
+  if (check_vec(A->r, one_row ? L->nr : rows * L->nr, f, "r", 0, &L->r)) return -1;
   L->noisy = 0;
   for (casadi_int i = 0; i < n; ++i) L->noisy |= L->qs[i] > 0 || L->dqs[i] > 0;
   L->rqm = L->rdqm = NULL;

@@ -25,7 +25,12 @@ def plot_path(ax, results: dict):
         ax.plot(*res.x.T, color=f"C{i}", linewidth=1, label=name)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    if three_d:
+    if three_d:  # equal scales on the three axes, so that the path's shape is true
+        pts = np.concatenate([cmd] + [res.x for res in results.values()])
+        centre, half = (pts.max(0) + pts.min(0)) / 2, max(np.ptp(pts, axis=0).max() / 2, 1e-3)
+        ax.set_xlim(centre[0] - half, centre[0] + half)
+        ax.set_ylim(centre[1] - half, centre[1] + half)
+        ax.set_zlim(centre[2] - half, centre[2] + half)
         ax.set_zlabel("z [m]")
     else:
         ax.set_aspect("equal", adjustable="datalim")
@@ -60,6 +65,8 @@ def plot_tracking_error(ax, results: dict, kind: str = "position"):
                 ax.plot(res.t, 1e3 * np.abs(res.q_cmd[:, j] - res.q[:, j]), color=f"C{i}",
                         linestyle=("-", "--", ":", "-.")[k % 4], label=f"{name} q{j + 1}")
     ax.set_yscale("log")
+    top = max((line.get_ydata().max() for line in ax.get_lines() if len(line.get_ydata())), default=1)
+    ax.set_ylim(bottom=1e-4 * top)  # four decades below the peak: the rounding floor is not shown
     ax.set_xlabel("time [s]")
     ax.set_ylabel({"position": "|x cmd - x| [mm]", "orientation": "|log(R cmd R^T)| [mrad]",
                    "null": "|q cmd - q| [mrad]"}[kind])

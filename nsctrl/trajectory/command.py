@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..config import ConfigError, Scenario, matrix_rpy
+from ..spec import ConfigError, Scenario, matrix_rpy
 from . import so3
 from .sampled import SampledRotation, spline
 from .spec import Trajectory
@@ -76,7 +76,7 @@ def check_paths(scenario: Scenario, robot) -> None:
         if bad.size:
             i = int(bad[0])
             where = (f"work.waypoints[{i}].position" if path.kind == "waypoints"
-                     else f"row {i + 2} (sample {i + 1})")
+                     else f"sample {i + 1} (t = {path.t[i]:g} s)")
             raise ConfigError(path.source.split(": ")[0], where, tuple(pts[i]), why)
     null = scenario.null.path
     if null is not None:

@@ -9,10 +9,13 @@ velocity, acceleration and jerk limits of ``[work.motion_limits]`` (and
 never breaks those limits (Ruckig's guarantee; checked in tests/test_trajectory_online.py).
 
 The orientation moves as the rotation vector phi about an anchor R_a
-(R_cmd = Exp(phi) R_a, as everywhere in r): a new orientation target re-anchors at the
-current command rotation (phi = 0, dphi = angular velocity, ddphi = angular
-acceleration) and the target is phi = Log(R_target R_a^T), the shortest rotation; the
-limits of the orientation rows bound dphi and its derivatives.
+(R_cmd = Exp(phi) R_a, as everywhere in r), the target phi = Log(R_target R_a^T), the
+shortest rotation from the anchor; the limits of the orientation rows bound the rates
+of phi (the angular velocity is J_l(phi) dphi, equal to dphi at the anchor). The anchor
+is kept while the target and the command stay within REANCHOR of it, so that a stream of
+targets moves phi continuously under the limits; beyond, the anchor moves to the current
+command rotation (phi = 0, dphi = its angular velocity, ddphi = its angular acceleration:
+the rotation and its rates are continuous, the rates of phi change with the chart).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from ruckig import InputParameter, OutputParameter, Result, Ruckig
 from . import so3
 
 FINISHED = Result.Finished
+REANCHOR = np.pi / 2  # rad: |phi| beyond which a new orientation target re-anchors R_a
 
 
 class _Axis:
@@ -100,10 +104,12 @@ class OnlineTargets:
         if rpy is not None:
             if not self.pose:
                 raise ValueError("set_target: rpy is for the pose task only")
-            self._reanchor(r)
             R_t = so3.rpy_matrix(np.asarray(rpy, float))
-            R_a = r[o["R_a"]].reshape(3, 3).T
-            self.target[p:] = so3.log(R_t @ R_a.T)
+            phi_t = so3.log(R_t @ r[o["R_a"]].reshape(3, 3))  # R_a^T from its column-major rows
+            if max(np.linalg.norm(phi_t), np.linalg.norm(r[o["phi_cmd"]])) > REANCHOR:
+                self._reanchor(r)
+                phi_t = so3.log(R_t @ r[o["R_a"]].reshape(3, 3))
+            self.target[p:] = phi_t
         self.target[:p] = position
         self.task.start(r, self.target)
 

@@ -72,7 +72,7 @@ class Hermite5:
         self.coef = np.stack([p[:-1], v0, a0,
                               10 * D - 6 * v0 - 4 * v1 - 3 * a0 + a1,
                               -15 * D + 8 * v0 + 7 * v1 + 3 * a0 - 2 * a1,
-                              6 * D - 3 * v0 - 3 * v1 - a0 + a1], 1)  # (N, 6, d), in u
+                              6 * D - 3 * v0 - 3 * v1 - a0 + a1])  # (6, N, d), in u
         self.h = h
         self.p_end = p[-1]
 
@@ -82,9 +82,9 @@ class Hermite5:
         i = np.clip(np.searchsorted(self.t, tq, side="right") - 1, 0, len(self.h) - 1)
         h = self.h[i]
         u = np.clip((tq - self.t[i])[:, None] / h, 0.0, 1.0)
-        c = self.coef[i]
-        pos = c[:, 0] + u * (c[:, 1] + u * (c[:, 2] + u * (c[:, 3] + u * (c[:, 4] + u * c[:, 5]))))
-        vel = (c[:, 1] + u * (2 * c[:, 2] + u * (3 * c[:, 3] + u * (4 * c[:, 4] + u * 5 * c[:, 5])))) / h
-        acc = (2 * c[:, 2] + u * (6 * c[:, 3] + u * (12 * c[:, 4] + u * 20 * c[:, 5]))) / h**2
+        c0, c1, c2, c3, c4, c5 = self.coef[:, i]  # each (len(tq), d), contiguous
+        pos = c0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5))))
+        vel = (c1 + u * (2 * c2 + u * (3 * c3 + u * (4 * c4 + u * 5 * c5)))) / h
+        acc = (2 * c2 + u * (6 * c3 + u * (12 * c4 + u * 20 * c5))) / h**2
         outside = ((tq < self.t[0]) | (tq > self.t[-1]))[:, None]
         return pos, np.where(outside, 0.0, vel), np.where(outside, 0.0, acc)

@@ -82,7 +82,7 @@ class Hermite5:
         i = np.clip(np.searchsorted(self.t, tq, side="right") - 1, 0, len(self.h) - 1)
         h = self.h[i]
         u = np.clip((tq - self.t[i])[:, None] / h, 0.0, 1.0)
-        c0, c1, c2, c3, c4, c5 = self.coef[:, i]  # each (len(tq), d), contiguous
+        c0, c1, c2, c3, c4, c5 = np.take(self.coef, i, axis=1)  # each (len(tq), d), contiguous
         pos = c0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5))))
         vel = (c1 + u * (2 * c2 + u * (3 * c3 + u * (4 * c4 + u * 5 * c5)))) / h
         acc = (2 * c2 + u * (6 * c3 + u * (12 * c4 + u * 20 * c5))) / h**2

@@ -14,6 +14,7 @@ from .spec import ConfigError, Scenario
 from .controller import Controller
 from .dob import dob_margin
 from .model import Robot
+from .trajectory.command import check_paths, resolve
 
 
 def cond_JJT(robot: Robot, q, task: str = "position") -> float:
@@ -57,7 +58,11 @@ def check_feasible(scenario: Scenario, robot: Robot) -> None:
     first joint whose radius is the length of the chain of joint origins at q(0)),
     when q(0) is outside a joint's position limits, or when J J^T is singular at q(0)
     (condition number above ``singularity.cond_max``).
+    A moving command (nsctrl/trajectory/) is checked point by point as well
+    (:func:`~nsctrl.trajectory.command.check_paths`, after making a relative path absolute).
     """
+    scenario = resolve(scenario, robot)
+    check_paths(scenario, robot)
     file = scenario.path or scenario.name
     x_cmd, spec = scenario.work.x_cmd, robot.spec
     problem = spec.reach_problem(x_cmd, robot.points(scenario.q0).tolist())

@@ -29,8 +29,8 @@ def hold_scenario(scenario: Scenario, robot: Robot, q) -> Scenario:
     w = scenario.work
     rpy = matrix_rpy(robot.pose(q)[:3, :3].tolist()) if w.rpy is not None else None
     return replace(scenario, q0=q, dq0=(0.0,) * scenario.n,
-                   work=replace(w, x_cmd=tuple(robot.fk(q)), xd_cmd=(0.0,) * w.m, rpy=rpy),
-                   null=replace(scenario.null, q_cmd=q, blend_time=0.0))
+                   work=replace(w, x_cmd=tuple(robot.fk(q)), xd_cmd=(0.0,) * w.m, rpy=rpy, path=None),
+                   null=replace(scenario.null, q_cmd=q, blend_time=0.0, path=None))
 
 
 def period_map_radius(scenario: Scenario, robot: Robot, step: float = 1e-7) -> float:

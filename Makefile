@@ -44,6 +44,7 @@ build: $(STAMP)  ## compile the generated libraries of every n into the cache
 bench: $(STAMP)  ## benchmarks (installs the bench extra: mujoco)
 	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[derive,test,bench]'
 	$(VPY) -m benchmarks
+	$(VPY) -m benchmarks.franka --seconds 60 --out bench-results/franka.json  # docs/franka.md
 
 bench-quick: $(STAMP)  ## the bench's smoke run (CI: its code exercised, its numbers not judged)
 	$(VPY) -m benchmarks --quick --no-profile --out bench-results/quick.json --plot bench-results/quick.png

@@ -56,7 +56,7 @@ static casadi_real h = NSCTRL_TS / NSCTRL_SUBSTEPS;    /* plant step, s */
 
 static const casadi_real *init_arg[MAX_ARG] = {q_m, dq_m, nsctrl_p, nsctrl_c};
 static casadi_real *init_res[MAX_RES] = {s};
-static const casadi_real *step_arg[MAX_ARG] = {&t, q_m, dq_m, s, nsctrl_p, nsctrl_c};
+static const casadi_real *step_arg[MAX_ARG] = {&t, q_m, dq_m, s, nsctrl_r, nsctrl_p, nsctrl_c};
 static casadi_real *step_res[MAX_RES] = {tau, s_next, y};
 static const casadi_real *plant_arg[MAX_ARG] = {q, dq, tau, &h, nsctrl_p};
 static casadi_real *plant_res[MAX_RES] = {q_next, dq_next};
@@ -136,7 +136,7 @@ int main(void) {
   }
 
   /* Final errors, from the last step's diagnostics y (x = f(q), q_cmd) and c (x_cmd). */
-  const double *x = y + NSCTRL_Y_X, *x_cmd = nsctrl_c + NSCTRL_C_X_CMD, *q_cmd = y + NSCTRL_Y_Q_CMD;
+  const double *x = y + NSCTRL_Y_X, *x_cmd = nsctrl_r + NSCTRL_R_X_CMD, *q_cmd = y + NSCTRL_Y_Q_CMD;
   fprintf(stderr, "final_t = %.17g s\n", t);
   fprintf(stderr, "final_x = %.17g, %.17g m\n", x[0], x[1]);
   fprintf(stderr, "final_q =");

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 74ccced8b4e19765c4763e55701e0cba80b15372da0ac2255a1b8588278f6f2d
+ * derive sources sha256: 86e62e7f3c660ed6be8476b403a818533b7026c7e3f6c87bf08b24a43534dda6
  */
 #include "nsctrl_planar4_45c197bb950e.h"
 #include "nsctrl_registry.h"

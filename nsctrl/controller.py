@@ -16,6 +16,8 @@ import numpy as np
 from .spec import Scenario
 from .library import Library, offset, pack, unpack
 from .model import Robot
+from .trajectory.command import Command, blend, resolve
+from .trajectory.online import OnlineTargets
 
 __all__ = ["Controller", "LoopVectors", "controller_params", "disturbance_vector", "loop_vectors",
            "nominal_inertia", "pack", "unpack"]  # pack, unpack: nsctrl.library's, re-exported
@@ -41,10 +43,11 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
     tau_max = (np.minimum(np.asarray(scenario.robot.tau_max(), float), NO_LIMIT)
                if scenario.actuation.torque_limit else np.full(scenario.n, NO_LIMIT))
     values = {
-        "x_cmd": w.x_cmd, "xd_cmd": w.xd_cmd, "K_Pw": w.K_P, "K_Dw": w.K_D, "g_W": w.g_W,
+        "K_Pw": w.K_P, "K_Dw": w.K_D, "g_W": w.g_W,
         "wso_on": float(w.observer), "g_dis": scenario.dob.g_dis,
         "J_n": nominal_inertia(scenario, model), "q_start": scenario.q0,
         "q_final": scenario.null.q_cmd, "T_blend": scenario.null.blend_time,
+        "null_ref": float(scenario.null.path is not None),
         "vel_mode": float(scenario.sensing.velocity == "pseudo-diff"), "g_v": scenario.sensing.g_v,
         "tau_max": tau_max, "Ts": scenario.Ts, "cond_max": scenario.singularity.cond_max,
         "damping": scenario.singularity.damping, "K_P": gains.K_P, "K_D": gains.K_D,
@@ -53,8 +56,6 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
         values["K_I"] = gains.K_I
     else:
         values["g_N"] = gains.g_N
-    if w.rpy is not None:
-        values["R_cmd"] = np.array(w.R_cmd()).flatten(order="F")  # column-major, as CasADi
     if not model.lib.has(scenario.law):
         raise ValueError(f"controller {scenario.controller!r}: no generated {scenario.law} law for "
                          f"robot {model.spec.name!r} (model {model.model_id})")
@@ -110,6 +111,7 @@ class LoopVectors:
     dq_std: np.ndarray
     seed: int
     layouts: dict
+    command: Command
 
     #: The fields of :meth:`Library.simulate <nsctrl.library.Library.simulate>` these vectors give.
     LOOP_FIELDS = ("p_plant", "p_ctrl", "c", "quantum", "cond_stop", "cond_index", "q_lower",
@@ -119,7 +121,8 @@ class LoopVectors:
         """The scenario's part of the compiled loop's named fields: the generated functions
         (controller step, plant, disturbance) and :attr:`LOOP_FIELDS`."""
         return {"step": Library.name(self.law, "step"), "plant": "rk4",
-                "disturbance": "disturbance", **{f: getattr(self, f) for f in self.LOOP_FIELDS}}
+                "disturbance": "disturbance", "r": self.command.r0,  # a moving command: per chunk
+                **{f: getattr(self, f) for f in self.LOOP_FIELDS}}
 
 
 def disturbance_vector(scenario: Scenario, plant: Robot) -> np.ndarray:
@@ -141,6 +144,7 @@ def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -
     """The one translation of a scenario into the vectors of a loop (simulate, Controller,
     export and the analysis all use it); ``model`` is the controller's (default the plant)."""
     model = plant if model is None else model
+    scenario = resolve(scenario, model)  # relative paths from the start pose
     c = controller_params(scenario, model)
     layouts = model.lib.layouts(scenario.law)
     quantum = (np.asarray(scenario.robot.quantum(), float) if scenario.sensing.quantize
@@ -154,7 +158,8 @@ def loop_vectors(scenario: Scenario, plant: Robot, model: Robot | None = None) -
                        d=disturbance_vector(scenario, plant),
                        q_std=np.asarray(noise.q_std, float) if noise else zeros,
                        dq_std=np.asarray(noise.dq_std, float) if noise else zeros,
-                       seed=noise.seed if noise else 0, layouts=layouts)
+                       seed=noise.seed if noise else 0, layouts=layouts,
+                       command=Command(scenario, layouts["r"]))
 
 
 class Controller:
@@ -188,14 +193,16 @@ class Controller:
 
     def __init__(self, scenario: Scenario, model: Robot | None = None, *,
                  vectors: LoopVectors | None = None):
-        self.scenario = scenario
         self.model = model if model is not None else Robot(scenario.robot)
+        self.scenario = scenario = resolve(scenario, self.model)
         self.vectors = loop_vectors(scenario, self.model) if vectors is None else vectors
         self.kind = scenario.gains.kind
         self.law = self.vectors.law
         self.c = self.vectors.c
         self.c.setflags(write=False)
         self.layouts = self.vectors.layouts
+        self.command = self.vectors.command
+        self.online = None  # a jerk-limited online target (set_target), nsctrl/trajectory/online.py
         lib = self.model.lib
         self._step = lib.function(lib.name(self.law, "step"), self.model.p, self.c)
         self._init = lib.function(lib.name(self.law, "init"), self.model.p, self.c)
@@ -209,13 +216,19 @@ class Controller:
         self.s = self._init(q, dq)
         self.k = 0
         self.y = None
+        self.r = self.command.r0.copy()
+        self.online = None
+        if self.c is not self.vectors.c:  # set_null_target switched to r's joint command
+            self.c = self.vectors.c
+            self._step = self.model.lib.function(self.model.lib.name(self.law, "step"), self.model.p,
+                                                 self.c)
 
     @property
     def t(self) -> float:
         """Time of the next sampling instant, s."""
         return self.k * self.Ts
 
-    def period(self, q, dq, s, t: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def period(self, q, dq, s, t: float = 0.0, r=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One sampling period of the law as a pure map: (q, dq, s) at time t -> (tau, s_next, y).
 
         The generated ``<kind>_<task>_step`` (docs/controller.md, "Steps" 1-9): the
@@ -236,6 +249,9 @@ class Controller:
             Controller state at t (layout ``layouts["s"]``: w, eta_W, xi_d and z or xi_N).
         t : float
             Time of the sampling instant, s (it drives the command blend).
+        r : ndarray, optional
+            The command at t (layout ``layouts["r"]``, docs/controller.md "The command r");
+            default the scenario's command at t.
 
         Returns
         -------
@@ -246,13 +262,54 @@ class Controller:
         y : ndarray
             Diagnostics (layout ``layouts["y"]``).
         """
-        return self._step(t, q, dq, s)
+        if r is None:
+            r = self.command.r0 if self.command.constant else self.command.samples(t)[0]
+        return self._step(t, q, dq, s, r)
 
     def step(self, q, dq) -> np.ndarray:
-        """One sampling period: measurements q (rad), dq (rad/s) -> joint torque tau (N m)."""
-        tau, self.s, self.y = self.period(q, dq, self.s, self.k * self.Ts)
+        """One sampling period: measurements q (rad), dq (rad/s) -> joint torque tau (N m).
+
+        The command r is the scenario's at t (constant or a path), or the online target's
+        motion once :meth:`set_target` or :meth:`set_null_target` was called."""
+        t = self.k * self.Ts
+        if self.online is not None:
+            self.online.advance(self.r)
+        elif not self.command.constant:
+            self.r = self.command.samples(t)[0]
+        tau, self.s, self.y = self._step(t, q, dq, self.s, self.r)
         self.k += 1
         return tau
+
+    def set_target(self, position, rpy=None) -> None:
+        """A new task target, reached by a jerk-limited motion of the command from its current
+        state under ``[work.motion_limits]`` (Ruckig; nsctrl/trajectory/online.py).
+
+        position: m, base frame (2 planar, 3 spatial); rpy: rad (pose task), None keeps the
+        orientation target. Takes effect from the next :meth:`step`."""
+        self._online().set_task(self.r, position, rpy)
+
+    def set_null_target(self, q) -> None:
+        """A new null-space joint target q (rad), reached as :meth:`set_target` under
+        ``[null.motion_limits]``, from the current joint command (the blend's state)."""
+        cv = unpack(np.asarray(self.c), self.layouts["c"])
+        if cv["null_ref"][0] == 0:  # from the chapter's blend to r's command
+            o = self.command.offsets
+            self.r[o["q_cmd"]], self.r[o["qd_cmd"]], self.r[o["qdd_cmd"]] = blend(
+                cv["q_start"], cv["q_final"], float(cv["T_blend"][0]), self.t)
+            c = np.array(self.c)
+            c[offset(self.layouts["c"], "null_ref")] = 1.0
+            c.setflags(write=False)
+            self.c = c
+            lib = self.model.lib
+            self._step = lib.function(lib.name(self.law, "step"), self.model.p, self.c)
+        self._online().set_null(self.r, q)
+
+    def _online(self) -> OnlineTargets:
+        if self.online is None:
+            sc = self.scenario
+            self.online = OnlineTargets(self.command.offsets, self.Ts, sc.work.motion_limits,
+                                        sc.null.motion_limits)
+        return self.online
 
     @property
     def state(self) -> dict[str, np.ndarray]:

@@ -34,6 +34,20 @@ _MODEL_FUNCTIONS = ("R", "S", "g", "U", "fk", "J", "Jdot", "Rdot", "h", "qdd", "
                     "energy", "dgdq", "pose")
 
 
+JOINT_DYNAMICS = ("armature", "damping", "friction")
+
+
+def joint_dynamics_values(n: int, joint_dynamics=None) -> dict:
+    """The plant's drive terms of p (manifest blocks ``armature``, kg m^2, ``damping``,
+    N m s/rad, ``friction``, N m) from anything with those per-joint attributes, such as a
+    scenario's ``[plant]``; missing or empty: zero, the rigid arm (1)."""
+    out = {}
+    for name in JOINT_DYNAMICS:
+        v = getattr(joint_dynamics, name, ()) if joint_dynamics is not None else ()
+        out[name] = tuple(v) if len(v) else (0.0,) * n
+    return out
+
+
 def perturbed(spec, error):
     """The robot a :class:`~nsctrl.spec.disturbance.PlantError` makes of ``spec`` (each link's or
     body's mass and inertia scaled, a URDF arm's payload replaced when one is given)."""
@@ -78,10 +92,14 @@ class Robot:
         ``lib.manifest``: the generated model's layouts and functions.
     p : ndarray
         The parameter vector passed to the generated C.
+    joint_dynamics : object or None
+        The drive terms of a plant (per-joint ``armature``, ``damping``, ``friction``, e.g. a
+        scenario's ``[plant]``) in its forward dynamics and RK4; None: the rigid arm (1).
     """
 
-    def __init__(self, spec):
+    def __init__(self, spec, joint_dynamics=None):
         self.spec = spec
+        self.joint_dynamics = joint_dynamics
         self.n = spec.n
         self.model_id, derived = ensure_generated(spec)
         t0 = time.perf_counter()
@@ -90,7 +108,8 @@ class Robot:
             print(f"nsctrl: {spec.source}: compiled in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr, flush=True)
         self.manifest = self.lib.manifest
-        self.p = self.lib.pack("robot", None, spec.param_values())
+        self.p = self.lib.pack("robot", None, {**spec.param_values(),
+                                               **joint_dynamics_values(spec.n, joint_dynamics)})
         self.p.setflags(write=False)
         for name in _MODEL_FUNCTIONS:
             if self.lib.has_function(name):
@@ -138,6 +157,11 @@ class Robot:
         """The Franka Emika Panda (``nsctrl/robots/panda.toml``: flange as the tip, docs/interpretation.md
         section 5)."""
         return cls(preset_robot("panda"))
+
+    @classmethod
+    def fr3(cls) -> "Robot":
+        """The Franka Research 3 (``nsctrl/robots/fr3.toml``: flange as the tip, docs/franka.md)."""
+        return cls(preset_robot("fr3"))
 
     def with_gravity(self, gravity: float) -> "Robot":
         """The same arm with another g0 >= 0, m/s^2 (0: horizontal plane)."""

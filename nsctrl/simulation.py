@@ -23,6 +23,7 @@ from .spec import Scenario
 from .controller import Controller, loop_vectors
 from .feasibility import check_feasible, cond_JJT, likely_cause
 from .model import Robot, perturbed
+from .trajectory.command import resolve
 
 __all__ = ["CHUNK", "Result", "SimulationError", "check_feasible", "n_records", "simulate"]
 
@@ -106,7 +107,7 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         What to run (robot, gains, commands, Ts, duration, recording).
     plant : Robot, optional
         The simulated robot; default the scenario's robot with its ``[plant]`` errors
-        (masses, inertias, payload). A different ``model`` (the controller's) gives a
+        (masses, inertias, payload, the joints' armature, damping and friction). A different ``model`` (the controller's) gives a
         model-error study.
     model : Robot, optional
         The controller's model; default the scenario's robot when its ``[plant]`` makes
@@ -126,10 +127,11 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         the likely cause; ``.result`` holds the samples up to then.
     """
     if plant is None:
-        plant = Robot(perturbed(scenario.robot, scenario.plant))
+        plant = Robot(perturbed(scenario.robot, scenario.plant), scenario.plant)
         if model is None and scenario.plant is not None:
             model = Robot(scenario.robot)  # the controller's model; the plant is perturbed
     model = plant if model is None else model
+    scenario = resolve(scenario, plant)  # relative paths from the start pose
     check_feasible(scenario, plant)
     vec = loop_vectors(scenario, plant, model)  # once: the controller's part is the same
     ctrl = Controller(scenario, model, vectors=vec)
@@ -167,10 +169,14 @@ def _run_chunks(scenario: Scenario, plant: Robot, kind: str, vec, rec, state, pr
     fields = vec.loop_fields()
     t0 = time.perf_counter()
     k, status, shown = 0, 0, False
+    cmd = vec.command  # r: one row, or one per instant of a chunk (a moving command)
     try:
         while k <= N and status == 0:
+            k1 = min(k + CHUNK, N + 1)
+            if not cmd.constant:
+                fields["r"] = cmd.samples(np.arange(k, k1) * scenario.Ts)
             status, k = plant.lib.simulate(
-                **fields, k0=k, k1=min(k + CHUNK, N + 1), n_periods=N, substeps=scenario.substeps,
+                **fields, k0=k, k1=k1, n_periods=N, substeps=scenario.substeps,
                 Ts=scenario.Ts, record_every=scenario.record_every, dq_limit=dq_limit, q=q, dq=dq,
                 s=s, rec_t=rec["t"], rec_q=rec["q"], rec_dq=rec["dq"], rec_tau=rec["tau"],
                 rec_s=rec["s"], rec_y=rec["y"], rec_q_meas=rec["q_meas"],
@@ -216,9 +222,10 @@ def _make_result(scenario, ctrl, plant, vec, rec, kept, wall, completed) -> Resu
     d = len(scenario.work.x_cmd)
     points = plant.points_along(q) if np.all(np.isfinite(q)) else \
         np.full((kept, scenario.n + 1, d), np.nan)
-    x_cmd = np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, d)).copy()
     z = s["z"] if "z" in s else np.zeros_like(q)
     t = rec["t"][:kept]
+    x_cmd = (np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, d)).copy()
+             if vec.command.constant else vec.command.position(t))
     tau_ext = np.zeros_like(q)
     if np.any(vec.d) and np.all(np.isfinite(q)):  # what the plant received at the samples
         tau_ext = plant.lib.function("disturbance", vec.p_plant, vec.d).map(t[:, None], q)

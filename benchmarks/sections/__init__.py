@@ -12,7 +12,8 @@ A section is a module with
 Adding a section is one new module here and one line in :data:`SECTIONS`.
 """
 
-from benchmarks.sections import batch, memory, panda, planar, profile, scaling, studies
+from benchmarks.sections import (batch, memory, panda, planar, profile, scaling, studies,
+                                 trajectory)
 
 #: The sections in the order they run and report.
 SECTIONS = (
@@ -23,4 +24,5 @@ SECTIONS = (
     batch,      # simulate_batch against single runs
     studies,    # the study executors against simulate_batch
     panda,      # (f): the Panda (URDF)
+    trajectory,  # (t): moving commands, online targets
 )

@@ -110,10 +110,10 @@ static double gauss(uint64_t seed, long long k, long long j) {
 typedef struct {
   long long k0, k1, n_periods, substeps, record_every, cond_index;
   unsigned long long seed;
-  int limit_stop, noisy;
+  int limit_stop, noisy, ci_r;
   double Ts, dq_limit, cond_stop, t, h;
-  casadi_int n, ns, ny, np, nc, nd;
-  double *q, *dq, *s, *pp, *pc, *c, *quant, *lo, *hi, *dd, *qs, *dqs;
+  casadi_int n, ns, ny, np, nc, nd, nr, r_stride;
+  double *q, *dq, *s, *pp, *pc, *c, *r, *quant, *lo, *hi, *dd, *qs, *dqs;
   double *rt, *rq, *rdq, *rtau, *rs, *ry, *rqm, *rdqm;
   double qm[64], dqm[64], tau[64], tau_ext[64], tau_p[64], s_next[256], y[256], q_next[64],
       dq_next[64];
@@ -122,7 +122,7 @@ typedef struct {
 
 /* The loop's arrays, each checked against the size the generated functions give. */
 typedef struct {
-  PyObject *q, *dq, *s, *pp, *pc, *c, *quant, *lo, *hi, *d, *qs, *dqs, *rt, *rq, *rdq, *rtau,
+  PyObject *q, *dq, *s, *pp, *pc, *c, *r, *quant, *lo, *hi, *d, *qs, *dqs, *rt, *rq, *rdq, *rtau,
       *rs, *ry, *rqm, *rdqm;
 } loop_arrays;
 
@@ -148,6 +148,11 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
       check_vec(A->rs, R * L->ns, f, "rec_s", 1, &L->rs) ||
       check_vec(A->ry, R * L->ny, f, "rec_y", 1, &L->ry))
     return -1;
+  /* r: one row (a constant command) or one row per instant k0 .. the last of this call */
+  long long rows = (L->k1 > L->n_periods ? L->n_periods : L->k1 - 1) - L->k0 + 1;
+  int one_row = PyArray_Check(A->r) && PyArray_SIZE((PyArrayObject *)A->r) == L->nr;
+  L->r_stride = one_row ? 0 : L->nr;
+  if (check_vec(A->r, one_row ? L->nr : rows * L->nr, f, "r", 0, &L->r)) return -1;
   L->noisy = 0;
   for (casadi_int i = 0; i < n; ++i) L->noisy |= L->qs[i] > 0 || L->dqs[i] > 0;
   L->rqm = L->rdqm = NULL;
@@ -165,7 +170,8 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
 static int loop_bind(loop_t *L, const loop_arrays *A) {
   const nsctrl_entry *c = L->ctrl.e, *p = L->rk4.e, *d = L->dist.e;
   int ci_t = io_index(c, "t", 0), ci_q = io_index(c, "q", 0), ci_dq = io_index(c, "dq", 0),
-      ci_s = io_index(c, "s", 0), ci_p = io_index(c, "p", 0), ci_c = io_index(c, "c", 0),
+      ci_s = io_index(c, "s", 0), ci_r = io_index(c, "r", 0), ci_p = io_index(c, "p", 0),
+      ci_c = io_index(c, "c", 0),
       co_tau = io_index(c, "tau", 1), co_s = io_index(c, "s_next", 1), co_y = io_index(c, "y", 1),
       pi_q = io_index(p, "q", 0), pi_dq = io_index(p, "dq", 0), pi_tau = io_index(p, "tau", 0),
       pi_dt = io_index(p, "dt", 0), pi_p = io_index(p, "p", 0), po_q = io_index(p, "q_next", 1),
@@ -174,6 +180,8 @@ static int loop_bind(loop_t *L, const loop_arrays *A) {
   if (PyErr_Occurred()) return -1;
   L->nd = io_rows(d, di_d, 0), L->n = io_rows(p, pi_q, 0), L->ns = io_rows(c, ci_s, 0);
   L->ny = io_rows(c, co_y, 1), L->np = io_rows(p, pi_p, 0), L->nc = io_rows(c, ci_c, 0);
+  L->nr = io_rows(c, ci_r, 0);
+  L->ci_r = ci_r;
   if (L->n > 64 || L->ns > 256 || L->ny > 256) {
     PyErr_SetString(PyExc_RuntimeError, "simulate: dimensions too large");
     return -1;
@@ -247,6 +255,7 @@ static int loop_run(loop_t *L, long long *k_out) {
   for (k = L->k0; k <= k_last; ++k) {
     L->t = (double)k * L->Ts;
     loop_measure(L, k);
+    L->ctrl.arg[L->ci_r] = L->r + (k - L->k0) * L->r_stride;
     call_eval(&L->ctrl);
     if (L->y[L->cond_index] > L->cond_stop) {
       status = 3;
@@ -268,7 +277,7 @@ static int loop_run(loop_t *L, long long *k_out) {
 }
 
 /* simulate(*, step, plant, disturbance, k0, k1, n_periods, substeps, Ts, record_every,
- *          dq_limit, cond_stop, cond_index, limit_stop, seed, q, dq, s, p_plant, p_ctrl, c,
+ *          dq_limit, cond_stop, cond_index, limit_stop, seed, q, dq, s, p_plant, p_ctrl, c, r,
  *          quantum, q_lower, q_upper, d, q_std, dq_std, rec_t, rec_q, rec_dq, rec_tau, rec_s,
  *          rec_y, rec_q_meas, rec_dq_meas) -> (status, k)          (keywords only)
  *
@@ -281,7 +290,9 @@ static int loop_run(loop_t *L, long long *k_out) {
  *
  * Runs sampling instants k = k0 .. k1-1 (and k = n_periods itself when k1 > n_periods:
  * controller evaluated and recorded, no integration). q, dq, s are updated in place.
- * At instant k the controller maps (t, measured q, dq, s, p_ctrl, c) to (tau, s_next, y);
+ * r is the command: one row (a constant command) or one row per instant k0, k0 + 1, ...
+ * of this call (a moving command, evaluated by the caller for the chunk).
+ * At instant k the controller maps (t, measured q, dq, s, r, p_ctrl, c) to (tau, s_next, y);
  * the plant maps (q, dq, tau, dt = Ts / substeps, p_plant) to (q_next, dq_next), substeps
  * times (arguments found by name). Samples with k % record_every == 0 or k == n_periods
  * are recorded at row r = ceil(k / record_every).
@@ -291,16 +302,16 @@ static int loop_run(loop_t *L, long long *k_out) {
 static int loop_parse(PyObject *args, PyObject *kw, loop_t *L, loop_arrays *A, const char **names) {
   static char *kwlist[] = {"step", "plant", "disturbance", "k0", "k1", "n_periods", "substeps",
                            "Ts", "record_every", "dq_limit", "cond_stop", "cond_index",
-                           "limit_stop", "seed", "q", "dq", "s", "p_plant", "p_ctrl", "c",
+                           "limit_stop", "seed", "q", "dq", "s", "p_plant", "p_ctrl", "c", "r",
                            "quantum", "q_lower", "q_upper", "d", "q_std", "dq_std", "rec_t",
                            "rec_q", "rec_dq", "rec_tau", "rec_s", "rec_y", "rec_q_meas",
                            "rec_dq_meas", NULL};
   if (keywords_only(args, kw, kwlist, "simulate")) return -1;
   return PyArg_ParseTupleAndKeywords(
-             args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOO:simulate", kwlist, &names[0],
+             args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOO:simulate", kwlist, &names[0],
              &names[1], &names[2], &L->k0, &L->k1, &L->n_periods, &L->substeps, &L->Ts,
              &L->record_every, &L->dq_limit, &L->cond_stop, &L->cond_index, &L->limit_stop,
-             &L->seed, &A->q, &A->dq, &A->s, &A->pp, &A->pc, &A->c, &A->quant, &A->lo, &A->hi,
+             &L->seed, &A->q, &A->dq, &A->s, &A->pp, &A->pc, &A->c, &A->r, &A->quant, &A->lo, &A->hi,
              &A->d, &A->qs, &A->dqs, &A->rt, &A->rq, &A->rdq, &A->rtau, &A->rs, &A->ry, &A->rqm,
              &A->rdqm)
              ? 0

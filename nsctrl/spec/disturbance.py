@@ -56,11 +56,16 @@ class Noise:
 @dataclass(frozen=True)
 class PlantError:
     """The simulated plant differs from the controller's model: masses and inertias scaled
-    per link or body, and (URDF arms) a payload at the tip the controller does not know."""
+    per link or body, (URDF arms) a payload at the tip the controller does not know, and
+    per joint the drive's armature (kg m^2, added to the diagonal of R), viscous damping
+    (N m s/rad) and Coulomb friction (N m) of the plant (docs/franka.md)."""
 
     mass_scale: tuple[float, ...]
     inertia_scale: tuple[float, ...]
     payload: object = None
+    armature: tuple[float, ...] = ()
+    damping: tuple[float, ...] = ()
+    friction: tuple[float, ...] = ()
 
 
 
@@ -97,12 +102,15 @@ def read_disturbances(t: Table, robot, n: int, duration: float):
                                   check=(lambda x: 0 <= x < 2**63, "must be in 0 .. 2**63 - 1")))
     plant = None
     if "plant" in t:
-        pt = t.table("plant", ("mass_scale", "inertia_scale", "payload"))
+        pt = t.table("plant", ("mass_scale", "inertia_scale", "payload", "armature", "damping",
+                               "friction"))
         payload = robot.read_payload(pt.d["payload"], pt.where / "payload") if "payload" in pt else None
         plant = PlantError(
             mass_scale=pt.get("mass_scale", per_joint, default=(1.0,) * n, n=n, check=POSITIVE),
             inertia_scale=pt.get("inertia_scale", per_joint, default=(1.0,) * n, n=n,
                                  check=POSITIVE),
-            payload=payload)
+            payload=payload,
+            **{k: pt.get(k, per_joint, default=(0.0,) * n, n=n, check=NONNEGATIVE)
+               for k in ("armature", "damping", "friction")})
     return disturbance, noise, plant
 

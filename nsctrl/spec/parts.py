@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import ClassVar
 
+from ..trajectory.spec import MotionLimits, Trajectory
 from .reader import NONNEGATIVE, POSITIVE, Table, Where, number, vector
 
 __all__ = ["Limits", "JointDOB", "NullCommand", "Sensing", "Actuation", "Singularity",
@@ -59,6 +60,8 @@ class NullCommand:
 
     q_cmd: tuple[float, ...]
     blend_time: float
+    path: Trajectory | None = None            # [[null.waypoints]] (nsctrl/trajectory/spec.py)
+    motion_limits: MotionLimits | None = None  # of online targets (Controller.set_null_target)
 
 
 @dataclass(frozen=True)

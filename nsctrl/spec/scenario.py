@@ -18,6 +18,7 @@ import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from ..trajectory import spec as trajectory_spec
 from .disturbance import Disturbance, Noise, PlantError, read_disturbances
 from .parts import (GAINS, Actuation, Gains, JointDOB, Limits, NullCommand, Sensing, Singularity,
                     read_gains)
@@ -144,7 +145,8 @@ class Scenario:
 SCENARIO_KEYS = ("name", "description", "duration", "Ts", "substeps", "record_every",
                   "controller", "robot", "initial", "work", "null", "dob", "sensing",
                   "actuation", "singularity", "limits", "disturbance", "noise", "plant",
-                  "controllers")
+                  "controllers",
+                  "franka")  # the robot loop's table: validated by nsctrl/franka/table.py
 
 
 def select(name: object, controllers: tuple, where: Where) -> str:
@@ -176,16 +178,21 @@ def read_robot(value: object, where: Where, base) -> RobotSpec:
 
 
 
-def _settings(t: Table, robot, n: int, q0: tuple, duration: float) -> dict:
+def _settings(t: Table, robot, n: int, q0: tuple, duration: float, base) -> dict:
     """The parts of a scenario after its robot, initial state and timing, by field name (read
     in this order, so that the first problem of a file is the one reported)."""
-    parts = {"work": read_work(t, robot)}
+    parts = {"work": read_work(t, robot, base)}
     o = t.table("dob", ("g_dis", "J_n"), required=True)
     parts["dob"] = JointDOB(g_dis=o.get("g_dis", number, check=POSITIVE),
                             J_n=o.get("J_n", vector, default=None, n=n, check=POSITIVE))
-    c = t.table("null", ("q_cmd", "blend_time"))
+    c = t.table("null", ("q_cmd", "blend_time", *trajectory_spec.NULL_KEYS))
+    try:  # [[null.waypoints]], [null.motion_limits] (nsctrl/trajectory/spec.py)
+        null_path, null_limits = trajectory_spec.null_path(c.d, c.where.file, n)
+    except trajectory_spec.PathError as e:
+        raise ConfigError(e.file, e.field, e.value, e.problem) from None
     parts["null"] = NullCommand(q_cmd=c.get("q_cmd", vector, default=q0, n=n),
-                                blend_time=c.get("blend_time", number, default=0.0, check=NONNEGATIVE))
+                                blend_time=c.get("blend_time", number, default=0.0, check=NONNEGATIVE),
+                                path=null_path, motion_limits=null_limits)
     s = t.table("sensing", ("quantize", "velocity", "g_v"))
     parts["sensing"] = Sensing(
         quantize=s.get("quantize", flag, default=False),
@@ -257,7 +264,7 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
     Ts = t.get("Ts", number, check=(
         lambda x: 0 < x <= duration and math.isfinite(duration / x),
         f"must be > 0 and <= duration = {duration!r} (and duration / Ts finite)"))
-    settings = _settings(t, robot, n, q0, duration)
+    settings = _settings(t, robot, n, q0, duration, Path(file).parent if base is None else base)
     settings.update(_controllers(t, n, file, controller))
     return Scenario(
         name=t.get("name", text, default=Path(file).stem),

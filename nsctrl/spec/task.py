@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .reader import POSITIVE, Table, flag, number, text, vector
+from ..trajectory import spec as trajectory_spec
+from ..trajectory.spec import MotionLimits, Trajectory
+from .reader import MISSING, POSITIVE, ConfigError, Table, flag, number, text, vector
 from .rotations import rpy_matrix
 
 __all__ = ["WorkSpace", "read_work"]
@@ -50,6 +52,8 @@ class WorkSpace:
     observer: bool
     task: str = "position"
     rpy: tuple[float, float, float] | None = None
+    path: Trajectory | None = None            # a moving command (nsctrl/trajectory/spec.py)
+    motion_limits: MotionLimits | None = None  # of online targets (Controller.set_target)
 
     @property
     def m(self) -> int:
@@ -62,13 +66,15 @@ class WorkSpace:
 
 
 
-COMMON_KEYS = ("xd_cmd", "K_P", "K_D", "g_W", "observer", "task")
+COMMON_KEYS = ("xd_cmd", "K_P", "K_D", "g_W", "observer", "task", *trajectory_spec.WORK_KEYS)
 _AXES = {2: "x, y", 3: "x, y, z", 6: "x, y, z, then about x, y, z"}
 
 
-def read_work(t: Table, robot) -> WorkSpace:
+def read_work(t: Table, robot, base=None) -> WorkSpace:
     """``[work]`` of the scenario table ``t`` for ``robot`` (a RobotSpec): its position key,
-    ``rpy`` if it has the pose task, the common keys."""
+    ``rpy`` if it has the pose task, the common keys; a moving command
+    (:mod:`nsctrl.trajectory.spec`; a CSV file relative to ``base``), with which the position
+    and ``rpy`` default to the path's last point."""
     pose = "pose" in robot.tasks
     keys = (robot.position_key, *(("rpy",) if pose else ()), *COMMON_KEYS)
     w = t.table("work", keys, required=True)
@@ -76,13 +82,20 @@ def read_work(t: Table, robot) -> WorkSpace:
     p, m = robot.position_dim, robot.tasks[task]
     if pose and task != "pose" and "rpy" in w:
         raise (w.where / "rpy").error(w.d["rpy"], 'only for task = "pose"')
+    try:
+        path, limits = trajectory_spec.work_path(w.d, w.where.file, base, p, m > p)
+    except trajectory_spec.PathError as e:
+        raise ConfigError(e.file, e.field, e.value, e.problem) from None
+    end = path.points[-1] if path is not None else MISSING  # the final command (offset if relative)
+    end_rpy = path.rotation[-1] if path is not None and path.rotation else MISSING
     return WorkSpace(
-        x_cmd=w.get(robot.position_key, vector, n=p, what=_AXES[p]),
+        path=path, motion_limits=limits,
+        x_cmd=w.get(robot.position_key, vector, n=p, what=_AXES[p], default=end),
         xd_cmd=w.get("xd_cmd", vector, default=(0.0,) * m, n=m, what=_AXES[m]),
         K_P=w.get("K_P", vector, n=m, what=_AXES[m], check=POSITIVE),
         K_D=w.get("K_D", vector, n=m, what=_AXES[m], check=POSITIVE),
         g_W=w.get("g_W", number, check=POSITIVE),
         observer=w.get("observer", flag, default=True),
         task=task,
-        rpy=w.get("rpy", vector, n=3, what="roll, pitch, yaw") if task == "pose" else None,
+        rpy=w.get("rpy", vector, n=3, what="roll, pitch, yaw", default=end_rpy) if task == "pose" else None,
     )

@@ -25,6 +25,8 @@ from ..spec.reader import (AT_LEAST_ONE, MISSING, NONNEGATIVE, ConfigError, Tabl
                            flatten, integer, is_name, mapping, parse_toml, read_bytes, real,
                            shipped_names, strings, text)
 from . import fields
+from .outcome import SETTINGS as OUTCOME_SETTINGS
+from .outcome import OutcomeRules
 
 __all__ = ["Axis", "Sweep", "Check", "FigureSpec", "Study", "load_study", "study_from_text",
            "study_names"]
@@ -118,7 +120,8 @@ class Study:
     contents; ``scenario`` the base scenario as written, ``scenario_dir`` the
     directory a relative scenario path is taken from; ``controllers`` None means the
     scenario's selected one; ``set`` the changes for every run as (path, value) pairs;
-    ``task_periods`` the sampling periods a task aims at.
+    ``task_periods`` the sampling periods a task aims at; ``outcome`` the rules that
+    name each run's outcome (``[outcome]``, nsctrl.study.outcome).
     """
 
     name: str
@@ -134,6 +137,7 @@ class Study:
     check: Check | None
     figures: tuple[FigureSpec, ...]
     task_periods: int
+    outcome: OutcomeRules = OutcomeRules()
 
 
 POSITIVE_INT = AT_LEAST_ONE
@@ -264,7 +268,16 @@ def _figure(value, where: Where, raw: dict, sweeps: tuple[Sweep, ...]) -> Figure
 
 
 STUDY_KEYS = ("name", "description", "scenario", "controllers", "seed", "task_periods", "set",
-              "check", "sweeps", "figures")
+              "check", "outcome", "sweeps", "figures")
+
+
+def _settings(t: Table, key: str, cls, settings: dict):
+    """A table of settings with defaults (``[outcome]``): ``cls`` built from the keys of
+    ``settings`` (key -> (float or int, (check, problem))), each absent one its default."""
+    s, default = t.table(key, tuple(settings)), cls()
+    read = {float: real, int: integer}
+    return cls(**{k: s.get(k, read[kind], default=getattr(default, k), check=check)
+                  for k, (kind, check) in settings.items()})
 
 
 def _check(t: Table) -> Check | None:
@@ -304,6 +317,7 @@ def study_from_dict(d: dict, file: str = "<study>", text_: str = "", base_dir: s
         seed=t.get("seed", integer, default=0, check=NONNEGATIVE),
         set=tuple(settings), sweeps=sweeps, check=check, figures=tuple(figures),
         task_periods=t.get("task_periods", integer, default=1_000_000, check=POSITIVE_INT),
+        outcome=_settings(t, "outcome", OutcomeRules, OUTCOME_SETTINGS),
     )
 
 

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 86e62e7f3c660ed6be8476b403a818533b7026c7e3f6c87bf08b24a43534dda6
+ * derive sources sha256: d2f3067ffdaf8c1229995dd48a99c0a06867c9addb768e19a7c53dfc9b0213fe
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -55,6 +55,7 @@
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s11 CASADI_PREFIX(s11)
+#define casadi_s12 CASADI_PREFIX(s12)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -116,11 +117,12 @@ static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {3, 2, 1};
 static const casadi_int casadi_s5[3] = {10, 1, 1};
 static const casadi_int casadi_s6[3] = {8, 1, 1};
-static const casadi_int casadi_s7[3] = {31, 1, 1};
-static const casadi_int casadi_s8[3] = {19, 1, 1};
-static const casadi_int casadi_s9[3] = {30, 1, 1};
-static const casadi_int casadi_s10[3] = {6, 1, 1};
-static const casadi_int casadi_s11[3] = {9, 1, 1};
+static const casadi_int casadi_s7[3] = {12, 1, 1};
+static const casadi_int casadi_s8[3] = {28, 1, 1};
+static const casadi_int casadi_s9[3] = {19, 1, 1};
+static const casadi_int casadi_s10[3] = {27, 1, 1};
+static const casadi_int casadi_s11[3] = {6, 1, 1};
+static const casadi_int casadi_s12[3] = {9, 1, 1};
 
 /* nsctrl_planar2_7ebc4445eae0_R:(q[2],p[15])->(R[2x2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -2504,18 +2506,18 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_rk4_work_bytes(casadi_int *
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_pid_position_step:(t,q[2],dq[2],s[8],p[15],c[31])->(tau[2],s_next[8],y[19]) */
+/* nsctrl_planar2_7ebc4445eae0_pid_position_step:(t,q[2],dq[2],s[8],r[12],p[15],c[28])->(tau[2],s_next[8],y[19]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42;
-  a00=arg[5]? arg[5][11] : 0;
-  a01=arg[4]? arg[4][0] : 0;
+  a00=arg[6]? arg[6][7] : 0;
+  a01=arg[5]? arg[5][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
   a03=cos(a02);
   a04=(a01*a03);
-  a05=arg[4]? arg[4][1] : 0;
+  a05=arg[5]? arg[5][1] : 0;
   a06=arg[1]? arg[1][1] : 0;
   a07=cos(a06);
   a08=(a03*a07);
@@ -2537,7 +2539,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a03=casadi_sq(a01);
   a10=casadi_sq(a05);
   a03=(a03+a10);
-  a10=arg[5]? arg[5][23] : 0;
+  a10=arg[6]? arg[6][20] : 0;
   a07=casadi_sq(a04);
   a11=casadi_sq(a08);
   a07=(a07+a11);
@@ -2563,7 +2565,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=casadi_fmax(a12,a11);
   a15=(a15/a12);
   a10=(a10<a15);
-  a12=arg[5]? arg[5][24] : 0;
+  a12=arg[6]? arg[6][21] : 0;
   a12=casadi_sq(a12);
   a10=(a10?a12:0);
   a03=(a03+a10);
@@ -2572,205 +2574,228 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a14*a09);
   a10=(a10-a12);
   a09=(a09/a10);
-  a12=arg[5]? arg[5][4] : 0;
-  a16=arg[5]? arg[5][0] : 0;
+  a12=arg[6]? arg[6][0] : 0;
+  a16=arg[4]? arg[4][0] : 0;
   a16=(a16-a04);
   a12=(a12*a16);
-  a17=arg[5]? arg[5][6] : 0;
-  a18=arg[5]? arg[5][2] : 0;
+  a17=arg[6]? arg[6][2] : 0;
+  a18=arg[4]? arg[4][2] : 0;
   a19=5.0000000000000000e-01;
-  a20=arg[5]? arg[5][18] : 0;
-  a19=(a19<a20);
-  a20=arg[5]? arg[5][19] : 0;
-  a21=arg[3]? arg[3][0] : 0;
-  a22=(a02-a21);
-  a23=(a20*a22);
-  a23=(a19?a23:0);
-  a24=(!a19);
-  a25=arg[2]? arg[2][0] : 0;
-  a25=(a24?a25:0);
-  a23=(a23+a25);
-  a25=(a01*a23);
-  a26=arg[3]? arg[3][1] : 0;
-  a27=(a06-a26);
-  a28=(a20*a27);
-  a19=(a19?a28:0);
-  a28=arg[2]? arg[2][1] : 0;
-  a24=(a24?a28:0);
-  a19=(a19+a24);
-  a24=(a05*a19);
-  a25=(a25+a24);
-  a18=(a18+a25);
+  a20=arg[6]? arg[6][15] : 0;
+  a20=(a19<a20);
+  a21=arg[6]? arg[6][16] : 0;
+  a22=arg[3]? arg[3][0] : 0;
+  a23=(a02-a22);
+  a24=(a21*a23);
+  a24=(a20?a24:0);
+  a25=(!a20);
+  a26=arg[2]? arg[2][0] : 0;
+  a26=(a25?a26:0);
+  a24=(a24+a26);
+  a26=(a01*a24);
+  a27=arg[3]? arg[3][1] : 0;
+  a28=(a06-a27);
+  a29=(a21*a28);
+  a20=(a20?a29:0);
+  a29=arg[2]? arg[2][1] : 0;
+  a25=(a25?a29:0);
+  a20=(a20+a25);
+  a25=(a05*a20);
+  a26=(a26+a25);
+  a18=(a18+a26);
   a17=(a17*a18);
   a12=(a12+a17);
-  a17=arg[5]? arg[5][9] : 0;
+  a17=arg[4]? arg[4][4] : 0;
+  a12=(a12+a17);
+  a17=arg[6]? arg[6][5] : 0;
   a18=arg[3]? arg[3][2] : 0;
-  a24=arg[5]? arg[5][8] : 0;
-  a28=(a24*a25);
-  a29=(a18+a28);
-  a29=(a17*a29);
-  a12=(a12+a29);
+  a25=arg[6]? arg[6][4] : 0;
+  a29=(a25*a26);
+  a30=(a18+a29);
+  a30=(a17*a30);
+  a12=(a12+a30);
   a09=(a09*a12);
   a03=(a03/a10);
-  a30=arg[5]? arg[5][5] : 0;
-  a31=arg[5]? arg[5][1] : 0;
-  a31=(a31-a01);
-  a30=(a30*a31);
-  a32=arg[5]? arg[5][7] : 0;
-  a33=arg[5]? arg[5][3] : 0;
-  a34=(a04*a23);
-  a35=(a08*a19);
-  a34=(a34+a35);
-  a33=(a33-a34);
-  a32=(a32*a33);
-  a30=(a30+a32);
-  a32=arg[3]? arg[3][3] : 0;
-  a33=(a24*a34);
-  a35=(a32-a33);
-  a17=(a17*a35);
-  a30=(a30+a17);
-  a03=(a03*a30);
+  a31=arg[6]? arg[6][1] : 0;
+  a32=arg[4]? arg[4][1] : 0;
+  a32=(a32-a01);
+  a31=(a31*a32);
+  a33=arg[6]? arg[6][3] : 0;
+  a34=arg[4]? arg[4][3] : 0;
+  a35=(a04*a24);
+  a36=(a08*a20);
+  a35=(a35+a36);
+  a34=(a34-a35);
+  a33=(a33*a34);
+  a31=(a31+a33);
+  a33=arg[4]? arg[4][5] : 0;
+  a31=(a31+a33);
+  a33=arg[3]? arg[3][3] : 0;
+  a34=(a25*a35);
+  a36=(a33-a34);
+  a17=(a17*a36);
+  a31=(a31+a17);
+  a03=(a03*a31);
   a09=(a09+a03);
   a03=(a04*a09);
   a07=(a07/a10);
   a07=(a07*a12);
   a14=(a14/a10);
-  a14=(a14*a30);
+  a14=(a14*a31);
   a07=(a07+a14);
   a14=(a01*a07);
   a03=(a03-a14);
-  a14=arg[5]? arg[5][25] : 0;
-  a10=arg[5]? arg[5][13] : 0;
-  a35=arg[5]? arg[5][15] : 0;
-  a35=(a35-a10);
-  a36=10.;
-  a37=arg[5]? arg[5][17] : 0;
-  a38=(a13<a37);
-  a39=arg[0]? arg[0][0] : 0;
-  a37=casadi_fmax(a37,a11);
-  a39=(a39/a37);
-  a39=(a38?a39:0);
-  a38=(!a38);
-  a37=1.;
-  a38=(a38?a37:0);
-  a39=(a39+a38);
-  a39=casadi_fmax(a39,a13);
-  a39=casadi_fmin(a39,a37);
-  a37=casadi_sq(a39);
-  a38=(a39*a37);
-  a36=(a36*a38);
-  a38=15.;
-  a37=casadi_sq(a37);
-  a38=(a38*a37);
-  a36=(a36-a38);
-  a38=6.;
-  a39=(a39*a37);
+  a14=arg[6]? arg[6][22] : 0;
+  a10=arg[6]? arg[6][14] : 0;
+  a19=(a19<a10);
+  a10=arg[4]? arg[4][6] : 0;
+  a10=(a19?a10:0);
+  a36=(!a19);
+  a37=arg[6]? arg[6][9] : 0;
+  a38=arg[6]? arg[6][11] : 0;
+  a38=(a38-a37);
+  a39=10.;
+  a40=arg[6]? arg[6][13] : 0;
+  a41=(a13<a40);
+  a42=arg[0]? arg[0][0] : 0;
+  a40=casadi_fmax(a40,a11);
+  a42=(a42/a40);
+  a42=(a41?a42:0);
+  a41=(!a41);
+  a40=1.;
+  a41=(a41?a40:0);
+  a42=(a42+a41);
+  a42=casadi_fmax(a42,a13);
+  a42=casadi_fmin(a42,a40);
+  a40=casadi_sq(a42);
+  a41=(a42*a40);
+  a39=(a39*a41);
+  a41=15.;
+  a40=casadi_sq(a40);
+  a41=(a41*a40);
+  a39=(a39-a41);
+  a41=6.;
+  a42=(a42*a40);
+  a41=(a41*a42);
+  a39=(a39+a41);
   a38=(a38*a39);
-  a36=(a36+a38);
-  a35=(a35*a36);
-  a10=(a10+a35);
+  a37=(a37+a38);
+  a37=(a36?a37:0);
+  a10=(a10+a37);
   a02=(a10-a02);
   a14=(a14*a02);
-  a35=arg[5]? arg[5][27] : 0;
+  a37=arg[6]? arg[6][24] : 0;
   a38=arg[3]? arg[3][6] : 0;
-  a35=(a35*a38);
-  a14=(a14+a35);
-  a35=arg[5]? arg[5][29] : 0;
-  a35=(a35*a23);
-  a14=(a14-a35);
-  a35=(a03+a14);
-  a35=(a00*a35);
-  a39=arg[3]? arg[3][4] : 0;
-  a37=arg[5]? arg[5][10] : 0;
-  a00=(a00*a23);
-  a00=(a37*a00);
-  a23=(a39-a00);
-  a35=(a35+a23);
-  a11=arg[5]? arg[5][20] : 0;
-  a40=(-a11);
-  a35=casadi_fmax(a35,a40);
-  a35=casadi_fmin(a35,a11);
-  if (res[0]!=0) res[0][0]=a35;
-  a11=arg[5]? arg[5][12] : 0;
+  a37=(a37*a38);
+  a14=(a14+a37);
+  a37=arg[6]? arg[6][26] : 0;
+  a41=arg[4]? arg[4][8] : 0;
+  a41=(a41-a24);
+  a37=(a37*a41);
+  a14=(a14+a37);
+  a37=arg[4]? arg[4][10] : 0;
+  a14=(a14+a37);
+  a37=(a03+a14);
+  a37=(a00*a37);
+  a41=arg[3]? arg[3][4] : 0;
+  a42=arg[6]? arg[6][6] : 0;
+  a00=(a00*a24);
+  a00=(a42*a00);
+  a24=(a41-a00);
+  a37=(a37+a24);
+  a40=arg[6]? arg[6][17] : 0;
+  a11=(-a40);
+  a37=casadi_fmax(a37,a11);
+  a37=casadi_fmin(a37,a40);
+  if (res[0]!=0) res[0][0]=a37;
+  a40=arg[6]? arg[6][8] : 0;
   a08=(a08*a09);
   a05=(a05*a07);
   a08=(a08-a05);
-  a05=arg[5]? arg[5][26] : 0;
-  a07=arg[5]? arg[5][14] : 0;
-  a09=arg[5]? arg[5][16] : 0;
+  a05=arg[6]? arg[6][23] : 0;
+  a07=arg[4]? arg[4][7] : 0;
+  a19=(a19?a07:0);
+  a07=arg[6]? arg[6][10] : 0;
+  a09=arg[6]? arg[6][12] : 0;
   a09=(a09-a07);
-  a09=(a09*a36);
+  a09=(a09*a39);
   a07=(a07+a09);
-  a06=(a07-a06);
+  a36=(a36?a07:0);
+  a19=(a19+a36);
+  a06=(a19-a06);
   a05=(a05*a06);
-  a09=arg[5]? arg[5][28] : 0;
-  a36=arg[3]? arg[3][7] : 0;
-  a09=(a09*a36);
-  a05=(a05+a09);
-  a09=arg[5]? arg[5][30] : 0;
-  a09=(a09*a19);
-  a05=(a05-a09);
-  a09=(a08+a05);
-  a09=(a11*a09);
-  a40=arg[3]? arg[3][5] : 0;
-  a11=(a11*a19);
-  a11=(a37*a11);
-  a19=(a40-a11);
-  a09=(a09+a19);
-  a41=arg[5]? arg[5][21] : 0;
-  a42=(-a41);
-  a09=casadi_fmax(a09,a42);
-  a09=casadi_fmin(a09,a41);
-  if (res[0]!=0) res[0][1]=a09;
-  a41=arg[5]? arg[5][22] : 0;
-  a20=(a41*a20);
-  a22=(a20*a22);
-  a21=(a21+a22);
-  if (res[1]!=0) res[1][0]=a21;
-  a20=(a20*a27);
-  a26=(a26+a20);
-  if (res[1]!=0) res[1][1]=a26;
-  a24=(a41*a24);
-  a12=(a12-a28);
+  a36=arg[6]? arg[6][25] : 0;
+  a07=arg[3]? arg[3][7] : 0;
+  a36=(a36*a07);
+  a05=(a05+a36);
+  a36=arg[6]? arg[6][27] : 0;
+  a09=arg[4]? arg[4][9] : 0;
+  a09=(a09-a20);
+  a36=(a36*a09);
+  a05=(a05+a36);
+  a36=arg[4]? arg[4][11] : 0;
+  a05=(a05+a36);
+  a36=(a08+a05);
+  a36=(a40*a36);
+  a09=arg[3]? arg[3][5] : 0;
+  a40=(a40*a20);
+  a40=(a42*a40);
+  a20=(a09-a40);
+  a36=(a36+a20);
+  a39=arg[6]? arg[6][18] : 0;
+  a11=(-a39);
+  a36=casadi_fmax(a36,a11);
+  a36=casadi_fmin(a36,a39);
+  if (res[0]!=0) res[0][1]=a36;
+  a39=arg[6]? arg[6][19] : 0;
+  a21=(a39*a21);
+  a23=(a21*a23);
+  a22=(a22+a23);
+  if (res[1]!=0) res[1][0]=a22;
+  a21=(a21*a28);
+  a27=(a27+a21);
+  if (res[1]!=0) res[1][1]=a27;
+  a25=(a39*a25);
+  a12=(a12-a29);
   a12=(a12-a18);
-  a12=(a24*a12);
+  a12=(a25*a12);
   a18=(a18+a12);
   if (res[1]!=0) res[1][2]=a18;
-  a30=(a30+a33);
-  a30=(a30-a32);
-  a24=(a24*a30);
-  a32=(a32+a24);
-  if (res[1]!=0) res[1][3]=a32;
-  a37=(a41*a37);
-  a35=(a35+a00);
-  a35=(a35-a39);
-  a35=(a37*a35);
-  a39=(a39+a35);
-  if (res[1]!=0) res[1][4]=a39;
-  a09=(a09+a11);
-  a09=(a09-a40);
-  a37=(a37*a09);
-  a40=(a40+a37);
-  if (res[1]!=0) res[1][5]=a40;
-  a02=(a41*a02);
+  a31=(a31+a34);
+  a31=(a31-a33);
+  a25=(a25*a31);
+  a33=(a33+a25);
+  if (res[1]!=0) res[1][3]=a33;
+  a42=(a39*a42);
+  a37=(a37+a00);
+  a37=(a37-a41);
+  a37=(a42*a37);
+  a41=(a41+a37);
+  if (res[1]!=0) res[1][4]=a41;
+  a36=(a36+a40);
+  a36=(a36-a09);
+  a42=(a42*a36);
+  a09=(a09+a42);
+  if (res[1]!=0) res[1][5]=a09;
+  a02=(a39*a02);
   a38=(a38+a02);
   if (res[1]!=0) res[1][6]=a38;
-  a41=(a41*a06);
-  a36=(a36+a41);
-  if (res[1]!=0) res[1][7]=a36;
+  a39=(a39*a06);
+  a07=(a07+a39);
+  if (res[1]!=0) res[1][7]=a07;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
   if (res[2]!=0) res[2][2]=a16;
-  if (res[2]!=0) res[2][3]=a31;
-  a25=(-a25);
-  if (res[2]!=0) res[2][4]=a25;
-  if (res[2]!=0) res[2][5]=a34;
+  if (res[2]!=0) res[2][3]=a32;
+  a26=(-a26);
+  if (res[2]!=0) res[2][4]=a26;
+  if (res[2]!=0) res[2][5]=a35;
   if (res[2]!=0) res[2][6]=a10;
-  if (res[2]!=0) res[2][7]=a07;
-  if (res[2]!=0) res[2][8]=a29;
+  if (res[2]!=0) res[2][7]=a19;
+  if (res[2]!=0) res[2][8]=a30;
   if (res[2]!=0) res[2][9]=a17;
-  if (res[2]!=0) res[2][10]=a23;
-  if (res[2]!=0) res[2][11]=a19;
+  if (res[2]!=0) res[2][10]=a24;
+  if (res[2]!=0) res[2][11]=a20;
   if (res[2]!=0) res[2][12]=a03;
   if (res[2]!=0) res[2][13]=a08;
   if (res[2]!=0) res[2][14]=a14;
@@ -2798,7 +2823,7 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_position_step_incref(v
 CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_pid_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_position_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_position_step_n_in(void) { return 7;}
 
 CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_pid_position_step_n_out(void) { return 3;}
 
@@ -2814,8 +2839,9 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_pid_position_step_n
     case 1: return "q";
     case 2: return "dq";
     case 3: return "s";
-    case 4: return "p";
-    case 5: return "c";
+    case 4: return "r";
+    case 5: return "p";
+    case 6: return "c";
     default: return 0;
   }
 }
@@ -2835,8 +2861,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_
     case 1: return casadi_s0;
     case 2: return casadi_s0;
     case 3: return casadi_s6;
-    case 4: return casadi_s1;
-    case 5: return casadi_s7;
+    case 4: return casadi_s7;
+    case 5: return casadi_s1;
+    case 6: return casadi_s8;
     default: return 0;
   }
 }
@@ -2845,13 +2872,13 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s6;
-    case 2: return casadi_s8;
+    case 2: return casadi_s9;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6;
+  if (sz_arg) *sz_arg = 7;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -2859,21 +2886,21 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work(casa
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[15],c[31])->(s[8]) */
+/* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[15],c[28])->(s[8]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a00;
   a01=arg[0]? arg[0][1] : 0;
   if (res[0]!=0) res[0][1]=a01;
-  a02=arg[3]? arg[3][8] : 0;
+  a02=arg[3]? arg[3][4] : 0;
   a03=arg[2]? arg[2][0] : 0;
   a04=sin(a00);
   a05=(a03*a04);
@@ -2905,8 +2932,8 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a05=(a05+a06);
   a02=(a02*a05);
   if (res[0]!=0) res[0][3]=a02;
-  a02=arg[3]? arg[3][10] : 0;
-  a05=arg[3]? arg[3][11] : 0;
+  a02=arg[3]? arg[3][6] : 0;
+  a05=arg[3]? arg[3][7] : 0;
   a05=(a02*a05);
   a05=(a05*a09);
   a09=arg[2]? arg[2][8] : 0;
@@ -2927,7 +2954,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a03=(a03+a09);
   a05=(a05+a03);
   if (res[0]!=0) res[0][4]=a05;
-  a05=arg[3]? arg[3][12] : 0;
+  a05=arg[3]? arg[3][8] : 0;
   a02=(a02*a05);
   a02=(a02*a10);
   a02=(a02+a09);
@@ -2987,7 +3014,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_pid_position_
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s7;
+    case 3: return casadi_s8;
     default: return 0;
   }
 }
@@ -3015,19 +3042,19 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_work_byte
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_nso_position_step:(t,q[2],dq[2],s[8],p[15],c[30])->(tau[2],s_next[8],y[19]) */
+/* nsctrl_planar2_7ebc4445eae0_nso_position_step:(t,q[2],dq[2],s[8],r[12],p[15],c[27])->(tau[2],s_next[8],y[19]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50;
-  a00=arg[5]? arg[5][11] : 0;
-  a01=arg[4]? arg[4][0] : 0;
+  a00=arg[6]? arg[6][7] : 0;
+  a01=arg[5]? arg[5][0] : 0;
   a02=arg[1]? arg[1][0] : 0;
   a03=cos(a02);
   a04=(a01*a03);
-  a05=arg[4]? arg[4][1] : 0;
+  a05=arg[5]? arg[5][1] : 0;
   a06=arg[1]? arg[1][1] : 0;
   a07=cos(a06);
   a08=(a03*a07);
@@ -3049,7 +3076,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a03=casadi_sq(a01);
   a10=casadi_sq(a05);
   a03=(a03+a10);
-  a10=arg[5]? arg[5][23] : 0;
+  a10=arg[6]? arg[6][20] : 0;
   a07=casadi_sq(a04);
   a11=casadi_sq(a08);
   a07=(a07+a11);
@@ -3075,7 +3102,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=casadi_fmax(a12,a11);
   a15=(a15/a12);
   a10=(a10<a15);
-  a12=arg[5]? arg[5][24] : 0;
+  a12=arg[6]? arg[6][21] : 0;
   a12=casadi_sq(a12);
   a10=(a10?a12:0);
   a03=(a03+a10);
@@ -3084,251 +3111,274 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a14*a09);
   a10=(a10-a12);
   a09=(a09/a10);
-  a12=arg[5]? arg[5][4] : 0;
-  a16=arg[5]? arg[5][0] : 0;
+  a12=arg[6]? arg[6][0] : 0;
+  a16=arg[4]? arg[4][0] : 0;
   a16=(a16-a04);
   a12=(a12*a16);
-  a17=arg[5]? arg[5][6] : 0;
-  a18=arg[5]? arg[5][2] : 0;
+  a17=arg[6]? arg[6][2] : 0;
+  a18=arg[4]? arg[4][2] : 0;
   a19=5.0000000000000000e-01;
-  a20=arg[5]? arg[5][18] : 0;
-  a19=(a19<a20);
-  a20=arg[5]? arg[5][19] : 0;
-  a21=arg[3]? arg[3][0] : 0;
-  a22=(a02-a21);
-  a23=(a20*a22);
-  a23=(a19?a23:0);
-  a24=(!a19);
-  a25=arg[2]? arg[2][0] : 0;
-  a25=(a24?a25:0);
-  a23=(a23+a25);
-  a25=(a01*a23);
-  a26=arg[3]? arg[3][1] : 0;
-  a27=(a06-a26);
-  a28=(a20*a27);
-  a19=(a19?a28:0);
-  a28=arg[2]? arg[2][1] : 0;
-  a24=(a24?a28:0);
-  a19=(a19+a24);
-  a24=(a05*a19);
-  a25=(a25+a24);
-  a18=(a18+a25);
+  a20=arg[6]? arg[6][15] : 0;
+  a20=(a19<a20);
+  a21=arg[6]? arg[6][16] : 0;
+  a22=arg[3]? arg[3][0] : 0;
+  a23=(a02-a22);
+  a24=(a21*a23);
+  a24=(a20?a24:0);
+  a25=(!a20);
+  a26=arg[2]? arg[2][0] : 0;
+  a26=(a25?a26:0);
+  a24=(a24+a26);
+  a26=(a01*a24);
+  a27=arg[3]? arg[3][1] : 0;
+  a28=(a06-a27);
+  a29=(a21*a28);
+  a20=(a20?a29:0);
+  a29=arg[2]? arg[2][1] : 0;
+  a25=(a25?a29:0);
+  a20=(a20+a25);
+  a25=(a05*a20);
+  a26=(a26+a25);
+  a18=(a18+a26);
   a17=(a17*a18);
   a12=(a12+a17);
-  a17=arg[5]? arg[5][9] : 0;
+  a17=arg[4]? arg[4][4] : 0;
+  a12=(a12+a17);
+  a17=arg[6]? arg[6][5] : 0;
   a18=arg[3]? arg[3][2] : 0;
-  a24=arg[5]? arg[5][8] : 0;
-  a28=(a24*a25);
-  a29=(a18+a28);
-  a29=(a17*a29);
-  a12=(a12+a29);
-  a30=(a09*a12);
+  a25=arg[6]? arg[6][4] : 0;
+  a29=(a25*a26);
+  a30=(a18+a29);
+  a30=(a17*a30);
+  a12=(a12+a30);
+  a31=(a09*a12);
   a03=(a03/a10);
-  a31=arg[5]? arg[5][5] : 0;
-  a32=arg[5]? arg[5][1] : 0;
-  a32=(a32-a01);
-  a31=(a31*a32);
-  a33=arg[5]? arg[5][7] : 0;
-  a34=arg[5]? arg[5][3] : 0;
-  a35=(a04*a23);
-  a36=(a08*a19);
-  a35=(a35+a36);
-  a34=(a34-a35);
-  a33=(a33*a34);
-  a31=(a31+a33);
-  a33=arg[3]? arg[3][3] : 0;
-  a34=(a24*a35);
-  a36=(a33-a34);
-  a17=(a17*a36);
-  a31=(a31+a17);
-  a36=(a03*a31);
-  a30=(a30+a36);
-  a36=(a04*a30);
+  a32=arg[6]? arg[6][1] : 0;
+  a33=arg[4]? arg[4][1] : 0;
+  a33=(a33-a01);
+  a32=(a32*a33);
+  a34=arg[6]? arg[6][3] : 0;
+  a35=arg[4]? arg[4][3] : 0;
+  a36=(a04*a24);
+  a37=(a08*a20);
+  a36=(a36+a37);
+  a35=(a35-a36);
+  a34=(a34*a35);
+  a32=(a32+a34);
+  a34=arg[4]? arg[4][5] : 0;
+  a32=(a32+a34);
+  a34=arg[3]? arg[3][3] : 0;
+  a35=(a25*a36);
+  a37=(a34-a35);
+  a17=(a17*a37);
+  a32=(a32+a17);
+  a37=(a03*a32);
+  a31=(a31+a37);
+  a37=(a04*a31);
   a07=(a07/a10);
-  a37=(a07*a12);
+  a38=(a07*a12);
   a14=(a14/a10);
-  a10=(a14*a31);
-  a37=(a37+a10);
-  a10=(a01*a37);
-  a36=(a36-a10);
-  a10=arg[5]? arg[5][25] : 0;
-  a38=arg[5]? arg[5][13] : 0;
-  a39=arg[5]? arg[5][15] : 0;
-  a39=(a39-a38);
-  a40=10.;
-  a41=arg[5]? arg[5][17] : 0;
-  a42=(a13<a41);
-  a43=arg[0]? arg[0][0] : 0;
-  a41=casadi_fmax(a41,a11);
-  a43=(a43/a41);
-  a43=(a42?a43:0);
-  a42=(!a42);
-  a41=1.;
-  a42=(a42?a41:0);
-  a43=(a43+a42);
-  a43=casadi_fmax(a43,a13);
-  a43=casadi_fmin(a43,a41);
-  a41=casadi_sq(a43);
-  a13=(a43*a41);
-  a40=(a40*a13);
+  a10=(a14*a32);
+  a38=(a38+a10);
+  a10=(a01*a38);
+  a37=(a37-a10);
+  a10=arg[6]? arg[6][22] : 0;
+  a39=arg[6]? arg[6][14] : 0;
+  a19=(a19<a39);
+  a39=arg[4]? arg[4][6] : 0;
+  a39=(a19?a39:0);
+  a40=(!a19);
+  a41=arg[6]? arg[6][9] : 0;
+  a42=arg[6]? arg[6][11] : 0;
+  a42=(a42-a41);
+  a43=10.;
+  a44=arg[6]? arg[6][13] : 0;
+  a45=(a13<a44);
+  a46=arg[0]? arg[0][0] : 0;
+  a44=casadi_fmax(a44,a11);
+  a46=(a46/a44);
+  a46=(a45?a46:0);
+  a45=(!a45);
+  a44=1.;
+  a45=(a45?a44:0);
+  a46=(a46+a45);
+  a46=casadi_fmax(a46,a13);
+  a46=casadi_fmin(a46,a44);
+  a44=casadi_sq(a46);
+  a13=(a46*a44);
+  a43=(a43*a13);
   a13=15.;
-  a41=casadi_sq(a41);
-  a13=(a13*a41);
-  a40=(a40-a13);
+  a44=casadi_sq(a44);
+  a13=(a13*a44);
+  a43=(a43-a13);
   a13=6.;
-  a43=(a43*a41);
-  a13=(a13*a43);
-  a40=(a40+a13);
-  a39=(a39*a40);
-  a38=(a38+a39);
-  a02=(a38-a02);
+  a46=(a46*a44);
+  a13=(a13*a46);
+  a43=(a43+a13);
+  a42=(a42*a43);
+  a41=(a41+a42);
+  a41=(a40?a41:0);
+  a39=(a39+a41);
+  a02=(a39-a02);
   a10=(a10*a02);
-  a02=arg[5]? arg[5][27] : 0;
-  a02=(a02*a23);
-  a10=(a10-a02);
+  a02=arg[6]? arg[6][24] : 0;
+  a41=arg[4]? arg[4][8] : 0;
+  a41=(a41-a24);
+  a02=(a02*a41);
+  a10=(a10+a02);
   a02=arg[3]? arg[3][6] : 0;
-  a39=arg[5]? arg[5][29] : 0;
-  a13=(a03*a35);
-  a43=(a09*a25);
-  a13=(a13-a43);
-  a43=(a04*a13);
-  a41=(a14*a35);
-  a42=(a07*a25);
-  a41=(a41-a42);
-  a42=(a01*a41);
-  a43=(a43-a42);
-  a43=(a23-a43);
-  a43=(a39*a43);
-  a42=(a02-a43);
-  a10=(a10+a42);
-  a11=(a36+a10);
-  a11=(a00*a11);
-  a44=arg[3]? arg[3][4] : 0;
-  a45=arg[5]? arg[5][10] : 0;
-  a00=(a00*a23);
-  a00=(a45*a00);
-  a23=(a44-a00);
-  a11=(a11+a23);
-  a46=arg[5]? arg[5][20] : 0;
-  a47=(-a46);
-  a11=casadi_fmax(a11,a47);
-  a11=casadi_fmin(a11,a46);
-  if (res[0]!=0) res[0][0]=a11;
-  a46=arg[5]? arg[5][12] : 0;
-  a30=(a08*a30);
-  a37=(a05*a37);
-  a30=(a30-a37);
-  a37=arg[5]? arg[5][26] : 0;
-  a47=arg[5]? arg[5][14] : 0;
-  a48=arg[5]? arg[5][16] : 0;
-  a48=(a48-a47);
-  a48=(a48*a40);
-  a47=(a47+a48);
-  a06=(a47-a06);
-  a37=(a37*a06);
-  a06=arg[5]? arg[5][28] : 0;
-  a06=(a06*a19);
-  a37=(a37-a06);
+  a41=arg[6]? arg[6][26] : 0;
+  a42=(a03*a36);
+  a13=(a09*a26);
+  a42=(a42-a13);
+  a13=(a04*a42);
+  a46=(a14*a36);
+  a44=(a07*a26);
+  a46=(a46-a44);
+  a44=(a01*a46);
+  a13=(a13-a44);
+  a13=(a24-a13);
+  a13=(a41*a13);
+  a44=(a02-a13);
+  a10=(a10+a44);
+  a45=arg[4]? arg[4][10] : 0;
+  a10=(a10+a45);
+  a45=(a37+a10);
+  a45=(a00*a45);
+  a11=arg[3]? arg[3][4] : 0;
+  a47=arg[6]? arg[6][6] : 0;
+  a00=(a00*a24);
+  a00=(a47*a00);
+  a24=(a11-a00);
+  a45=(a45+a24);
+  a48=arg[6]? arg[6][17] : 0;
+  a49=(-a48);
+  a45=casadi_fmax(a45,a49);
+  a45=casadi_fmin(a45,a48);
+  if (res[0]!=0) res[0][0]=a45;
+  a48=arg[6]? arg[6][8] : 0;
+  a31=(a08*a31);
+  a38=(a05*a38);
+  a31=(a31-a38);
+  a38=arg[6]? arg[6][23] : 0;
+  a49=arg[4]? arg[4][7] : 0;
+  a19=(a19?a49:0);
+  a49=arg[6]? arg[6][10] : 0;
+  a50=arg[6]? arg[6][12] : 0;
+  a50=(a50-a49);
+  a50=(a50*a43);
+  a49=(a49+a50);
+  a40=(a40?a49:0);
+  a19=(a19+a40);
+  a06=(a19-a06);
+  a38=(a38*a06);
+  a06=arg[6]? arg[6][25] : 0;
+  a40=arg[4]? arg[4][9] : 0;
+  a40=(a40-a20);
+  a06=(a06*a40);
+  a38=(a38+a06);
   a06=arg[3]? arg[3][7] : 0;
-  a13=(a08*a13);
-  a41=(a05*a41);
-  a13=(a13-a41);
-  a13=(a19-a13);
-  a13=(a39*a13);
-  a41=(a06-a13);
-  a37=(a37+a41);
-  a48=(a30+a37);
-  a48=(a46*a48);
-  a40=arg[3]? arg[3][5] : 0;
-  a46=(a46*a19);
-  a46=(a45*a46);
-  a19=(a40-a46);
-  a48=(a48+a19);
-  a49=arg[5]? arg[5][21] : 0;
-  a50=(-a49);
-  a48=casadi_fmax(a48,a50);
-  a48=casadi_fmin(a48,a49);
-  if (res[0]!=0) res[0][1]=a48;
-  a49=arg[5]? arg[5][22] : 0;
-  a20=(a49*a20);
-  a22=(a20*a22);
-  a21=(a21+a22);
-  if (res[1]!=0) res[1][0]=a21;
-  a20=(a20*a27);
-  a26=(a26+a20);
-  if (res[1]!=0) res[1][1]=a26;
-  a24=(a49*a24);
-  a12=(a12-a28);
+  a42=(a08*a42);
+  a46=(a05*a46);
+  a42=(a42-a46);
+  a42=(a20-a42);
+  a42=(a41*a42);
+  a46=(a06-a42);
+  a38=(a38+a46);
+  a40=arg[4]? arg[4][11] : 0;
+  a38=(a38+a40);
+  a40=(a31+a38);
+  a40=(a48*a40);
+  a49=arg[3]? arg[3][5] : 0;
+  a48=(a48*a20);
+  a48=(a47*a48);
+  a20=(a49-a48);
+  a40=(a40+a20);
+  a50=arg[6]? arg[6][18] : 0;
+  a43=(-a50);
+  a40=casadi_fmax(a40,a43);
+  a40=casadi_fmin(a40,a50);
+  if (res[0]!=0) res[0][1]=a40;
+  a50=arg[6]? arg[6][19] : 0;
+  a21=(a50*a21);
+  a23=(a21*a23);
+  a22=(a22+a23);
+  if (res[1]!=0) res[1][0]=a22;
+  a21=(a21*a28);
+  a27=(a27+a21);
+  if (res[1]!=0) res[1][1]=a27;
+  a25=(a50*a25);
+  a12=(a12-a29);
   a12=(a12-a18);
-  a12=(a24*a12);
+  a12=(a25*a12);
   a18=(a18+a12);
   if (res[1]!=0) res[1][2]=a18;
-  a31=(a31+a34);
-  a31=(a31-a33);
-  a24=(a24*a31);
-  a33=(a33+a24);
-  if (res[1]!=0) res[1][3]=a33;
-  a45=(a49*a45);
-  a11=(a11+a00);
-  a11=(a11-a44);
-  a11=(a45*a11);
-  a44=(a44+a11);
-  if (res[1]!=0) res[1][4]=a44;
-  a48=(a48+a46);
-  a48=(a48-a40);
-  a45=(a45*a48);
-  a40=(a40+a45);
-  if (res[1]!=0) res[1][5]=a40;
-  a49=(a49*a39);
-  a39=(a04*a10);
-  a40=(a08*a37);
-  a39=(a39+a40);
-  a03=(a03*a39);
-  a40=(a01*a10);
-  a45=(a05*a37);
-  a40=(a40+a45);
-  a09=(a09*a40);
+  a32=(a32+a35);
+  a32=(a32-a34);
+  a25=(a25*a32);
+  a34=(a34+a25);
+  if (res[1]!=0) res[1][3]=a34;
+  a47=(a50*a47);
+  a45=(a45+a00);
+  a45=(a45-a11);
+  a45=(a47*a45);
+  a11=(a11+a45);
+  if (res[1]!=0) res[1][4]=a11;
+  a40=(a40+a48);
+  a40=(a40-a49);
+  a47=(a47*a40);
+  a49=(a49+a47);
+  if (res[1]!=0) res[1][5]=a49;
+  a50=(a50*a41);
+  a41=(a04*a10);
+  a49=(a08*a38);
+  a41=(a41+a49);
+  a03=(a03*a41);
+  a49=(a01*a10);
+  a47=(a05*a38);
+  a49=(a49+a47);
+  a09=(a09*a49);
   a03=(a03-a09);
   a09=(a04*a03);
-  a14=(a14*a39);
-  a07=(a07*a40);
+  a14=(a14*a41);
+  a07=(a07*a49);
   a14=(a14-a07);
   a07=(a01*a14);
   a09=(a09-a07);
   a09=(a10-a09);
-  a09=(a09+a43);
+  a09=(a09+a13);
   a09=(a09-a02);
-  a09=(a49*a09);
+  a09=(a50*a09);
   a02=(a02+a09);
   if (res[1]!=0) res[1][6]=a02;
   a08=(a08*a03);
   a05=(a05*a14);
   a08=(a08-a05);
-  a08=(a37-a08);
-  a08=(a08+a13);
+  a08=(a38-a08);
+  a08=(a08+a42);
   a08=(a08-a06);
-  a49=(a49*a08);
-  a06=(a06+a49);
+  a50=(a50*a08);
+  a06=(a06+a50);
   if (res[1]!=0) res[1][7]=a06;
   if (res[2]!=0) res[2][0]=a04;
   if (res[2]!=0) res[2][1]=a01;
   if (res[2]!=0) res[2][2]=a16;
-  if (res[2]!=0) res[2][3]=a32;
-  a25=(-a25);
-  if (res[2]!=0) res[2][4]=a25;
-  if (res[2]!=0) res[2][5]=a35;
-  if (res[2]!=0) res[2][6]=a38;
-  if (res[2]!=0) res[2][7]=a47;
-  if (res[2]!=0) res[2][8]=a29;
+  if (res[2]!=0) res[2][3]=a33;
+  a26=(-a26);
+  if (res[2]!=0) res[2][4]=a26;
+  if (res[2]!=0) res[2][5]=a36;
+  if (res[2]!=0) res[2][6]=a39;
+  if (res[2]!=0) res[2][7]=a19;
+  if (res[2]!=0) res[2][8]=a30;
   if (res[2]!=0) res[2][9]=a17;
-  if (res[2]!=0) res[2][10]=a23;
-  if (res[2]!=0) res[2][11]=a19;
-  if (res[2]!=0) res[2][12]=a36;
-  if (res[2]!=0) res[2][13]=a30;
+  if (res[2]!=0) res[2][10]=a24;
+  if (res[2]!=0) res[2][11]=a20;
+  if (res[2]!=0) res[2][12]=a37;
+  if (res[2]!=0) res[2][13]=a31;
   if (res[2]!=0) res[2][14]=a10;
-  if (res[2]!=0) res[2][15]=a37;
-  if (res[2]!=0) res[2][16]=a42;
-  if (res[2]!=0) res[2][17]=a41;
+  if (res[2]!=0) res[2][15]=a38;
+  if (res[2]!=0) res[2][16]=a44;
+  if (res[2]!=0) res[2][17]=a46;
   if (res[2]!=0) res[2][18]=a15;
   return 0;
 }
@@ -3350,7 +3400,7 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_position_step_incref(v
 CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_nso_position_step_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_position_step_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_position_step_n_in(void) { return 7;}
 
 CASADI_SYMBOL_EXPORT casadi_int nsctrl_planar2_7ebc4445eae0_nso_position_step_n_out(void) { return 3;}
 
@@ -3366,8 +3416,9 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_nso_position_step_n
     case 1: return "q";
     case 2: return "dq";
     case 3: return "s";
-    case 4: return "p";
-    case 5: return "c";
+    case 4: return "r";
+    case 5: return "p";
+    case 6: return "c";
     default: return 0;
   }
 }
@@ -3387,8 +3438,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_
     case 1: return casadi_s0;
     case 2: return casadi_s0;
     case 3: return casadi_s6;
-    case 4: return casadi_s1;
-    case 5: return casadi_s9;
+    case 4: return casadi_s7;
+    case 5: return casadi_s1;
+    case 6: return casadi_s10;
     default: return 0;
   }
 }
@@ -3397,13 +3449,13 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s6;
-    case 2: return casadi_s8;
+    case 2: return casadi_s9;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6;
+  if (sz_arg) *sz_arg = 7;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -3411,14 +3463,14 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work(casa
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* nsctrl_planar2_7ebc4445eae0_nso_position_init:(q[2],dq[2],p[15],c[30])->(s[8]) */
+/* nsctrl_planar2_7ebc4445eae0_nso_position_init:(q[2],dq[2],p[15],c[27])->(s[8]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
@@ -3426,7 +3478,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   if (res[0]!=0) res[0][0]=a00;
   a01=arg[0]? arg[0][1] : 0;
   if (res[0]!=0) res[0][1]=a01;
-  a02=arg[3]? arg[3][8] : 0;
+  a02=arg[3]? arg[3][4] : 0;
   a03=arg[2]? arg[2][0] : 0;
   a04=sin(a00);
   a05=(a03*a04);
@@ -3458,8 +3510,8 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a04=(a04+a01);
   a02=(a02*a04);
   if (res[0]!=0) res[0][3]=a02;
-  a02=arg[3]? arg[3][10] : 0;
-  a01=arg[3]? arg[3][11] : 0;
+  a02=arg[3]? arg[3][6] : 0;
+  a01=arg[3]? arg[3][7] : 0;
   a01=(a02*a01);
   a01=(a01*a09);
   a13=arg[2]? arg[2][8] : 0;
@@ -3480,12 +3532,12 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a03=(a03+a13);
   a01=(a01+a03);
   if (res[0]!=0) res[0][4]=a01;
-  a01=arg[3]? arg[3][12] : 0;
+  a01=arg[3]? arg[3][8] : 0;
   a02=(a02*a01);
   a02=(a02*a11);
   a02=(a02+a13);
   if (res[0]!=0) res[0][5]=a02;
-  a02=arg[3]? arg[3][29] : 0;
+  a02=arg[3]? arg[3][26] : 0;
   a13=casadi_sq(a05);
   a01=casadi_sq(a08);
   a13=(a13+a01);
@@ -3575,7 +3627,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_nso_position_
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s9;
+    case 3: return casadi_s10;
     default: return 0;
   }
 }
@@ -3796,16 +3848,16 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_tpid_f_name_out(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_f_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s11;
     case 1: return casadi_s1;
-    case 2: return casadi_s11;
+    case 2: return casadi_s12;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_f_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s11;
     default: return 0;
   }
 }
@@ -4365,17 +4417,17 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_tpid_rk4_name_out(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_rk4_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s11;
     case 1: return casadi_s3;
     case 2: return casadi_s1;
-    case 3: return casadi_s11;
+    case 3: return casadi_s12;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_rk4_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s11;
     default: return 0;
   }
 }
@@ -4843,9 +4895,9 @@ CASADI_SYMBOL_EXPORT const char* nsctrl_planar2_7ebc4445eae0_tpid_out_name_out(c
 
 CASADI_SYMBOL_EXPORT const casadi_int* nsctrl_planar2_7ebc4445eae0_tpid_out_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s11;
     case 1: return casadi_s1;
-    case 2: return casadi_s11;
+    case 2: return casadi_s12;
     default: return 0;
   }
 }

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 86e62e7f3c660ed6be8476b403a818533b7026c7e3f6c87bf08b24a43534dda6
+ * derive sources sha256: d2f3067ffdaf8c1229995dd48a99c0a06867c9addb768e19a7c53dfc9b0213fe
  */
 #include "nsctrl_planar7_fcefa2b58c85.h"
 #include "nsctrl_registry.h"

@@ -92,7 +92,10 @@ def check_numeric(gen, seed: int = 0) -> list[str]:
             r, s = f(*x)
             worst[k] = max(worst[k], float(np.max(np.abs(np.array(r)))) / max(float(s), 1e-300))
         n = gen.n
-        c = np.concatenate([rng.uniform(-1, 1, n), rng.uniform(10, 100, 3 * n), [rng.uniform(1, 5)]])
+        c = np.concatenate([rng.uniform(-1, 1, n), rng.uniform(10, 100, 3 * n), [rng.uniform(1, 5)],
+                            # limits +-2 rad, margins 0.5-1.5 rad: U_L acts on some joints
+                            np.full(n, -2.0), np.full(n, 2.0), rng.uniform(0.5, 1.5, n),
+                            rng.uniform(10, 100, n)])
         y = np.array(tpid(np.concatenate([rng.normal(size=n), x[0], x[1]]), p, c)).ravel()
         dS_ad, dS28 = y[n + 1], y[n + 2]
         worst["(28) dS/dt along (23)"] = max(worst["(28) dS/dt along (23)"],

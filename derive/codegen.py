@@ -22,6 +22,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from . import limits
 from .controllers import KINDS, add_controller, tasks
 from .ident import source_hash
 from .lagrangian import SymbolicModel, jacobian
@@ -281,10 +282,13 @@ class Generator:
         State x = (z, q, dq) with zd = e = q_cmd - q (19). ``tpid_out`` gives tau (20),
         the candidate S (27), its derivative along (23) by automatic differentiation,
         the right-hand side of (28), the bounds (29) and (30) and the cross term
-        alpha e^T (-Rdot/2 + S) dq that (30) drops.
+        alpha e^T (-Rdot/2 + S) dq that (30) drops. With the limit potential U_L
+        (derive/limits.py): tau (20) minus dU_L/dq, U_L added to (27) and
+        alpha e^T dU_L/dq to (28) (docs/interpretation.md section 6); U_L and that
+        term are outputs too. Outside the margins all of it is bit for bit without U_L.
         """
         n, M, sx, p = self.n, self.model, self.sx, self.p
-        layout = [("q_cmd", n), ("K_P", n), ("K_I", n), ("K_D", n), ("alpha", 1)]
+        layout = [("q_cmd", n), ("K_P", n), ("K_I", n), ("K_D", n), ("alpha", 1), *limits.limit_layout(n)]
         c = ca.SX.sym("c", layout_size(layout))
         C = split(c, layout)
         x = ca.SX.sym("x", 3 * n)
@@ -294,16 +298,21 @@ class Generator:
         e = C["q_cmd"] - q
         KP, KI, KD = (ca.diag(C[k]) for k in ("K_P", "K_I", "K_D"))
         alpha = C["alpha"]
-        tau = ca.mtimes(KP, e) + ca.mtimes(KI, z) - ca.mtimes(KD, dq)  # (20)
+        grad_L = limits.gradient(q, C)
+        tau = ca.mtimes(KP, e) + ca.mtimes(KI, z) - ca.mtimes(KD, dq) - grad_L  # (20) - dU_L/dq
         qdd = self.qdd_fn(q, dq, tau, p)
         f = ca.vertcat(e, dq, qdd)  # (19), (23)
         quad = lambda a, W, b: ca.mtimes([a.T, W, b])  # noqa: E731
         S27 = (alpha * quad(z, KI, z) / 2 + alpha * quad(e, KD, e) / 2 + quad(z, KI, e)
                + quad(dq, R, dq) / 2 + U + quad(e, KP, e) / 2 - alpha * quad(e, R, dq))
+        U_L = limits.potential(q, C)
+        S27 = S27 + U_L
         dS_ad = ca.jtimes(S27, x, f)
         cross = alpha * quad(e, -Rdot / 2 + S, dq)
         dS28 = (-quad(e, alpha * KP - KI, e) - quad(dq, KD - alpha * R, dq) + cross
                 + alpha * ca.mtimes(e.T, g))
+        dS_L = alpha * ca.mtimes(e.T, grad_L)
+        dS28 = dS28 + dS_L
         bound30 = -alpha / 16 * quad(e, KP, e) - quad(dq, KD, dq) / 4
         bound29 = bound30 + cross
         dt = ca.SX.sym("dt")
@@ -316,12 +325,13 @@ class Generator:
                  "vector field of the closed loop (23) with (19), state (z, q, dq)")
         self.add("tpid_rk4", [("x", x), ("dt", dt), ("p", p), ("c", c)],
                  [("x_next", x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))], "one RK4 step of (23)")
-        out = ca.vertcat(tau, S27, dS_ad, dS28, bound29, bound30, cross)
+        out = ca.vertcat(tau, S27, dS_ad, dS28, bound29, bound30, cross, U_L, dS_L)
         self.add("tpid_out", [("x", x), ("p", p), ("c", c)], [("y", out)],
-                 "tau (20), S (27), dS/dt by AD, (28), (29), (30), cross term")
+                 "tau (20), S (27), dS/dt by AD, (28), (29), (30), cross term, U_L, its term of (28)")
         self.layouts["tpid"] = {"c": layout, "x": [("z", n), ("q", n), ("dq", n)],
                                 "y": [("tau", n), ("S27", 1), ("dS_ad", 1), ("dS28", 1),
-                                      ("bound29", 1), ("bound30", 1), ("cross", 1)]}
+                                      ("bound29", 1), ("bound30", 1), ("cross", 1),
+                                      ("U_L", 1), ("dS_L", 1)]}
 
 
 # -- files -------------------------------------------------------------------------

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from . import limits
 from .sx import layout_size, ldl_apply, ldl_factor, split
 
 KINDS = ("pid", "nso")
@@ -43,7 +44,8 @@ def layouts(kind: str, n: int, p: int, m: int) -> dict:
           ("g_dis", 1), ("J_n", n), ("q_start", n), ("q_final", n), ("T_blend", 1),
           ("vel_mode", 1), ("g_v", 1), ("tau_max", n), ("Ts", 1), ("cond_max", 1), ("damping", 1)]
          + ([("K_P", n), ("K_I", n), ("K_D", n)] if kind == "pid" else
-            [("K_P", n), ("K_D", n), ("g_N", 1)]))
+            [("K_P", n), ("K_D", n), ("g_N", 1)])
+         + limits.limit_layout(n))
     s = [("w", n), ("eta_W", m), ("xi_d", n), ("z" if kind == "pid" else "xi_N", n)]
     y = [("x", p), ("e_x", m), ("xd", m), ("q_cmd", n), ("xdd_dis_hat", m), ("tau_dis_hat", n),
          ("qdd_ref_work", n), ("qdd_ref_null", n), ("qdd_dis_hat", n), ("cond_JJT", 1)]
@@ -179,15 +181,16 @@ def add_controller(gen, kind: str, task: str) -> None:
     qdd_ref_work = solve(u_x)
     # 7. null space
     e = q_cmd - q
-    if kind == "pid":  # (31), J_vn = I
-        qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] - C["K_D"] * dq_u
-        null_next = X["z"] + Ts * e
+    grad_L = limits.gradient(q, C)  # dU_L/dq, +0.0 outside the margins (derive/limits.py)
+    if kind == "pid":  # (31), J_vn = I, minus dU_L/dq
+        qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] - C["K_D"] * dq_u - grad_L
+        null_next = X["z"] + Ts * (e * limits.integrator_gate(q, e, C))
         qdd_dis_hat = ca.SX.zeros(n)
     else:  # (32) with the null-space observer
         N = null_projector(J, solve)  # held at its current value
         Ndq = N(dq_u)
         qdd_dis_hat = X["xi_N"] - C["g_N"] * Ndq
-        qdd_ref_null = C["K_P"] * e - C["K_D"] * dq_u + qdd_dis_hat
+        qdd_ref_null = C["K_P"] * e - C["K_D"] * dq_u + qdd_dis_hat - grad_L
         null_next = X["xi_N"] + Ts * C["g_N"] * (N(qdd_ref_null) + C["g_N"] * Ndq - X["xi_N"])
     # 8. (14)
     qdd_ref = qdd_ref_work + qdd_ref_null

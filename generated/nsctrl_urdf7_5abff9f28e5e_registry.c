@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: 6cd12604da0458123d7868966193b1b20ae85c2c4b1b9f9e97808b50ccfdcb8b
  */
 #include "nsctrl_urdf7_5abff9f28e5e.h"
 #include "nsctrl_registry.h"

@@ -25,6 +25,7 @@ import json
 import math
 import os
 import sys
+from dataclasses import asdict
 
 import numpy as np
 
@@ -32,6 +33,7 @@ from . import analysis as an
 from .build import BuildError
 from .config import ConfigError, Scenario, load_scenario
 from .model import Robot
+from .null.stability import limit_conditions
 from .simulation import SimulationError, simulate, simulate_torque_pid
 
 PROG = "python -m nsctrl.check"
@@ -219,7 +221,13 @@ def main(argv=None) -> int:
         else:
             region, label = run_region(scenario, robot, checked or scenario.controller)
         result = an.analyse_scenario(scenario, region, label, robot, checked)
-        print(json.dumps(report(result), indent=2) if args.json else format_report(result))
+        limits = None if result.controller is None else limit_conditions(
+            scenario, robot, dict(scenario.controllers)[result.controller], region)
+        if args.json:
+            print(json.dumps({**report(result), **({"limit_avoidance": _finite(
+                {k: v for k, v in asdict(limits).items() if k != "lines"})} if limits else {})}, indent=2))
+        else:
+            print(format_report(result) + ("\n\n" + "\n".join(limits.lines) if limits else ""))
         if args.plot:
             figure(result, args.plot)
         return 0

@@ -38,6 +38,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, ClassVar
 
+from .null.potential import margin_problem, spec_position_limits
+
 __all__ = [
     "ConfigError",
     "RobotSpec",
@@ -663,10 +665,17 @@ class NullCommand:
         Final joint command, rad (default q(0)).
     blend_time : float
         Duration >= 0 of the quintic blend from q(0) to ``q_cmd``, s (0: a step).
+    limit_margin : tuple of float or None
+        Joint-limit avoidance (:mod:`nsctrl.limits`): the margin delta_i >= 0 from each
+        position limit inside which the potential U_L acts, rad; None: no avoidance.
+    limit_gain : tuple of float or None
+        Its gain K_L,i >= 0, in the units of the controller's K_P.
     """
 
     q_cmd: tuple[float, ...]
     blend_time: float
+    limit_margin: tuple[float, ...] | None = None
+    limit_gain: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -923,6 +932,22 @@ def _per_joint(value: object, where: _Where, n: int, check: Check | None = None)
     return _vector(value, where, n=n, check=check)
 
 
+def _limit_avoidance(c: _Table, robot, n: int) -> dict:
+    """``[null] limit_margin`` and ``limit_gain`` (both or neither; nsctrl.limits)."""
+    if "limit_margin" not in c and "limit_gain" not in c:
+        return {}
+    for key in ("limit_margin", "limit_gain"):
+        if key not in c:
+            other = "limit_gain" if key == "limit_margin" else "limit_margin"
+            raise (c.where / other).error(c.d[other], f"needs [null] {key} as well")
+    margin = c.get("limit_margin", _per_joint, n=n, check=_NONNEGATIVE)
+    gain = c.get("limit_gain", _per_joint, n=n, check=_NONNEGATIVE)
+    problem = margin_problem(margin, *spec_position_limits(robot))
+    if problem:
+        raise (c.where / "limit_margin").error(c.d["limit_margin"], problem)
+    return {"limit_margin": margin, "limit_gain": gain}
+
+
 def _load(value: object, where: _Where, amplitude: str, n: int, duration: float) -> Load:
     t = _Table(value, where, ("kind", amplitude, "start", "stop", "frequency"))
     kind = t.get("kind", _text, default="step", choices=("step", "sine"))
@@ -1066,9 +1091,10 @@ def scenario_from_dict(d: dict, file: str = "<scenario>", controller: str | None
     o = t.table("dob", ("g_dis", "J_n"), required=True)
     dob = JointDOB(g_dis=o.get("g_dis", _number, check=_POSITIVE),
                    J_n=o.get("J_n", _vector, default=None, n=n, check=_POSITIVE))
-    c = t.table("null", ("q_cmd", "blend_time"))
+    c = t.table("null", ("q_cmd", "blend_time", "limit_margin", "limit_gain"))
     null = NullCommand(q_cmd=c.get("q_cmd", _vector, default=q0, n=n),
-                       blend_time=c.get("blend_time", _number, default=0.0, check=_NONNEGATIVE))
+                       blend_time=c.get("blend_time", _number, default=0.0, check=_NONNEGATIVE),
+                       **_limit_avoidance(c, robot, n))
     s = t.table("sensing", ("quantize", "velocity", "g_v"))
     sensing = Sensing(
         quantize=s.get("quantize", _flag, default=False),

@@ -15,6 +15,7 @@ import numpy as np
 
 from .config import Scenario
 from .model import Robot
+from .null.potential import limit_values
 
 KINDS = ("pid", "nso")
 NO_LIMIT = 1e300  # tau_max when the scenario has no torque limit (inputs must be finite)
@@ -65,6 +66,7 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
         "tau_max": tau_max, "Ts": scenario.Ts, "cond_max": scenario.singularity.cond_max,
         "damping": scenario.singularity.damping, "K_P": gains.K_P, "K_D": gains.K_D,
     }
+    values.update(limit_values(scenario.null, model.limits.lower, model.limits.upper))
     if kind == "pid":
         values["K_I"] = gains.K_I
     else:

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .null.inside import inside_metrics
+
 #: Fraction of the initial error that defines the reach time and the settling band.
 BAND_FRACTION = 0.02
 #: Lower bound of the step size used for a settling band (m for x, y, z; rad for the
@@ -189,6 +191,10 @@ def compute_metrics(result, robot=None) -> dict:
             The joint with the smallest ``limit_margin_rad`` and that margin.
         ``left_limits`` : bool (range)
             Whether any joint was outside its position limits at any sample.
+        ``time_inside_margin_s``, ``inside_margin_interval_s``, ``deepest_in_margin_rad``,
+        ``inside_margin_joint``, ``inside_margin`` (range, with ``[null] limit_margin``)
+            Time each joint spent inside its margin and where and how deep:
+            :func:`nsctrl.null.inside.inside_metrics`.
     """
     t = np.asarray(result.t, dtype=float)
     x = np.asarray(result.x, dtype=float)
@@ -264,6 +270,9 @@ def compute_metrics(result, robot=None) -> dict:
             m["closest_limit_joint"] = closest
             m["closest_limit_margin_rad"] = m["limit_margin_rad"][closest]
             m["left_limits"] = bool(m["closest_limit_margin_rad"] < 0)
+            null = getattr(getattr(result, "scenario", None), "null", None)
+            if getattr(null, "limit_margin", None) is not None:  # limit avoidance (nsctrl.null)
+                m.update(inside_metrics(t, q, limits.lower, limits.upper, null.limit_margin, q_names))
     return m
 
 
@@ -273,7 +282,8 @@ SUMMARY = ("final_work_error_m", "final_orientation_error_rad", "final_joint_err
            "peak_work_deviation_after_disturbance_m", "peak_orientation_deviation_after_disturbance_rad",
            "peak_joint_deviation_after_disturbance_rad",
            "settling_time_s", "rms_null_error_rad", "peak_tau_max_Nm", "peak_tau_fraction_max",
-           "closest_limit_joint", "closest_limit_margin_rad", "left_limits")
+           "closest_limit_joint", "closest_limit_margin_rad", "left_limits", "inside_margin_joint",
+           "inside_margin")
 
 
 def _flatten(metrics: dict, prefix: str = "") -> dict:

@@ -37,6 +37,7 @@ try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceb
     from .config import ConfigError, Scenario, load_scenario, scenario_names
     from .io import write_csv, write_json, write_npz
     from .model import Robot
+    from .null.reach import reach_check
     from .simulation import (Result, SimulationError, TorquePIDResult, check_feasible, simulate,
                              simulate_torque_pid)
 except KeyboardInterrupt:
@@ -141,6 +142,9 @@ def run(args) -> int:
     scenarios = select(base, args.controller)
     robot = Robot(base.robot)
     check_feasible(base, robot)  # before anything runs or is written
+    reach = reach_check(base, robot)  # limit avoidance: the task needs a joint inside a margin?
+    if reach is not None and not reach.reachable:
+        print(f"{PROG}: warning: {base.name}: {reach.detail}", file=sys.stderr)
     animations = animate_cli.prepare(args, base)  # its options too
     out = Path(args.out)
     results: dict[str, Result] = {}
@@ -161,7 +165,8 @@ def run(args) -> int:
     for r in results.values():
         save_result(r, out)
     write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics,
-                                      **({"lyapunov": lyapunov} if lyapunov else {})})
+                                      **({"lyapunov": lyapunov} if lyapunov else {}),
+                                      **({"reach_check": reach.detail} if reach is not None else {})})
     if metrics:
         print(format_metrics(metrics, summary=True))
         print(f"all metrics: {out / 'metrics.json'}")

@@ -18,6 +18,7 @@ import numpy as np
 from .config import ConfigError, Scenario
 from .controller import Controller, loop_vectors, pack, unpack
 from .model import Robot, perturbed
+from .null.potential import limit_values
 
 CHUNK = 20_000  # sampling periods per call into C between progress reports
 
@@ -278,7 +279,10 @@ class TorquePIDResult:
 
     S27 is the Lyapunov candidate (27) (J); dS_ad its time derivative along (23) by
     automatic differentiation; dS28, bound29, bound30 the right-hand sides of (28),
-    (29), (30) (W); cross the term alpha e^T(-Rdot/2 + S) dq that (30) drops.
+    (29), (30) (W); cross the term alpha e^T(-Rdot/2 + S) dq that (30) drops. With
+    ``[null] limit_margin``: S27 includes the limit potential U_L (J, also recorded
+    alone) and dS28 its term dS_L = alpha e^T dU_L/dq (W) (docs/interpretation.md
+    section 6); both are 0 without.
     """
 
     scenario: Scenario
@@ -299,11 +303,13 @@ class TorquePIDResult:
     K_P: np.ndarray
     K_I: np.ndarray
     K_D: np.ndarray
+    U_L: np.ndarray | None = None
+    dS_L: np.ndarray | None = None
     wall_time: float = 0.0
     controller: str = "torque-pid"
 
     SIGNALS = ("t", "z", "q", "dq", "q_cmd", "tau", "S27", "dS_ad", "dS28", "bound29", "bound30",
-               "cross", "alpha", "gravity", "K_P", "K_I", "K_D")
+               "cross", "alpha", "gravity", "K_P", "K_I", "K_D", "U_L", "dS_L")
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: getattr(self, k) for k in self.SIGNALS}
@@ -321,7 +327,8 @@ def simulate_torque_pid(scenario: Scenario, *, plant: Robot | None = None) -> To
         raise ValueError(f"controller {scenario.controller!r} is not a torque-pid controller")
     layouts = plant.manifest["params"]["tpid"]
     c = pack({"q_cmd": scenario.null.q_cmd, "K_P": g.K_P, "K_I": g.K_I, "K_D": g.K_D,
-              "alpha": g.alpha}, layouts["c"])
+              "alpha": g.alpha, **limit_values(scenario.null, plant.limits.lower, plant.limits.upper)},
+             layouts["c"])
     dt = scenario.Ts / scenario.substeps
     N = scenario.n_periods * scenario.substeps
     x = np.concatenate([np.zeros(scenario.n), scenario.q0, scenario.dq0]).astype(float)
@@ -339,5 +346,6 @@ def simulate_torque_pid(scenario: Scenario, *, plant: Robot | None = None) -> To
         q_cmd=np.broadcast_to(np.asarray(scenario.null.q_cmd, float), (N + 1, scenario.n)).copy(),
         tau=Y["tau"], S27=Y["S27"][:, 0], dS_ad=Y["dS_ad"][:, 0], dS28=Y["dS28"][:, 0],
         bound29=Y["bound29"][:, 0], bound30=Y["bound30"][:, 0], cross=Y["cross"][:, 0],
+        U_L=Y["U_L"][:, 0], dS_L=Y["dS_L"][:, 0],
         alpha=float(g.alpha), gravity=float(scenario.robot.gravity), K_P=np.asarray(g.K_P, float),
         K_I=np.asarray(g.K_I, float), K_D=np.asarray(g.K_D, float), wall_time=wall)

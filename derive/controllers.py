@@ -184,7 +184,7 @@ def add_controller(gen, kind: str, task: str) -> None:
     grad_L = limits.gradient(q, C)  # dU_L/dq, +0.0 outside the margins (derive/limits.py)
     if kind == "pid":  # (31), J_vn = I, minus dU_L/dq
         qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] - C["K_D"] * dq_u - grad_L
-        null_next = X["z"] + Ts * (e * limits.integrator_gate(q, e, C))
+        null_next = X["z"] + Ts * (e * limits.integrator_gate(q, C))
         qdd_dis_hat = ca.SX.zeros(n)
     else:  # (32) with the null-space observer
         N = null_projector(J, solve)  # held at its current value

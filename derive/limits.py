@@ -68,15 +68,15 @@ def gradient(q, C):
     return C["K_L"] * (p_hi - p_lo)
 
 
-def integrator_gate(q, e, C):
-    """1 for a joint whose integral of (19) may run, 0 for one inside its margin whose
-    error e = q_cmd - q points further into that margin (conditional integration).
+def integrator_gate(q, C):
+    """1 while every joint is outside its margins, else 0: the integral of (19) is
+    frozen for every joint while one is inside (conditional integration).
 
     Frozen so that the integral K_I z of (31) cannot wind up against the limit term while
-    a posture command asks for a joint inside the margin: z stays at the value it had on
-    entering, and the joint settles where K_P e + K_I z = K_L p (the gain ordering
-    docs/interpretation.md section 6 states). An exact 1.0 outside the margins.
+    a posture command asks for a joint inside the margin, be it that joint's own command
+    or, through the self-motion, another joint's: z keeps the value it had when the first
+    joint entered its margin and the arm settles where K_P e + K_I z balances K_L p (the
+    gain ordering of docs/interpretation.md section 6). An exact 1.0 outside the margins.
     """
     p_lo, p_hi = penetrations(q, C)
-    toward = ca.logic_or(ca.logic_and(p_lo > 0, e < 0), ca.logic_and(p_hi > 0, e > 0))
-    return 1 - toward
+    return 1 - (ca.sum1(p_lo + p_hi) > 0)

@@ -72,17 +72,16 @@ def test_generated_expressions_equal_the_numpy_ones():
         assert np.allclose(g, g_ad, rtol=1e-14, atol=1e-12)  # rounding of the AD's 2 p / 2
 
 
-def test_gate_freezes_only_into_the_margin():
-    q, e = ca.SX.sym("q", 4), ca.SX.sym("e", 4)
+def test_gate_freezes_every_integral_while_a_joint_is_inside():
+    q = ca.SX.sym("q", 4)
     C = {k: ca.DM(v) for k, v in (("q_lower", LO), ("q_upper", HI), ("limit_margin", DELTA), ("K_L", K_L))}
-    gate = ca.Function("g", [q, e], [dl.integrator_gate(q, e, C)])
+    gate = ca.Function("g", [q], [dl.integrator_gate(q, C)])
     mid = (LO + HI) / 2
-    assert np.all(np.array(gate(mid, np.ones(4))) == 1.0)
-    near_lo = LO + DELTA / 2
-    assert np.all(np.array(gate(near_lo, -np.ones(4))) == 0.0)   # pushing into the lower margin
-    assert np.all(np.array(gate(near_lo, np.ones(4))) == 1.0)    # pulling out of it
-    near_hi = HI - DELTA / 2
-    assert np.all(np.array(gate(near_hi, np.ones(4))) == 0.0)
+    assert float(gate(mid)) == 1.0
+    for j, edge in ((0, LO + DELTA / 2), (3, HI - DELTA / 2)):
+        x = mid.copy()
+        x[j] = edge[j]
+        assert float(gate(x)) == 0.0
 
 
 def _panda_doc(**null):

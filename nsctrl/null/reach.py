@@ -20,6 +20,8 @@ from .potential import spec_position_limits
 
 #: A command counts as reached from the shrunk box within these (m, rad).
 POSITION_TOL, ORIENTATION_TOL = 1e-3, 1e-2
+#: Largest joint step of one Gauss-Newton iteration, rad.
+MAX_STEP = 0.2
 
 
 @dataclass(frozen=True)
@@ -68,15 +70,24 @@ def _task_error(robot, q, x_cmd, R_cmd) -> np.ndarray:
 
 def _search(robot, q, lo, hi, x_cmd, R_cmd, task, iters: int) -> np.ndarray:
     """Box-projected damped Gauss-Newton on the task error from q."""
+    lam = 1e-4
+    e = _task_error(robot, q, x_cmd, R_cmd)
     for _ in range(iters):
-        e = _task_error(robot, q, x_cmd, R_cmd)
         J = robot.task_jacobian(q, task)
-        step = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(len(e)), e)
-        q = np.clip(q + step, lo, hi)
+        free = ~(((q <= lo) & (J.T @ e < 0)) | ((q >= hi) & (J.T @ e > 0)))  # not pushing on a bound
+        Jf = J * free
+        step = Jf.T @ np.linalg.solve(Jf @ Jf.T + lam * np.eye(len(e)), e)
+        step *= min(1.0, MAX_STEP / max(np.abs(step).max(), 1e-300))
+        q_new = np.clip(q + step, lo, hi)
+        e_new = _task_error(robot, q_new, x_cmd, R_cmd)
+        if e_new @ e_new < e @ e:  # accept, trust more
+            q, e, lam = q_new, e_new, max(lam / 3, 1e-9)
+        else:  # reject, damp more
+            lam *= 4
     return q
 
 
-def reach_check(scenario, robot, starts: int = 12, iters: int = 60, seed: int = 0) -> ReachReport | None:
+def reach_check(scenario, robot, starts: int = 12, iters: int = 100, seed: int = 0) -> ReachReport | None:
     """Search the shrunk box for the scenario's command (None without ``limit_margin``).
 
     Parameters

@@ -17,7 +17,8 @@ positions m, angles rad, torques N m.
 Modules, by concept: :mod:`.planar` (the arm in the plane, Figs. 5-8),
 :mod:`.spatial` (the arm in 3-D, position and orientation errors), :mod:`.joints`
 (joint angles and their limits, null-space errors, torques and their limits, of any
-arm), :mod:`.analysis` (the Lyapunov function and alpha of Section 3.2). Every
+arm), :mod:`.limits` (distances to the limits with limit avoidance), :mod:`.analysis`
+(the Lyapunov function and alpha of Section 3.2). Every
 function is importable as ``nsctrl.plots.<name>``.
 """
 
@@ -27,6 +28,7 @@ from .analysis import (figure_alpha_feasibility, figure_lyapunov, plot_alpha_fea
 from .common import CONTROLLER_TITLES, controller_title
 from .joints import (plot_joint_angles, plot_joint_range, plot_null_error, plot_null_error_norm,
                      plot_torque_limits, plot_torques)
+from .limits import figure_limit_comparison, plot_limit_distance
 from .planar import plot_arm, plot_work_error, plot_work_position
 from .spatial import (plot_arm_3d, plot_error_norm, plot_frame, plot_orientation_error,
                       plot_position_error, plot_tip_projection)
@@ -71,7 +73,7 @@ __all__ = [
     "plot_arm_3d", "plot_tip_projection", "plot_frame", "plot_position_error",
     "plot_orientation_error", "plot_error_norm",
     "plot_joint_angles", "plot_joint_range", "plot_null_error", "plot_null_error_norm",
-    "plot_torques", "plot_torque_limits",
+    "plot_torques", "plot_torque_limits", "plot_limit_distance", "figure_limit_comparison",
     "plot_lyapunov", "plot_lyapunov_rate", "plot_convergence", "plot_alpha_feasibility",
     "figure_lyapunov", "figure_alpha_feasibility",
 ]

@@ -42,7 +42,7 @@ def plot_limit_distance(ax, result, lower, upper, margin=None, names=None):
         ax.axhline(m, color="k", linestyle=":", linewidth=1, label=f"margin delta = {m:g} rad")
         ax.axhline(m / 2, color="k", linestyle="--", linewidth=1, label="delta / 2")
     low = min(0.0, float(np.nanmin(d[np.isfinite(d)]))) - 0.1
-    ax.axhspan(low, 0.0, color="C3", alpha=0.15, linewidth=0, label="beyond a limit")
+    ax.axhspan(-1e3, 0.0, color="C3", alpha=0.15, linewidth=0, label="beyond a limit")
     ax.set_ylim(low, min(float(np.nanmax(d[np.isfinite(d)])), 1.5))
     ax.set_xlabel("t (s)")
     ax.set_ylabel("distance to the nearer limit (rad)")
@@ -63,4 +63,6 @@ def figure_limit_comparison(runs: dict, lower, upper, margin, names=None) -> Fig
             ax = plot_limit_distance(axes[i, k], runs[row, col], lower, upper,
                                      margin if row == "with" else None, names)
             ax.set_title(f"{CONTROLLER_TITLES.get(col, col)}, {row} avoidance")
+    lows = [distance_to_limits(r.q, lower, upper) for r in runs.values()]
+    axes[0, 0].set_ylim(min(0.0, min(float(d[np.isfinite(d)].min()) for d in lows)) - 0.1, 1.5)
     return fig

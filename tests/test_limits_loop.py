@@ -19,7 +19,7 @@ from nsctrl.metrics import compute_metrics
 from nsctrl.null.bound import limit_task_bound
 from nsctrl.null.inside import distance_to_limits
 from nsctrl.null.reach import reach_check
-from nsctrl.simulation import simulate_torque_pid
+from nsctrl.torque_pid import simulate_torque_pid
 
 PANDA_LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 PANDA_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])

@@ -181,8 +181,9 @@ def add_controller(gen, kind: str, task: str) -> None:
     qdd_ref_work = solve(u_x)
     # 7. null space
     e = q_cmd - q
-    grad_L = limits.gradient(q, C)  # dU_L/dq, +0.0 outside the margins (derive/limits.py)
-    if kind == "pid":  # (31), J_vn = I, minus dU_L/dq
+    # dU_L/dq through the null space only, N dU_L/dq: +0.0 outside the margins (derive/limits.py)
+    grad_L = null_projector(J, solve)(limits.gradient(q, C))
+    if kind == "pid":  # (31), J_vn = I, minus N dU_L/dq
         qdd_ref_null = C["K_P"] * e + C["K_I"] * X["z"] - C["K_D"] * dq_u - grad_L
         null_next = X["z"] + Ts * (e * limits.integrator_gate(q, C))
         qdd_dis_hat = ca.SX.zeros(n)

@@ -61,8 +61,8 @@ def potential(q, C):
 def gradient(q, C):
     """dU_L/dq = K_L (p_hi - p_lo) (n), exactly +0.0 outside the margins.
 
-    The null-space laws subtract it from their acceleration (31), (32) (a push of
-    K_L p away from the nearer limit) and the torque-level PID (20) from its torque.
+    The null-space laws subtract it, projected by N, from their acceleration (31), (32)
+    (a push of K_L p away from the nearer limit); the torque-level PID (20) from its torque.
     """
     p_lo, p_hi = penetrations(q, C)
     return C["K_L"] * (p_hi - p_lo)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Scenario
+from .spec import Scenario
 from .library import Library, offset, pack, unpack
 from .model import Robot
 from .null.potential import limit_values

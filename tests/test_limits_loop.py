@@ -14,7 +14,7 @@ import pytest
 
 from nsctrl import Robot, load_scenario, simulate
 from nsctrl.analysis import lyapunov_summary
-from nsctrl.config import scenario_names, scenario_from_dict
+from nsctrl.spec import scenario_names, scenario_from_dict
 from nsctrl.metrics import compute_metrics
 from nsctrl.null.bound import limit_task_bound
 from nsctrl.null.inside import distance_to_limits
@@ -118,20 +118,25 @@ def test_limit_wins_over_a_posture_command_inside_the_margin(panda, kind):
     assert np.linalg.norm(r.e_x[-1]) < 1e-6   # the task is kept
 
 
-def test_task_only_reachable_inside_the_margins_is_reported(panda):
-    """Far forward at shoulder height: the elbow (joint 4) must straighten into its 1 rad
-    margin (every configuration reaching (0.85, 0, 0.333) m has q4 > -1.07 rad)."""
+@pytest.mark.parametrize("kind", ["pid", "nso"])
+def test_task_only_reachable_inside_the_margins_is_reported(panda, kind):
+    """Close to the base: the elbow (joint 4) must fold into its 1 rad margin above the
+    lower limit (every configuration reaching (0.25, 0, 0.3) m has q4 < -2.07 rad). The
+    reach check says so before the run; the task wins (the term acts in the null space
+    only) and the metrics say which joint went inside, how deep and for how long."""
     d = doc("panda-limits")
-    d["work"]["position"] = [0.85, 0.0, 0.333]
+    d["work"]["position"] = [0.25, 0.0, 0.3]
     d["null"]["limit_margin"] = [0.1, 0.1, 0.1, 1.0, 0.1, 0.1, 0.1]
     d["duration"] = 3.0
-    sc = scenario_from_dict(d, "far.toml")
+    sc = scenario_from_dict(d, "near.toml", controller=kind)
     rep = reach_check(sc, panda)
-    assert not rep.reachable and 3 in rep.bound_joints and "inside its limit margin" in rep.detail
-    m = compute_metrics(simulate(sc), panda)
+    assert not rep.reachable and rep.bound_joints == (3,) and "inside its limit margin" in rep.detail
+    r = simulate(sc)
+    m = compute_metrics(r, panda)
+    assert m["final_work_error_m"] < 1e-4 and not m["left_limits"]
     assert m["inside_margin"] and m["inside_margin_joint"] == "panda_joint4"
-    assert m["time_inside_margin_s"]["panda_joint4"] > 1.0
-    assert m["deepest_in_margin_rad"]["panda_joint4"] > 0.0
+    assert m["time_inside_margin_s"]["panda_joint4"] > 2.5   # of the 3 s
+    assert m["deepest_in_margin_rad"]["panda_joint4"] > 0.3
 
 
 def test_lyapunov_27_28_with_U_L_along_the_torque_level_loop(panda):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from nsctrl import Controller, load_scenario
-from nsctrl.config import scenario_from_dict
+from nsctrl.spec import scenario_from_dict
 from nsctrl.null.inside import distance_to_limits
 
 mujoco = pytest.importorskip("mujoco", reason="MuJoCo is in the test extra (pip install -e '.[test]')")

@@ -7,8 +7,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from derive import limits as dl
-from nsctrl.config import ConfigError, scenario_from_dict
+from nsctrl.derive import limits as dl
+from nsctrl.spec import ConfigError, scenario_from_dict
 from nsctrl.null import potential as pot
 
 LO, HI = np.array([-2.9, -1.76, -3.07, -0.5]), np.array([2.9, 1.76, -0.07, 3.75])

@@ -1,16 +1,19 @@
 """The task error the limit term can cause, bounded by the work-space observer's rejection
 (docs/interpretation.md section 6).
 
-The limit acceleration a_L = -dU_L/dq enters qdd_ref unprojected (as all of (31) does):
-it reaches the task as the task-space acceleration d_L = J(q) a_L. With the joint DOB
-realising qdd_ref, the work-space observer (12) removes the low-pass part of every such
-disturbance, g_W/(s + g_W) [d], and the PD (15) sees the rest, so on each task axis
+The limit acceleration a_L = -dU_L/dq enters qdd_ref projected by the held N = I - J+ J,
+so its task-space part J N a_L is zero at the sampling instants; what reaches the task
+(the hold over a period, the DOB's realisation, the damped resolution near singular
+configurations) is a disturbance d that the work-space observer (12) rejects: with the
+joint DOB realising qdd_ref, the observer removes g_W/(s + g_W) [d] and the PD (15) sees
+the rest, so on each task axis
 
-    e_L(s) = h(s) d_L(s),    h(s) = s / ((s + g_W)(s^2 + K_D^work s + K_P^work)),
+    e(s) = h(s) d(s),    h(s) = s / ((s + g_W)(s^2 + K_D^work s + K_P^work)),
 
-and for any d_L bounded by D the error it causes is bounded by ||h||_1 D (the peak-to-peak
-gain of h: the integral of |h(t)|). A constant push (a joint held at its margin) causes no
-error at all once the observer has settled; only its changes do.
+and for any d bounded by D the error is bounded by ||h||_1 D (the peak-to-peak gain of h:
+the integral of |h(t)|). Taking D = max |J a_L|, the push as if it were not projected at
+all, gives a bound that holds whatever the projection leaves. A constant push causes no
+error once the observer has settled; only its changes do.
 """
 
 from __future__ import annotations

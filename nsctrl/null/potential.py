@@ -19,16 +19,9 @@ BIG = 1e300
 
 
 def spec_position_limits(spec) -> tuple[np.ndarray, np.ndarray]:
-    """(lower, upper) position limits of a robot spec, rad (inf where none: a planar arm).
-
-    A URDF spec (``spec.chain``) gives its joints' ``<limit>``; a planar arm has none.
-    """
-    chain = getattr(spec, "chain", None)
-    if chain is None:
-        inf = np.full(spec.n, np.inf)
-        return -inf, inf.copy()
-    return (np.array([j.lower for j in chain.joints], float),
-            np.array([j.upper for j in chain.joints], float))
+    """(lower, upper) position limits of a robot spec, rad (inf where none: a planar arm)."""
+    lower, upper = spec.limits()[:2]
+    return np.asarray(lower, float), np.asarray(upper, float)
 
 
 def margin_problem(margin, lower, upper) -> str | None:

@@ -184,3 +184,18 @@ def test_unreached_margins_leave_every_shipped_scenario_bitwise_unchanged(name):
             a, b = simulate(a_sc).arrays(), simulate(b_sc).arrays()
         for key, v in a.items():
             assert np.asarray(v).tobytes() == np.asarray(b[key]).tobytes(), (name, kind, key)
+
+
+def test_check_reports_the_assumptions_with_U_L(capsys):
+    """python -m nsctrl.check panda-limits: the U_L conditions over the run's configurations."""
+    import json
+
+    from nsctrl.check import main
+
+    assert main(["panda-limits", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    lim = out["limit_avoidance"]
+    assert lim["cmd_outside"] and lim["inside_configurations"] > 0
+    assert lim["max_limit_term"] <= 0.0          # alpha e^T dU_L/dq <= 0: (24) implies its U_L form
+    assert lim["a2_failures_L"] <= lim["a2_failures"]
+    assert lim["a3_lo_L"] <= lim["a3_lo"]        # K_P + H_L only relaxes (25)

@@ -108,7 +108,7 @@ class LocalExecutor:
         return {"kind": self.kind, "workers": self.workers, "restarts": self.restarts}
 
     def _start(self, base, robots):
-        from ..batch import start_method
+        from ..workers import start_method
 
         ctx = multiprocessing.get_context(start_method())
         self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 6cd12604da0458123d7868966193b1b20ae85c2c4b1b9f9e97808b50ccfdcb8b
+ * derive sources sha256: 66803d709e7413c6affbd0f3aa29ad9decfd75127e4ac38bd5d1b88c40ccc88b
  */
 #include "nsctrl_planar7_fcefa2b58c85.h"
 #include "nsctrl_registry.h"

@@ -15,6 +15,7 @@ from nsctrl import check
 from nsctrl import sim as sim_cli
 from nsctrl.spec import PIDGains, load_scenario
 from nsctrl.controller import nominal_inertia
+from nsctrl.null.potential import limit_values
 from nsctrl.model import Robot
 from nsctrl.simulation import SimulationError, simulate
 from nsctrl.torque_pid import simulate_torque_pid
@@ -94,12 +95,13 @@ def test_30_holds_within_the_cross_term_radius(runs):
     assert radius > np.linalg.norm(r.q_cmd - r.q, axis=1).max()  # so no (30) violation in the run
     lib = robot.lib
     rng = np.random.default_rng(11)
+    no_limits = limit_values(r.scenario.null, robot.limits.lower, robot.limits.upper)  # U_L off
     worst = -np.inf
     for q in region:
         e = rng.normal(size=4)
         e *= radius * rng.uniform() / np.linalg.norm(e)
         c = lib.pack("tpid", "c", {"q_cmd": q + e, "K_P": r.K_P, "K_I": r.K_I, "K_D": r.K_D,
-                                   "alpha": r.alpha})
+                                   "alpha": r.alpha, **no_limits})
         dq = rng.normal(size=4) * 10 ** rng.uniform(-2, 3)
         y = lib.unpack("tpid", "y", lib.function(lib.name("tpid", "out"), robot.p, c)(
             np.concatenate([rng.normal(size=4), q, dq])))

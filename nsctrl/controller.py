@@ -16,6 +16,7 @@ import numpy as np
 from .spec import Scenario
 from .library import Library, offset, pack, unpack
 from .model import Robot
+from .null.potential import limit_values
 from .trajectory.command import Command, blend, resolve
 from .trajectory.online import OnlineTargets
 
@@ -52,6 +53,7 @@ def controller_params(scenario: Scenario, model: Robot) -> np.ndarray:
         "tau_max": tau_max, "Ts": scenario.Ts, "cond_max": scenario.singularity.cond_max,
         "damping": scenario.singularity.damping, "K_P": gains.K_P, "K_D": gains.K_D,
     }
+    values.update(limit_values(scenario.null, model.limits.lower, model.limits.upper))
     if kind == "pid":
         values["K_I"] = gains.K_I
     else:

@@ -38,6 +38,7 @@ try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceb
     from .feasibility import check_feasible
     from .io import write_csv, write_json, write_npz
     from .model import Robot
+    from .null.reach import reach_check
     from .simulation import Result, SimulationError, simulate
     from .torque_pid import TorquePIDResult, simulate_torque_pid
 except KeyboardInterrupt:
@@ -150,6 +151,9 @@ def run(args) -> int:
     scenarios = select(base, args.controller)
     robot = Robot(base.robot)
     check_feasible(base, robot)  # before anything runs or is written
+    reach = reach_check(base, robot)  # limit avoidance: the task needs a joint inside a margin?
+    if reach is not None and not reach.reachable:
+        print(f"{PROG}: warning: {base.name}: {reach.detail}", file=sys.stderr)
     animations = animate_cli.prepare(args, base)  # its options too
     out = Path(args.out)
     results: dict[str, Result] = {}
@@ -172,7 +176,8 @@ def run(args) -> int:
     for r in results.values():
         save_result(r, out)
     write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics,
-                                      **({"lyapunov": lyapunov} if lyapunov else {})})
+                                      **({"lyapunov": lyapunov} if lyapunov else {}),
+                                      **({"reach_check": reach.detail} if reach is not None else {})})
     if metrics:
         print(format_metrics(metrics, summary=True))
         for name, m in metrics.items():

@@ -56,12 +56,19 @@ class NullCommand:
         Final joint command, rad (default q(0)).
     blend_time : float
         Duration >= 0 of the quintic blend from q(0) to ``q_cmd``, s (0: a step).
+    limit_margin : tuple of float or None
+        Joint-limit avoidance (:mod:`nsctrl.null`): the margin delta_i >= 0 from each
+        position limit inside which the potential U_L acts, rad; None: no avoidance.
+    limit_gain : tuple of float or None
+        Its gain K_L,i >= 0, in the units of the controller's K_P.
     """
 
     q_cmd: tuple[float, ...]
     blend_time: float
     path: Trajectory | None = None            # [[null.waypoints]] (nsctrl/trajectory/spec.py)
     motion_limits: MotionLimits | None = None  # of online targets (Controller.set_null_target)
+    limit_margin: tuple[float, ...] | None = None  # limit avoidance (nsctrl/null/)
+    limit_gain: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -212,7 +212,15 @@ class Controller:
         self.reset()
 
     def reset(self, q=None, dq=None) -> None:
-        """Start at t = 0 with the rest-consistent state for (q, dq), default the scenario's q(0), dq(0)."""
+        """Start at t = 0 with the rest-consistent state for (q, dq).
+
+        Parameters
+        ----------
+        q : array_like, optional
+            Joint positions, rad, shape (n,); default the scenario's q(0).
+        dq : array_like, optional
+            Joint velocities, rad/s, shape (n,); default the scenario's dq(0).
+        """
         q = self.scenario.q0 if q is None else q
         dq = self.scenario.dq0 if dq is None else dq
         self.s = self._init(q, dq)
@@ -272,7 +280,20 @@ class Controller:
         """One sampling period: measurements q (rad), dq (rad/s) -> joint torque tau (N m).
 
         The command r is the scenario's at t (constant or a path), or the online target's
-        motion once :meth:`set_target` or :meth:`set_null_target` was called."""
+        motion once :meth:`set_target` or :meth:`set_null_target` was called.
+
+        Parameters
+        ----------
+        q : array_like
+            Measured joint positions, rad, shape (n,).
+        dq : array_like
+            Measured joint velocities, rad/s, shape (n,).
+
+        Returns
+        -------
+        ndarray
+            The joint torque tau to apply until the next period, N m, shape (n,).
+        """
         t = self.k * self.Ts
         if self.online is not None:
             self.online.advance(self.r)
@@ -286,13 +307,27 @@ class Controller:
         """A new task target, reached by a jerk-limited motion of the command from its current
         state under ``[work.motion_limits]`` (Ruckig; nsctrl/trajectory/online.py).
 
-        position: m, base frame (2 planar, 3 spatial); rpy: rad (pose task), None keeps the
-        orientation target. Takes effect from the next :meth:`step`."""
+        Takes effect from the next :meth:`step`.
+
+        Parameters
+        ----------
+        position : array_like
+            The tip's target position, m, base frame (2 planar, 3 spatial).
+        rpy : array_like, optional
+            The target orientation as roll, pitch, yaw, rad (pose task); None keeps the
+            orientation target.
+        """
         self._online().set_task(self.r, position, rpy)
 
     def set_null_target(self, q) -> None:
-        """A new null-space joint target q (rad), reached as :meth:`set_target` under
-        ``[null.motion_limits]``, from the current joint command (the blend's state)."""
+        """A new null-space joint target, reached as :meth:`set_target` under
+        ``[null.motion_limits]``, from the current joint command (the blend's state).
+
+        Parameters
+        ----------
+        q : array_like
+            The joint target, rad, shape (n,) (the null-space joints' entries are used).
+        """
         cv = unpack(np.asarray(self.c), self.layouts["c"])
         if cv["null_ref"][0] == 0:  # from the chapter's blend to r's command
             o = self.command.offsets

@@ -118,8 +118,21 @@ class Robot:
     # -- construction -----------------------------------------------------------
     @classmethod
     def planar(cls, lengths, masses, inertias, com=None, gravity=9.81) -> "Robot":
-        """Planar arm from link data: lengths l_i (m), masses m_i (kg), inertias I_i about
-        the centre of mass (kg m^2), com = lc_i (m, default lengths/2), gravity g0 (m/s^2)."""
+        """Planar arm from link data (docs/interpretation.md section 1).
+
+        Parameters
+        ----------
+        lengths : sequence of float
+            Link lengths l_i, m (2 to 7 links).
+        masses : sequence of float
+            Link masses m_i, kg.
+        inertias : sequence of float
+            Link inertias I_i about the centre of mass, kg m^2.
+        com : sequence of float, optional
+            Distances lc_i of the centres of mass from the joints, m; default lengths / 2.
+        gravity : float
+            g0, m/s^2 (0: a horizontal plane).
+        """
         d = {"lengths": _listed(lengths), "masses": _listed(masses), "inertias": _listed(inertias),
              "gravity": gravity}
         if com is not None:
@@ -133,7 +146,13 @@ class Robot:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Robot":
-        """A robot file (formats: ``nsctrl/robots/paper.toml``, ``nsctrl/robots/panda.toml``)."""
+        """A robot from its file.
+
+        Parameters
+        ----------
+        path : str or Path
+            A robot TOML file (formats: ``nsctrl/robots/paper.toml``, ``nsctrl/robots/panda.toml``).
+        """
         return cls(load_robot(path))
 
     @classmethod
@@ -149,6 +168,20 @@ class Robot:
         15-45 s for 7 joints, most of it compiling); later uses load it. Raises
         :class:`nsctrl.spec.urdf.URDFError` (a ValueError) naming the file, the element and
         the problem for a URDF nsctrl cannot model.
+
+        Parameters
+        ----------
+        path : str or Path
+            The URDF file.
+        base : str, optional
+            The chain's base link; default the root link.
+        tip : str, optional
+            The chain's tip link (the task frame); default the only leaf.
+        gravity : float
+            g0, m/s^2, along -z of the base frame.
+        payload : float, dict or Payload, optional
+            A load carried by the tip: its mass (kg), or ``mass``, ``com`` (m, tip frame) and
+            ``inertia`` (kg m^2).
         """
         return cls(urdf_spec(path, base=base, tip=tip, gravity=gravity, payload=payload))
 
@@ -164,7 +197,13 @@ class Robot:
         return cls(preset_robot("fr3"))
 
     def with_gravity(self, gravity: float) -> "Robot":
-        """The same arm with another g0 >= 0, m/s^2 (0: horizontal plane)."""
+        """The same arm with another gravity.
+
+        Parameters
+        ----------
+        gravity : float
+            g0 >= 0, m/s^2 (0: a horizontal plane).
+        """
         if not (isinstance(gravity, (int, float)) and math.isfinite(gravity) and gravity >= 0):
             raise ValueError(f"gravity = {gravity!r}: must be a finite number >= 0 (m/s^2)")
         return Robot(replace(self.spec, gravity=float(gravity)))

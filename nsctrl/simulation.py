@@ -40,17 +40,55 @@ class SimulationError(RuntimeError):
 
 @dataclass(frozen=True)
 class Result:
-    """Recorded signals of one run (N samples; every ``record_every``-th period and the last).
+    """Recorded signals of one run (N samples; every ``record_every``-th period and the last),
+    as python-control's ``TimeResponseData``: one named array per signal, time first.
 
-    Attributes (units): t (s); q, q_cmd (rad); dq (rad/s); tau, tau_dis_hat (N m);
-    x, x_cmd (tip position and its command, m: 2 planar, 3 spatial); e_x (task error:
-    x_cmd - x, then for the pose task the orientation error log(R_cmd R^T), rad); xd
-    (task velocity, m/s then rad/s); xdd_dis_hat (m/s^2, rad/s^2); qdd_ref_work,
-    qdd_ref_null, qdd_dis_hat (rad/s^2); z (rad s, PID integral, zero for the observer);
-    cond_JJT (condition number of J J^T); state (controller state); points (joint and
-    tip positions, m, N x (n+1) x d); tracked (joints with a command); tau_ext (the
-    joint torque of the scenario's disturbances on the plant, N m); q_meas, dq_meas (what
-    the controller measured, with noise; None without).
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario that ran.
+    controller : str
+        The controller's name (``pid``, ``nso``).
+    t : ndarray
+        Sample times, s, shape (N,).
+    q, dq : ndarray
+        Joint positions (rad) and velocities (rad/s), shape (N, n).
+    tau : ndarray
+        Commanded joint torques, N m, shape (N, n).
+    x, x_cmd : ndarray
+        Tip position and its command, m (2 planar, 3 spatial), shape (N, p).
+    e_x : ndarray
+        Task error x_cmd - x, m, then for the pose task the orientation error
+        log(R_cmd R^T), rad, shape (N, m).
+    xd : ndarray
+        Task velocity, m/s then rad/s, shape (N, m).
+    q_cmd : ndarray
+        Joint command of the null-space controller, rad, shape (N, n).
+    xdd_dis_hat : ndarray
+        The work-space observer's disturbance estimate (12), m/s^2 then rad/s^2.
+    tau_dis_hat : ndarray
+        The joint disturbance observers' estimates, N m, shape (N, n).
+    qdd_ref_work, qdd_ref_null, qdd_dis_hat : ndarray
+        The work-space and null-space parts of (14) and the null-space observer's estimate
+        (32), rad/s^2, shape (N, n).
+    z : ndarray
+        The PID's integral (31), rad s (zero for the observer), shape (N, n).
+    cond_JJT : ndarray
+        Condition number of J J^T (the damping's measure), shape (N,).
+    state : ndarray
+        The controller's state vector s at the end of the run.
+    points : ndarray
+        Joint and tip positions, m, shape (N, n + 1, d), for drawing.
+    tracked : tuple
+        The joints with a null-space command.
+    tau_ext : ndarray
+        Joint torque of the scenario's disturbances on the plant, N m, shape (N, n).
+    q_meas, dq_meas : ndarray or None
+        What the controller measured, with noise; None without ``[noise]``.
+    wall_time : float
+        Wall-clock time of the simulation, s.
+    completed : bool
+        False when the run was stopped before its duration.
     """
 
     scenario: Scenario

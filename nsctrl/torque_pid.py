@@ -65,6 +65,18 @@ def simulate_torque_pid(scenario: Scenario, *, plant: Robot | None = None) -> To
 
     Continuous time (no sampling), constant q_cmd = null.q_cmd (the regulator problem),
     RK4 with step Ts / substeps; every step is recorded.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario whose selected controller is a ``torque-pid`` one.
+    plant : Robot, optional
+        The simulated arm; default the scenario's robot.
+
+    Returns
+    -------
+    TorquePIDResult
+        The recorded run with the Lyapunov candidate (27) and the terms of (28)-(30).
     """
     plant = plant if plant is not None else Robot(scenario.robot)
     g = scenario.gains

@@ -134,6 +134,11 @@ class Scenario:
     def with_controller(self, name: str) -> Scenario:
         """The same scenario with controller ``name`` selected.
 
+        Parameters
+        ----------
+        name : str
+            A controller of the scenario's ``[controllers]`` table (``pid``, ``nso``, ...).
+
         Raises
         ------
         ConfigError

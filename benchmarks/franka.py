@@ -81,8 +81,10 @@ def nsctrl_loop(host: str, cycles: int) -> dict:
     tg = commands.targets(scenario, spec, model, arm.read_once().q)
     run = commands.check_targets(scenario, spec, model, tg)
     C = commands.parameter_table(run, spec, model, tg)
-    C = np.vstack([C, np.repeat(C[-1:], max(0, cycles - len(C)), axis=0)])[:cycles]
-    law = loop.make_law(model, run.law, C, tg.q0, run.Ts)
+    Rt = commands.command_table(run, spec, model, tg)
+    C, Rt = (np.vstack([X, np.repeat(X[-1:], max(0, cycles - len(X)), axis=0)])[:cycles]
+             for X in (C, Rt))
+    law = loop.make_law(model, run.law, C, Rt, tg.q0, run.Ts)
     rec = preflight.recorder_for(run, model, cycles)
     fault = None
     with loop.realtime_priority():

@@ -173,8 +173,9 @@ def test_unreached_margins_leave_every_shipped_scenario_bitwise_unchanged(name):
     is 0.47 rad), give the same arrays bit for bit (1 s of each run)."""
     base = doc(name)
     base["duration"] = min(base["duration"], 1.0)
-    plain = scenario_from_dict(base, f"{name}.toml")
-    limited = scenario_from_dict(_unreached(doc(name), plain.n, 0.05), f"{name}.toml")
+    where = files("nsctrl") / "scenarios"  # a path's files (trajectory CSVs) beside the scenario
+    plain = scenario_from_dict(base, f"{name}.toml", base=where)
+    limited = scenario_from_dict(_unreached(doc(name), plain.n, 0.05), f"{name}.toml", base=where)
     assert limited.null.limit_margin is not None
     for kind in plain.controller_names():
         a_sc, b_sc = plain.with_controller(kind), limited.with_controller(kind)

@@ -72,6 +72,13 @@ def test_wheel_has_no_top_level_derive_and_ships_the_generator_and_schemas(wheel
                    "nsctrl/spec/urdf.py", "nsctrl/schema/scenario.json", "nsctrl/schema/robot.json",
                    "nsctrl/schema/study.json", "nsctrl/generated/__init__.py"):
         assert needed in names, needed
+    # every package of the source tree is in the wheel (pyproject.toml lists them by hand)
+    source = {str(p.parent.relative_to(REPO)) for p in (REPO / "nsctrl").rglob("__init__.py")}
+    shipped = {n.rsplit("/", 1)[0] for n in names if n.endswith("/__init__.py")}
+    assert source <= shipped, sorted(source - shipped)
+    for scenario in (REPO / "nsctrl" / "scenarios").iterdir():  # the trajectory CSVs too
+        if scenario.suffix in (".toml", ".csv"):
+            assert f"nsctrl/scenarios/{scenario.name}" in names, scenario.name
     meta = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("METADATA"))).decode()
     assert "Requires-Dist: sympy==1.14.0" in meta.splitlines(), "SymPy must be a dependency"
 

@@ -40,7 +40,7 @@ def test_robot_toml_pointing_at_a_urdf(tmp_path):
     robot = nsctrl.Robot.from_toml(tmp_path / "arm.toml")
     assert robot.model_id == nsctrl.Robot.panda().model_id  # same kinematics: the same library
     assert np.allclose(robot.g(np.full(7, 0.3)), 0.0, atol=1e-15)  # g0 = 0
-    assert robot.p[-11] == 0.5
+    assert robot.lib.unpack("robot", None, robot.p)["payload_m"][0] == 0.5  # by name (the Library)
 
 
 @pytest.mark.parametrize("body, field, problem", [

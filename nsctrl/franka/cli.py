@@ -75,7 +75,8 @@ def prepare(args):
     tg = commands.targets(scenario, spec, ctrl_model, state.q)
     run = commands.check_targets(scenario, spec, ctrl_model, tg)
     C = commands.parameter_table(run, spec, ctrl_model, tg)
-    law = loop.make_law(ctrl_model, run.law, C, tg.q0, run.Ts)
+    Rt = commands.command_table(run, spec, ctrl_model, tg)
+    law = loop.make_law(ctrl_model, run.law, C, Rt, tg.q0, run.Ts)
     ctx = dict(scenario=scenario, spec=spec, model=ctrl_model, run=run, C=C, law=law,
                targets=tg, args=args,
                info={"model_check": diffs, "targets": tg, "host": args.host})
@@ -131,7 +132,7 @@ def move(ctx, out: Path, plots: bool) -> tuple[int, str]:
                 "targets": outputs.targets_info(ctx["info"]["targets"]),
                 "outcome": outcome.reason if outcome else "fault", "message": line or
                 (outcome.message if outcome else ""), "wall_s": time.monotonic() - t0}
-        outputs.write_run(out, run.gains.kind, run, model, arrays, law.C,
+        outputs.write_run(out, run.gains.kind, run, model, arrays, law.Rt,
                           info, completed=outcome is not None and outcome.reason == "done",
                           plots=plots)
     if outcome is None:
@@ -156,7 +157,7 @@ def _prediction_out(ctx, out: Path, plots: bool) -> None:
     pred = ctx.get("prediction")
     if pred is not None:
         outputs.write_run(out, f"preflight_{ctx['run'].gains.kind}", ctx["run"], ctx["model"],
-                          pred.arrays, ctx["law"].C, {"outcome": pred.outcome.reason},
+                          pred.arrays, ctx["law"].Rt, {"outcome": pred.outcome.reason},
                           completed=pred.outcome.reason == "done", plots=False)
 
 

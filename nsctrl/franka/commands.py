@@ -10,8 +10,11 @@ robot"):
 * null space: the joint command through the waypoints (t_i, q_i) from (0, q0), each segment
   a quintic blend (or ``[null] q_cmd`` reached at ``null.blend_time``).
 
-:func:`parameter_table` turns them into the controller's parameter vector c for every
-sampling instant (rows k = 0..N), so the 1 kHz loop passes row k and computes nothing.
+:func:`parameter_table` turns the joint command into the controller's parameter vector c
+and :func:`command_table` the task command into its command input r (docs/controller.md,
+"The command r": x_cmd, the rotation vector phi_cmd about the start rotation R_a = R0,
+their first and second time derivatives as feedforward) for every sampling instant
+(rows k = 0..N), so the 1 kHz loop passes row k of each and computes nothing.
 """
 
 from __future__ import annotations
@@ -32,6 +35,12 @@ def quintic(u):
     """sigma(u) = 10u^3 - 15u^4 + 6u^5 on [0, 1] (clipped outside) and its derivative."""
     u = np.clip(u, 0.0, 1.0)
     return u**3 * (10 - 15 * u + 6 * u**2), 30 * u**2 * (1 - u) ** 2
+
+
+def quintic_dd(u):
+    """sigma''(u) = 60u (1 - u) (1 - 2u) on [0, 1], zero outside."""
+    inside = (u >= 0.0) & (u <= 1.0)
+    return np.where(inside, 60 * u * (1 - u) * (1 - 2 * u), 0.0)
 
 
 def rotation_vector(R) -> np.ndarray:
@@ -127,29 +136,42 @@ def joint_command(tg: Targets, t: np.ndarray) -> np.ndarray:
 
 def parameter_table(run: Scenario, spec: FrankaSpec, model: Robot, tg: Targets) -> np.ndarray:
     """The controller parameter vector c at every sampling instant k = 0..N, shape (N+1, nc):
-    the blended task command (x_cmd, R_cmd, xd_cmd) and the joint command (q_start = q_final =
-    q_cmd(t_k), so the generated blend returns q_cmd(t_k) itself)."""
+    the joint command by q_start = q_final = q_cmd(t_k), so the generated blend returns
+    q_cmd(t_k) itself."""
     c = controller_params(run, model)
-    lay = model.manifest["params"][run.law]["c"]
-    N = run.n_periods
-    t = np.arange(N + 1) * run.Ts
-    C = np.repeat(c[None, :], N + 1, axis=0)
-    T = spec.task_blend
-    s, ds = quintic(t / T) if T > 0 else (np.ones_like(t), np.zeros_like(t))
-    ds = ds / T if T > 0 else ds
-    dp = tg.p1 - tg.p0
-    o = layout_offset(lay, "x_cmd")
-    C[:, o:o + 3] = tg.p0 + dp * s[:, None]
-    o = layout_offset(lay, "xd_cmd")
-    C[:, o:o + 3] = dp * ds[:, None]
-    if tg.R1 is not None:
-        w = rotation_vector(tg.R1 @ tg.R0.T)
-        C[:, o + 3:o + 6] = w * ds[:, None]
-        o = layout_offset(lay, "R_cmd")
-        for k in range(N + 1):
-            C[k, o:o + 9] = (rotation_matrix(w * s[k]) @ tg.R0).flatten(order="F")
+    lay = model.lib.layout(run.law, "c")
+    t = np.arange(run.n_periods + 1) * run.Ts
+    C = np.repeat(c[None, :], len(t), axis=0)
     q_cmd = joint_command(tg, t)
     for name in ("q_start", "q_final"):
         o = layout_offset(lay, name)
         C[:, o:o + run.n] = q_cmd
     return C
+
+
+def command_table(run: Scenario, spec: FrankaSpec, model: Robot, tg: Targets) -> np.ndarray:
+    """The command input r at every sampling instant k = 0..N, shape (N+1, nr): position
+    p0 + (p1 - p0) sigma, orientation Exp(theta a sigma) R0 (phi_cmd = theta a sigma about
+    R_a = R0), their velocities and accelerations (sigma', sigma'' over the blend time)."""
+    lay = model.lib.layout(run.law, "r")
+    t = np.arange(run.n_periods + 1) * run.Ts
+    Rt = np.zeros((len(t), sum(size for _, size in lay)))
+    T = spec.task_blend
+    if T > 0:
+        s, ds = quintic(t / T)
+        ds, dds = ds / T, quintic_dd(t / T) / T**2
+    else:
+        s, ds, dds = np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
+    dp = tg.p1 - tg.p0
+    o = lambda name: layout_offset(lay, name)  # noqa: E731
+    Rt[:, o("x_cmd"):o("x_cmd") + 3] = tg.p0 + dp * s[:, None]
+    Rt[:, o("xd_cmd"):o("xd_cmd") + 3] = dp * ds[:, None]
+    Rt[:, o("xdd_cmd"):o("xdd_cmd") + 3] = dp * dds[:, None]
+    if tg.R1 is not None:
+        w = rotation_vector(tg.R1 @ tg.R0.T)
+        Rt[:, o("phi_cmd"):o("phi_cmd") + 3] = w * s[:, None]
+        Rt[:, o("xd_cmd") + 3:o("xd_cmd") + 6] = w * ds[:, None]
+        Rt[:, o("xdd_cmd") + 3:o("xdd_cmd") + 6] = w * dds[:, None]
+        Rt[:, o("R_a"):o("R_a") + 9] = tg.R0.flatten(order="F")
+    Rt[:, o("q_cmd"):o("q_cmd") + run.n] = joint_command(tg, t)  # recorded; the blend drives
+    return Rt

@@ -82,7 +82,7 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
     parameter table. Exceptions of ``io`` (a reflex, the network) propagate; the rows
     recorded until then stay complete.
     """
-    step, p, C, Ts, N = law.step, law.p, law.C, law.Ts, law.C.shape[0] - 1
+    step, p, C, Rt, Ts, N = law.step, law.p, law.C, law.Rt, law.Ts, law.C.shape[0] - 1
     s = law.s0.copy()
     clock, period_ms = time.perf_counter_ns, Ts * 1e3
     enabled = gc.isenabled()
@@ -94,7 +94,7 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
             t0 = clock()
             if r:
                 k = min(N, k + max(1, int(dur / period_ms + 0.5)))
-            tau, s_next, y = step(k * Ts, q, dq, s, p, C[k])
+            tau, s_next, y = step(k * Ts, q, dq, s, Rt[k], p, C[k])
             bite = limiter.apply(tau, s_next)
             why = guards.check(q, dq)
             finished = k >= N or stop.requested or why is not None or r + 1 >= len(rec.t)
@@ -137,23 +137,24 @@ def realtime_priority(priority: int = 20):
 
 @dataclass(frozen=True)
 class Law:
-    """The generated controller step with its robot vector p, parameter table C (rows k),
-    initial state s0 and Ts."""
+    """The generated controller step with its robot vector p, parameter table C and command
+    table Rt (rows k), initial state s0 and Ts."""
 
     step: object
     p: np.ndarray
     C: np.ndarray
+    Rt: np.ndarray
     s0: np.ndarray
     Ts: float
 
 
-def make_law(model: Robot, law: str, C: np.ndarray, q0, Ts: float) -> Law:
+def make_law(model: Robot, law: str, C: np.ndarray, Rt: np.ndarray, q0, Ts: float) -> Law:
     """The law ``<kind>_<task>`` of ``model`` (unbound: p and c passed each cycle) with its
     rest-consistent initial state at q0 (docs/controller.md)."""
     step = model.lib.function(f"{law}_step")
     init = model.lib.function(f"{law}_init", model.p, C[0])
     s0 = np.asarray(init(np.asarray(q0, float), np.zeros(model.n)), float)
-    return Law(step=step, p=model.p, C=C, s0=s0, Ts=Ts)
+    return Law(step=step, p=model.p, C=C, Rt=Rt, s0=s0, Ts=Ts)
 
 
 class PlantIO:

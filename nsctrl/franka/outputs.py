@@ -29,12 +29,12 @@ from .commands import Targets
 ROBOT_SIGNALS = ("tau_J", "tau_ext", "tau_law", "bite", "compute_us", "duration_ms", "success")
 
 
-def to_result(run: Scenario, model: Robot, arrays: dict, C: np.ndarray, completed: bool) -> Result:
+def to_result(run: Scenario, model: Robot, arrays: dict, Rt: np.ndarray, completed: bool) -> Result:
     """The recorded cycles as a :class:`~nsctrl.simulation.Result` (for metrics and figures)."""
     lay = model.manifest["params"][run.law]
     y, s = unpack(arrays["y"], lay["y"]), unpack(arrays["s"], lay["s"])
     q, k = arrays["q"], len(arrays["t"])
-    xc = unpack(C[:k], lay["c"])["x_cmd"].copy()
+    xc = unpack(Rt[:k], lay["r"])["x_cmd"].copy()
     points = model.points_along(q) if k and np.all(np.isfinite(q)) else np.zeros((k, run.n + 1, 3))
     return Result(scenario=run, controller=run.gains.kind, t=arrays["t"], q=q, dq=arrays["dq"],
                   tau=arrays["tau"], x=y["x"], e_x=y["e_x"], xd=y["xd"], x_cmd=xc,
@@ -97,12 +97,12 @@ def figure_timing(arrays: dict, title: str):
     return fig
 
 
-def write_run(out: Path, stem: str, run: Scenario, model: Robot, arrays: dict, C: np.ndarray,
+def write_run(out: Path, stem: str, run: Scenario, model: Robot, arrays: dict, Rt: np.ndarray,
               info: dict, *, completed: bool, plots: bool = True) -> Path:
     """Write one run (robot or pre-flight) as DIR/<stem>.npz/.csv, metrics and figures;
     returns the npz path. ``info`` goes into metrics.json under ``robot``."""
     out.mkdir(parents=True, exist_ok=True)
-    result = to_result(run, model, arrays, C, completed)
+    result = to_result(run, model, arrays, Rt, completed)
     cols = {**result.arrays(), **{k: arrays[k] for k in ROBOT_SIGNALS}}
     write_npz(out / f"{stem}.npz", {**cols, "points": result.points,
                                     "tracked": list(result.tracked)})

@@ -73,6 +73,8 @@ def limit_values(null, lower, upper) -> dict[str, np.ndarray]:
     lower, upper : array of n floats, rad
         The robot's position limits (inf where none).
 
+    Notes
+    -----
     Without avoidance the margin is -BIG and the gain 0: every penetration is then 0
     whatever q, also beyond a limit, and the laws are bit for bit those without the term.
     """

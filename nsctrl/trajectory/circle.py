@@ -30,8 +30,8 @@ def circle_angle(t, t0: float, frequency: float, turns: float, ramp: float) -> n
 
 def circle_csv(t0: float, frequency: float, turns: float, ramp: float, radius: float,
                center, e1, e2, dt: float, t_end: float, rotation_columns: bool = False) -> str:
-    """The CSV text of the circle sampled every dt from t0 to t_end (header t,x,y[,z][,rx,ry,rz];
-    rotation vector zero: the orientation held)."""
+    """The CSV text of the circle sampled every dt from t0 to t_end (header ``t,x,y[,z]``, with
+    ``rx,ry,rz`` when ``rotation_columns``: the rotation vector zero, the orientation held)."""
     t = t0 + np.arange(0.0, t_end - t0 + dt / 2, dt)
     th = circle_angle(t, t0, frequency, turns, ramp)
     pts = (np.asarray(center, float) + radius * (np.cos(th)[:, None] * np.asarray(e1, float)

@@ -5,7 +5,6 @@ delta/2 from its limits and the task reaches its command within 1 mm."""
 
 from __future__ import annotations
 
-import re
 import tomllib
 from importlib.resources import files
 
@@ -15,22 +14,12 @@ import pytest
 from nsctrl import Controller, load_scenario
 from nsctrl.spec import scenario_from_dict
 from nsctrl.null.inside import distance_to_limits
+from test_mujoco_loop import mujoco_panda  # MuJoCo's import of the shipped Panda, one home
 
 mujoco = pytest.importorskip("mujoco", reason="MuJoCo is in the test extra (pip install -e '.[test]')")
 
 LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
-
-
-def mujoco_panda(timestep: float):
-    text = (files("nsctrl") / "robots" / "panda.urdf").read_text()
-    text = re.sub(r'type="prismatic"', 'type="fixed"', text)  # lock the fingers, as nsctrl does
-    m = mujoco.MjModel.from_xml_string(text)
-    m.opt.timestep = timestep
-    m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    m.opt.disableflags |= (mujoco.mjtDisableBit.mjDSBL_LIMIT | mujoco.mjtDisableBit.mjDSBL_CONTACT
-                           | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    return m
 
 
 def run_on_mujoco(sc):

@@ -52,7 +52,7 @@ class Harness:
 
     def executable(self, sc, tag: str) -> Path:
         from nsctrl.export import c_header
-        from nsctrl.model import model_id_of
+        from nsctrl.construction import model_id_of
 
         mid = model_id_of(sc.robot)
         self.precompile([mid])

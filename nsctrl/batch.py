@@ -44,7 +44,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Sequence
 
 from .spec import Scenario
-from .model import model_id_of
+from .construction import model_id_of
 from .progress import ProgressBar
 from .simulation import Result, SimulationError
 from .workers import start_method

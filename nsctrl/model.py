@@ -6,7 +6,7 @@ robot-spec interface (:class:`~nsctrl.spec.robot.RobotSpec`): nothing here asks 
 identified by its model id (a hash of its kinematic structure); its generated
 code is found (or, for a new URDF, derived: :mod:`nsctrl.derived`), compiled and
 loaded by :mod:`nsctrl.build`, and its physical parameters are packed into the
-vector p by the layout its manifest records.
+vector p by the layout its manifest records (:mod:`nsctrl.construction`).
 
 Every method takes and returns float64 NumPy arrays (a scalar for U) and calls
 straight into the CasADi-generated function with p bound, so one call costs well
@@ -18,57 +18,13 @@ g N m, U J, x m, J m/rad.
 
 from __future__ import annotations
 
-import math
-import sys
-import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from .derived import ensure_generated
-from .library import Library
-from .spec import load_robot, paper_robot, preset_robot, robot_from_dict, urdf_spec
-
-_MODEL_FUNCTIONS = ("R", "S", "g", "U", "fk", "J", "Jdot", "Rdot", "h", "qdd", "points", "rk4",
-                    "energy", "dgdq", "pose")
-
-
-JOINT_DYNAMICS = ("armature", "damping", "friction")
-
-
-def joint_dynamics_values(n: int, joint_dynamics=None) -> dict:
-    """The plant's drive terms of p (manifest blocks ``armature``, kg m^2, ``damping``,
-    N m s/rad, ``friction``, N m) from anything with those per-joint attributes, such as a
-    scenario's ``[plant]``; missing or empty: zero, the rigid arm (1)."""
-    out = {}
-    for name in JOINT_DYNAMICS:
-        v = getattr(joint_dynamics, name, ()) if joint_dynamics is not None else ()
-        out[name] = tuple(v) if len(v) else (0.0,) * n
-    return out
-
-
-def perturbed(spec, error):
-    """The robot a :class:`~nsctrl.spec.disturbance.PlantError` makes of ``spec`` (each link's or
-    body's mass and inertia scaled, a URDF arm's payload replaced when one is given)."""
-    return spec.perturbed(error)
-
-
-def model_id_of(spec) -> str:
-    """The model id of a robot spec (a URDF nsctrl has not seen is derived first), as
-    :class:`Robot` finds it."""
-    return ensure_generated(spec)[0]
-
-
-@dataclass(frozen=True)
-class JointLimits:
-    """Per joint: position range (rad or m), speed (rad/s or m/s) and effort (N m or N); inf
-    where none is given."""
-
-    lower: np.ndarray
-    upper: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
+from .construction import JointLimits, checked_gravity, joint_limits, load_model, planar_spec
+from .spec import load_robot, paper_robot, preset_robot, urdf_spec
 
 
 class Robot:
@@ -101,19 +57,11 @@ class Robot:
         self.spec = spec
         self.joint_dynamics = joint_dynamics
         self.n = spec.n
-        self.model_id, derived = ensure_generated(spec)
-        t0 = time.perf_counter()
-        self.lib = Library(self.model_id)
-        if derived:
-            print(f"nsctrl: {spec.source}: compiled in {time.perf_counter() - t0:.1f} s",
-                  file=sys.stderr, flush=True)
+        model = load_model(spec, joint_dynamics)
+        self.model_id, self.lib, self.p = model.model_id, model.lib, model.p
         self.manifest = self.lib.manifest
-        self.p = self.lib.pack("robot", None, {**spec.param_values(),
-                                               **joint_dynamics_values(spec.n, joint_dynamics)})
-        self.p.setflags(write=False)
-        for name in _MODEL_FUNCTIONS:
-            if self.lib.has_function(name):
-                setattr(self, f"_{name}", self.lib.function(name, self.p))
+        for name, function in model.functions.items():
+            setattr(self, f"_{name}", function)
 
     # -- construction -----------------------------------------------------------
     @classmethod
@@ -133,11 +81,7 @@ class Robot:
         gravity : float
             g0, m/s^2 (0: a horizontal plane).
         """
-        d = {"lengths": _listed(lengths), "masses": _listed(masses), "inertias": _listed(inertias),
-             "gravity": gravity}
-        if com is not None:
-            d["com"] = _listed(com)
-        return cls(robot_from_dict(d, file="Robot.planar"))
+        return cls(planar_spec(lengths, masses, inertias, com, gravity))
 
     @classmethod
     def paper(cls) -> "Robot":
@@ -204,9 +148,7 @@ class Robot:
         gravity : float
             g0 >= 0, m/s^2 (0: a horizontal plane).
         """
-        if not (isinstance(gravity, (int, float)) and math.isfinite(gravity) and gravity >= 0):
-            raise ValueError(f"gravity = {gravity!r}: must be a finite number >= 0 (m/s^2)")
-        return Robot(replace(self.spec, gravity=float(gravity)))
+        return Robot(replace(self.spec, gravity=checked_gravity(gravity)))
 
     def __repr__(self) -> str:
         return f"Robot(n={self.n}, name={self.spec.name!r}, model={self.model_id!r})"
@@ -220,7 +162,7 @@ class Robot:
     def limits(self) -> JointLimits:
         """Position, velocity and effort limits per joint (URDF ``<limit>``; a planar arm has
         only its torque limit K_t i_max, when its actuators give one)."""
-        return JointLimits(*(np.array(v, float) for v in self.spec.limits()))
+        return joint_limits(self.spec)
 
     # -- the model ----------------------------------------------------------------
     def R(self, q) -> np.ndarray:
@@ -427,11 +369,3 @@ class Robot:
         """
         return self._energy(q, dq)
 
-
-def _listed(v):
-    """Sequences become lists (for the validator); anything else is passed through to be rejected."""
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, (list, tuple)):
-        return list(v)
-    return v

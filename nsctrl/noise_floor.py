@@ -104,7 +104,7 @@ def noise_floor(scenario: Scenario, robot: Robot | None = None, q=None,
         noise (an unstable loop has no floor).
     """
     from .analysis import hold_scenario
-    from .model import perturbed
+    from .construction import perturbed
 
     noise = scenario.noise
     if noise is None or not (any(noise.q_std) or any(noise.dq_std)):

@@ -22,7 +22,8 @@ import numpy as np
 from .spec import Scenario
 from .controller import Controller, loop_vectors
 from .feasibility import check_feasible, cond_JJT, likely_cause
-from .model import Robot, perturbed
+from .construction import perturbed
+from .model import Robot
 from .trajectory.command import resolve
 
 __all__ = ["CHUNK", "Result", "SimulationError", "check_feasible", "n_records", "simulate"]

@@ -15,6 +15,7 @@ import pytest
 
 import nsctrl
 from nsctrl import Robot, simulate
+from nsctrl.construction import perturbed
 from nsctrl.spec import ConfigError, scenario_from_dict
 
 BASE = files("nsctrl") / "scenarios"
@@ -73,7 +74,7 @@ def test_plant_error_changes_the_plant_only():
     sc = scenario({"plant": {"mass_scale": 1.3, "inertia_scale": [1.3, 1.3, 1.0, 0.7]}})
     nominal = Robot(sc.robot)
     res = simulate(sc)
-    heavy = nsctrl.model.perturbed(sc.robot, sc.plant)
+    heavy = perturbed(sc.robot, sc.plant)
     assert heavy.masses == pytest.approx([1.3 * m for m in sc.robot.masses], rel=1e-15)
     same = simulate(sc, plant=Robot(heavy), model=nominal)
     assert np.array_equal(res.q, same.q)

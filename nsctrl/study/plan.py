@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..spec import ConfigError, Scenario, load_scenario, scenario_from_dict, scenario_names
-from ..model import model_id_of
+from ..construction import model_id_of
 from . import fields
 from .design import Design, Run
 from .outcome import OutcomeRules

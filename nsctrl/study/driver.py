@@ -82,29 +82,18 @@ def run(study, client=None, *, out=None, scheduler: str | None = None, workers: 
     StudyFailed
         Tasks that kept losing their workers, or an error in a worker.
     """
-    t0 = time.perf_counter()
+    clock = {"start": time.perf_counter()}
     study = study if isinstance(study, Study) else load_study(study)
     prepared = prepare(study)
-    t_prepared = time.perf_counter()
+    clock["prepared"] = time.perf_counter()
     scratch = None if out is not None else tempfile.mkdtemp(prefix="nsctrl-study-")
     store = PartStore(Path(out if out is not None else scratch), prepared)
     try:
         if resume and store.complete():  # nothing to run
-            table = store.results()
-            summary = read_summary(store.out)
-            summary["this_session"] = {"runs": 0, "already_done": len(table), "tasks": 0}
-            table.attrs["study"] = summary
-            return table
+            return _already_done(store)
         done = store.done(resume)
         executor = executor_for(client, scheduler, workers)
-        t_started = time.perf_counter()
-        try:
-            stats = _execute(prepared, store, executor, done, progress)
-        except BaseException:
-            executor.close(now=True)
-            raise
-        executor.close()
-        t_ran = time.perf_counter()
+        stats = _run_missing(prepared, store, executor, done, progress, clock)
         table = store.table()
         store.finish(table)
         figures = []
@@ -112,26 +101,66 @@ def run(study, client=None, *, out=None, scheduler: str | None = None, workers: 
             from .figures import save_figures
 
             figures = [p.name for p in save_figures(prepared, table, store.out, fmt)]
-        t_end = time.perf_counter()
-        run_s = t_ran - t_started
-        stats["timings"] = {
-            "prepare_s": t_prepared - t0, "executor_start_s": t_started - t_prepared, "run_s": run_s,
-            "assemble_s": t_end - t_ran, "total_s": t_end - t0, "worker_busy_s": stats.pop("busy"),
-            "runs_per_s": stats["this_session"]["runs"] / run_s if run_s > 0 else None,
-            "periods_per_s": stats.pop("periods") / run_s if run_s > 0 else None}
-        summary = {
-            "study": study.name, "description": study.description, "file": study.path,
-            "scenario": prepared.scenario, "fingerprint": prepared.fingerprint,
-            "runs": prepared.design.total, "periods": int(prepared.periods.sum()),
-            "outcomes": dict(Counter(table["outcome"].tolist())), "columns": list(table.columns),
-            **stats, "versions": _versions(), "argv": sys.argv, "figures": figures,
-            "study_file": study.text}
+        clock["end"] = time.perf_counter()
+        stats["timings"] = _timings(clock, stats)
+        summary = _summary(study, prepared, table, stats, figures)
         write_json(store.out / "study.json", summary)
         table.attrs["study"] = summary  # after the files: pandas would write attrs into parquet
         return table
     finally:
         if scratch is not None:
             shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _already_done(store: PartStore):
+    """The table of a study whose parts are all in ``store``: its study.json, with a session
+    that ran nothing."""
+    table = store.results()
+    summary = read_summary(store.out)
+    summary["this_session"] = {"runs": 0, "already_done": len(table), "tasks": 0}
+    table.attrs["study"] = summary
+    return table
+
+
+def _run_missing(prepared, store: PartStore, executor, done: set, progress: bool,
+                 clock: dict) -> dict:
+    """:func:`_execute` on ``executor``, closed afterwards (at once on an error or an
+    interrupt); ``clock`` gets the instants ``started`` and ``ran`` (perf_counter, s)."""
+    clock["started"] = time.perf_counter()
+    try:
+        stats = _execute(prepared, store, executor, done, progress)
+    except BaseException:
+        executor.close(now=True)
+        raise
+    executor.close()
+    clock["ran"] = time.perf_counter()
+    return stats
+
+
+def _timings(clock: dict, stats: dict) -> dict:
+    """study.json's ``timings`` (s, and rates per s of running) from the ``clock``'s instants
+    (start, prepared, started, ran, end) and the session's counts; takes ``busy`` and
+    ``periods`` out of ``stats``."""
+    run_s = clock["ran"] - clock["started"]
+    return {
+        "prepare_s": clock["prepared"] - clock["start"],
+        "executor_start_s": clock["started"] - clock["prepared"], "run_s": run_s,
+        "assemble_s": clock["end"] - clock["ran"], "total_s": clock["end"] - clock["start"],
+        "worker_busy_s": stats.pop("busy"),
+        "runs_per_s": stats["this_session"]["runs"] / run_s if run_s > 0 else None,
+        "periods_per_s": stats.pop("periods") / run_s if run_s > 0 else None}
+
+
+def _summary(study: Study, prepared, table, stats: dict, figures: list) -> dict:
+    """What study.json holds: the study, its design and outcomes, the session's ``stats``,
+    the versions, the command line, the ``figures`` written and the study file's text."""
+    return {
+        "study": study.name, "description": study.description, "file": study.path,
+        "scenario": prepared.scenario, "fingerprint": prepared.fingerprint,
+        "runs": prepared.design.total, "periods": int(prepared.periods.sum()),
+        "outcomes": dict(Counter(table["outcome"].tolist())), "columns": list(table.columns),
+        **stats, "versions": _versions(), "argv": sys.argv, "figures": figures,
+        "study_file": study.text}
 
 
 def _execute(prepared, store: PartStore, executor, done: set, progress: bool) -> dict:

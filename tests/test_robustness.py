@@ -348,10 +348,12 @@ def assert_outputs_complete(out: Path) -> list[str]:
 @pytest.mark.parametrize("signame, code, word", [("SIGINT", 130, "interrupted"),
                                                  ("SIGTERM", 143, "terminated")])
 def test_interrupted_run(tmp_path, cache, moment, signame, code, word):
-    # long enough (10^7 periods, a few seconds) that progress is shown (after 1 s) and the
-    # signal arrives while the run or the writing is under way
-    text = edit(edit(PAPER, "duration = 10.0", "duration = 1000.0"),
-                "record_every = 10 ", "record_every = 500")
+    # simulating: long enough (10^7 periods, a few seconds) that progress is shown (after 1 s)
+    # and the signal arrives while the run is under way; writing: the shipped run (10^5
+    # periods), whose 10^4 samples per controller take as long to write and draw as the
+    # long run's 2 10^4, so the signal still arrives with a file half written
+    text = PAPER if moment == "writing" else \
+        edit(edit(PAPER, "duration = 10.0", "duration = 1000.0"), "record_every = 10 ", "record_every = 500")
     (tmp_path / "long.toml").write_text(text)
     out = tmp_path / "out"
     p = subprocess.Popen([sys.executable, "-m", "nsctrl.sim", "long.toml", "--out", "out"],

@@ -175,15 +175,26 @@ def wait_for_parts(out: Path, proc: subprocess.Popen, count: int = 1, limit: flo
 
 LONG = """
 scenario = "paper"
-task_periods = 40000
+task_periods = 20000
 [set]
-duration = 4.0
+duration = 2.0
 [sweeps.a]
 axes = [{ field = "dob.g_dis", grid = { start = 100.0, stop = 500.0, num = 160 } }]
 """
 
 
-def test_resume_after_sigint_loses_no_run_and_runs_none_twice(tmp_path):
+@pytest.fixture(scope="module")
+def long_fresh(tmp_path_factory) -> tuple[pd.DataFrame, Path]:
+    """LONG run once, uninterrupted, on 2 workers: the table (and its folder) that the
+    interrupted-and-resumed and the killed-worker runs must equal bit for bit (the table does
+    not depend on the number of workers:
+    test_rows_are_the_single_runs_and_bitwise_equal_for_any_worker_count)."""
+    root = tmp_path_factory.mktemp("long-fresh")
+    path = write(root, LONG, "long.toml")
+    return run(path, out=root / "fresh", workers=2), root / "fresh"
+
+
+def test_resume_after_sigint_loses_no_run_and_runs_none_twice(tmp_path, long_fresh):
     path = write(tmp_path, LONG, "long.toml")
     out = tmp_path / "out"
     proc = cli(path, "--out", out, "--no-plots", "--workers", 2, cwd=tmp_path)
@@ -208,9 +219,9 @@ def test_resume_after_sigint_loses_no_run_and_runs_none_twice(tmp_path):
                                        "tasks": summary["this_session"]["tasks"]}
     table = pd.read_parquet(out / "results.parquet")
     assert table["run"].tolist() == list(range(160))
-    fresh = run(path, out=tmp_path / "fresh", workers=2)
+    fresh, fresh_out = long_fresh
     pd.testing.assert_frame_equal(table, fresh, check_exact=True)
-    assert_same_files(out, tmp_path / "fresh")
+    assert_same_files(out, fresh_out)
     # resuming a finished study runs nothing
     done = cli(path, "--out", out, "--no-plots", "--quiet", "--resume", cwd=tmp_path)
     stdout, err = done.communicate(timeout=120)
@@ -227,7 +238,7 @@ def test_parts_of_another_study_are_refused(tmp_path):
     assert sorted(p.name for p in (out / "parts").iterdir()) == ["manifest.json"]
 
 
-def test_a_killed_local_worker_is_replaced_and_the_study_completes(tmp_path):
+def test_a_killed_local_worker_is_replaced_and_the_study_completes(tmp_path, long_fresh):
     import psutil
 
     path = write(tmp_path, LONG, "long.toml")
@@ -241,8 +252,8 @@ def test_a_killed_local_worker_is_replaced_and_the_study_completes(tmp_path):
     assert proc.returncode == 0, err
     summary = json.loads((out / "study.json").read_text())
     assert summary["executor"]["restarts"] == 1 and summary["this_session"]["runs"] == 160
-    fresh = run(path, out=tmp_path / "fresh", workers=1)
-    pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), fresh, check_exact=True)
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), long_fresh[0],
+                                  check_exact=True)
 
 
 def test_shipped_stability_map_small_with_figures(tmp_path):

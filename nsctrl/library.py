@@ -360,6 +360,30 @@ class Library:
         """
         return self._ext.simulate(**fields)
 
+    def cycle(self, **fields):
+        """One cycle of the Franka torque loop, compiled (``csrc/cycle.c``, ``cycle``).
+
+        Parameters
+        ----------
+        **fields
+            Every field by name (the list and meaning are in ``csrc/cycle.c`` above
+            ``nsctrl_cycle``; :func:`nsctrl.franka.loop.bind_cycle` gives them): the law's
+            name, its tables, the torque limits, the guards and the recorder's arrays.
+
+        Returns
+        -------
+        Cycle
+            Called as ``cycle(r, k, q, dq) -> code`` each cycle: the law at row k of the
+            tables, the limits and guards, row r recorded; code 0, 1 + j (joint j past its
+            position guard), -(1 + j) (too fast) or n + 1 (a non-finite law torque).
+
+        Raises
+        ------
+        TypeError
+            Naming a missing, unknown or ill-sized field.
+        """
+        return self._ext.cycle(**fields)
+
     def integrate(self, **fields) -> tuple[int, int]:
         """Run a compiled continuous closed loop by RK4 (``csrc/loop.c``, ``integrate``).
 

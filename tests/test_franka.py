@@ -113,7 +113,7 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
         # caps the work-space gains; franka-sim's friction loss at each reversal of joints 1, 3)
         pos = np.linalg.norm(robot["e_x"][:, :3], axis=1)
         rot = np.linalg.norm(robot["e_x"][:, 3:], axis=1)
-        assert pos.max() < 1.5e-3 and rot.max() < 3e-3, (pos.max(), rot.max())
+        assert pos.max() < 1e-6 and rot.max() < 3e-3, (pos.max(), rot.max())
         assert robot["q"][:, 2].max() - robot["q"][0, 2] > 0.39  # it swept joint 3
         assert robot["q"][0, 2] - robot["q"][:, 2].min() > 0.39
     # nsctrl's own simulation (the pre-flight, same [plant]) agrees with the robot run:

@@ -4,7 +4,7 @@
  * Hand-written, generic over the model: compiled once per generated library with
  *   -DNSCTRL_REGISTRY=nsctrl_<id>_registry -DNSCTRL_MODINIT=PyInit__nsctrl_<id>
  *   -DNSCTRL_MODNAME=\"_nsctrl_<id>\"
- * together with loop.c, generated/nsctrl_<id>.c and generated/nsctrl_<id>_registry.c.
+ * together with loop.c, cycle.c, generated/nsctrl_<id>.c and generated/nsctrl_<id>_registry.c.
  */
 #define NSCTRL_IMPORT_ARRAY
 #include "nsctrl_module.h"
@@ -314,6 +314,8 @@ static PyMethodDef methods[] = {
      "closed-loop simulation in C, fields by keyword (see module.c)"},
     {"integrate", (PyCFunction)(void (*)(void))nsctrl_integrate, METH_VARARGS | METH_KEYWORDS,
      "continuous closed loop by RK4 in C, fields by keyword (see module.c)"},
+    {"cycle", (PyCFunction)(void (*)(void))nsctrl_cycle, METH_VARARGS | METH_KEYWORDS,
+     "one Franka torque-loop cycle in C, fields by keyword (see cycle.c)"},
     {"names", mod_names, METH_NOARGS, "names of the generated functions"},
     {NULL, NULL, 0, NULL}};
 
@@ -322,7 +324,7 @@ static struct PyModuleDef moddef = {PyModuleDef_HEAD_INIT, NSCTRL_MODNAME,
 
 PyMODINIT_FUNC NSCTRL_MODINIT(void) {
   import_array();
-  if (PyType_Ready(&FuncType) < 0) return NULL;
+  if (PyType_Ready(&FuncType) < 0 || nsctrl_cycle_ready() < 0) return NULL;
   PyObject *m = PyModule_Create(&moddef);
   if (!m) return NULL;
   Py_INCREF(&FuncType);

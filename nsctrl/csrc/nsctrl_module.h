@@ -1,6 +1,6 @@
-/* Shared by nsctrl's two hand-written C files, compiled into one extension per model:
- * module.c (the generated functions as Python callables, the module) and loop.c (the
- * closed loops simulate and integrate). */
+/* Shared by nsctrl's hand-written C files, compiled into one extension per model:
+ * module.c (the generated functions as Python callables, the module), loop.c (the
+ * closed loops simulate and integrate) and cycle.c (the Franka torque-loop cycle). */
 #ifndef NSCTRL_MODULE_H
 #define NSCTRL_MODULE_H
 
@@ -23,5 +23,8 @@ int nsctrl_setup_work(const nsctrl_entry *e, casadi_int **iw, casadi_real **w);
 /* The closed loops (loop.c): module functions taking their fields by keyword. */
 PyObject *nsctrl_simulate(PyObject *mod, PyObject *args, PyObject *kw);
 PyObject *nsctrl_integrate(PyObject *mod, PyObject *args, PyObject *kw);
+/* The Franka torque-loop cycle (cycle.c): its constructor and its type's set-up. */
+PyObject *nsctrl_cycle(PyObject *mod, PyObject *args, PyObject *kw);
+int nsctrl_cycle_ready(void);
 
 #endif

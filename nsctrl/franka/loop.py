@@ -1,13 +1,14 @@
 """The 1 kHz torque loop: one code path for the robot and for nsctrl's simulation of it.
 
 Each cycle (docs/franka.md): read the state (libfranka's ``readOnce``, or the simulated
-plant), run the generated controller step (:class:`nsctrl.Controller`'s law, parameter row
-k of :func:`~nsctrl.franka.commands.parameter_table`), limit the torque and correct the
-observer (:class:`~nsctrl.franka.safety.TorqueLimiter`), check the guards, write the torque
-(``motion_finished`` on the last cycle, at a guard, or when a stop was asked for), record.
-The compute time of a cycle is from the state's arrival to the write call. The loop runs
-with the garbage collector off and allocates only what the generated step and the
-robot's bindings return.
+plant), then one compiled call (``csrc/cycle.c``): the generated controller step
+(:class:`nsctrl.Controller`'s law, parameter row k of
+:func:`~nsctrl.franka.commands.parameter_table`), the torque limits and the observer's
+correction (settings of :class:`~nsctrl.franka.safety.TorqueLimiter`), the guards
+(:class:`~nsctrl.franka.safety.Guards`) and the recording; then write the torque
+(``motion_finished`` on the last cycle, at a guard, or when a stop was asked for). The
+compute time of a cycle is from the state's arrival to the write call. The loop runs with
+the garbage collector off and allocates only what the robot's bindings return.
 
 :class:`PlantIO` is the simulated robot: nsctrl's generated plant with the scenario's
 ``[plant]`` armature, damping and friction and without gravity (the Franka compensates it),
@@ -72,6 +73,18 @@ class Outcome:
     message: str = ""
 
 
+def bind_cycle(law: "Law", limiter, guards, rec: Recorder, s: np.ndarray):
+    """The compiled cycle (``csrc/cycle.c`` through :meth:`nsctrl.library.Library.cycle`) of
+    ``law`` with the limiter's and the guards' settings, writing the recorder's arrays and
+    updating the controller state ``s`` in place."""
+    return law.lib.cycle(
+        law=law.name, p=law.p, C=law.C, Rt=law.Rt, s=s, Ts=law.Ts, rate_step=limiter.step,
+        tau_max=limiter.tau_max, clip_effort=limiter.clip_effort, gain=limiter.gain,
+        xi=limiter.xi.start, q_lower=guards.lo, q_upper=guards.hi, dq_max=guards.vmax,
+        sent=limiter.sent, rec_t=rec.t, rec_q=rec.q, rec_dq=rec.dq, rec_tau_law=rec.tau_law,
+        rec_tau=rec.tau, rec_y=rec.y, rec_s=rec.s, rec_bite=rec.bite)
+
+
 def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
     """Run the loop until the parameter table ends, a guard trips or a stop is asked for.
 
@@ -79,41 +92,40 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
     row)`` (tau_J, tau_ext, success into the recorder) and ``write(tau, finished)``. The
     robot's time is the sum of the Durations (a lost cycle advances the commands by two
     periods, as libfranka's examples do); the law runs at t = k Ts with row k of the
-    parameter table. Exceptions of ``io`` (a reflex, the network) propagate; the rows
-    recorded until then stay complete.
+    parameter table. The law, the limits, the guards and the recording of a cycle are one
+    compiled call (:func:`bind_cycle`); a non-finite law torque holds the previous command
+    and ends the motion like a guard. Exceptions of ``io`` (a reflex, the network)
+    propagate; the rows recorded until then stay complete.
     """
-    step, p, C, Rt, Ts, N = law.step, law.p, law.C, law.Rt, law.Ts, law.C.shape[0] - 1
+    N, R, n = law.C.shape[0] - 1, len(rec.t), len(limiter.sent)
     s = law.s0.copy()
-    clock, period_ms = time.perf_counter_ns, Ts * 1e3
+    cycle = bind_cycle(law, limiter, guards, rec, s)
+    clock, period_ms, sent = time.perf_counter_ns, law.Ts * 1e3, limiter.sent
     enabled = gc.isenabled()
     gc.disable()
     try:
-        r, k, why = 0, 0, None
+        r, k, code = 0, 0, 0
         while True:
             q, dq, dur = io.read()
             t0 = clock()
             if r:
                 k = min(N, k + max(1, int(dur / period_ms + 0.5)))
-            tau, s_next, y = step(k * Ts, q, dq, s, Rt[k], p, C[k])
-            bite = limiter.apply(tau, s_next)
-            why = guards.check(q, dq)
-            finished = k >= N or stop.requested or why is not None or r + 1 >= len(rec.t)
+            code = cycle(r, k, q, dq)
+            finished = k >= N or stop.requested or code != 0 or r + 1 >= R
             t1 = clock()
-            io.write(limiter.sent, finished)
-            rec.t[r] = k * Ts
-            rec.q[r], rec.dq[r], rec.tau_law[r], rec.tau[r] = q, dq, tau, limiter.sent
-            rec.y[r], rec.s[r], rec.bite[r] = y, s_next, bite
+            io.write(sent, finished)
             rec.compute_us[r], rec.duration_ms[r] = (t1 - t0) * 1e-3, dur
             io.extras(rec, r)
             rec.k = r = r + 1
-            s = s_next
             if finished:
                 break
     finally:
         if enabled:
             gc.enable()
-    if why is not None:
-        return Outcome("guard", rec.k, why)
+    if code:
+        why = guards.check(q, dq) if code <= n else None
+        return Outcome("guard", rec.k, why or "the law's torque is not finite (the previous "
+                       "command held, the motion finished)")
     return Outcome("stopped" if stop.requested and k < N else "done", rec.k)
 
 
@@ -137,10 +149,11 @@ def realtime_priority(priority: int = 20):
 
 @dataclass(frozen=True)
 class Law:
-    """The generated controller step with its robot vector p, parameter table C and command
-    table Rt (rows k), initial state s0 and Ts."""
+    """The generated controller step (``name`` in the model's library ``lib``) with its robot
+    vector p, parameter table C and command table Rt (rows k), initial state s0 and Ts."""
 
-    step: object
+    lib: object
+    name: str
     p: np.ndarray
     C: np.ndarray
     Rt: np.ndarray
@@ -151,10 +164,10 @@ class Law:
 def make_law(model: Robot, law: str, C: np.ndarray, Rt: np.ndarray, q0, Ts: float) -> Law:
     """The law ``<kind>_<task>`` of ``model`` (unbound: p and c passed each cycle) with its
     rest-consistent initial state at q0 (docs/controller.md)."""
-    step = model.lib.function(f"{law}_step")
     init = model.lib.function(f"{law}_init", model.p, C[0])
     s0 = np.asarray(init(np.asarray(q0, float), np.zeros(model.n)), float)
-    return Law(step=step, p=model.p, C=C, Rt=Rt, s0=s0, Ts=Ts)
+    return Law(lib=model.lib, name=f"{law}_step", p=np.ascontiguousarray(model.p, float),
+               C=np.ascontiguousarray(C, float), Rt=np.ascontiguousarray(Rt, float), s0=s0, Ts=Ts)
 
 
 class PlantIO:

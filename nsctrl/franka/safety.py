@@ -7,7 +7,8 @@
 * :class:`Guards`: a joint nearer its position limit than ``joint_margin`` or faster than
   ``velocity_fraction`` of its velocity limit ends the motion, naming the joint.
 
-Both work in place on preallocated arrays: the 1 kHz loop allocates nothing here.
+Both are settings of the compiled cycle (``csrc/cycle.c``): the 1 kHz loop allocates
+nothing for them.
 """
 
 from __future__ import annotations
@@ -18,7 +19,15 @@ from ..library import offset as layout_offset
 
 
 class TorqueLimiter:
-    """Per-cycle torque rate and effort limits, and the observer's correction.
+    """The per-cycle torque rate and effort limits, and the observer's correction.
+
+    The settings of the compiled cycle (``csrc/cycle.c``, ``limit``), which each cycle
+    computes tau_sent = clip(tau, prev - rate Ts, prev + rate Ts) (prev the previous sent
+    torque, zero before the first cycle), then clip(tau_sent, -tau_max, tau_max) unless the
+    law clips already, and corrects the observer: its update (docs/controller.md step 9) is
+    linear in the applied torque, xi_d' = xi_d + Ts g_dis (tau + ...), so replacing the
+    law's tau by the sent one adds Ts g_dis (tau_sent - tau) to the block ``xi_d`` of the
+    state. The largest |tau - tau_sent| (N m) is recorded as the cycle's ``bite``.
 
     Parameters
     ----------
@@ -41,56 +50,30 @@ class TorqueLimiter:
 
     def __init__(self, n: int, rate: float, tau_max, Ts: float, g_dis: float, state_layout,
                  law_clips: bool = False):
-        self.step = rate * Ts
-        self.tau_max = np.asarray(tau_max, float)
+        self.step = rate * Ts  # N m per cycle
+        self.tau_max = np.ascontiguousarray(tau_max, float)
         # a law that clips at tau_max already: the rate clip keeps the sent torque between the
-        # previous one and the law's, so within the effort limits (one NumPy call less a cycle)
+        # previous one and the law's, so within the effort limits
         self.clip_effort = not law_clips
         self.gain = Ts * g_dis  # d xi_d / d tau in step 9 of docs/controller.md
         o = layout_offset(state_layout, "xi_d")
         self.xi = slice(o, o + n)
-        self.prev = np.zeros(n)  # the first command starts from zero
-        self.sent = np.zeros(n)
-        self._lo, self._hi, self._diff, self._abs = (np.zeros(n) for _ in range(4))
-
-    def reset(self) -> None:
-        self.prev[:] = 0.0
-
-    def apply(self, tau: np.ndarray, s_next: np.ndarray) -> float:
-        """Limit ``tau`` into ``self.sent``; correct the observer state ``s_next`` in place.
-
-        The joint observer's update (docs/controller.md step 9) is linear in the applied
-        torque, xi_d' = xi_d + Ts g_dis (tau + ...): replacing the law's tau by the sent one
-        adds Ts g_dis (tau_sent - tau). Returns the largest |tau - tau_sent| (N m), 0 when
-        no limit bit.
-        """
-        np.subtract(self.prev, self.step, out=self._lo)
-        np.add(self.prev, self.step, out=self._hi)
-        np.clip(tau, self._lo, self._hi, out=self.sent)
-        if self.clip_effort:  # the generated law clips at tau_max itself (step 9)
-            np.clip(self.sent, -self.tau_max, self.tau_max, out=self.sent)
-        np.subtract(self.sent, tau, out=self._diff)
-        if not self._diff.any():
-            self.prev[:] = self.sent
-            return 0.0
-        bite = float(np.abs(self._diff, out=self._abs).max())
-        self._diff *= self.gain
-        s_next[self.xi] += self._diff
-        self.prev[:] = self.sent
-        return bite
+        self.sent = np.zeros(n)  # the torque to send, written by each cycle
 
 
 class Guards:
     """Ends the motion before a joint reaches its limits or its speed limit.
 
-    ``check(q, dq)`` returns None or one line naming the joint and by how much.
+    The compiled cycle (``csrc/cycle.c``, ``guard``) tests q against [lo, hi] (the limits
+    less the margin) and |dq| against vmax each cycle; ``check(q, dq)`` gives the line
+    naming the joint and by how much (None when every joint is within its guards).
     """
 
     def __init__(self, names, lower, upper, velocity, margin: float, fraction: float):
         self.names = tuple(names)
-        self.lo = np.asarray(lower, float) + margin
-        self.hi = np.asarray(upper, float) - margin
-        self.vmax = np.asarray(velocity, float) * fraction
+        self.lo = np.ascontiguousarray(lower, float) + margin
+        self.hi = np.ascontiguousarray(upper, float) - margin
+        self.vmax = np.ascontiguousarray(velocity, float) * fraction
         self.margin, self.fraction = margin, fraction
         self.velocity = np.asarray(velocity, float)
 

@@ -106,14 +106,13 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
     dp, dr = flange_errors(model, robot["q"][-1], p1, R1)
     assert dp < 1e-4 and dr < 1e-3, (dp, dr)
     assert abs(robot["q"][-1, 2] - q3_target) < 1e-3
-    if scenario == "fr3-null-sweep":  # the pose held during the whole sweep: within 1.5 mm and
-        # 3 mrad, not the 0.1 mm and 1 mrad (measured here 0.94 mm and 1.7 mrad, nsctrl's
-        # prediction 0.21 mm and 0.37 mrad: the null-space command of (31)/(32) is not
-        # projected, the work-space loop rejects its task part, and the FCI's one-cycle delay
-        # caps the work-space gains; franka-sim's friction loss at each reversal of joints 1, 3)
+    if scenario == "fr3-null-sweep":  # the pose held during the whole sweep within the
+        # issue's 0.1 mm and 1 mrad (measured here 0.072-0.083 mm and 0.13-0.15 mrad; nsctrl's
+        # prediction 0.036 / 0.014 mm: franka-sim's friction loss reverses with joint 3 at
+        # each waypoint, a soft constraint where nsctrl's plant has a tanh)
         pos = np.linalg.norm(robot["e_x"][:, :3], axis=1)
         rot = np.linalg.norm(robot["e_x"][:, 3:], axis=1)
-        assert pos.max() < 1e-6 and rot.max() < 3e-3, (pos.max(), rot.max())
+        assert pos.max() < 1e-4 and rot.max() < 1e-3, (pos.max(), rot.max())
         assert robot["q"][:, 2].max() - robot["q"][0, 2] > 0.39  # it swept joint 3
         assert robot["q"][0, 2] - robot["q"][:, 2].min() > 0.39
     # nsctrl's own simulation (the pre-flight, same [plant]) agrees with the robot run:

@@ -12,8 +12,8 @@ A section is a module with
 Adding a section is one new module here and one line in :data:`SECTIONS`.
 """
 
-from benchmarks.sections import (batch, memory, panda, planar, profile, scaling, studies,
-                                 trajectory)
+from benchmarks.sections import (batch, limits, memory, panda, planar, profile, scaling,
+                                 studies, trajectory)
 
 #: The sections in the order they run and report.
 SECTIONS = (
@@ -25,4 +25,5 @@ SECTIONS = (
     studies,    # the study executors against simulate_batch
     panda,      # (f): the Panda (URDF)
     trajectory,  # (t): moving commands, online targets
+    limits,     # (l): the joint-limit term's cost
 )

@@ -176,9 +176,12 @@ def format_report(result: an.Analysis) -> str:
               f"  worst q = {configuration(d.worst_q)}; g_dis = {d.g_dis:g} rad/s at Ts = {d.Ts:g} s; "
               f"stable for g_dis < {d.max_stable_g_dis:.4g} rad/s"]
     if result.dob_loop_limit is not None:
-        lines += [f"  the whole sampled loop (the selected controller, arm at rest at the worst q, "
-                  f"linearised) is stable for g_dis < {result.dob_loop_limit:.4g} rad/s: the "
-                  "controllers' velocity feedback lowers the limit"]
+        whole = ("  the whole sampled loop (the selected controller, arm at rest at the worst q, "
+                 "linearised) ")
+        lines += [whole + (f"is stable for g_dis < {result.dob_loop_limit:.4g} rad/s: the "
+                           "controllers' velocity feedback lowers the limit"
+                           if result.dob_loop_limit > d.g_dis else
+                           f"is UNSTABLE at g_dis = {d.g_dis:g} rad/s")]
     if result.kind == "torque-pid":
         lines += ["  (the DOB is not part of the torque-level loop (23): this is the scenario's [dob] at its Ts)"]
     verdict = proposition1(result)

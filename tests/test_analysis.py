@@ -395,3 +395,19 @@ def test_sim_writes_pid_npz(tmp_path, capsys):
     for name in ("pid_lyapunov.png", "pid_alpha.png"):
         assert (out / name).stat().st_size > 0
     assert "(28) > (29) at 0 of" in capsys.readouterr().out
+
+
+def test_loop_limit_of_a_robot_scenario_searches_from_its_own_g_dis():
+    """fr3-pose: J_n (0.1-1 kg m^2) far above the arm's inertia at joint 7 needs a fast
+    observer: the linearised loop is unstable at g_dis = 0.5 rad/s (radius 1.00001 measured)
+    and stable at the scenario's 200 (0.9975); the limit is searched from there (measured
+    1404 rad/s, below the observer-only 1426), not reported as 0."""
+    sc = load_scenario("fr3-pose", controller="pid")
+    robot = Robot(sc.robot, sc.plant)  # as nsctrl.check: R + the drives' armature
+    q = np.array(sc.q0)
+    assert an.sampled_loop_radius(sc, robot, q, 0.5) > 1.0
+    assert an.sampled_loop_radius(sc, robot, q) < 0.999
+    limit = an.sampled_loop_limit(sc, robot, q)
+    formula = an.dob_margin(robot, nominal_inertia(sc, robot), sc.Ts, sc.dob.g_dis, [q]).max_stable_g_dis
+    assert sc.dob.g_dis < limit < formula  # measured 1404 < 1426
+    assert an.sampled_loop_radius(sc, robot, q, 1.02 * limit) >= 1.0

@@ -34,7 +34,7 @@ from .assumptions import (GRAVITY_FACTOR, AlphaCondition, AlphaInterval, GainDef
                           common_alpha, cross_term_radius)
 from .lyapunov import LyapunovSummary, lyapunov_summary
 from .margins import (DOB_LIMIT, DOBMargin, central_jacobian, dob_margin, hold_scenario,
-                      period_map_radius, sampled_loop_limit)
+                      period_map_radius, sampled_loop_limit, sampled_loop_radius)
 from .regions import MAX_REGION, as_region, region_box, region_from_result
 from .scenario import PID_KINDS, Analysis, analyse, analyse_scenario, pid_controller
 
@@ -44,4 +44,5 @@ __all__ = ["DOB_LIMIT", "GRAVITY_FACTOR", "MAX_REGION", "PID_KINDS", "AlphaCondi
            "assumption1", "assumption2", "assumptions34", "central_jacobian", "common_alpha",
            "cross_term_radius",
            "dob_margin", "hold_scenario", "lyapunov_summary", "pid_controller",
-           "period_map_radius", "region_box", "region_from_result", "sampled_loop_limit"]
+           "period_map_radius", "region_box", "region_from_result", "sampled_loop_limit",
+           "sampled_loop_radius"]

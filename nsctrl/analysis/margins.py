@@ -19,7 +19,7 @@ from ..dob import DOB_LIMIT, DOBMargin, dob_margin
 from ..model import Robot
 
 __all__ = ["DOB_LIMIT", "DOBMargin", "dob_margin", "hold_scenario", "central_jacobian",
-           "period_map_radius", "sampled_loop_limit"]
+           "period_map_radius", "sampled_loop_radius", "sampled_loop_limit"]
 
 
 def hold_scenario(scenario: Scenario, robot: Robot, q) -> Scenario:
@@ -76,6 +76,16 @@ def period_map_radius(scenario: Scenario, robot: Robot, step: float = 1e-7) -> f
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
+def sampled_loop_radius(scenario: Scenario, robot: Robot, q, g_dis: float | None = None) -> float:
+    """Spectral radius of the linearised sampled loop holding the arm at rest at q with the
+    scenario's J_n and ``g_dis`` (rad/s; default the scenario's): below 1 it is stable."""
+    J_n = nominal_inertia(scenario, robot)
+    base = hold_scenario(scenario, robot, q)
+    g = scenario.dob.g_dis if g_dis is None else g_dis
+    return period_map_radius(replace(base, dob=replace(scenario.dob, J_n=tuple(J_n), g_dis=g)),
+                             robot)
+
+
 def sampled_loop_limit(scenario: Scenario, robot: Robot, q, rtol: float = 1e-4) -> float:
     """Largest g_dis (rad/s) for which the linearised sampled loop holding the arm at q is
     stable (period-map spectral radius < 1), by bisection.
@@ -84,19 +94,23 @@ def sampled_loop_limit(scenario: Scenario, robot: Robot, q, rtol: float = 1e-4) 
     this includes the controllers' sampled velocity feedback (K_D of (31), K_D^work, the
     work-space observer), which moves the observer mode out: the true limit is lower.
     J_n is the scenario's (default diag R(q(0)) of the scenario, not of q).
-    Returns 0 if the loop is unstable for every g_dis tried (the null-space or
-    work-space gains alone are unstable at this Ts).
+    The search starts from a thousandth of the observer-only limit; where the loop is
+    unstable there (a J_n far above the arm's inertia needs a fast observer to hide the
+    mismatch: the robot scenarios' drives) it starts from the scenario's own g_dis.
+    Returns 0 if the loop is unstable at both (the null-space or work-space gains alone
+    are unstable at this Ts, or the scenario's g_dis is).
     """
-    J_n = nominal_inertia(scenario, robot)
-    base = replace(hold_scenario(scenario, robot, q), dob=replace(scenario.dob, J_n=tuple(J_n)))
-
     def unstable(g):
-        return period_map_radius(replace(base, dob=replace(base.dob, g_dis=g)), robot) >= 1.0
+        return sampled_loop_radius(scenario, robot, q, g) >= 1.0
 
+    J_n = nominal_inertia(scenario, robot)
     hi = dob_margin(robot, J_n, scenario.Ts, scenario.dob.g_dis, [q]).max_stable_g_dis * 1.5
     lo = hi / 1000
     if unstable(lo):
-        return 0.0
+        lo = scenario.dob.g_dis
+        if unstable(lo):
+            return 0.0
+        hi = max(hi, 2 * lo)
     while not unstable(hi):
         lo, hi = hi, 2 * hi
     while hi - lo > rtol * hi:

@@ -125,3 +125,21 @@ def table(rows, header=None) -> str:
         if header and j == 0:
             lines.append("  " + "  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+def script_main(prog: str, doc: str, run, report, argv=None) -> int:
+    """The command line of a section's own script (``python -m benchmarks.<name> [--quick]
+    [--out JSON]``): ``run(quick) -> dict`` measured, ``report(R)`` printed, the JSON written."""
+    import argparse
+    import json
+
+    ap = argparse.ArgumentParser(prog=prog, description=doc.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", help="JSON output")
+    args = ap.parse_args(argv)
+    R = run(args.quick)
+    report(R)
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(R, f, indent=1)
+    return 0

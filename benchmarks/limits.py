@@ -13,13 +13,12 @@ The ratio is the term's cost over the period, target <= 5 %.
 
 from __future__ import annotations
 
-import argparse
-import json
 import statistics
 import time
 from dataclasses import replace
 
 from benchmarks import law_variants
+from benchmarks.common import script_main
 
 
 def period_us(kind: str, rounds: int, duration: float) -> float:
@@ -62,16 +61,7 @@ def report(R: dict) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.limits", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--out", help="JSON output")
-    args = ap.parse_args(argv)
-    R = run(args.quick)
-    report(R)
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(R, f, indent=1)
-    return 0
+    return script_main("python -m benchmarks.limits", __doc__, run, report, argv)
 
 
 if __name__ == "__main__":

@@ -11,14 +11,13 @@
 
 from __future__ import annotations
 
-import argparse
-import json
 import statistics
 import time
 from dataclasses import replace
 
 import numpy as np
 
+from benchmarks.common import script_main
 from nsctrl import Controller, Robot, load_scenario, simulate
 from nsctrl.trajectory.command import resolve
 
@@ -116,16 +115,7 @@ def report(R: dict) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.trajectory", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--out", help="JSON output")
-    args = ap.parse_args(argv)
-    R = run(args.quick)
-    report(R)
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(R, f, indent=1)
-    return 0
+    return script_main("python -m benchmarks.trajectory", __doc__, run, report, argv)
 
 
 if __name__ == "__main__":

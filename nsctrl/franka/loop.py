@@ -89,7 +89,9 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
     """Run the loop until the parameter table ends, a guard trips or a stop is asked for.
 
     ``law`` is a :class:`Law`; ``io`` has ``read() -> (q, dq, duration_ms)``, ``extras(rec,
-    row)`` (tau_J, tau_ext, success into the recorder) and ``write(tau, finished)``. The
+    row)`` (tau_J, tau_ext, success into the recorder) and ``write(tau, finished)``, and
+    the clock readings ``t_read`` (the state's arrival) and ``t_write`` (just before the
+    command goes out), ns: the cycle's compute time is their difference. The
     robot's time is the sum of the Durations (a lost cycle advances the commands by two
     periods, as libfranka's examples do); the law runs at t = k Ts with row k of the
     parameter table. The law, the limits, the guards and the recording of a cycle are one
@@ -100,21 +102,19 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
     N, R, n = law.C.shape[0] - 1, len(rec.t), len(limiter.sent)
     s = law.s0.copy()
     cycle = bind_cycle(law, limiter, guards, rec, s)
-    clock, period_ms, sent = time.perf_counter_ns, law.Ts * 1e3, limiter.sent
+    period_ms, sent = law.Ts * 1e3, limiter.sent
     enabled = gc.isenabled()
     gc.disable()
     try:
         r, k, code = 0, 0, 0
         while True:
             q, dq, dur = io.read()
-            t0 = clock()
             if r:
                 k = min(N, k + max(1, int(dur / period_ms + 0.5)))
             code = cycle(r, k, q, dq)
             finished = k >= N or stop.requested or code != 0 or r + 1 >= R
-            t1 = clock()
             io.write(sent, finished)
-            rec.compute_us[r], rec.duration_ms[r] = (t1 - t0) * 1e-3, dur
+            rec.compute_us[r], rec.duration_ms[r] = (io.t_write - io.t_read) * 1e-3, dur
             io.extras(rec, r)
             rec.k = r = r + 1
             if finished:
@@ -179,15 +179,18 @@ class PlantIO:
         self.q, self.dq = np.array(q0, float), np.array(dq0, float)
         self._rk4 = plant.lib.function("rk4", plant.p)
         self._queue = [np.zeros(plant.n) for _ in range(delay + 1)]
+        self.t_read = self.t_write = 0
         self._last = self._queue[0]
 
     def read(self):
+        self.t_read = time.perf_counter_ns()
         return self.q.copy(), self.dq.copy(), self.Ts * 1e3
 
     def write(self, tau, finished: bool) -> None:
         """Integrate one cycle with the torque sent ``delay`` cycles before (the FCI applies
         a command from the next cycle on: the state of cycle k is published before the
         command answering it arrives)."""
+        self.t_write = time.perf_counter_ns()
         self._queue.append(np.array(tau, float))
         self._last = tau = self._queue.pop(0)
         dt = self.Ts / self.substeps

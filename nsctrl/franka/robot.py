@@ -7,6 +7,8 @@ the cause of a ``ControlException`` or ``NetworkException``.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 INSTALL = "pip install 'nsctrl[franka]' (pylibfranka, Franka Robotics' libfranka bindings)"
@@ -57,20 +59,26 @@ def reflex_of(exc: BaseException) -> str:
 class RobotIO:
     """The torque loop's robot: ``readOnce`` -> (q, dq, Duration in ms), ``writeOnce`` of the
     sent torque (``motion_finished`` on the last cycle), and tau_J, the external-torque
-    estimate and the command success rate of the last state into the recorder."""
+    estimate and the command success rate of the last state into the recorder. ``t_read``
+    is the clock (ns) as readOnce returns, ``t_write`` as writeOnce is called: the cycle's
+    compute time between them includes the conversions to and from pylibfranka's types."""
 
     def __init__(self, control):
         franka = pylibfranka()
         self.control, self._torques, self.state = control, franka.Torques, None
+        self._clock = time.perf_counter_ns
+        self.t_read = self.t_write = 0
 
     def read(self):
         state, duration = self.control.readOnce()
+        self.t_read = self._clock()
         self.state = state
         return np.asarray(state.q, float), np.asarray(state.dq, float), duration.to_sec() * 1e3
 
     def write(self, tau, finished: bool) -> None:
         command = self._torques(tau)
         command.motion_finished = finished
+        self.t_write = self._clock()
         self.control.writeOnce(command)
 
     def extras(self, rec, k: int) -> None:

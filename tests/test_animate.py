@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from importlib.resources import files
 
 import numpy as np
 import pytest
@@ -215,24 +216,34 @@ def test_cli_mp4_without_ffmpeg_exits_2_before_running(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def shortened(name: str, tmp_path, duration: float = 2.0) -> str:
+    """A shipped scenario's file, written to ``tmp_path`` with its 10 s run cut to
+    ``duration`` (s): the CLI's animation wiring does not need the whole run."""
+    text = (files("nsctrl") / "scenarios" / f"{name}.toml").read_text()
+    assert "duration = 10.0" in text
+    (tmp_path / f"{name}.toml").write_text(text.replace("duration = 10.0", f"duration = {duration}", 1))
+    return f"{name}.toml"
+
+
 def test_cli_animate_planar_writes_a_gif_per_controller_and_the_comparison(tmp_path):
-    r = cli("paper", "--out", "out", "--quiet", "--no-plots", "--animate", "--fps", "5", cwd=tmp_path)
+    r = cli(shortened("paper", tmp_path), "--out", "out", "--quiet", "--no-plots", "--animate",
+            "--fps", "5", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out"
     for name in ("pid", "nso", "comparison"):
         frames, durations = gif_frames(out / f"{name}.gif")
-        assert len(frames) == 50 and set(durations) == {200}
+        assert len(frames) == 10 and set(durations) == {200}  # 2 s at 5 frames per s
     assert not list(out.glob("*.html"))  # the 3-D view is for spatial arms
     assert not list(out.glob(".*"))  # no temporary left
 
 
 def test_cli_animate_spatial_also_writes_the_html_views(tmp_path):
-    r = cli("panda-pose", "--out", "out", "--quiet", "--no-plots", "--animate", "--fps", "2",
-            cwd=tmp_path)
+    r = cli(shortened("panda-pose", tmp_path), "--out", "out", "--quiet", "--no-plots", "--animate",
+            "--fps", "2", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out"
     for name in ("pid", "nso", "comparison"):
-        assert len(gif_frames(out / f"{name}.gif")[0]) == 20
+        assert len(gif_frames(out / f"{name}.gif")[0]) == 4  # 2 s at 2 frames per s
         page = (out / f"{name}.html").read_text()
         assert "MeshCat.Viewer" in page
     both = (out / "comparison.html").read_text()

@@ -2,9 +2,9 @@
 
 One extension module per robot model, keyed by its model id (a content hash of
 the kinematic structure, :mod:`nsctrl.spec.ident`): ``nsctrl_<id>.c`` (CasADi), its
-registry, and the hand-written ``csrc/module.c`` and ``csrc/loop.c``. The generated files of the
-shipped robots are package data (``generated/``); those of a URDF derived at run
-time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.derived`).
+registry, and the hand-written ``csrc/module.c``, ``csrc/loop.c`` and ``csrc/command.c``.
+The generated files of the shipped robots are package data (``generated/``); those of a
+URDF derived at run time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.derived`).
 The compiled library is a build product: it lives in a per-user cache directory
 (``$NSCTRL_CACHE_DIR``, else ``$XDG_CACHE_HOME/nsctrl``, else ``~/.cache/nsctrl``)
 under a key that hashes the sources, the compiler, the flags, the Python ABI and
@@ -114,7 +114,8 @@ def sources(model_id: str) -> list[Path]:
     g, c = model_dir(model_id), csrc_dir()
     prefix = f"nsctrl_{model_id}"
     return [g / f"{prefix}.c", g / f"{prefix}_registry.c", g / f"{prefix}.h",
-            c / "module.c", c / "nsctrl_registry.h", c / "loop.c", c / "nsctrl_module.h"]
+            c / "module.c", c / "nsctrl_registry.h", c / "loop.c", c / "nsctrl_module.h",
+            c / "command.c"]
 
 
 def check_generated(model_id: str) -> dict:
@@ -176,7 +177,8 @@ def compile_library(model_id: str, target: Path) -> None:
     p = f"nsctrl_{model_id}"
     cmd = [*_compiler(), *_flags(), *(f"-I{d}" for d in _include_dirs(model_id)),
            f"-DNSCTRL_REGISTRY={p}_registry", f"-DNSCTRL_MODINIT=PyInit__{p}",
-           f'-DNSCTRL_MODNAME="_{p}"', str(src[3]), str(src[5]), str(src[0]), str(src[1]), "-lm"]
+           f'-DNSCTRL_MODNAME="_{p}"', str(src[3]), str(src[5]), str(src[7]), str(src[0]), str(src[1]),
+           "-lm"]
     fd, tmp = tempfile.mkstemp(prefix=target.name + ".", suffix=".tmp", dir=target.parent)
     os.close(fd)
     try:

@@ -123,7 +123,7 @@ class LoopVectors:
         """The scenario's part of the compiled loop's named fields: the generated functions
         (controller step, plant, disturbance) and :attr:`LOOP_FIELDS`."""
         return {"step": Library.name(self.law, "step"), "plant": "rk4",
-                "disturbance": "disturbance", "r": self.command.r0,  # a moving command: per chunk
+                "disturbance": "disturbance", "r": self.command.r0, "command": self.command.table,
                 **{f: getattr(self, f) for f in self.LOOP_FIELDS}}
 
 
@@ -209,6 +209,7 @@ class Controller:
         self._step = lib.function(lib.name(self.law, "step"), self.model.p, self.c)
         self._init = lib.function(lib.name(self.law, "init"), self.model.p, self.c)
         self.Ts = scenario.Ts
+        self._t = np.zeros(1)  # the time of _command_at, s
         self.reset()
 
     def reset(self, q=None, dq=None) -> None:
@@ -273,8 +274,15 @@ class Controller:
             Diagnostics (layout ``layouts["y"]``).
         """
         if r is None:
-            r = self.command.r0 if self.command.constant else self.command.samples(t)[0]
+            r = self.command.r0 if self.command.constant else self._command_at(t, self.command.r0.copy())
         return self._step(t, q, dq, s, r)
+
+    def _command_at(self, t: float, r: np.ndarray) -> np.ndarray:
+        """r (holding the constant parts) with the moving command's parts at t written in, by
+        the compiled loop's evaluation of the command table (nsctrl/csrc/command.c)."""
+        self._t[0] = t
+        self.model.lib.command(command=self.command.table, t=self._t, r=r)
+        return r
 
     def step(self, q, dq) -> np.ndarray:
         """One sampling period: measurements q (rad), dq (rad/s) -> joint torque tau (N m).
@@ -298,7 +306,7 @@ class Controller:
         if self.online is not None:
             self.online.advance(self.r)
         elif not self.command.constant:
-            self.r = self.command.samples(t)[0]
+            self._command_at(t, self.r)
         tau, self.s, self.y = self._step(t, q, dq, self.s, self.r)
         self.k += 1
         return tau

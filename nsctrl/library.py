@@ -360,6 +360,26 @@ class Library:
         """
         return self._ext.simulate(**fields)
 
+    def command(self, **fields) -> None:
+        """Rows of a moving command r from its table (``csrc/command.c``, ``command``), as the
+        compiled loop evaluates it every period.
+
+        Parameters
+        ----------
+        **fields
+            By name: ``command`` (the table, :attr:`nsctrl.trajectory.command.Command.table`),
+            ``t`` (the times, s, K float64), ``r`` (K rows of r holding the constant parts,
+            e.g. :attr:`~nsctrl.trajectory.command.Command.r0`; written in place).
+
+        Raises
+        ------
+        TypeError
+            Naming a missing, unknown or ill-sized field.
+        ValueError
+            If the table is malformed (naming what is wrong in it).
+        """
+        self._ext.command(**fields)
+
     def integrate(self, **fields) -> tuple[int, int]:
         """Run a compiled continuous closed loop by RK4 (``csrc/loop.c``, ``integrate``).
 

@@ -4,7 +4,8 @@ The plant is continuous: (1) is integrated by RK4 (``substeps`` steps per
 sampling period) with tau held over each period (zero-order hold). The
 controller sees q (quantised when the scenario asks) and dq at the sampling
 instants. The loop runs in compiled code (``csrc/loop.c``), in chunks so
-that a long run can report progress; Python never runs once per period.
+that a long run can report progress; Python never runs once per period, nor once per
+chunk for a moving command (its polynomials are evaluated in C, ``csrc/command.c``).
 The scenario reaches the compiled loop through :func:`nsctrl.controller.loop_vectors`
 and :meth:`nsctrl.library.Library.simulate` (named fields). The checks before and
 after a run are in :mod:`nsctrl.feasibility`; the torque-level loop (23) is
@@ -207,12 +208,9 @@ def _run_chunks(scenario: Scenario, plant: Robot, kind: str, vec, rec, state, pr
     fields = vec.loop_fields()
     t0 = time.perf_counter()
     k, status, shown = 0, 0, False
-    cmd = vec.command  # r: one row, or one per instant of a chunk (a moving command)
     try:
         while k <= N and status == 0:
             k1 = min(k + CHUNK, N + 1)
-            if not cmd.constant:
-                fields["r"] = cmd.samples(np.arange(k, k1) * scenario.Ts)
             status, k = plant.lib.simulate(
                 **fields, k0=k, k1=k1, n_periods=N, substeps=scenario.substeps,
                 Ts=scenario.Ts, record_every=scenario.record_every, dq_limit=dq_limit, q=q, dq=dq,

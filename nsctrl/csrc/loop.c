@@ -1,48 +1,11 @@
 /* nsctrl's closed loops in C: the sampled loop `simulate` (generated controller + RK4
- * plant + disturbances + sensing) and the continuous loop `integrate`, both called from
- * nsctrl/library.py with their fields by keyword. Part of the extension of module.c. */
+ * plant + disturbances + sensing, the moving command from command.c) and the continuous
+ * loop `integrate`, both called from nsctrl/library.py with their fields by keyword. Part
+ * of the extension of module.c. */
 #include "nsctrl_module.h"
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
-
-/* Both loops take their fields by keyword only, so that a call naming a field that is
- * not here, or leaving one out, fails with a TypeError naming it (nsctrl/library.py is
- * the one caller). */
-static int keywords_only(PyObject *args, PyObject *kw, char **kwlist, const char *fname) {
-  if (PyTuple_GET_SIZE(args)) {
-    PyErr_Format(PyExc_TypeError, "%s() takes its fields by keyword only (got %zd positional)",
-                 fname, PyTuple_GET_SIZE(args));
-    return -1;
-  }
-  PyObject *key, *value;
-  Py_ssize_t pos = 0;
-  while (kw && PyDict_Next(kw, &pos, &key, &value)) {
-    const char *k = PyUnicode_Check(key) ? PyUnicode_AsUTF8(key) : NULL;
-    int known = 0;
-    for (char **f = kwlist; k && *f && !known; ++f) known = strcmp(*f, k) == 0;
-    if (!known) {
-      PyErr_Format(PyExc_TypeError, "%s(): unknown field %R", fname, key);
-      return -1;
-    }
-  }
-  return 0;
-}
-
-/* An array argument `what` of exactly `size` float64 entries, C-contiguous (writable when
- * out): its data in *data, else -1 and a TypeError naming it. */
-static int check_vec(PyObject *o, npy_intp size, const char *fname, const char *what, int out,
-                     double **data) {
-  if (!PyArray_Check(o) || PyArray_TYPE((PyArrayObject *)o) != NPY_DOUBLE ||
-      !PyArray_IS_C_CONTIGUOUS((PyArrayObject *)o) ||
-      (out && !PyArray_ISWRITEABLE((PyArrayObject *)o)) || PyArray_SIZE((PyArrayObject *)o) != size) {
-    PyErr_Format(PyExc_TypeError, "%s: %s must be a %sC-contiguous float64 array of %zd entries",
-                 fname, what, out ? "writable " : "", (Py_ssize_t)size);
-    return -1;
-  }
-  *data = (double *)PyArray_DATA((PyArrayObject *)o);
-  return 0;
-}
 
 /* Position of the input (out = 0) or output (out = 1) called `name` of a generated
  * function, from the names the generated code carries (the manifest records the same
@@ -116,14 +79,15 @@ typedef struct {
   double *q, *dq, *s, *pp, *pc, *c, *r, *quant, *lo, *hi, *dd, *qs, *dqs;
   double *rt, *rq, *rdq, *rtau, *rs, *ry, *rqm, *rdqm;
   double qm[64], dqm[64], tau[64], tau_ext[64], tau_p[64], s_next[256], y[256], q_next[64],
-      dq_next[64];
+      dq_next[64], r_now[256];
+  nsctrl_command cmd;
   call_t ctrl, rk4, dist;
 } loop_t;
 
 /* The loop's arrays, each checked against the size the generated functions give. */
 typedef struct {
-  PyObject *q, *dq, *s, *pp, *pc, *c, *r, *quant, *lo, *hi, *d, *qs, *dqs, *rt, *rq, *rdq, *rtau,
-      *rs, *ry, *rqm, *rdqm;
+  PyObject *q, *dq, *s, *pp, *pc, *c, *r, *cmd, *quant, *lo, *hi, *d, *qs, *dqs, *rt, *rq, *rdq,
+      *rtau, *rs, *ry, *rqm, *rdqm;
 } loop_arrays;
 
 static int loop_check(loop_t *L, const loop_arrays *A) {
@@ -135,31 +99,33 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
                  L->cond_index, (long long)L->ny);
     return -1;
   }
-  if (check_vec(A->q, n, f, "q", 1, &L->q) || check_vec(A->dq, n, f, "dq", 1, &L->dq) ||
-      check_vec(A->s, L->ns, f, "s", 1, &L->s) || check_vec(A->pp, L->np, f, "p_plant", 0, &L->pp) ||
-      check_vec(A->pc, L->np, f, "p_ctrl", 0, &L->pc) || check_vec(A->c, L->nc, f, "c", 0, &L->c) ||
-      check_vec(A->quant, n, f, "quantum", 0, &L->quant) ||
-      check_vec(A->lo, n, f, "q_lower", 0, &L->lo) || check_vec(A->hi, n, f, "q_upper", 0, &L->hi) ||
-      check_vec(A->d, L->nd, f, "d", 0, &L->dd) || check_vec(A->qs, n, f, "q_std", 0, &L->qs) ||
-      check_vec(A->dqs, n, f, "dq_std", 0, &L->dqs) || check_vec(A->rt, R, f, "rec_t", 1, &L->rt) ||
-      check_vec(A->rq, R * n, f, "rec_q", 1, &L->rq) ||
-      check_vec(A->rdq, R * n, f, "rec_dq", 1, &L->rdq) ||
-      check_vec(A->rtau, R * n, f, "rec_tau", 1, &L->rtau) ||
-      check_vec(A->rs, R * L->ns, f, "rec_s", 1, &L->rs) ||
-      check_vec(A->ry, R * L->ny, f, "rec_y", 1, &L->ry))
-    return -1;
-  /* r: one row (a constant command) or one row per instant k0 .. the last of this call */
+  struct { PyObject *o; long long size; const char *what; int out; double **data; } v[] = {
+      {A->q, n, "q", 1, &L->q}, {A->dq, n, "dq", 1, &L->dq}, {A->s, L->ns, "s", 1, &L->s},
+      {A->pp, L->np, "p_plant", 0, &L->pp}, {A->pc, L->np, "p_ctrl", 0, &L->pc},
+      {A->c, L->nc, "c", 0, &L->c}, {A->quant, n, "quantum", 0, &L->quant},
+      {A->lo, n, "q_lower", 0, &L->lo}, {A->hi, n, "q_upper", 0, &L->hi},
+      {A->d, L->nd, "d", 0, &L->dd}, {A->qs, n, "q_std", 0, &L->qs},
+      {A->dqs, n, "dq_std", 0, &L->dqs}, {A->rt, R, "rec_t", 1, &L->rt},
+      {A->rq, R * n, "rec_q", 1, &L->rq}, {A->rdq, R * n, "rec_dq", 1, &L->rdq},
+      {A->rtau, R * n, "rec_tau", 1, &L->rtau}, {A->rs, R * L->ns, "rec_s", 1, &L->rs},
+      {A->ry, R * L->ny, "rec_y", 1, &L->ry}};
+  for (size_t i = 0; i < sizeof v / sizeof v[0]; ++i)
+    if (nsctrl_check_vec(v[i].o, v[i].size, f, v[i].what, v[i].out, v[i].data)) return -1;
+  /* r: the command at t = 0, one row, its moving parts rewritten every period from the table
+   * `command` (command.c); with an empty table, one row (a constant command) or one row per
+   * instant k0 .. the last of this call (a command the caller evaluated) */
+  if (nsctrl_command_open(&L->cmd, A->cmd, L->nr, f)) return -1;
   long long rows = (L->k1 > L->n_periods ? L->n_periods : L->k1 - 1) - L->k0 + 1;
-  int one_row = PyArray_Check(A->r) && PyArray_SIZE((PyArrayObject *)A->r) == L->nr;
+  int one_row = L->cmd.n || (PyArray_Check(A->r) && PyArray_SIZE((PyArrayObject *)A->r) == L->nr);
   L->r_stride = one_row ? 0 : L->nr;
-  if (check_vec(A->r, one_row ? L->nr : rows * L->nr, f, "r", 0, &L->r)) return -1;
+  if (nsctrl_check_vec(A->r, one_row ? L->nr : rows * L->nr, f, "r", 0, &L->r)) return -1;
+  memcpy(L->r_now, L->r, L->nr * sizeof(double));
   L->noisy = 0;
   for (casadi_int i = 0; i < n; ++i) L->noisy |= L->qs[i] > 0 || L->dqs[i] > 0;
   L->rqm = L->rdqm = NULL;
-  if (L->noisy ? check_vec(A->rqm, R * n, f, "rec_q_meas", 1, &L->rqm) ||
-                     check_vec(A->rdqm, R * n, f, "rec_dq_meas", 1, &L->rdqm)
-               : check_vec(A->rqm, 0, f, "rec_q_meas", 1, &L->rqm) ||
-                     check_vec(A->rdqm, 0, f, "rec_dq_meas", 1, &L->rdqm))
+  long long nm = L->noisy ? R * n : 0;
+  if (nsctrl_check_vec(A->rqm, nm, f, "rec_q_meas", 1, &L->rqm) ||
+      nsctrl_check_vec(A->rdqm, nm, f, "rec_dq_meas", 1, &L->rdqm))
     return -1;
   if (!L->noisy) L->rqm = L->rdqm = NULL;
   return 0;
@@ -182,14 +148,14 @@ static int loop_bind(loop_t *L, const loop_arrays *A) {
   L->ny = io_rows(c, co_y, 1), L->np = io_rows(p, pi_p, 0), L->nc = io_rows(c, ci_c, 0);
   L->nr = io_rows(c, ci_r, 0);
   L->ci_r = ci_r;
-  if (L->n > 64 || L->ns > 256 || L->ny > 256) {
+  if (L->n > 64 || L->ns > 256 || L->ny > 256 || L->nr > 256) {
     PyErr_SetString(PyExc_RuntimeError, "simulate: dimensions too large");
     return -1;
   }
   if (loop_check(L, A)) return -1;
   call_t *C = &L->ctrl, *P = &L->rk4, *D = &L->dist;
   C->arg[ci_t] = &L->t, C->arg[ci_q] = L->qm, C->arg[ci_dq] = L->dqm, C->arg[ci_s] = L->s;
-  C->arg[ci_p] = L->pc, C->arg[ci_c] = L->c;
+  C->arg[ci_p] = L->pc, C->arg[ci_c] = L->c, C->arg[ci_r] = L->r_now;
   C->res[co_tau] = L->tau, C->res[co_s] = L->s_next, C->res[co_y] = L->y;
   P->arg[pi_q] = L->q, P->arg[pi_dq] = L->dq, P->arg[pi_tau] = L->tau_p, P->arg[pi_dt] = &L->h;
   P->arg[pi_p] = L->pp, P->res[po_q] = L->q_next, P->res[po_dq] = L->dq_next;
@@ -255,7 +221,8 @@ static int loop_run(loop_t *L, long long *k_out) {
   for (k = L->k0; k <= k_last; ++k) {
     L->t = (double)k * L->Ts;
     loop_measure(L, k);
-    L->ctrl.arg[L->ci_r] = L->r + (k - L->k0) * L->r_stride;
+    if (L->cmd.n) nsctrl_command_eval(&L->cmd, L->t, L->r_now);
+    else L->ctrl.arg[L->ci_r] = L->r + (k - L->k0) * L->r_stride;
     call_eval(&L->ctrl);
     if (L->y[L->cond_index] > L->cond_stop) {
       status = 3;
@@ -278,8 +245,8 @@ static int loop_run(loop_t *L, long long *k_out) {
 
 /* simulate(*, step, plant, disturbance, k0, k1, n_periods, substeps, Ts, record_every,
  *          dq_limit, cond_stop, cond_index, limit_stop, seed, q, dq, s, p_plant, p_ctrl, c, r,
- *          quantum, q_lower, q_upper, d, q_std, dq_std, rec_t, rec_q, rec_dq, rec_tau, rec_s,
- *          rec_y, rec_q_meas, rec_dq_meas) -> (status, k)          (keywords only)
+ *          command, quantum, q_lower, q_upper, d, q_std, dq_std, rec_t, rec_q, rec_dq, rec_tau,
+ *          rec_s, rec_y, rec_q_meas, rec_dq_meas) -> (status, k)          (keywords only)
  *
  * step, plant, disturbance: the generated controller step (<kind>_<task>_step), plant
  * (rk4) and disturbance functions. The plant is driven by tau + tau_ext, tau_ext =
@@ -290,8 +257,10 @@ static int loop_run(loop_t *L, long long *k_out) {
  *
  * Runs sampling instants k = k0 .. k1-1 (and k = n_periods itself when k1 > n_periods:
  * controller evaluated and recorded, no integration). q, dq, s are updated in place.
- * r is the command: one row (a constant command) or one row per instant k0, k0 + 1, ...
- * of this call (a moving command, evaluated by the caller for the chunk).
+ * r is the command at t = 0 (one row) and `command` the table of its moving parts
+ * (nsctrl/trajectory/table.py), evaluated into r at every instant (command.c); with a
+ * table of no pieces, r is one row (a constant command) or one row per instant k0, k0 + 1,
+ * ... of this call (a command the caller evaluated).
  * At instant k the controller maps (t, measured q, dq, s, r, p_ctrl, c) to (tau, s_next, y);
  * the plant maps (q, dq, tau, dt = Ts / substeps, p_plant) to (q_next, dq_next), substeps
  * times (arguments found by name). Samples with k % record_every == 0 or k == n_periods
@@ -303,17 +272,17 @@ static int loop_parse(PyObject *args, PyObject *kw, loop_t *L, loop_arrays *A, c
   static char *kwlist[] = {"step", "plant", "disturbance", "k0", "k1", "n_periods", "substeps",
                            "Ts", "record_every", "dq_limit", "cond_stop", "cond_index",
                            "limit_stop", "seed", "q", "dq", "s", "p_plant", "p_ctrl", "c", "r",
-                           "quantum", "q_lower", "q_upper", "d", "q_std", "dq_std", "rec_t",
-                           "rec_q", "rec_dq", "rec_tau", "rec_s", "rec_y", "rec_q_meas",
+                           "command", "quantum", "q_lower", "q_upper", "d", "q_std", "dq_std",
+                           "rec_t", "rec_q", "rec_dq", "rec_tau", "rec_s", "rec_y", "rec_q_meas",
                            "rec_dq_meas", NULL};
-  if (keywords_only(args, kw, kwlist, "simulate")) return -1;
+  if (nsctrl_keywords_only(args, kw, kwlist, "simulate")) return -1;
   return PyArg_ParseTupleAndKeywords(
-             args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOO:simulate", kwlist, &names[0],
+             args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOOO:simulate", kwlist, &names[0],
              &names[1], &names[2], &L->k0, &L->k1, &L->n_periods, &L->substeps, &L->Ts,
              &L->record_every, &L->dq_limit, &L->cond_stop, &L->cond_index, &L->limit_stop,
-             &L->seed, &A->q, &A->dq, &A->s, &A->pp, &A->pc, &A->c, &A->r, &A->quant, &A->lo, &A->hi,
-             &A->d, &A->qs, &A->dqs, &A->rt, &A->rq, &A->rdq, &A->rtau, &A->rs, &A->ry, &A->rqm,
-             &A->rdqm)
+             &L->seed, &A->q, &A->dq, &A->s, &A->pp, &A->pc, &A->c, &A->r, &A->cmd, &A->quant,
+             &A->lo, &A->hi, &A->d, &A->qs, &A->dqs, &A->rt, &A->rq, &A->rdq, &A->rtau, &A->rs,
+             &A->ry, &A->rqm, &A->rdqm)
              ? 0
              : -1;
 }
@@ -354,7 +323,7 @@ PyObject *nsctrl_integrate(PyObject *mod, PyObject *args, PyObject *kw) {
   double dt;
   PyObject *ox, *op, *oc, *orx, *ory, *ret = NULL;
   double *x_next = NULL;
-  if (keywords_only(args, kw, kwlist, f) ||
+  if (nsctrl_keywords_only(args, kw, kwlist, f) ||
       !PyArg_ParseTupleAndKeywords(args, kw, "ssLdOOOOO:integrate", kwlist, &rk_name, &out_name,
                                    &n_steps, &dt, &ox, &op, &oc, &orx, &ory))
     return NULL;
@@ -369,9 +338,10 @@ PyObject *nsctrl_integrate(PyObject *mod, PyObject *args, PyObject *kw) {
   casadi_int nx = io_rows(rk.e, ri_x, 0), np = io_rows(rk.e, ri_p, 0), nc = io_rows(rk.e, ri_c, 0);
   casadi_int ny = io_rows(out.e, oo_y, 1);
   double *x, *p, *c, *rx, *ry;
-  if (check_vec(ox, nx, f, "x", 1, &x) || check_vec(op, np, f, "p", 0, &p) ||
-      check_vec(oc, nc, f, "c", 0, &c) || check_vec(orx, (n_steps + 1) * nx, f, "rec_x", 1, &rx) ||
-      check_vec(ory, (n_steps + 1) * ny, f, "rec_y", 1, &ry))
+  if (nsctrl_check_vec(ox, nx, f, "x", 1, &x) || nsctrl_check_vec(op, np, f, "p", 0, &p) ||
+      nsctrl_check_vec(oc, nc, f, "c", 0, &c) ||
+      nsctrl_check_vec(orx, (n_steps + 1) * nx, f, "rec_x", 1, &rx) ||
+      nsctrl_check_vec(ory, (n_steps + 1) * ny, f, "rec_y", 1, &ry))
     goto done;
   if (!(x_next = PyMem_Calloc(nx, sizeof(double)))) {
     PyErr_NoMemory();

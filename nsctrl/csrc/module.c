@@ -4,7 +4,7 @@
  * Hand-written, generic over the model: compiled once per generated library with
  *   -DNSCTRL_REGISTRY=nsctrl_<id>_registry -DNSCTRL_MODINIT=PyInit__nsctrl_<id>
  *   -DNSCTRL_MODNAME=\"_nsctrl_<id>\"
- * together with loop.c, generated/nsctrl_<id>.c and generated/nsctrl_<id>_registry.c.
+ * together with loop.c, command.c, generated/nsctrl_<id>.c and generated/nsctrl_<id>_registry.c.
  */
 #define NSCTRL_IMPORT_ARRAY
 #include "nsctrl_module.h"
@@ -17,6 +17,44 @@ const nsctrl_entry *nsctrl_find_entry(const char *name) {
   for (const nsctrl_entry *e = NSCTRL_REGISTRY; e->name; ++e)
     if (strcmp(e->name, name) == 0) return e;
   return NULL;
+}
+
+/* ---- Argument checks of the functions taking fields by keyword (loop.c, command.c) ----
+ * Fields by keyword only, so that a call naming a field that is not there, or leaving one
+ * out, fails with a TypeError naming it (nsctrl/library.py is the one caller). */
+int nsctrl_keywords_only(PyObject *args, PyObject *kw, char **kwlist, const char *fname) {
+  if (PyTuple_GET_SIZE(args)) {
+    PyErr_Format(PyExc_TypeError, "%s() takes its fields by keyword only (got %zd positional)",
+                 fname, PyTuple_GET_SIZE(args));
+    return -1;
+  }
+  PyObject *key, *value;
+  Py_ssize_t pos = 0;
+  while (kw && PyDict_Next(kw, &pos, &key, &value)) {
+    const char *k = PyUnicode_Check(key) ? PyUnicode_AsUTF8(key) : NULL;
+    int known = 0;
+    for (char **f = kwlist; k && *f && !known; ++f) known = strcmp(*f, k) == 0;
+    if (!known) {
+      PyErr_Format(PyExc_TypeError, "%s(): unknown field %R", fname, key);
+      return -1;
+    }
+  }
+  return 0;
+}
+
+/* An array argument `what` of exactly `size` float64 entries, C-contiguous (writable when
+ * out): its data in *data, else -1 and a TypeError naming it. */
+int nsctrl_check_vec(PyObject *o, npy_intp size, const char *fname, const char *what, int out,
+                     double **data) {
+  if (!PyArray_Check(o) || PyArray_TYPE((PyArrayObject *)o) != NPY_DOUBLE ||
+      !PyArray_IS_C_CONTIGUOUS((PyArrayObject *)o) ||
+      (out && !PyArray_ISWRITEABLE((PyArrayObject *)o)) || PyArray_SIZE((PyArrayObject *)o) != size) {
+    PyErr_Format(PyExc_TypeError, "%s: %s must be a %sC-contiguous float64 array of %zd entries",
+                 fname, what, out ? "writable " : "", (Py_ssize_t)size);
+    return -1;
+  }
+  *data = (double *)PyArray_DATA((PyArrayObject *)o);
+  return 0;
 }
 
 /* ---- Func: a generated function with its trailing inputs bound --------------------- */
@@ -314,6 +352,8 @@ static PyMethodDef methods[] = {
      "closed-loop simulation in C, fields by keyword (see module.c)"},
     {"integrate", (PyCFunction)(void (*)(void))nsctrl_integrate, METH_VARARGS | METH_KEYWORDS,
      "continuous closed loop by RK4 in C, fields by keyword (see module.c)"},
+    {"command", (PyCFunction)(void (*)(void))nsctrl_command_rows, METH_VARARGS | METH_KEYWORDS,
+     "rows of the command r from its table, fields by keyword (see command.c)"},
     {"names", mod_names, METH_NOARGS, "names of the generated functions"},
     {NULL, NULL, 0, NULL}};
 

@@ -1,6 +1,6 @@
-/* Shared by nsctrl's two hand-written C files, compiled into one extension per model:
- * module.c (the generated functions as Python callables, the module) and loop.c (the
- * closed loops simulate and integrate). */
+/* Shared by nsctrl's hand-written C files, compiled into one extension per model:
+ * module.c (the generated functions as Python callables, the module, the argument checks),
+ * loop.c (the closed loops simulate and integrate) and command.c (the moving command r). */
 #ifndef NSCTRL_MODULE_H
 #define NSCTRL_MODULE_H
 
@@ -20,6 +20,33 @@
 const nsctrl_entry *nsctrl_find_entry(const char *name);
 /* Allocate the work arrays of e; -1 and a Python error on failure. */
 int nsctrl_setup_work(const nsctrl_entry *e, casadi_int **iw, casadi_real **w);
+/* The argument checks of the module functions taking fields by keyword (module.c): only
+ * keywords, each one of kwlist (else a TypeError naming it); an array `what` of exactly
+ * `size` float64 entries, C-contiguous (writable when out), its data in *data (else -1
+ * and a TypeError naming it). */
+int nsctrl_keywords_only(PyObject *args, PyObject *kw, char **kwlist, const char *fname);
+int nsctrl_check_vec(PyObject *o, npy_intp size, const char *fname, const char *what, int out,
+                     double **data);
+
+/* The command table (command.c, written by nsctrl/trajectory/table.py): up to
+ * NSCTRL_MAX_PIECES pieces, each a piecewise polynomial of N segments (knots t, d
+ * coordinates) written into r at the offsets off (position, rate, acceleration, anchor). */
+#define NSCTRL_MAX_PIECES 8
+typedef struct {
+  int kind, N, d, seg, off[4];
+  const double *t, *coef, *Ra;
+} nsctrl_piece;
+typedef struct {
+  int n;
+  nsctrl_piece piece[NSCTRL_MAX_PIECES];
+} nsctrl_command;
+/* Read the table (its data stays the caller's) for a command of nr entries; -1 and a
+ * Python error naming fname if it is malformed. */
+int nsctrl_command_open(nsctrl_command *cmd, PyObject *table, casadi_int nr, const char *fname);
+/* Write the moving parts of r at time t (s); the other entries are left as they are. */
+void nsctrl_command_eval(nsctrl_command *cmd, double t, double *r);
+PyObject *nsctrl_command_rows(PyObject *mod, PyObject *args, PyObject *kw);
+
 /* The closed loops (loop.c): module functions taking their fields by keyword. */
 PyObject *nsctrl_simulate(PyObject *mod, PyObject *args, PyObject *kw);
 PyObject *nsctrl_integrate(PyObject *mod, PyObject *args, PyObject *kw);

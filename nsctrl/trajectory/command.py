@@ -16,6 +16,7 @@ from ..spec import ConfigError, Scenario, matrix_rpy
 from . import so3
 from .sampled import SampledRotation, spline
 from .spec import Trajectory
+from .table import command_table
 from .waypoints import WaypointRotation, waypoint_curve
 
 
@@ -110,6 +111,9 @@ class Command:
         No path: r is the same at every instant (``r0``).
     r0 : ndarray
         r at t = 0.
+    table : ndarray
+        The moving parts as polynomials (:mod:`.table`), evaluated by the compiled loop
+        every period (``nsctrl/csrc/command.c``); ``[0.0]`` (no piece) for a constant r.
     """
 
     def __init__(self, scenario: Scenario, layout):
@@ -142,9 +146,11 @@ class Command:
             base.update(phi_cmd=np.zeros(3), R_a=np.array(w.R_cmd()).flatten(order="F"))
         self.base = np.concatenate([np.asarray(base[n], float).reshape(-1) for n, _ in self.layout])
         self.r0 = self.samples(np.zeros(1))[0]
+        self.table = command_table(self.task, self.rotation, self.joints, self.offsets, self.p)
 
     def samples(self, t) -> np.ndarray:
-        """r at the times t (s): shape (len(t), size)."""
+        """r at the times t (s): shape (len(t), size), in NumPy (the compiled loop evaluates
+        :attr:`table` instead, to the same values)."""
         t = np.atleast_1d(np.asarray(t, float))
         r = np.broadcast_to(self.base, (len(t), self.size)).copy()
         o, p = self.offsets, self.p

@@ -6,7 +6,7 @@
  * The operations are those of nsctrl/trajectory/spline.py (Hermite5) and waypoints.py
  * (WaypointRotation), in the same order, so the rows are NumPy's to the last bit where the
  * C library's pow(u, 3) is NumPy's (tests/test_trajectory_table.py measures it). */
-#include "nsctrl_module.h"
+#include "nsctrl_call.h"
 #include <math.h>
 #include <string.h>
 
@@ -126,14 +126,14 @@ PyObject *nsctrl_command_rows(PyObject *mod, PyObject *args, PyObject *kw) {
   static char *kwlist[] = {"command", "t", "r", NULL};
   const char *f = "command";
   PyObject *otab, *ot, *orr;
-  if (nsctrl_keywords_only(args, kw, kwlist, f) ||
+  if (keywords_only(args, kw, kwlist, f) ||
       !PyArg_ParseTupleAndKeywords(args, kw, "OOO:command", kwlist, &otab, &ot, &orr))
     return NULL;
   double *t, *r;
   npy_intp K = PyArray_Check(ot) ? PyArray_SIZE((PyArrayObject *)ot) : 0;
   npy_intp nr = K && PyArray_Check(orr) ? PyArray_SIZE((PyArrayObject *)orr) / K : 0;
   nsctrl_command cmd;
-  if (nsctrl_check_vec(ot, K, f, "t", 0, &t) || nsctrl_check_vec(orr, K * nr, f, "r", 1, &r) ||
+  if (check_vec(ot, K, f, "t", 0, &t) || check_vec(orr, K * nr, f, "r", 1, &r) ||
       nsctrl_command_open(&cmd, otab, (casadi_int)nr, f))
     return NULL;
   for (npy_intp j = 0; j < K; ++j) nsctrl_command_eval(&cmd, t[j], r + j * nr);

@@ -2,55 +2,10 @@
  * plant + disturbances + sensing, the moving command from command.c) and the continuous
  * loop `integrate`, both called from nsctrl/library.py with their fields by keyword. Part
  * of the extension of module.c. */
-#include "nsctrl_module.h"
+#include "nsctrl_call.h"
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
-
-/* Position of the input (out = 0) or output (out = 1) called `name` of a generated
- * function, from the names the generated code carries (the manifest records the same
- * interface): nothing here assumes an argument order. -1 and a KeyError if absent. */
-static int io_index(const nsctrl_entry *e, const char *name, int out) {
-  casadi_int k = out ? e->n_out() : e->n_in();
-  for (casadi_int i = 0; i < k; ++i)
-    if (strcmp(out ? e->name_out(i) : e->name_in(i), name) == 0) return (int)i;
-  if (!PyErr_Occurred())
-    PyErr_Format(PyExc_KeyError, "%s has no %s named %s", e->name, out ? "output" : "input", name);
-  return -1;
-}
-
-/* Rows of input (out = 0) or output (out = 1) number i of e (a column vector). */
-static casadi_int io_rows(const nsctrl_entry *e, int i, int out) {
-  return (out ? e->sparsity_out(i) : e->sparsity_in(i))[0];
-}
-
-/* A generated function with its work arrays and argument pointers. */
-typedef struct {
-  const nsctrl_entry *e;
-  casadi_int *iw;
-  casadi_real *w;
-  const casadi_real *arg[MAXIO * 4];
-  casadi_real *res[MAXIO * 4];
-} call_t;
-
-static int call_open(call_t *f, const char *name) {
-  memset(f, 0, sizeof *f);
-  f->e = nsctrl_find_entry(name);
-  if (!f->e) {
-    PyErr_Format(PyExc_KeyError, "no generated function %s", name);
-    return -1;
-  }
-  return nsctrl_setup_work(f->e, &f->iw, &f->w);
-}
-
-static void call_close(call_t *f) {
-  PyMem_Free(f->iw);
-  PyMem_Free(f->w);
-  f->iw = NULL;
-  f->w = NULL;
-}
-
-static void call_eval(call_t *f) { f->e->eval(f->arg, f->res, f->iw, f->w, 0); }
 
 /* Seeded white noise, counter-based (no state to carry between calls): the standard
  * normal of period k and channel j, by Box-Muller from two splitmix64 draws. */
@@ -99,18 +54,19 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
                  L->cond_index, (long long)L->ny);
     return -1;
   }
-  struct { PyObject *o; long long size; const char *what; int out; double **data; } v[] = {
-      {A->q, n, "q", 1, &L->q}, {A->dq, n, "dq", 1, &L->dq}, {A->s, L->ns, "s", 1, &L->s},
-      {A->pp, L->np, "p_plant", 0, &L->pp}, {A->pc, L->np, "p_ctrl", 0, &L->pc},
-      {A->c, L->nc, "c", 0, &L->c}, {A->quant, n, "quantum", 0, &L->quant},
-      {A->lo, n, "q_lower", 0, &L->lo}, {A->hi, n, "q_upper", 0, &L->hi},
-      {A->d, L->nd, "d", 0, &L->dd}, {A->qs, n, "q_std", 0, &L->qs},
-      {A->dqs, n, "dq_std", 0, &L->dqs}, {A->rt, R, "rec_t", 1, &L->rt},
-      {A->rq, R * n, "rec_q", 1, &L->rq}, {A->rdq, R * n, "rec_dq", 1, &L->rdq},
-      {A->rtau, R * n, "rec_tau", 1, &L->rtau}, {A->rs, R * L->ns, "rec_s", 1, &L->rs},
-      {A->ry, R * L->ny, "rec_y", 1, &L->ry}};
-  for (size_t i = 0; i < sizeof v / sizeof v[0]; ++i)
-    if (nsctrl_check_vec(v[i].o, v[i].size, f, v[i].what, v[i].out, v[i].data)) return -1;
+  if (check_vec(A->q, n, f, "q", 1, &L->q) || check_vec(A->dq, n, f, "dq", 1, &L->dq) ||
+      check_vec(A->s, L->ns, f, "s", 1, &L->s) || check_vec(A->pp, L->np, f, "p_plant", 0, &L->pp) ||
+      check_vec(A->pc, L->np, f, "p_ctrl", 0, &L->pc) || check_vec(A->c, L->nc, f, "c", 0, &L->c) ||
+      check_vec(A->quant, n, f, "quantum", 0, &L->quant) ||
+      check_vec(A->lo, n, f, "q_lower", 0, &L->lo) || check_vec(A->hi, n, f, "q_upper", 0, &L->hi) ||
+      check_vec(A->d, L->nd, f, "d", 0, &L->dd) || check_vec(A->qs, n, f, "q_std", 0, &L->qs) ||
+      check_vec(A->dqs, n, f, "dq_std", 0, &L->dqs) || check_vec(A->rt, R, f, "rec_t", 1, &L->rt) ||
+      check_vec(A->rq, R * n, f, "rec_q", 1, &L->rq) ||
+      check_vec(A->rdq, R * n, f, "rec_dq", 1, &L->rdq) ||
+      check_vec(A->rtau, R * n, f, "rec_tau", 1, &L->rtau) ||
+      check_vec(A->rs, R * L->ns, f, "rec_s", 1, &L->rs) ||
+      check_vec(A->ry, R * L->ny, f, "rec_y", 1, &L->ry))
+    return -1;
   /* r: the command at t = 0, one row, its moving parts rewritten every period from the table
    * `command` (command.c); with an empty table, one row (a constant command) or one row per
    * instant k0 .. the last of this call (a command the caller evaluated) */
@@ -118,14 +74,15 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
   long long rows = (L->k1 > L->n_periods ? L->n_periods : L->k1 - 1) - L->k0 + 1;
   int one_row = L->cmd.n || (PyArray_Check(A->r) && PyArray_SIZE((PyArrayObject *)A->r) == L->nr);
   L->r_stride = one_row ? 0 : L->nr;
-  if (nsctrl_check_vec(A->r, one_row ? L->nr : rows * L->nr, f, "r", 0, &L->r)) return -1;
+  if (check_vec(A->r, one_row ? L->nr : rows * L->nr, f, "r", 0, &L->r)) return -1;
   memcpy(L->r_now, L->r, L->nr * sizeof(double));
   L->noisy = 0;
   for (casadi_int i = 0; i < n; ++i) L->noisy |= L->qs[i] > 0 || L->dqs[i] > 0;
   L->rqm = L->rdqm = NULL;
-  long long nm = L->noisy ? R * n : 0;
-  if (nsctrl_check_vec(A->rqm, nm, f, "rec_q_meas", 1, &L->rqm) ||
-      nsctrl_check_vec(A->rdqm, nm, f, "rec_dq_meas", 1, &L->rdqm))
+  if (L->noisy ? check_vec(A->rqm, R * n, f, "rec_q_meas", 1, &L->rqm) ||
+                     check_vec(A->rdqm, R * n, f, "rec_dq_meas", 1, &L->rdqm)
+               : check_vec(A->rqm, 0, f, "rec_q_meas", 1, &L->rqm) ||
+                     check_vec(A->rdqm, 0, f, "rec_dq_meas", 1, &L->rdqm))
     return -1;
   if (!L->noisy) L->rqm = L->rdqm = NULL;
   return 0;
@@ -275,7 +232,7 @@ static int loop_parse(PyObject *args, PyObject *kw, loop_t *L, loop_arrays *A, c
                            "command", "quantum", "q_lower", "q_upper", "d", "q_std", "dq_std",
                            "rec_t", "rec_q", "rec_dq", "rec_tau", "rec_s", "rec_y", "rec_q_meas",
                            "rec_dq_meas", NULL};
-  if (nsctrl_keywords_only(args, kw, kwlist, "simulate")) return -1;
+  if (keywords_only(args, kw, kwlist, "simulate")) return -1;
   return PyArg_ParseTupleAndKeywords(
              args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOOO:simulate", kwlist, &names[0],
              &names[1], &names[2], &L->k0, &L->k1, &L->n_periods, &L->substeps, &L->Ts,
@@ -323,7 +280,7 @@ PyObject *nsctrl_integrate(PyObject *mod, PyObject *args, PyObject *kw) {
   double dt;
   PyObject *ox, *op, *oc, *orx, *ory, *ret = NULL;
   double *x_next = NULL;
-  if (nsctrl_keywords_only(args, kw, kwlist, f) ||
+  if (keywords_only(args, kw, kwlist, f) ||
       !PyArg_ParseTupleAndKeywords(args, kw, "ssLdOOOOO:integrate", kwlist, &rk_name, &out_name,
                                    &n_steps, &dt, &ox, &op, &oc, &orx, &ory))
     return NULL;
@@ -338,10 +295,9 @@ PyObject *nsctrl_integrate(PyObject *mod, PyObject *args, PyObject *kw) {
   casadi_int nx = io_rows(rk.e, ri_x, 0), np = io_rows(rk.e, ri_p, 0), nc = io_rows(rk.e, ri_c, 0);
   casadi_int ny = io_rows(out.e, oo_y, 1);
   double *x, *p, *c, *rx, *ry;
-  if (nsctrl_check_vec(ox, nx, f, "x", 1, &x) || nsctrl_check_vec(op, np, f, "p", 0, &p) ||
-      nsctrl_check_vec(oc, nc, f, "c", 0, &c) ||
-      nsctrl_check_vec(orx, (n_steps + 1) * nx, f, "rec_x", 1, &rx) ||
-      nsctrl_check_vec(ory, (n_steps + 1) * ny, f, "rec_y", 1, &ry))
+  if (check_vec(ox, nx, f, "x", 1, &x) || check_vec(op, np, f, "p", 0, &p) ||
+      check_vec(oc, nc, f, "c", 0, &c) || check_vec(orx, (n_steps + 1) * nx, f, "rec_x", 1, &rx) ||
+      check_vec(ory, (n_steps + 1) * ny, f, "rec_y", 1, &ry))
     goto done;
   if (!(x_next = PyMem_Calloc(nx, sizeof(double)))) {
     PyErr_NoMemory();

@@ -1,6 +1,7 @@
 /* Shared by nsctrl's hand-written C files, compiled into one extension per model:
- * module.c (the generated functions as Python callables, the module, the argument checks),
- * loop.c (the closed loops simulate and integrate) and command.c (the moving command r). */
+ * module.c (the generated functions as Python callables, the module), loop.c (the
+ * closed loops simulate and integrate), cycle.c (the Franka torque-loop cycle) and
+ * command.c (the moving command r). */
 #ifndef NSCTRL_MODULE_H
 #define NSCTRL_MODULE_H
 
@@ -20,14 +21,9 @@
 const nsctrl_entry *nsctrl_find_entry(const char *name);
 /* Allocate the work arrays of e; -1 and a Python error on failure. */
 int nsctrl_setup_work(const nsctrl_entry *e, casadi_int **iw, casadi_real **w);
-/* The argument checks of the module functions taking fields by keyword (module.c): only
- * keywords, each one of kwlist (else a TypeError naming it); an array `what` of exactly
- * `size` float64 entries, C-contiguous (writable when out), its data in *data (else -1
- * and a TypeError naming it). */
-int nsctrl_keywords_only(PyObject *args, PyObject *kw, char **kwlist, const char *fname);
-int nsctrl_check_vec(PyObject *o, npy_intp size, const char *fname, const char *what, int out,
-                     double **data);
-
+/* The closed loops (loop.c): module functions taking their fields by keyword. */
+PyObject *nsctrl_simulate(PyObject *mod, PyObject *args, PyObject *kw);
+PyObject *nsctrl_integrate(PyObject *mod, PyObject *args, PyObject *kw);
 /* The command table (command.c, written by nsctrl/trajectory/table.py): up to
  * NSCTRL_MAX_PIECES pieces, each a piecewise polynomial of N segments (knots t, d
  * coordinates) written into r at the offsets off (position, rate, acceleration, anchor). */
@@ -45,10 +41,10 @@ typedef struct {
 int nsctrl_command_open(nsctrl_command *cmd, PyObject *table, casadi_int nr, const char *fname);
 /* Write the moving parts of r at time t (s); the other entries are left as they are. */
 void nsctrl_command_eval(nsctrl_command *cmd, double t, double *r);
+/* command(*, command, t, r): rows of r at the times t (command.c), fields by keyword. */
 PyObject *nsctrl_command_rows(PyObject *mod, PyObject *args, PyObject *kw);
-
-/* The closed loops (loop.c): module functions taking their fields by keyword. */
-PyObject *nsctrl_simulate(PyObject *mod, PyObject *args, PyObject *kw);
-PyObject *nsctrl_integrate(PyObject *mod, PyObject *args, PyObject *kw);
+/* The Franka torque-loop cycle (cycle.c): its constructor and its type's set-up. */
+PyObject *nsctrl_cycle(PyObject *mod, PyObject *args, PyObject *kw);
+int nsctrl_cycle_ready(void);
 
 #endif

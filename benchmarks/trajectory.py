@@ -3,7 +3,10 @@
 
 * the closed loop (``simulate``) with a trajectory against the same scenario with a
   constant command (the path removed: the command held at its first point), same robot,
-  same controller, rounds interleaved side by side, medians;
+  same controller, rounds interleaved side by side, medians; in a full run also the
+  instructions of the compiled loop (callgrind, independent of the machine's load) with
+  the path and with the held command, and those of the command's evaluation in it
+  (``nsctrl_command_eval``, nsctrl/csrc/command.c);
 * ``Controller.step`` on the Panda: with a constant command, with an online target moving
   (Ruckig advancing every period), and with ``set_target`` before every period (Ruckig
   replanning every period: the worst case), CPU time per call, medians.
@@ -13,11 +16,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import statistics
+import sys
+import tempfile
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
+
+from benchmarks.callgrind import annotated_callgrind, parse_callgrind
+from benchmarks.common import HERE
 
 from nsctrl import Controller, Robot, load_scenario, simulate
 from nsctrl.trajectory.command import resolve
@@ -51,6 +61,35 @@ def bench_loop(name: str, kind: str, rounds: int, duration: float | None) -> dic
     a, b = statistics.median(t_path), statistics.median(t_const)
     return {"scenario": name, "controller": kind, "periods": sc.n_periods, "rounds": rounds,
             "trajectory_s": a, "constant_s": b, "overhead": a / b - 1}
+
+
+_CHILD = ("import dataclasses; from nsctrl import Robot, load_scenario, simulate; "
+          "from benchmarks.trajectory import held; "
+          "sc = dataclasses.replace(load_scenario({name!r}, controller={kind!r}), duration={seconds!r}); "
+          "simulate(held(sc, Robot(sc.robot)) if {held} else sc, progress=False)")
+
+
+def loop_instructions(name: str, kind: str, seconds: float) -> dict | None:
+    """Instructions (callgrind Ir) of the compiled loop (``nsctrl_simulate``) over ``seconds``
+    of the scenario with its path and with the held command, and of the command's
+    evaluation inside it; None without valgrind."""
+    if not shutil.which("valgrind"):
+        return None
+    ir = {}
+    for case in ("path", "held"):
+        with tempfile.TemporaryDirectory(prefix="nsctrl-bench-cg-") as tmp:
+            code = _CHILD.format(name=name, kind=kind, seconds=seconds, held=case == "held")
+            ann = annotated_callgrind(Path(tmp) / "callgrind.out",
+                                      ["--toggle-collect=nsctrl_simulate", sys.executable, "-c", code],
+                                      f"callgrind of {name}/{kind}", cwd=HERE.parent)
+        funcs = parse_callgrind(ann or "")
+        if "nsctrl_simulate" not in funcs:
+            return None
+        ir[case] = (funcs["nsctrl_simulate"]["ir"], funcs.get("nsctrl_command_eval", {"ir": 0})["ir"])
+    n = int(round(seconds / load_scenario(name).Ts)) + 1  # instants 0 .. N, each evaluated
+    return {"scenario": name, "controller": kind, "instants": n, "path_ir": ir["path"][0],
+            "held_ir": ir["held"][0], "command_ir_per_period": ir["path"][1] / n,
+            "command_share": ir["path"][1] / ir["path"][0], "overhead": ir["path"][0] / ir["held"][0] - 1}
 
 
 def _per_call(ctrl, q, dq, calls: int, before=None) -> float:
@@ -97,7 +136,10 @@ def run(quick: bool = False) -> dict:
     rounds = 3 if quick else 7
     loops = [bench_loop(name, kind, rounds, 4.0 if quick else None)
              for name in ("paper-circle", "panda-circle") for kind in ("pid", "nso")]
-    return {"loops": loops, "step": bench_step(2000 if quick else 20000, rounds)}
+    instr = [] if quick else [loop_instructions(name, "pid", seconds)
+                              for name, seconds in (("paper-circle", 3.0), ("panda-circle", 2.0))]
+    return {"loops": loops, "step": bench_step(2000 if quick else 20000, rounds),
+            "instructions": [i for i in instr if i is not None]}
 
 
 def report(R: dict) -> None:
@@ -107,6 +149,12 @@ def report(R: dict) -> None:
         print(f"    {r['scenario']:13s} {r['controller']}: {r['periods']} periods, trajectory "
               f"{r['trajectory_s']:.3f} s, constant {r['constant_s']:.3f} s: "
               f"{100 * r['overhead']:+.1f} % (target <= 10 %)")
+    for i in R.get("instructions", []):
+        n = i["instants"]
+        print(f"    {i['scenario']:13s} {i['controller']}: callgrind over {n} instants: the compiled "
+              f"loop {i['path_ir'] / n:.0f} instructions per period with the path, "
+              f"{i['held_ir'] / n:.0f} held: {100 * i['overhead']:+.1f} %; the command's evaluation "
+              f"{i['command_ir_per_period']:.0f} ({100 * i['command_share']:.1f} %)")
     s = R["step"]
     print(f"    Controller.step on the Panda (CPU time per call, medians of {s['rounds']} x "
           f"{s['calls']} calls): {s['step_us']:.2f} us with a constant command; "

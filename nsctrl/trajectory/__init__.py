@@ -3,6 +3,7 @@ and the null-space joints (docs/controller.md, "Trajectories").
 
 Modules: :mod:`.spec` (scenario tables and CSV files), :mod:`.spline`,
 :mod:`.waypoints`, :mod:`.sampled` (interpolants), :mod:`.so3` (rotations),
-:mod:`.command` (the command vector r of the generated law), :mod:`.online`
+:mod:`.command` (the command vector r of the generated law), :mod:`.table` (its moving
+parts as polynomial coefficients, evaluated in the compiled loop), :mod:`.online`
 (jerk-limited online targets), :mod:`.tracking` (tracking metrics).
 """

@@ -15,11 +15,20 @@
 enum { POLY = 0, GEODESIC = 1, HEADER = 7 };
 
 /* The segment i in [0, N-1] of time t: the last knot t_i <= t, clipped (NumPy's
- * searchsorted(t, t, "right") - 1, clipped), from the segment of the last call. */
+ * searchsorted(t, t, "right") - 1, clipped). The segment of the last call or the next one
+ * (the loop's step), else by bisection. */
 static int segment(nsctrl_piece *P, double t) {
-  int i = P->seg;
-  while (i < P->N - 1 && P->t[i + 1] <= t) ++i;
-  while (i > 0 && P->t[i] > t) --i;
+  int i = P->seg, N = P->N;
+  if (i < N - 1 && P->t[i + 1] <= t) ++i;
+  if (!((i == 0 || P->t[i] <= t) && (i == N - 1 || t < P->t[i + 1]))) {
+    int lo = 0, hi = N - 1;
+    while (lo < hi) {
+      int mid = (lo + hi + 1) / 2;
+      if (P->t[mid] <= t) lo = mid;
+      else hi = mid - 1;
+    }
+    i = lo;
+  }
   return P->seg = i;
 }
 

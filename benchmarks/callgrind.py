@@ -191,12 +191,12 @@ def profile_extension(periods: int) -> dict | None:
                 "from nsctrl.simulation import simulate; "
                 f"simulate(dataclasses.replace(load_scenario('paper'), duration={periods} * 1e-4), "
                 "progress=False)")
-        ann = annotated_callgrind(out, ["--toggle-collect=mod_simulate", sys.executable, "-c", code],
+        ann = annotated_callgrind(out, ["--toggle-collect=nsctrl_simulate", sys.executable, "-c", code],
                                   "callgrind of the extension", cwd=HERE.parent)
         if ann is None:
             return None
     funcs = parse_callgrind(ann)
-    loop = funcs.get("mod_simulate")
+    loop = funcs.get("nsctrl_simulate")
     if not loop:
         return None
     n = periods + 1  # instants 0..N (the last one evaluates the controller only)

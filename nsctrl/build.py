@@ -2,7 +2,7 @@
 
 One extension module per robot model, keyed by its model id (a content hash of
 the kinematic structure, :mod:`nsctrl.spec.ident`): ``nsctrl_<id>.c`` (CasADi), its
-registry, and the hand-written C of ``csrc/`` (module.c, loop.c, cycle.c). The generated files of the
+registry, and the hand-written C of ``csrc/`` (module.c, loop.c, cycle.c, command.c). The generated files of the
 shipped robots are package data (``generated/``); those of a URDF derived at run
 time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.derived`).
 The compiled library is a build product: it lives in a per-user cache directory
@@ -115,7 +115,7 @@ def sources(model_id: str) -> list[Path]:
     prefix = f"nsctrl_{model_id}"
     return [g / f"{prefix}.c", g / f"{prefix}_registry.c", g / f"{prefix}.h",
             c / "module.c", c / "nsctrl_registry.h", c / "loop.c", c / "nsctrl_module.h",
-            c / "cycle.c", c / "nsctrl_call.h"]
+            c / "cycle.c", c / "nsctrl_call.h", c / "command.c"]
 
 
 def check_generated(model_id: str) -> dict:

@@ -1,6 +1,7 @@
 /* nsctrl's closed loops in C: the sampled loop `simulate` (generated controller + RK4
- * plant + disturbances + sensing) and the continuous loop `integrate`, both called from
- * nsctrl/library.py with their fields by keyword. Part of the extension of module.c. */
+ * plant + disturbances + sensing, the moving command from command.c) and the continuous
+ * loop `integrate`, both called from nsctrl/library.py with their fields by keyword. Part
+ * of the extension of module.c. */
 #include "nsctrl_call.h"
 #include <math.h>
 #include <stdint.h>
@@ -33,14 +34,15 @@ typedef struct {
   double *q, *dq, *s, *pp, *pc, *c, *r, *quant, *lo, *hi, *dd, *qs, *dqs;
   double *rt, *rq, *rdq, *rtau, *rs, *ry, *rqm, *rdqm;
   double qm[64], dqm[64], tau[64], tau_ext[64], tau_p[64], s_next[256], y[256], q_next[64],
-      dq_next[64];
+      dq_next[64], r_now[256];
+  nsctrl_command cmd;
   call_t ctrl, rk4, dist;
 } loop_t;
 
 /* The loop's arrays, each checked against the size the generated functions give. */
 typedef struct {
-  PyObject *q, *dq, *s, *pp, *pc, *c, *r, *quant, *lo, *hi, *d, *qs, *dqs, *rt, *rq, *rdq, *rtau,
-      *rs, *ry, *rqm, *rdqm;
+  PyObject *q, *dq, *s, *pp, *pc, *c, *r, *cmd, *quant, *lo, *hi, *d, *qs, *dqs, *rt, *rq, *rdq,
+      *rtau, *rs, *ry, *rqm, *rdqm;
 } loop_arrays;
 
 static int loop_check(loop_t *L, const loop_arrays *A) {
@@ -65,11 +67,15 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
       check_vec(A->rs, R * L->ns, f, "rec_s", 1, &L->rs) ||
       check_vec(A->ry, R * L->ny, f, "rec_y", 1, &L->ry))
     return -1;
-  /* r: one row (a constant command) or one row per instant k0 .. the last of this call */
+  /* r: the command at t = 0, one row, its moving parts rewritten every period from the table
+   * `command` (command.c); with an empty table, one row (a constant command) or one row per
+   * instant k0 .. the last of this call (a command the caller evaluated) */
+  if (nsctrl_command_open(&L->cmd, A->cmd, L->nr, f)) return -1;
   long long rows = (L->k1 > L->n_periods ? L->n_periods : L->k1 - 1) - L->k0 + 1;
-  int one_row = PyArray_Check(A->r) && PyArray_SIZE((PyArrayObject *)A->r) == L->nr;
+  int one_row = L->cmd.n || (PyArray_Check(A->r) && PyArray_SIZE((PyArrayObject *)A->r) == L->nr);
   L->r_stride = one_row ? 0 : L->nr;
   if (check_vec(A->r, one_row ? L->nr : rows * L->nr, f, "r", 0, &L->r)) return -1;
+  memcpy(L->r_now, L->r, L->nr * sizeof(double));
   L->noisy = 0;
   for (casadi_int i = 0; i < n; ++i) L->noisy |= L->qs[i] > 0 || L->dqs[i] > 0;
   L->rqm = L->rdqm = NULL;
@@ -99,14 +105,14 @@ static int loop_bind(loop_t *L, const loop_arrays *A) {
   L->ny = io_rows(c, co_y, 1), L->np = io_rows(p, pi_p, 0), L->nc = io_rows(c, ci_c, 0);
   L->nr = io_rows(c, ci_r, 0);
   L->ci_r = ci_r;
-  if (L->n > 64 || L->ns > 256 || L->ny > 256) {
+  if (L->n > 64 || L->ns > 256 || L->ny > 256 || L->nr > 256) {
     PyErr_SetString(PyExc_RuntimeError, "simulate: dimensions too large");
     return -1;
   }
   if (loop_check(L, A)) return -1;
   call_t *C = &L->ctrl, *P = &L->rk4, *D = &L->dist;
   C->arg[ci_t] = &L->t, C->arg[ci_q] = L->qm, C->arg[ci_dq] = L->dqm, C->arg[ci_s] = L->s;
-  C->arg[ci_p] = L->pc, C->arg[ci_c] = L->c;
+  C->arg[ci_p] = L->pc, C->arg[ci_c] = L->c, C->arg[ci_r] = L->r_now;
   C->res[co_tau] = L->tau, C->res[co_s] = L->s_next, C->res[co_y] = L->y;
   P->arg[pi_q] = L->q, P->arg[pi_dq] = L->dq, P->arg[pi_tau] = L->tau_p, P->arg[pi_dt] = &L->h;
   P->arg[pi_p] = L->pp, P->res[po_q] = L->q_next, P->res[po_dq] = L->dq_next;
@@ -172,7 +178,8 @@ static int loop_run(loop_t *L, long long *k_out) {
   for (k = L->k0; k <= k_last; ++k) {
     L->t = (double)k * L->Ts;
     loop_measure(L, k);
-    L->ctrl.arg[L->ci_r] = L->r + (k - L->k0) * L->r_stride;
+    if (L->cmd.n) nsctrl_command_eval(&L->cmd, L->t, L->r_now);
+    else L->ctrl.arg[L->ci_r] = L->r + (k - L->k0) * L->r_stride;
     call_eval(&L->ctrl);
     if (L->y[L->cond_index] > L->cond_stop) {
       status = 3;
@@ -195,8 +202,8 @@ static int loop_run(loop_t *L, long long *k_out) {
 
 /* simulate(*, step, plant, disturbance, k0, k1, n_periods, substeps, Ts, record_every,
  *          dq_limit, cond_stop, cond_index, limit_stop, seed, q, dq, s, p_plant, p_ctrl, c, r,
- *          quantum, q_lower, q_upper, d, q_std, dq_std, rec_t, rec_q, rec_dq, rec_tau, rec_s,
- *          rec_y, rec_q_meas, rec_dq_meas) -> (status, k)          (keywords only)
+ *          command, quantum, q_lower, q_upper, d, q_std, dq_std, rec_t, rec_q, rec_dq, rec_tau,
+ *          rec_s, rec_y, rec_q_meas, rec_dq_meas) -> (status, k)          (keywords only)
  *
  * step, plant, disturbance: the generated controller step (<kind>_<task>_step), plant
  * (rk4) and disturbance functions. The plant is driven by tau + tau_ext, tau_ext =
@@ -207,8 +214,10 @@ static int loop_run(loop_t *L, long long *k_out) {
  *
  * Runs sampling instants k = k0 .. k1-1 (and k = n_periods itself when k1 > n_periods:
  * controller evaluated and recorded, no integration). q, dq, s are updated in place.
- * r is the command: one row (a constant command) or one row per instant k0, k0 + 1, ...
- * of this call (a moving command, evaluated by the caller for the chunk).
+ * r is the command at t = 0 (one row) and `command` the table of its moving parts
+ * (nsctrl/trajectory/table.py), evaluated into r at every instant (command.c); with a
+ * table of no pieces, r is one row (a constant command) or one row per instant k0, k0 + 1,
+ * ... of this call (a command the caller evaluated).
  * At instant k the controller maps (t, measured q, dq, s, r, p_ctrl, c) to (tau, s_next, y);
  * the plant maps (q, dq, tau, dt = Ts / substeps, p_plant) to (q_next, dq_next), substeps
  * times (arguments found by name). Samples with k % record_every == 0 or k == n_periods
@@ -220,17 +229,17 @@ static int loop_parse(PyObject *args, PyObject *kw, loop_t *L, loop_arrays *A, c
   static char *kwlist[] = {"step", "plant", "disturbance", "k0", "k1", "n_periods", "substeps",
                            "Ts", "record_every", "dq_limit", "cond_stop", "cond_index",
                            "limit_stop", "seed", "q", "dq", "s", "p_plant", "p_ctrl", "c", "r",
-                           "quantum", "q_lower", "q_upper", "d", "q_std", "dq_std", "rec_t",
-                           "rec_q", "rec_dq", "rec_tau", "rec_s", "rec_y", "rec_q_meas",
+                           "command", "quantum", "q_lower", "q_upper", "d", "q_std", "dq_std",
+                           "rec_t", "rec_q", "rec_dq", "rec_tau", "rec_s", "rec_y", "rec_q_meas",
                            "rec_dq_meas", NULL};
   if (keywords_only(args, kw, kwlist, "simulate")) return -1;
   return PyArg_ParseTupleAndKeywords(
-             args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOO:simulate", kwlist, &names[0],
+             args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOOO:simulate", kwlist, &names[0],
              &names[1], &names[2], &L->k0, &L->k1, &L->n_periods, &L->substeps, &L->Ts,
              &L->record_every, &L->dq_limit, &L->cond_stop, &L->cond_index, &L->limit_stop,
-             &L->seed, &A->q, &A->dq, &A->s, &A->pp, &A->pc, &A->c, &A->r, &A->quant, &A->lo, &A->hi,
-             &A->d, &A->qs, &A->dqs, &A->rt, &A->rq, &A->rdq, &A->rtau, &A->rs, &A->ry, &A->rqm,
-             &A->rdqm)
+             &L->seed, &A->q, &A->dq, &A->s, &A->pp, &A->pc, &A->c, &A->r, &A->cmd, &A->quant,
+             &A->lo, &A->hi, &A->d, &A->qs, &A->dqs, &A->rt, &A->rq, &A->rdq, &A->rtau, &A->rs,
+             &A->ry, &A->rqm, &A->rdqm)
              ? 0
              : -1;
 }

@@ -107,8 +107,8 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
     assert dp < 1e-4 and dr < 1e-3, (dp, dr)
     assert abs(robot["q"][-1, 2] - q3_target) < 1e-3
     if scenario == "fr3-null-sweep":  # the pose held during the whole sweep: within 1 mrad (the
-        # issue's figure) and 0.5 mm, not its 0.1 mm. Measured here over 10 runs on a quiet
-        # machine: 0.057-0.22 mm and 0.10-0.39 mrad (about half the runs within 0.1 mm); nsctrl's
+        # issue's figure) and 0.5 mm, not its 0.1 mm. Measured here over 11 runs (mostly quiet
+        # machine): 0.060-0.22 mm and 0.11-0.39 mrad (6 of the 11 within 0.1 mm); nsctrl's
         # prediction 0.036 mm (PID) and 0.014 mm (observer). The excess is a 10-15 Hz
         # oscillation of 0.05-0.15 mm that the prediction does not have: franka-sim's friction
         # loss is a MuJoCo constraint (stick-slip of the slowly moving self-motion joints),

@@ -110,9 +110,10 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
         # issue's figure) and 0.5 mm, not its 0.1 mm. Measured here over 11 runs (mostly quiet
         # machine): 0.060-0.22 mm and 0.11-0.39 mrad (6 of the 11 within 0.1 mm); nsctrl's
         # prediction 0.036 mm (PID) and 0.014 mm (observer). The excess is a 10-15 Hz
-        # oscillation of 0.05-0.15 mm that the prediction does not have: franka-sim's friction
-        # loss is a MuJoCo constraint (stick-slip of the slowly moving self-motion joints),
-        # nsctrl's plant a tanh; it does not follow the late cycles
+        # oscillation of 0.05-0.15 mm that the prediction does not have and that does not follow
+        # the late cycles; the likely cause (not verified) is franka-sim's friction loss, a
+        # MuJoCo constraint (stick-slip of the slowly moving self-motion joints) where nsctrl's
+        # plant has a tanh
         pos = np.linalg.norm(robot["e_x"][:, :3], axis=1)
         rot = np.linalg.norm(robot["e_x"][:, 3:], axis=1)
         assert pos.max() < 5e-4 and rot.max() < 1e-3, (pos.max(), rot.max())

@@ -3,7 +3,8 @@
 For every shipped robot (the planar arms of 2 to 7 links and the URDF robots of
 ``nsctrl/robots``) the pipeline of :mod:`derive.pipeline` runs in a process pool:
 symbolic model, proofs (planar) and numeric checks (all), CasADi C named by the
-model id. Any failed identity stops with exit code 1.
+model id; the proofs for a generic symmetric R(q) are one more job of the pool. Any
+failed identity stops with exit code 1.
 """
 
 from __future__ import annotations
@@ -43,6 +44,12 @@ def one(name: str, out: str) -> tuple[str, float, str, list[str]]:
     return name, time.perf_counter() - t0, man["model_id"], steps
 
 
+def timed_generic() -> tuple[list[str], float]:
+    """The identities proven for a generic symmetric R(q), and the time they took."""
+    t0 = time.perf_counter()
+    return check_all_generic(), time.perf_counter() - t0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m derive", description=__doc__.splitlines()[0])
     ap.add_argument("--robot", nargs="*", default=SHIPPED, choices=SHIPPED)
@@ -54,11 +61,18 @@ def main(argv=None) -> int:
     (Path(args.out) / "__init__.py").write_text(INIT)
     order = sorted(args.robot, key=lambda r: (r not in URDF_ROBOTS, SHIPPED.index(r)))  # longest first
     try:
-        generic = check_all_generic()
-        print(f"generic: {len(generic)} identities proven for a symbolic symmetric R(q), "
-              f"n = 2..{N_MAX} ({time.perf_counter() - t0:.1f} s)", flush=True)
         with ProcessPoolExecutor(max_workers=args.jobs) as ex:
-            for name, dt, mid, steps in ex.map(one, order, [args.out] * len(order)):
+            # submitted longest first; the generic proofs after the two longest robots
+            jobs = [ex.submit(one, name, args.out) for name in order[:2]]
+            generic = ex.submit(timed_generic)
+            jobs += [generic, *(ex.submit(one, name, args.out) for name in order[2:])]
+            for job in jobs:
+                if job is generic:
+                    proven, dt = job.result()
+                    print(f"generic: {len(proven)} identities proven for a symbolic symmetric R(q), "
+                          f"n = 2..{N_MAX} ({dt:.1f} s)", flush=True)
+                    continue
+                name, dt, mid, steps = job.result()
                 print(f"{name} -> {mid}: {'; '.join(steps)}; {dt:.1f} s in all", flush=True)
     except IdentityError as exc:
         print(f"derive: FAILED: {exc}", file=sys.stderr)

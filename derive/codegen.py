@@ -22,6 +22,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from . import cparts
 from .controllers import KINDS, add_controller, tasks
 from .ident import source_hash
 from .lagrangian import SymbolicModel, jacobian
@@ -306,22 +307,35 @@ class Generator:
                 + alpha * ca.mtimes(e.T, g))
         bound30 = -alpha / 16 * quad(e, KP, e) - quad(dq, KD, dq) / 4
         bound29 = bound30 + cross
-        dt = ca.SX.sym("dt")
-        k1 = f
-        F = ca.Function("f", [x, p, c], [f])
-        k2 = F(x + dt / 2 * k1, p, c)
-        k3 = F(x + dt / 2 * k2, p, c)
-        k4 = F(x + dt * k3, p, c)
-        self.add("tpid_f", [("x", x), ("p", p), ("c", c)], [("xdot", f)],
-                 "vector field of the closed loop (23) with (19), state (z, q, dq)")
-        self.add("tpid_rk4", [("x", x), ("dt", dt), ("p", p), ("c", c)],
-                 [("x_next", x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))], "one RK4 step of (23)")
+        tpid_f = self.add("tpid_f", [("x", x), ("p", p), ("c", c)], [("xdot", f)],
+                          "vector field of the closed loop (23) with (19), state (z, q, dq)")
+        self.add_tpid_rk4(tpid_f, (x, p, c), f)
         out = ca.vertcat(tau, S27, dS_ad, dS28, bound29, bound30, cross)
         self.add("tpid_out", [("x", x), ("p", p), ("c", c)], [("y", out)],
                  "tau (20), S (27), dS/dt by AD, (28), (29), (30), cross term")
         self.layouts["tpid"] = {"c": layout, "x": [("z", n), ("q", n), ("dq", n)],
                                 "y": [("tau", n), ("S27", 1), ("dS_ad", 1), ("dS28", 1),
                                       ("bound29", 1), ("bound30", 1), ("cross", 1)]}
+
+
+    def add_tpid_rk4(self, tpid_f, xpc, f):
+        """One RK4 step of (23) by the vector field ``f`` (``tpid_f``); as in :meth:`add_rk4`,
+        a forward dynamics of more than INLINE_MAX operations makes the step call ``tpid_f``
+        four times, not inline it (a quarter of the C to compile at the first use)."""
+        big = self.qdd_sc.n_instructions() > INLINE_MAX
+        x, p, c = (ca.MX.sym(k, *v.shape) for k, v in zip("xpc", xpc)) if big else xpc
+        dt = (ca.MX if big else ca.SX).sym("dt")
+        F, k1 = (tpid_f, tpid_f(x, p, c)) if big else (ca.Function("f", [x, p, c], [f]), f)
+        k2 = F(x + dt / 2 * k1, p, c)
+        k3 = F(x + dt / 2 * k2, p, c)
+        k4 = F(x + dt * k3, p, c)
+        x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if not big:
+            return self.add("tpid_rk4", [("x", x), ("dt", dt), ("p", p), ("c", c)],
+                            [("x_next", x_next)], "one RK4 step of (23)")
+        self.functions.append(ca.Function(f"{self.prefix}_tpid_rk4", [x, dt, p, c], [x_next],
+                                          ["x", "dt", "p", "c"], ["x_next"]))
+        self.docs["tpid_rk4"] = "one RK4 step of (23)"
 
 
 # -- files -------------------------------------------------------------------------
@@ -350,24 +364,12 @@ def generate(gen: Generator, outdir: Path, identities: list[str] = ()) -> dict:
     for f in gen.functions:
         cg.add(f)
     code = cg.dump()
-    tmp = outdir / f".{prefix}_tmp"
-    tmp.mkdir(exist_ok=True)
-    cg.generate(str(tmp) + "/")
-    header = (tmp / f"{prefix}.h").read_text()
-    for f in tmp.iterdir():
-        f.unlink()
-    tmp.rmdir()
+    header = cparts.header(cg, outdir, prefix)
+    names = [f.name() for f in gen.functions]
+    code, parts = cparts.guard(code, prefix, [nm[len(prefix) + 1:] for nm in names])
     write_text(outdir / f"{prefix}.c", banner(gen) + code)
     write_text(outdir / f"{prefix}.h", banner(gen) + header)
-    names = [f.name() for f in gen.functions]
-    reg = [banner(gen), f'#include "{prefix}.h"\n', '#include "nsctrl_registry.h"\n\n',
-           f"const nsctrl_entry {prefix}_registry[] = {{\n"]
-    for nm in names:
-        short = nm[len(prefix) + 1:]
-        reg.append(f'  {{"{short}", {nm}, {nm}_work, {nm}_n_in, {nm}_n_out, {nm}_name_in, '
-                   f'{nm}_name_out, {nm}_sparsity_in, {nm}_sparsity_out}},\n')
-    reg.append("  {0, 0, 0, 0, 0, 0, 0, 0, 0}\n};\n")
-    write_text(outdir / f"{prefix}_registry.c", "".join(reg))
+    write_text(outdir / f"{prefix}_registry.c", banner(gen) + cparts.registry(prefix, names))
     manifest = {
         "model_id": gen.model_id,
         "structure": gen.chain.structure(),
@@ -378,6 +380,7 @@ def generate(gen: Generator, outdir: Path, identities: list[str] = ()) -> dict:
         "tools": {"sympy": sp.__version__, "casadi": ca.__version__},
         "derive_sha256": source_hash(),
         "identities": list(identities),
+        "parts": parts,
         "params": {"robot": gen.chain.param_layout,
                    **{k: v for k, v in gen.layouts.items()}},
         "functions": {f.name()[len(prefix) + 1:]: {

@@ -87,23 +87,26 @@ def _inv2(A):
 
 def condition_number(JJT):
     """cond(J J^T): exact for m = 2 (closed-form eigenvalues); for m > 2 the ratio of the
-    Rayleigh quotients after COND_ITERATIONS power iterations (largest eigenvalue) and
-    inverse iterations (smallest, through an LDL^T factorisation), from the all-ones vector."""
+    Rayleigh quotients x^T A x / x^T x after COND_ITERATIONS power iterations (largest
+    eigenvalue) and inverse iterations (smallest, through an LDL^T factorisation), from
+    the all-ones vector. The Rayleigh quotient does not depend on the vector's scale, so
+    the iterates are not normalised (no square root or division per iteration, which
+    made the estimate a long chain of dependent latencies); they are scaled by 1/tr and
+    tr instead, which keeps them within (1e-15)^COND_ITERATIONS of 1 (no overflow)."""
     m = JJT.shape[0]
     if m == 2:
         tr, det = JJT[0, 0] + JJT[1, 1], JJT[0, 0] * JJT[1, 1] - JJT[0, 1] ** 2
         disc = ca.sqrt(ca.fmax(tr**2 / 4 - det, 0))
         return (tr / 2 + disc) / ca.fmax(tr / 2 - disc, 1e-300)
     tr = sum(JJT[i, i] for i in range(m))
+    inv_tr = 1 / tr
     factor = ldl_factor(JJT + 1e-15 * tr * ca.SX.eye(m))
-    x = y = ca.SX.ones(m) / m ** 0.5
+    x = y = ca.SX.ones(m)
     for _ in range(COND_ITERATIONS):
-        x = ca.mtimes(JJT, x)
-        x = x / ca.norm_2(x)
-        y = ldl_apply(factor, y)
-        y = y / ca.norm_2(y)
-    lam_max = ca.mtimes([x.T, JJT, x])
-    lam_min = ca.mtimes([y.T, JJT, y])
+        x = ca.mtimes(JJT, x) * inv_tr
+        y = ldl_apply(factor, y) * tr
+    lam_max = ca.mtimes([x.T, JJT, x]) / ca.dot(x, x)
+    lam_min = ca.mtimes([y.T, JJT, y]) / ca.dot(y, y)
     return lam_max / ca.fmax(lam_min, 1e-300 * lam_max)
 
 

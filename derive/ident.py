@@ -18,7 +18,8 @@ from pathlib import Path
 DERIVE_DIR = Path(__file__).resolve().parent
 # what generated/ is a function of (besides the chain and the pinned SymPy and CasADi)
 DERIVE_SOURCES = ("chain.py", "spatial.py", "lagrangian.py", "rnea.py", "identities.py", "checks.py",
-                  "codegen.py", "controllers.py", "sx.py", "pipeline.py", "ident.py", "urdf.py")
+                  "codegen.py", "cparts.py", "controllers.py", "sx.py", "pipeline.py", "ident.py",
+                  "urdf.py")
 
 
 def model_id(structure: dict) -> str:

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: a7de91197957c73f0dc31c44c769e039b12fb32f9b798f09f23d75cb6d8f021d
  */
 #include "nsctrl_planar6_f875a12efe42.h"
 #include "nsctrl_registry.h"

@@ -27,6 +27,7 @@ import importlib.util
 import json
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -39,8 +40,11 @@ import numpy as np
 
 from derive import ident
 
-# -fvisibility=hidden: only PyInit is exported, so the compiler may inline CasADi's helpers
-BASE_CFLAGS = ("-O3", "-fPIC", "-shared", "-fvisibility=hidden", "-fno-math-errno", "-std=c99")
+# -fvisibility=hidden: only PyInit is exported, so the compiler may inline CasADi's helpers.
+# The -O level is per translation unit: the manifest's for each part of the generated C
+# (derive/cparts.py: -O3 for what runs every period, -O1 for the rest), MODULE_OPT here.
+BASE_CFLAGS = ("-fPIC", "-fvisibility=hidden", "-fno-math-errno", "-std=c99")
+MODULE_OPT = "-O2"
 
 
 class BuildError(RuntimeError):
@@ -145,7 +149,8 @@ def build_key(model_id: str) -> str:
     for path in sources(model_id):
         h.update(path.name.encode())
         h.update(path.read_bytes())
-    for part in (_compiler_id(cc), *cc, *_flags(), sys.version, sysconfig.get_config_var("SOABI") or "",
+    h.update(json.dumps(parts(model_id), sort_keys=True).encode())
+    for part in (_compiler_id(cc), *cc, *_flags(), MODULE_OPT, sys.version, sysconfig.get_config_var("SOABI") or "",
                  np.__version__):
         h.update(part.encode())
     return h.hexdigest()[:20]
@@ -159,28 +164,71 @@ def _include_dirs(model_id: str) -> list[str]:
     return [py, np.get_include(), str(csrc_dir()), str(model_dir(model_id))]
 
 
+def parts(model_id: str) -> list[dict]:
+    """The translation units of a model's generated C (manifest ``"parts"``, see
+    :mod:`derive.cparts`): each ``{"opt", "functions", "lines"}``."""
+    man = manifest(model_id)
+    return man.get("parts") or [{"opt": "-O3", "functions": sorted(man["functions"]), "lines": 1}]
+
+
+def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
+    """The compiler commands of a model's extension, (command, object), costliest first:
+    each part of the generated C at its own -O level (``-DNSCTRL_PART=k``, its CasADi
+    helpers prefixed per part), then ``module.c`` and the registry."""
+    src, p = sources(model_id), f"nsctrl_{model_id}"
+    base = [*_compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in _include_dirs(model_id))]
+    user = shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))
+    units = parts(model_id)
+    weight = {"-O3": 1.8, "-O2": 1.6}  # compile time per line against -O1's (derive/cparts.py)
+    order = sorted(range(len(units)), key=lambda k: -units[k]["lines"] * weight.get(units[k]["opt"], 1))
+    jobs = []
+    for k in order:
+        defs = ([f"-DNSCTRL_PART={k}", "-DCASADI_CODEGEN_PREFIX", f"-DCODEGEN_PREFIX={p}_part{k}_"]
+                if len(units) > 1 else [])
+        jobs.append(([*base, units[k]["opt"], *user, *defs, "-c", str(src[0])], objdir / f"part{k}.o"))
+    mod = [f"-DNSCTRL_REGISTRY={p}_registry", f"-DNSCTRL_MODINIT=PyInit__{p}", f'-DNSCTRL_MODNAME="_{p}"']
+    for name, s in (("module", src[3]), ("registry", src[1])):
+        jobs.append(([*base, MODULE_OPT, *user, *mod, "-c", str(s)], objdir / f"{name}.o"))
+    return jobs
+
+
+def _run(cmds: list[list[str]], model_id: str) -> None:
+    """Run compiler commands, as many at once as this process may use cores; raise
+    :class:`BuildError` with the first error line of the first that fails."""
+    width = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    todo, running, failed = list(cmds), [], None
+    while (todo and failed is None) or running:
+        while todo and failed is None and len(running) < width:
+            cmd = todo.pop(0)
+            running.append((cmd, subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                                  text=True)))
+        cmd, proc = running.pop(0)
+        out = proc.communicate()[0]
+        if proc.returncode != 0 and failed is None:
+            failed = (cmd, out)
+    if failed:
+        cmd, out = failed
+        err = out.strip().splitlines()
+        first = next((ln for ln in err if "error" in ln), err[0] if err else "")
+        raise BuildError(f"compiling the {model_id} library failed: {first.strip() or 'no output'}; "
+                         f"fix: set CC to a working C compiler (now {cmd[0]!r}) and check "
+                         f"NSCTRL_CFLAGS (now {os.environ.get('NSCTRL_CFLAGS', '')!r}) "
+                         f"(command: {shlex.join(cmd)})")
+
+
 def compile_library(model_id: str, target: Path) -> None:
-    """Compile the extension of a model into ``target`` (temporary name, then renamed)."""
-    src = sources(model_id)
-    p = f"nsctrl_{model_id}"
-    cmd = [*_compiler(), *_flags(), *(f"-I{d}" for d in _include_dirs(model_id)),
-           f"-DNSCTRL_REGISTRY={p}_registry", f"-DNSCTRL_MODINIT=PyInit__{p}",
-           f'-DNSCTRL_MODNAME="_{p}"', str(src[3]), str(src[0]), str(src[1]), "-lm"]
-    fd, tmp = tempfile.mkstemp(prefix=target.name + ".", suffix=".tmp", dir=target.parent)
-    os.close(fd)
+    """Compile the extension of a model into ``target``: its translation units in parallel
+    (:func:`compile_jobs`), linked to a temporary name, then renamed."""
+    objdir = Path(tempfile.mkdtemp(prefix=target.name + ".", suffix=".objs", dir=target.parent))
+    tmp = objdir / target.name
     try:
-        res = subprocess.run([*cmd, "-o", tmp], capture_output=True, text=True)
-        if res.returncode != 0:
-            err = (res.stderr or res.stdout).strip().splitlines()
-            first = next((ln for ln in err if "error" in ln), err[0] if err else "")
-            raise BuildError(f"compiling the {model_id} library failed: {first.strip() or 'no output'}; "
-                             f"fix: set CC to a working C compiler (now {cmd[0]!r}) and check "
-                             f"NSCTRL_CFLAGS (now {os.environ.get('NSCTRL_CFLAGS', '')!r}) "
-                             f"(command: {shlex.join(cmd)})")
+        jobs = compile_jobs(model_id, objdir)
+        _run([[*cmd, "-o", str(obj)] for cmd, obj in jobs], model_id)
+        _run([[*_compiler(), "-shared", *shlex.split(os.environ.get("NSCTRL_CFLAGS", "")),
+               *(str(obj) for _, obj in jobs), "-lm", "-o", str(tmp)]], model_id)
         os.replace(tmp, target)
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        shutil.rmtree(objdir, ignore_errors=True)
 
 
 def library_path(model_id: str) -> Path:

@@ -1,11 +1,13 @@
 """``python -m nsctrl.sim``: run a scenario and write its signals, metrics and figures.
 
     python -m nsctrl.sim [SCENARIO] [--controller pid|nso|both] [--out DIR]
-                         [--no-plots] [--format png|pdf] [--animate [--fps N] [--video gif|mp4]]
+                         [--no-plots] [--format png|pdf] [--csv auto|yes|no]
+                         [--animate [--fps N] [--video gif|mp4]]
 
 SCENARIO is a shipped name (``paper``, ``paper-realistic``, ``panda-pose``, ...) or a
 TOML file. Writes ``DIR/<controller>.npz`` and ``.csv`` (t, q, dq, x, e_x, x_cmd,
-q_cmd, tau and the observer estimates), ``DIR/metrics.json`` (nsctrl.metrics) and the
+q_cmd, tau and the observer estimates; the CSV by ``--csv auto|yes|no``, auto: for a
+recording of at most CSV_AUTO_ROWS rows), ``DIR/metrics.json`` (nsctrl.metrics) and the
 figures ``<controller>_responses``, ``<controller>_arm`` and ``comparison``
 (nsctrl.plots: the planar or the spatial ones by the dimension of the tip position),
 and prints a summary of the metrics; with ``--animate`` also the animations
@@ -54,23 +56,39 @@ def select(scenario: Scenario, which: str) -> list[Scenario]:
     return [scenario.with_controller(which or scenario.controller)]
 
 
-def save_result(result: Result, out: Path) -> None:
-    """DIR/<controller>.npz and .csv (atomic)."""
+#: Rows up to which the CSV is written by default (``--csv auto``): a longer recording
+#: (e.g. the 600 s paper run, 6 M rows) would take several times the simulation's own
+#: time to format as text; its .npz has every signal, bit for bit.
+CSV_AUTO_ROWS = 200_000
+
+
+def want_csv(choice: str, rows: int) -> bool:
+    """Whether to write the CSV: ``yes``, ``no``, or ``auto`` (at most CSV_AUTO_ROWS rows)."""
+    return choice == "yes" or (choice == "auto" and rows <= CSV_AUTO_ROWS)
+
+
+def save_result(result: Result, out: Path, csv: str = "auto") -> None:
+    """DIR/<controller>.npz and, by ``csv`` (:func:`want_csv`), .csv (atomic)."""
     arrays = result.arrays()
     write_npz(out / f"{result.controller}.npz", {**arrays, "points": result.points,
                                                  "tracked": list(result.tracked)})
-    write_csv(out / f"{result.controller}.csv", arrays)
+    if want_csv(csv, len(result.t)):
+        write_csv(out / f"{result.controller}.csv", arrays)
+    elif csv == "auto":
+        print(f"{result.controller}.csv not written: {len(result.t)} rows > {CSV_AUTO_ROWS} "
+              "(the .npz has every signal; --csv yes writes it)")
 
 
 #: Signals of a torque-level run that are not time series (kept in the npz only).
 TORQUE_CONSTANTS = ("alpha", "gravity", "K_P", "K_I", "K_D")
 
 
-def save_torque_result(result: TorquePIDResult, out: Path, stem: str) -> None:
-    """DIR/<stem>.npz (every signal and constant) and .csv (the time series)."""
+def save_torque_result(result: TorquePIDResult, out: Path, stem: str, csv: str = "auto") -> None:
+    """DIR/<stem>.npz (every signal and constant) and, by ``csv``, .csv (the time series)."""
     arrays = result.arrays()
     write_npz(out / f"{stem}.npz", arrays)
-    write_csv(out / f"{stem}.csv", {k: v for k, v in arrays.items() if k not in TORQUE_CONSTANTS})
+    if want_csv(csv, len(result.t)):
+        write_csv(out / f"{stem}.csv", {k: v for k, v in arrays.items() if k not in TORQUE_CONSTANTS})
 
 
 def run_torque_pid(sc: Scenario, out: Path, stem: str, args) -> dict:
@@ -82,7 +100,7 @@ def run_torque_pid(sc: Scenario, out: Path, stem: str, args) -> dict:
     res = simulate_torque_pid(sc)
     print(f"{sc.name}/{sc.controller}: {len(res.t) - 1} RK4 steps of {res.t[1] - res.t[0]:g} s "
           f"of the loop (23) simulated in {res.wall_time:.3f} s")
-    save_torque_result(res, out, stem)
+    save_torque_result(res, out, stem, args.csv)
     summary = analysis.lyapunov_summary(res)
     print(format_lyapunov(summary))
     if not args.no_plots:
@@ -160,7 +178,7 @@ def run(args) -> int:
     for name, r in results.items():
         metrics[name]["wall_time_s"] = r.wall_time
     for r in results.values():
-        save_result(r, out)
+        save_result(r, out, args.csv)
     write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics,
                                       **({"lyapunov": lyapunov} if lyapunov else {})})
     if metrics:
@@ -186,6 +204,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     ap.add_argument("--format", choices=("png", "pdf"), default="png", help="figure format (png)")
     ap.add_argument("--quiet", action="store_true", help="no progress line")
+    ap.add_argument("--csv", choices=("auto", "yes", "no"), default="auto",
+                    help=f"also write <controller>.csv: auto (default) up to {CSV_AUTO_ROWS} rows")
     animate_cli.add_arguments(ap)
     args = ap.parse_args(argv)
     _received.clear()

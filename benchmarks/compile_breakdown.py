@@ -1,0 +1,73 @@
+"""Compile time of a model's generated C, function by function, at several -O levels.
+
+``python -m benchmarks.compile_breakdown [MODEL_ID ...] [--opt -O1 -O2 -O3] [--whole]``
+
+Each exported function's block (with its dependencies, :func:`derive.cparts.split_blocks`)
+is compiled alone (``-c``, the build's flags but the -O level) and the compiler's CPU
+time (user + system, from ``wait4``: insensitive to other load on the machine, unlike
+wall time) is printed per function and level; ``--whole`` also compiles the whole file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from derive import cparts
+from nsctrl import build
+
+FLAGS = [f for f in build.BASE_CFLAGS if not f.startswith("-O") and f != "-shared"]
+
+
+def cpu_compile(src: Path, opt: str, defines=()) -> float:
+    """CPU seconds (user + sys) of ``cc <opt> -c src``."""
+    cmd = [*build._compiler(), opt, *FLAGS, *defines, "-c", str(src), "-o", os.devnull]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE)
+    _, status, ru = os.wait4(proc.pid, 0)
+    if os.waitstatus_to_exitcode(status):
+        raise RuntimeError(f"{' '.join(cmd)} failed: {proc.stderr.read().decode()[-500:]}")
+    return ru.ru_utime + ru.ru_stime
+
+
+def blocks_of(model_id: str):
+    man = build.manifest(model_id)
+    code = (build.model_dir(model_id) / f"{man['prefix']}.c").read_text()
+    pre, config, sparsity, blocks = cparts.split_blocks(code, man["prefix"], list(man["functions"]))
+    return code, pre + sparsity, blocks
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.compile_breakdown")
+    ap.add_argument("models", nargs="*", default=[build.shipped_models()[-1]])
+    ap.add_argument("--opt", nargs="*", default=["-O1", "-O2", "-O3"])
+    ap.add_argument("--whole", action="store_true")
+    args = ap.parse_args(argv)
+    for mid in args.models:
+        code, common, blocks = blocks_of(mid)
+        with tempfile.TemporaryDirectory() as tmp:
+            print(f"{mid}: CPU seconds of the compiler (user + sys), per function")
+            print(f"{'function':24s} {'lines':>6s} " + " ".join(f"{o:>7s}" for o in args.opt))
+            tot = {o: 0.0 for o in args.opt}
+            for name, text in blocks:
+                src = Path(tmp) / f"{name}.c"
+                src.write_text(common + text)
+                ts = {o: cpu_compile(src, o) for o in args.opt}
+                for o in args.opt:
+                    tot[o] += ts[o]
+                print(f"{name:24s} {text.count(chr(10)):6d} " + " ".join(f"{ts[o]:7.2f}" for o in args.opt),
+                      flush=True)
+            print(f"{'sum':24s} {'':6s} " + " ".join(f"{tot[o]:7.2f}" for o in args.opt))
+            if args.whole:
+                src = Path(tmp) / "whole.c"
+                src.write_text(code)
+                print(f"{'whole file':24s} {'':6s} " + " ".join(f"{cpu_compile(src, o):7.2f}"
+                                                              for o in args.opt), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

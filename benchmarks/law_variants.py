@@ -1,0 +1,161 @@
+"""One generated controller step alone in C, for variants of its derivation (A/B timing).
+
+``python -m benchmarks.law_variants [--law pid_pose ...] [--rounds 7] [--calls 200000]``
+
+The Panda's symbolic model is built once; for each variant (a pair of functions
+replacing :func:`derive.controllers.condition_number` and
+:func:`derive.controllers.resolve`, see VARIANTS) the ``<law>_step`` function is
+generated alone, compiled at the build's hot level (-O3) with a small driver that
+calls it ``calls`` times on the panda scenario's state and parameters, and the
+executables are run in interleaved rounds; medians of ns per call are printed, with
+the largest difference of the outputs from the first variant. The driver times with
+the thread's CPU clock (CLOCK_THREAD_CPUTIME_ID), so time the process spends waiting
+for a core on a loaded machine is not counted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from derive import controllers
+from derive.codegen import Generator
+from derive.pipeline import symbolic_model
+
+DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "law.h"
+static double in[6][512], out[3][512], w[20000];
+static casadi_int iw[1000];
+int main(int argc, char **argv) {
+  long calls = atol(argv[1]);
+  FILE *f = fopen(argv[2], "r");
+  for (int i = 0; i < 6; i++) { int n; if (fscanf(f, "%d", &n) != 1) return 2;
+    for (int k = 0; k < n; k++) if (fscanf(f, "%lf", &in[i][k]) != 1) return 2; }
+  const double *arg[64] = {in[0], in[1], in[2], in[3], in[4], in[5]};
+  double *res[64] = {out[0], out[1], out[2]};
+  double acc = 0, best = 1e30;
+  for (int r = 0; r < 20; r++) {
+    struct timespec a, b;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+    for (long i = 0; i < calls / 20; i++) { LAW(arg, res, iw, w, 0); acc += out[0][0]; in[1][0] += 1e-12; }
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+    double ns = ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / (calls / 20);
+    if (ns < best) best = ns;
+  }
+  printf("%.3f %.17g", best, acc);
+  for (int k = 0; k < 7; k++) printf(" %.17g", out[0][k]);
+  printf("\n");
+  return 0;
+}
+"""
+
+
+def variant_unnormalised():
+    """cond by power / inverse iterations without the per-iteration normalisation (the
+    Rayleigh quotients are scale invariant; vectors scaled by tr or 1/tr to stay bounded)."""
+    def condition_number(JJT):
+        m = JJT.shape[0]
+        if m == 2:
+            return controllers_condition(JJT)
+        tr = sum(JJT[i, i] for i in range(m))
+        inv_tr = 1 / tr
+        factor = controllers.ldl_factor(JJT + 1e-15 * tr * ca.SX.eye(m))
+        x = y = ca.SX.ones(m)
+        for _ in range(controllers.COND_ITERATIONS):
+            x = ca.mtimes(JJT, x) * inv_tr
+            y = controllers.ldl_apply(factor, y) * tr
+        lam_max = ca.mtimes([x.T, JJT, x]) / ca.dot(x, x)
+        lam_min = ca.mtimes([y.T, JJT, y]) / ca.dot(y, y)
+        return lam_max / ca.fmax(lam_min, 1e-300 * lam_max)
+    return condition_number, controllers_resolve
+
+
+controllers_condition, controllers_resolve = controllers.condition_number, controllers.resolve
+VARIANTS = {"current": lambda: (controllers_condition, controllers_resolve),
+            "unnormalised": variant_unnormalised}
+
+
+def generator():
+    from derive.spatial import SpatialChain
+    from derive.urdf import load_chain
+    from derive.__main__ import ROBOTS
+
+    chain = SpatialChain(load_chain(ROBOTS / "panda.urdf", tip="panda_link8"))
+    gen = Generator(symbolic_model(chain), "urdf7_bench")
+    M, sx = gen.model, gen.sx
+    gen.R, gen.g, gen.f, gen.J = sx(M.R), sx(M.g), sx(M.f), sx(M.J)
+    return gen
+
+
+def inputs(law: str) -> list[np.ndarray]:
+    from nsctrl import Controller, load_scenario
+
+    task, kind = law.split("_")[1], law.split("_")[0]
+    sc = load_scenario(f"panda-{task}", controller=kind)
+    ctrl = Controller(sc)
+    q = np.array(sc.q0) + 0.05
+    dq = np.full(sc.n, 0.1)
+    ctrl.reset(q, dq)
+    return [np.array([0.01]), q, dq, np.asarray(ctrl.s, float), np.asarray(ctrl.model.p, float),
+            np.asarray(ctrl.c, float)]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.law_variants")
+    ap.add_argument("--law", nargs="*", default=["pid_pose", "nso_pose", "pid_position", "nso_position"])
+    ap.add_argument("--variant", nargs="*", default=list(VARIANTS))
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--calls", type=int, default=200000)
+    args = ap.parse_args(argv)
+    gen = generator()
+    exes = {}
+    with tempfile.TemporaryDirectory(prefix="nsctrl-law-") as tmp:
+        for law in args.law:
+            data = Path(tmp) / f"{law}.txt"
+            data.write_text("\n".join(f"{v.size} " + " ".join(repr(float(x)) for x in v)
+                                      for v in inputs(law)) + "\n")
+            for name in args.variant:
+                controllers.condition_number, controllers.resolve = VARIANTS[name]()
+                kind, task = law.split("_")
+                before = len(gen.functions)
+                controllers.add_controller(gen, kind, task)
+                f = gen.functions[before]
+                d = Path(tmp) / f"{law}-{name}"
+                d.mkdir()
+                cg = ca.CodeGenerator("law.c", {"with_header": True})
+                cg.add(f)
+                cg.generate(str(d) + "/")
+                (d / "driver.c").write_text(DRIVER)
+                subprocess.run(["cc", "-O3", "-fno-math-errno", "-std=c99", f"-DLAW={f.name()}",
+                                f"-I{d}", str(d / "driver.c"), str(d / "law.c"), "-lm", "-o", str(d / "x")],
+                               check=True)
+                exes[law, name] = (d / "x", data)
+        controllers.condition_number, controllers.resolve = controllers_condition, controllers_resolve
+        runs = {k: [] for k in exes}
+        for _ in range(args.rounds):
+            for k, (exe, data) in exes.items():
+                out = subprocess.run([str(exe), str(args.calls), str(data)], capture_output=True,
+                                     text=True, check=True).stdout.split()
+                runs[k].append((float(out[0]), np.array([float(v) for v in out[2:]])))
+    print(f"ns per call, median over {args.rounds} interleaved rounds of the best of 20 chunks")
+    for (law, name), rs in runs.items():
+        ref = runs[law, args.variant[0]][0][1]
+        diff = float(np.max(np.abs(rs[0][1] - ref)))
+        print(f"{law:14s} {name:14s} {statistics.median(r[0] for r in rs):9.1f} ns  max|tau - tau_ref| {diff:.3g}"
+              f"  tau[:3] {rs[0][1][:3]}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

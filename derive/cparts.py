@@ -1,0 +1,124 @@
+"""The generated C of one model in parts: translation units compiled in parallel.
+
+CasADi writes one C file: a preamble (prefix macros, helpers, sparsity patterns)
+then one block per function, each opened by a ``/* <prefix>_<name>:(...)->(...) */``
+comment (a dependency that is not itself exported, e.g. the RK4's ``qdd_stage``,
+comes right before the function that calls it). :func:`split_blocks` cuts the code
+there; :func:`guard` wraps each block in ``#if NSCTRL_IN_PART(k)`` so that the one
+file compiles whole (no macro: every part, as before) or as part ``k`` alone
+(``-DNSCTRL_PART=k`` with ``-DCASADI_CODEGEN_PREFIX -DCODEGEN_PREFIX=<unique>_``
+so each part's copies of CasADi's helpers get their own names). The build
+(:mod:`nsctrl.build`) compiles the parts concurrently, each at the optimisation
+level the manifest gives it (``"parts"``), and links them.
+
+:func:`plan` groups the functions into parts: the functions a simulation calls every
+period (the RK4 step, the controllers' ``*_step``) at ``HOT_OPT``, balanced over
+``HOT_PARTS`` parts; all others (called once per run or per sample) at
+``COLD_OPT``, balanced over ``COLD_PARTS`` parts, by their size in lines.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+HOT_OPT, COLD_OPT = "-O3", "-O1"
+HOT_PARTS, COLD_PARTS = 2, 2
+CONFIG = "/* Configuration this file was compiled with */"
+GUARD = """
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+"""
+
+
+def is_hot(name: str) -> bool:
+    """Called every control period of a simulation: the plant's RK4 step, a controller's step."""
+    return name == "rk4" or name.endswith("_step")
+
+
+def split_blocks(code: str, prefix: str, names: list[str]) -> tuple[str, str, str, list[tuple[str, str]]]:
+    """Cut CasADi's C into (preamble, configuration, sparsity, [(function name, block)]).
+
+    ``names``: the short names of the exported functions; a block of any other name (a
+    dependency) is joined to the block after it. ``configuration`` holds the exported
+    version/size queries (kept in part 0 only).
+    """
+    head = re.compile(rf"^/\* {re.escape(prefix)}_(\w+):\(", re.M)
+    starts = [(m.start(), m[1]) for m in head.finditer(code)]
+    if not starts or CONFIG not in code[:starts[0][0]]:
+        raise ValueError(f"unexpected CasADi output for {prefix}: no function blocks or no "
+                         f"{CONFIG!r} section")
+    pre = code[:starts[0][0]]
+    i = pre.index(CONFIG)
+    j = pre.index("static const casadi_int", i)
+    blocks, pending = [], ""
+    for (a, name), (b, _) in zip(starts, [*starts[1:], (len(code), "")]):
+        if name in names:
+            blocks.append((name, pending + code[a:b]))
+            pending = ""
+        else:
+            pending += code[a:b]
+    if pending or sorted(n for n, _ in blocks) != sorted(names):
+        raise ValueError(f"unexpected CasADi output for {prefix}: blocks {[n for n, _ in blocks]} "
+                         f"do not match the functions {names}")
+    return pre[:i], pre[i:j], pre[j:], blocks
+
+
+def plan(blocks: list[tuple[str, str]]) -> list[dict]:
+    """Parts of the functions: [{"opt": flag, "functions": [names], "lines": lines}], balanced
+    by lines."""
+    parts = []
+    for hot, opt, count in ((True, HOT_OPT, HOT_PARTS), (False, COLD_OPT, COLD_PARTS)):
+        mine = sorted(((text.count("\n"), k, name) for k, (name, text) in enumerate(blocks)
+                       if is_hot(name) == hot), reverse=True)
+        bins = [[0, []] for _ in range(min(count, len(mine)))]
+        for size, k, name in mine:  # largest first into the lightest part
+            b = min(bins, key=lambda x: x[0])
+            b[0] += size
+            b[1].append((k, name))
+        parts += [{"opt": opt, "functions": [name for _, name in sorted(b[1])], "lines": b[0]}
+                  for b in bins]
+    return parts
+
+
+def guard(code: str, prefix: str, names: list[str]) -> tuple[str, list[dict]]:
+    """The C with each function block guarded by its part, and the parts."""
+    pre, config, sparsity, blocks = split_blocks(code, prefix, names)
+    parts = plan(blocks)
+    part_of = {name: k for k, part in enumerate(parts) for name in part["functions"]}
+    out = [pre, GUARD, "\n#if NSCTRL_IN_PART(0)\n", config, "#endif\n\n", sparsity]
+    for name, text in blocks:
+        out += [f"#if NSCTRL_IN_PART({part_of[name]})\n", text, "#endif\n\n"]
+    return "".join(out), parts
+
+
+def header(cg, outdir: Path, prefix: str) -> str:
+    """The C header CasADi's code generator ``cg`` writes (through a temporary folder)."""
+    tmp = outdir / f".{prefix}_tmp"
+    tmp.mkdir(exist_ok=True)
+    cg.generate(str(tmp) + "/")
+    text = (tmp / f"{prefix}.h").read_text()
+    for f in tmp.iterdir():
+        f.unlink()
+    tmp.rmdir()
+    return text
+
+
+def registry(prefix: str, names: list[str]) -> str:
+    """The registry ``<prefix>_registry.c``: the table of the generated functions
+    (``nsctrl/csrc/nsctrl_registry.h``) the Python loader reads."""
+    reg = [f'#include "{prefix}.h"\n', '#include "nsctrl_registry.h"\n\n',
+           f"const nsctrl_entry {prefix}_registry[] = {{\n"]
+    for nm in names:
+        short = nm[len(prefix) + 1:]
+        reg.append(f'  {{"{short}", {nm}, {nm}_work, {nm}_n_in, {nm}_n_out, {nm}_name_in, '
+                   f'{nm}_name_out, {nm}_sparsity_in, {nm}_sparsity_out}},\n')
+    reg.append("  {0, 0, 0, 0, 0, 0, 0, 0, 0}\n};\n")
+    return "".join(reg)
+
+
+__all__ = ["guard", "header", "is_hot", "plan", "registry", "split_blocks"]

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: 4cb46270236f1332febe971b10b8e79c7f44addeb43d6ac9212341694b71a39d
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -99,6 +99,15 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -107,6 +116,8 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_casadi_version(int* major,
 }
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_casadi_real_size(void) { return (int) sizeof(casadi_real); }
+
+#endif
 
 static const casadi_int casadi_s0[3] = {2, 1, 1};
 static const casadi_int casadi_s1[3] = {9, 1, 1};
@@ -120,6 +131,7 @@ static const casadi_int casadi_s8[3] = {19, 1, 1};
 static const casadi_int casadi_s9[3] = {30, 1, 1};
 static const casadi_int casadi_s10[3] = {6, 1, 1};
 
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_R:(q[2],p[9])->(R[2x2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
@@ -232,6 +244,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_R_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_S:(q[2],dq[2],p[9])->(S[2x2]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
@@ -343,6 +358,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_S_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_Rdot:(q[2],dq[2],p[9])->(Rdot[2x2]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
@@ -446,6 +464,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Rdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_g:(q[2],p[9])->(g[2]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -553,6 +574,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_g_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_U:(q[2],p[9])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -659,6 +683,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_U_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_energy:(q[2],dq[2],p[9])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -805,6 +832,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_energy_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_h:(q[2],dq[2],p[9])->(h[2]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
@@ -934,6 +964,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_h_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_fk:(q[2],p[9])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -1035,6 +1068,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_fk_work_bytes(casadi_int *s
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_J:(q[2],p[9])->(J[2x2]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -1140,6 +1176,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_J_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_Jdot:(q[2],dq[2],p[9])->(Jdot[2x2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -1260,6 +1299,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Jdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_points:(q[2],p[9])->(points[3x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
@@ -1366,6 +1408,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_points_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_dgdq:(q[2],p[9])->(dgdq[2x2]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -1477,6 +1522,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_disturbance:(t,q[2],p[9],d[10])->(tau_ext[2]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1637,6 +1685,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance_work_bytes(casa
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_qdd:(q[2],dq[2],tau[2],p[9])->(qdd[2]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1817,6 +1868,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_qdd_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* nsctrl_planar2_7ebc4445eae0_rk4:(q[2],dq[2],tau[2],dt,p[9])->(q_next[2],dq_next[2]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2420,6 +2474,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_rk4_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar2_7ebc4445eae0_pid_position_step:(t,q[2],dq[2],s[8],p[9],c[31])->(tau[2],s_next[8],y[19]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2782,6 +2839,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[9],c[31])->(s[8]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -2931,6 +2991,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar2_7ebc4445eae0_nso_position_step:(t,q[2],dq[2],s[8],p[9],c[30])->(tau[2],s_next[8],y[19]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3334,6 +3397,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_nso_position_init:(q[2],dq[2],p[9],c[30])->(s[8]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3519,6 +3585,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_tpid_f:(x[6],p[9],c[9])->(xdot[6]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3721,6 +3790,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_f_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_tpid_rk4:(x[6],dt,p[9],c[9])->(x_next[6]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4230,6 +4302,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_rk4_work_bytes(casadi_
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_tpid_out:(x[6],p[9],c[9])->(y[8]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4686,4 +4761,6 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_out_work_bytes(casadi_
   return 0;
 }
 
+
+#endif
 

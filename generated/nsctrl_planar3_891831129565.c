@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: 4cb46270236f1332febe971b10b8e79c7f44addeb43d6ac9212341694b71a39d
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -100,6 +100,15 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -108,6 +117,8 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_casadi_version(int* major,
 }
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_casadi_real_size(void) { return (int) sizeof(casadi_real); }
+
+#endif
 
 static const casadi_int casadi_s0[3] = {3, 1, 1};
 static const casadi_int casadi_s1[3] = {13, 1, 1};
@@ -122,6 +133,7 @@ static const casadi_int casadi_s9[3] = {24, 1, 1};
 static const casadi_int casadi_s10[3] = {36, 1, 1};
 static const casadi_int casadi_s11[3] = {9, 1, 1};
 
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_R:(q[3],p[13])->(R[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -293,6 +305,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_R_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_S:(q[3],dq[3],p[13])->(S[3x3]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -484,6 +499,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_S_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_Rdot:(q[3],dq[3],p[13])->(Rdot[3x3]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -644,6 +662,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_Rdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_g:(q[3],p[13])->(g[3]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -780,6 +801,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_g_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_U:(q[3],p[13])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -912,6 +936,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_U_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_energy:(q[3],dq[3],p[13])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1141,6 +1168,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_energy_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_h:(q[3],dq[3],p[13])->(h[3]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1375,6 +1405,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_h_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_fk:(q[3],p[13])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1496,6 +1529,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_fk_work_bytes(casadi_int *s
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_J:(q[3],p[13])->(J[2x3]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1627,6 +1663,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_J_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_Jdot:(q[3],dq[3],p[13])->(Jdot[2x3]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1794,6 +1833,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_Jdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_points:(q[3],p[13])->(points[4x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1923,6 +1965,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_points_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_dgdq:(q[3],p[13])->(dgdq[3x3]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2068,6 +2113,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_disturbance:(t,q[3],p[13],d[11])->(tau_ext[3]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2260,6 +2308,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_disturbance_work_bytes(casa
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_qdd:(q[3],dq[3],tau[3],p[13])->(qdd[3]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2562,6 +2613,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_qdd_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* nsctrl_planar3_891831129565_rk4:(q[3],dq[3],tau[3],dt,p[13])->(q_next[3],dq_next[3]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3654,6 +3708,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_rk4_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar3_891831129565_pid_position_step:(t,q[3],dq[3],s[11],p[13],c[38])->(tau[3],s_next[11],y[24]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4105,6 +4162,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_pid_position_init:(q[3],dq[3],p[13],c[38])->(s[11]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4304,6 +4364,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar3_891831129565_nso_position_step:(t,q[3],dq[3],s[11],p[13],c[36])->(tau[3],s_next[11],y[24]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4810,6 +4873,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_nso_position_init:(q[3],dq[3],p[13],c[36])->(s[11]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5057,6 +5123,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_tpid_f:(x[9],p[13],c[13])->(xdot[9]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5393,6 +5462,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_f_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_tpid_rk4:(x[9],dt,p[13],c[13])->(x_next[9]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6353,6 +6425,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_rk4_work_bytes(casadi_
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_tpid_out:(x[9],p[13],c[13])->(y[9]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7245,4 +7320,6 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_out_work_bytes(casadi_
   return 0;
 }
 
+
+#endif
 

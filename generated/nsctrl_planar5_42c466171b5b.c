@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: 4cb46270236f1332febe971b10b8e79c7f44addeb43d6ac9212341694b71a39d
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -102,6 +102,15 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -110,6 +119,8 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_casadi_version(int* major,
 }
 CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_casadi_real_size(void) { return (int) sizeof(casadi_real); }
+
+#endif
 
 static const casadi_int casadi_s0[3] = {5, 1, 1};
 static const casadi_int casadi_s1[3] = {21, 1, 1};
@@ -126,6 +137,7 @@ static const casadi_int casadi_s11[3] = {48, 1, 1};
 static const casadi_int casadi_s12[3] = {15, 1, 1};
 static const casadi_int casadi_s13[3] = {11, 1, 1};
 
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_R:(q[5],p[21])->(R[5x5]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -588,6 +600,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_R_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_S:(q[5],dq[5],p[21])->(S[5x5]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1423,6 +1438,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_S_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_Rdot:(q[5],dq[5],p[21])->(Rdot[5x5]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2000,6 +2018,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_Rdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_g:(q[5],p[21])->(g[5]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2233,6 +2254,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_g_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_U:(q[5],p[21])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2445,6 +2469,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_U_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_energy:(q[5],dq[5],p[21])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3031,6 +3058,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_energy_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_h:(q[5],dq[5],p[21])->(h[5]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -4089,6 +4119,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_h_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_fk:(q[5],p[21])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4269,6 +4302,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_fk_work_bytes(casadi_int *s
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_J:(q[5],p[21])->(J[2x5]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4475,6 +4511,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_J_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_Jdot:(q[5],dq[5],p[21])->(Jdot[2x5]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4809,6 +4848,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_Jdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_points:(q[5],p[21])->(points[6x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5000,6 +5042,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_points_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_dgdq:(q[5],p[21])->(dgdq[5x5]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5258,6 +5303,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_disturbance:(t,q[5],p[21],d[13])->(tau_ext[5]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5539,6 +5587,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_disturbance_work_bytes(casa
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_qdd:(q[5],dq[5],tau[5],p[21])->(qdd[5]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6314,6 +6365,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_qdd_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* nsctrl_planar5_42c466171b5b_rk4:(q[5],dq[5],tau[5],dt,p[21])->(q_next[5],dq_next[5]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -9146,6 +9200,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_rk4_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar5_42c466171b5b_pid_position_step:(t,q[5],dq[5],s[17],p[21],c[52])->(tau[5],s_next[17],y[34]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -9799,6 +9856,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_pid_position_init:(q[5],dq[5],p[21],c[52])->(s[17]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -10140,6 +10200,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar5_42c466171b5b_nso_position_step:(t,q[5],dq[5],s[17],p[21],c[48])->(tau[5],s_next[17],y[34]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -10876,6 +10939,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_nso_position_init:(q[5],dq[5],p[21],c[48])->(s[17]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -11292,6 +11358,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_tpid_f:(x[15],p[21],c[21])->(xdot[15]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12125,6 +12194,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_tpid_f_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_tpid_rk4:(x[15],dt,p[21],c[21])->(x_next[15]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -14747,6 +14819,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_tpid_rk4_work_bytes(casadi_
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_tpid_out:(x[15],p[21],c[21])->(y[11]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -17758,4 +17833,6 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_tpid_out_work_bytes(casadi_
   return 0;
 }
 
+
+#endif
 

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: a7de91197957c73f0dc31c44c769e039b12fb32f9b798f09f23d75cb6d8f021d
+ * derive sources sha256: 4cb46270236f1332febe971b10b8e79c7f44addeb43d6ac9212341694b71a39d
  */
 #include "nsctrl_planar6_f875a12efe42.h"
 #include "nsctrl_registry.h"

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 0e0a85a6b5b3a2fbd0ed4dfd3b81c4018c16a4abe7075c683f042317de15db74
+ * derive sources sha256: 4cb46270236f1332febe971b10b8e79c7f44addeb43d6ac9212341694b71a39d
  */
 #include "nsctrl_planar7_fcefa2b58c85.h"
 #include "nsctrl_registry.h"

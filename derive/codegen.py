@@ -24,7 +24,7 @@ import sympy as sp
 
 from . import cparts
 from .controllers import KINDS, add_controller, tasks
-from .ident import source_hash
+from nsctrl.spec.ident import source_hash
 from .lagrangian import SymbolicModel, jacobian
 from .sx import horner, ldl_solve, layout_size, split
 

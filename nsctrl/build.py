@@ -1,10 +1,10 @@
 """Compile the generated C with the system C compiler and load it (cached).
 
 One extension module per robot model, keyed by its model id (a content hash of
-the kinematic structure, :mod:`derive.ident`): ``nsctrl_<id>.c`` (CasADi), its
-registry, and the hand-written ``csrc/module.c``. The generated files of the
+the kinematic structure, :mod:`nsctrl.spec.ident`): ``nsctrl_<id>.c`` (CasADi), its
+registry, and the hand-written ``csrc/module.c`` and ``csrc/loop.c``. The generated files of the
 shipped robots are package data (``generated/``); those of a URDF derived at run
-time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.urdf`).
+time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.derived`).
 The compiled library is a build product: it lives in a per-user cache directory
 (``$NSCTRL_CACHE_DIR``, else ``$XDG_CACHE_HOME/nsctrl``, else ``~/.cache/nsctrl``)
 under a key that hashes the sources, the compiler, the flags, the Python ABI and
@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from derive import ident
+from .spec import ident
 
 # -fvisibility=hidden: only PyInit is exported, so the compiler may inline CasADi's helpers.
 # The -O level is per translation unit: the manifest's for each part of the generated C
@@ -79,8 +79,19 @@ def model_dir(model_id: str) -> Path:
         if (d / f"nsctrl_{model_id}.json").exists():
             return d
     raise BuildError(f"no generated model {model_id}: nsctrl_{model_id}.json is in neither "
-                     f"{generated_dir()} nor {derived_dir(model_id)}; run `make derive` "
-                     "(shipped robots) or nsctrl.Robot.from_urdf (a URDF)")
+                     f"{generated_dir()} nor {derived_dir(model_id)}; a shipped robot: "
+                     f"{SHIPPED_HINT}; a URDF: nsctrl.Robot.from_urdf derives it")
+
+
+SHIPPED_HINT = ("reinstall nsctrl (pip install --force-reinstall nsctrl), or run `make derive` in a "
+                "source checkout")
+
+
+def regenerate_hint(path: Path) -> str:
+    """What to do about a missing, corrupt or stale generated file at ``path``."""
+    if Path(path).resolve().is_relative_to(generated_dir().resolve()):
+        return SHIPPED_HINT
+    return f"delete {Path(path).parent} and use the URDF again (nsctrl.Robot.from_urdf derives it anew)"
 
 
 def shipped_models() -> list[str]:
@@ -100,14 +111,14 @@ def manifest(model_id: str) -> dict:
     try:
         return json.loads(path.read_text())
     except json.JSONDecodeError as exc:
-        raise BuildError(f"{path} is corrupt ({exc}); run `make derive`") from None
+        raise BuildError(f"{path} is corrupt ({exc}); {regenerate_hint(path)}") from None
 
 
 def sources(model_id: str) -> list[Path]:
     g, c = model_dir(model_id), csrc_dir()
     prefix = f"nsctrl_{model_id}"
     return [g / f"{prefix}.c", g / f"{prefix}_registry.c", g / f"{prefix}.h",
-            c / "module.c", c / "nsctrl_registry.h"]
+            c / "module.c", c / "nsctrl_registry.h", c / "loop.c", c / "nsctrl_module.h"]
 
 
 def check_generated(model_id: str) -> dict:
@@ -117,10 +128,10 @@ def check_generated(model_id: str) -> dict:
     for name, digest in man["files_sha256"].items():
         path = d / name
         if not path.exists():
-            raise BuildError(f"{path} is missing; run `make derive`")
+            raise BuildError(f"{path} is missing; {regenerate_hint(path)}")
         if hashlib.sha256(path.read_bytes()).hexdigest() != digest:
             raise BuildError(f"{path} does not match its manifest (edited by hand or stale); "
-                             "run `make derive`")
+                             f"{regenerate_hint(path)}")
     return man
 
 
@@ -174,7 +185,7 @@ def parts(model_id: str) -> list[dict]:
 def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
     """The compiler commands of a model's extension, (command, object), costliest first:
     each part of the generated C at its own -O level (``-DNSCTRL_PART=k``, its CasADi
-    helpers prefixed per part), then ``module.c`` and the registry."""
+    helpers prefixed per part), then ``module.c``, ``loop.c`` and the registry."""
     src, p = sources(model_id), f"nsctrl_{model_id}"
     base = [*_compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in _include_dirs(model_id))]
     user = shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))
@@ -187,8 +198,9 @@ def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
                 if len(units) > 1 else [])
         jobs.append(([*base, units[k]["opt"], *user, *defs, "-c", str(src[0])], objdir / f"part{k}.o"))
     mod = [f"-DNSCTRL_REGISTRY={p}_registry", f"-DNSCTRL_MODINIT=PyInit__{p}", f'-DNSCTRL_MODNAME="_{p}"']
-    for name, s in (("module", src[3]), ("registry", src[1])):
-        jobs.append(([*base, MODULE_OPT, *user, *mod, "-c", str(s)], objdir / f"{name}.o"))
+    for name, s, opt in (("loop", src[5], "-O3"), ("module", src[3], MODULE_OPT),
+                         ("registry", src[1], MODULE_OPT)):  # loop.c runs every period
+        jobs.append(([*base, opt, *user, *mod, "-c", str(s)], objdir / f"{name}.o"))
     return jobs
 
 

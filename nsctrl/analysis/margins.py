@@ -13,7 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..config import Scenario, matrix_rpy
+from ..spec import Scenario, matrix_rpy
 from ..controller import Controller, nominal_inertia
 from ..dob import DOB_LIMIT, DOBMargin, dob_margin
 from ..model import Robot

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Scenario
+from ..spec import Scenario
 from ..controller import nominal_inertia
 from ..dob import DOBMargin, dob_margin
 from ..model import Robot
@@ -14,7 +14,6 @@ from .assumptions import (AlphaInterval, alpha_interval, assumption1, assumption
                           cross_term_radius)
 from .margins import sampled_loop_limit
 from .regions import as_region
-
 
 
 @dataclass(frozen=True)

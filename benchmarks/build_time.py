@@ -36,8 +36,8 @@ def timed(fn) -> tuple[float, float]:
 
 def single_unit(model_id: str, target: Path) -> None:
     src, p = build.sources(model_id), f"nsctrl_{model_id}"
-    cmd = [*build._compiler(), "-O3", "-shared", *build.BASE_CFLAGS,
-           *(f"-I{d}" for d in build._include_dirs(model_id)),
+    cmd = [*build.compiler(), "-O3", "-shared", *build.BASE_CFLAGS,
+           *(f"-I{d}" for d in build.include_dirs(model_id)),
            f"-DNSCTRL_REGISTRY={p}_registry", f"-DNSCTRL_MODINIT=PyInit__{p}", f'-DNSCTRL_MODNAME="_{p}"',
            str(src[3]), str(src[0]), str(src[1]), "-lm", "-o", str(target)]
     subprocess.run(cmd, check=True)

@@ -17,7 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from derive import cparts
+from nsctrl.derive import cparts
 from nsctrl import build
 
 FLAGS = [f for f in build.BASE_CFLAGS if not f.startswith("-O") and f != "-shared"]
@@ -25,7 +25,7 @@ FLAGS = [f for f in build.BASE_CFLAGS if not f.startswith("-O") and f != "-share
 
 def cpu_compile(src: Path, opt: str, defines=()) -> float:
     """CPU seconds (user + sys) of ``cc <opt> -c src``."""
-    cmd = [*build._compiler(), opt, *FLAGS, *defines, "-c", str(src), "-o", os.devnull]
+    cmd = [*build.compiler(), opt, *FLAGS, *defines, "-c", str(src), "-o", os.devnull]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE)
     _, status, ru = os.wait4(proc.pid, 0)
     if os.waitstatus_to_exitcode(status):

@@ -25,9 +25,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from derive import controllers
-from derive.codegen import Generator
-from derive.pipeline import symbolic_model
+from nsctrl.derive import controllers
+from nsctrl.derive.codegen import Generator
+from nsctrl.derive.pipeline import symbolic_model
 
 DRIVER = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -87,12 +87,9 @@ VARIANTS = {"current": lambda: (controllers_condition, controllers_resolve),
 
 
 def generator():
-    from derive.spatial import SpatialChain
-    from derive.urdf import load_chain
-    from derive.__main__ import ROBOTS
+    from nsctrl.derive.__main__ import chain_of
 
-    chain = SpatialChain(load_chain(ROBOTS / "panda.urdf", tip="panda_link8"))
-    gen = Generator(symbolic_model(chain), "urdf7_bench")
+    gen = Generator(symbolic_model(chain_of("panda")), "urdf7_bench")
     M, sx = gen.model, gen.sx
     gen.R, gen.g, gen.f, gen.J = sx(M.R), sx(M.g), sx(M.f), sx(M.J)
     return gen

@@ -20,7 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from benchmarks.__main__ import HARNESS_C, HARNESS_CFLAGS, Harness, _cc
+from benchmarks.__main__ import HARNESS_C, HARNESS_CFLAGS, Harness
 from nsctrl import build, load_scenario
 from nsctrl.export import c_header
 from nsctrl.model import model_id_of
@@ -38,8 +38,8 @@ def executable(sc, opt: str, work: Path, tag: str) -> Path:
     fns = {"FK": "fk", "J": "J", "R": "R", "H": "h", "QDD": "qdd"}
     obj = sub / "gen.o"
     gen = build.model_dir(mid)
-    steps = [[*_cc(), *HARNESS_CFLAGS, opt, "-c", str(gen / f"{prefix}.c"), "-o", str(obj)],
-             [*_cc(), *HARNESS_CFLAGS, f"-I{sub}", f"-I{gen}", '-DNSCTRL_SCENARIO="scenario.h"',
+    steps = [[*build.compiler(), *HARNESS_CFLAGS, opt, "-c", str(gen / f"{prefix}.c"), "-o", str(obj)],
+             [*build.compiler(), *HARNESS_CFLAGS, f"-I{sub}", f"-I{gen}", '-DNSCTRL_SCENARIO="scenario.h"',
               *(f"-DNSCTRL_{k}={prefix}_{v}" for k, v in fns.items()), str(HARNESS_C), str(obj),
               "-lm", "-o", str(sub / "harness")]]
     for cmd in steps:

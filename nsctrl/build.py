@@ -135,7 +135,8 @@ def check_generated(model_id: str) -> dict:
     return man
 
 
-def _compiler() -> list[str]:
+def compiler() -> list[str]:
+    """The C compiler command: ``$CC``, else the one Python was built with, else ``cc``."""
     return shlex.split(os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc")[:1] or ["cc"]
 
 
@@ -155,7 +156,7 @@ def _compiler_id(cc: list[str]) -> str:
 
 
 def build_key(model_id: str) -> str:
-    cc = _compiler()
+    cc = compiler()
     h = hashlib.sha256()
     for path in sources(model_id):
         h.update(path.name.encode())
@@ -167,7 +168,8 @@ def build_key(model_id: str) -> str:
     return h.hexdigest()[:20]
 
 
-def _include_dirs(model_id: str) -> list[str]:
+def include_dirs(model_id: str) -> list[str]:
+    """Include folders of a model's extension: Python, NumPy, csrc/ and the generated C."""
     py = sysconfig.get_paths()["include"]
     if not (Path(py) / "Python.h").exists():
         raise BuildError(f"Python.h not found in {py}: install the Python development headers "
@@ -187,7 +189,7 @@ def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
     each part of the generated C at its own -O level (``-DNSCTRL_PART=k``, its CasADi
     helpers prefixed per part), then ``module.c``, ``loop.c`` and the registry."""
     src, p = sources(model_id), f"nsctrl_{model_id}"
-    base = [*_compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in _include_dirs(model_id))]
+    base = [*compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in include_dirs(model_id))]
     user = shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))
     units = parts(model_id)
     weight = {"-O3": 1.8, "-O2": 1.6}  # compile time per line against -O1's (derive/cparts.py)
@@ -236,7 +238,7 @@ def compile_library(model_id: str, target: Path) -> None:
     try:
         jobs = compile_jobs(model_id, objdir)
         _run([[*cmd, "-o", str(obj)] for cmd, obj in jobs], model_id)
-        _run([[*_compiler(), "-shared", *shlex.split(os.environ.get("NSCTRL_CFLAGS", "")),
+        _run([[*compiler(), "-shared", *shlex.split(os.environ.get("NSCTRL_CFLAGS", "")),
                *(str(obj) for _, obj in jobs), "-lm", "-o", str(tmp)]], model_id)
         os.replace(tmp, target)
     finally:

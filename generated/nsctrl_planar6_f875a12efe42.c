@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4cb46270236f1332febe971b10b8e79c7f44addeb43d6ac9212341694b71a39d
+ * derive sources sha256: a567830d1c10e30cfa7162d7ce7c664089d3c13b90b77f239c7f8d5a67f37487
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -1,23 +1,11 @@
-"""A never-seen URDF's first ``Robot.from_urdf`` (derive + generate + compile), side by side.
-
-``python -m benchmarks.first_use [--joints 7 6] [--rounds 1] [--base DIR]``
-
-Each case is a seeded random chain of tests/urdf_gen.py, loaded in a new process with
-an empty cache (``NSCTRL_CACHE_DIR``). With ``--base DIR`` (a checkout of another
-revision, e.g. ``git archive main | tar -x -C DIR``) the same cases also run with DIR
-first on ``PYTHONPATH``, interleaved with this tree's, so both see the same load.
-Prints the wall time, the CPU time of the process and its compilers (user + sys of
-the waited-for children: what the first use costs on an idle machine with one core)
-and the step times of the progress lines.
-"""
+"""A new URDF's first Robot.from_urdf and a cached one (new processes), and python -m
+derive for every shipped robot."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
-import resource
 import subprocess
 import sys
 import tempfile
@@ -26,58 +14,109 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-CHILD = r"""
+from benchmarks.common import REPO, log, med
+
+_FIRST_USE_CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
 import nsctrl
-robot = nsctrl.Robot.from_urdf(sys.argv[1], tip="tip")
-print(json.dumps({"s": time.perf_counter() - t0, "model_id": robot.model_id, "file": nsctrl.__file__}))
+if sys.argv[3] == "imported":  # the modules from_urdf imports on first use, imported first
+    import nsctrl.spec.urdf, nsctrl.model
+t1 = time.perf_counter()
+robot = nsctrl.Robot.from_urdf(sys.argv[1], tip=sys.argv[2])
+t2 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "from_urdf_s": t2 - t1, "model_id": robot.model_id}))
 """
+_STEP = re.compile(r"^nsctrl: .*?: (?:\d+ )?([A-Za-z][A-Za-z ]*?) in ([0-9.]+) s")
 
 
-def run_case(urdf: Path, base: str | None) -> dict:
-    cache = tempfile.mkdtemp(prefix="nsctrl-first-")
-    env = {**os.environ, "NSCTRL_CACHE_DIR": cache}
-    if base:
-        env["PYTHONPATH"] = base
-    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+def _from_urdf_in_child(path: Path, tip: str, cache: Path, imported: bool = False) -> dict:
+    """``nsctrl.Robot.from_urdf`` in a new process (``imported``: its modules imported before
+    the clock starts; otherwise their first import, numpy included, is part of the call)."""
+    env = {**os.environ, "NSCTRL_CACHE_DIR": str(cache)}
     t0 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-c", CHILD, str(urdf)], capture_output=True, text=True,
-                         env=env, cwd=base or REPO, timeout=3600)
+    res = subprocess.run([sys.executable, "-c", _FIRST_USE_CHILD, str(path), tip,
+                          "imported" if imported else "lazy"], capture_output=True,
+                         text=True, env=env, cwd=REPO, timeout=900)
     wall = time.perf_counter() - t0
-    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run(["rm", "-rf", cache])
     if res.returncode:
-        raise RuntimeError(res.stderr[-1500:])
+        raise RuntimeError(f"from_urdf({path}) failed: {res.stderr.strip()[-800:]}")
     d = json.loads(res.stdout.strip().splitlines()[-1])
-    steps = re.findall(r"([A-Za-z][A-Za-z ]*?) in ([0-9.]+) s", res.stderr)
-    return {"wall_s": wall, "cpu_s": (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime),
-            "steps": steps, "file": d["file"]}
+    steps = {}
+    for line in res.stderr.splitlines():
+        m = _STEP.match(line)
+        if m:
+            steps[m[1]] = float(m[2])
+    d.update(process_wall_s=wall, steps=steps, progress_lines=sum(ln.startswith("nsctrl:")
+                                                                    for ln in res.stderr.splitlines()))
+    return d
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.first_use")
-    ap.add_argument("--joints", nargs="*", type=int, default=[7, 6])
-    ap.add_argument("--rounds", type=int, default=1)
-    ap.add_argument("--base")
-    args = ap.parse_args(argv)
-    sys.path.insert(0, str(REPO / "tests"))
+def bench_first_use(workdir: Path, cached_trials: int = 3) -> list[dict]:
+    """``Robot.from_urdf`` in a new process with an empty cache (each case its own), then
+    again in new processes with that cache, ``cached_trials`` times each way: the call
+    right after ``import nsctrl`` (the modules it imports on first use, numpy, the URDF
+    parser and nsctrl's, are part of it) and the call alone (those modules imported
+    first). The progress lines' step times of the first use are kept.
+
+    Cases: a fresh seeded random 7-joint chain (tests/urdf_gen.py), the shipped Panda (its
+    generated C is package data: only compiled) and the Panda with another flange offset
+    (a new kinematic structure: derived, generated and compiled)."""
+    if str(REPO / "tests") not in sys.path:
+        sys.path.insert(0, str(REPO / "tests"))
     from urdf_gen import random_chain_urdf
 
-    with tempfile.TemporaryDirectory() as tmp:
-        for n in args.joints:
-            for r in range(args.rounds):
-                urdf = Path(tmp) / f"random{n}_{r}.urdf"
-                urdf.write_text(random_chain_urdf(np.random.default_rng(7000 + 10 * n + r), n))
-                for label, base in (("this tree", None), ("base", args.base)):
-                    if label == "base" and not base:
-                        continue
-                    d = run_case(urdf, base)
-                    print(f"{n} joints, round {r}, {label}: wall {d['wall_s']:.1f} s, CPU {d['cpu_s']:.1f} s; "
-                          + "; ".join(f"{k} {v} s" for k, v in d["steps"]) + f" ({d['file']})", flush=True)
-    return 0
+    panda = REPO / "nsctrl" / "robots" / "panda.urdf"
+    text = panda.read_text()
+    flange = '<origin rpy="0 0 0" xyz="0 0 0.107"/>'
+    assert text.count(flange) == 1
+    variant, rand = workdir / "panda_flange_0.2.urdf", workdir / "random7.urdf"
+    variant.write_text(text.replace(flange, '<origin rpy="0 0 0" xyz="0 0 0.2"/>'))
+    rand.write_text(random_chain_urdf(np.random.default_rng(7007), 7))
+    cases = [("random 7-joint chain (seed 7007)", rand, "tip"), ("Panda (shipped)", panda, "panda_link8"),
+             ("Panda, flange at 0.2 m (new)", variant, "panda_link8")]
+    out = []
+    for label, path, tip in cases:
+        cache = Path(tempfile.mkdtemp(prefix="cache-", dir=workdir))
+        log(f"first use: {label}, empty cache")
+        first = _from_urdf_in_child(path, tip, cache)
+        lazy = [_from_urdf_in_child(path, tip, cache) for _ in range(cached_trials)]
+        alone = [_from_urdf_in_child(path, tip, cache, imported=True) for _ in range(cached_trials)]
+        out.append({"case": label, "urdf": path.name, "model_id": first["model_id"],
+                    "derived": "generated" in first["steps"], "first": first,
+                    "first_from_urdf_s": first["from_urdf_s"],
+                    "cached_from_urdf_s": med([c["from_urdf_s"] for c in alone]),
+                    "cached_trials_s": [c["from_urdf_s"] for c in alone],
+                    "cached_with_imports_s": med([c["from_urdf_s"] for c in lazy]),
+                    "cached_with_imports_trials_s": [c["from_urdf_s"] for c in lazy],
+                    "cached_progress_lines": max(c["progress_lines"] for c in lazy + alone)})
+    return out
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+_DERIVED = re.compile(r"^(\S+) -> (\S+): (.*); ([0-9.]+) s in all$")
+
+
+def bench_derive(robots=None) -> dict:
+    """Wall time of ``python -m derive`` (PYTHONHASHSEED=0, as ``make derive``) into a
+    temporary directory, and each robot's step times from its output."""
+    with tempfile.TemporaryDirectory(prefix="nsctrl-derive-") as tmp:
+        cmd = [sys.executable, "-m", "derive", "--out", tmp, *(["--robot", *robots] if robots else [])]
+        t0 = time.perf_counter()
+        res = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=1800,
+                             env={**os.environ, "PYTHONHASHSEED": "0"})
+        wall = time.perf_counter() - t0
+    if res.returncode:
+        raise RuntimeError(f"python -m derive failed: {res.stderr.strip()[-800:]}")
+    per = {}
+    for line in res.stdout.splitlines():
+        m = _DERIVED.match(line)
+        if m:
+            steps = {}
+            for part in m[3].split("; "):
+                sm = re.match(r"(?:\d+ )?(.*?) in ([0-9.]+) s", part)
+                if sm:
+                    steps[sm[1]] = float(sm[2])
+            per[m[1]] = {"model_id": m[2], "total_s": float(m[4]), "steps": steps}
+    generic = re.search(r"^generic: .*\(([0-9.]+) s\)$", res.stdout, re.M)
+    return {"robots": robots or "all shipped", "wall_s": wall, "per_robot": per,
+            "generic_proofs_s": float(generic[1]) if generic else None, "jobs": 2}

@@ -26,7 +26,7 @@ INIT = '''"""Generated C of nsctrl (package data). Regenerate with `make derive`
 '''
 ROBOTS = ROOT / "nsctrl" / "robots"
 # URDF robots shipped with generated code: their robot files in nsctrl/robots (URDF, base, tip)
-URDF_ROBOTS = ("panda",)
+URDF_ROBOTS = ("panda", "fr3")
 SHIPPED = [*(f"planar{n}" for n in range(MAX_JOINTS, MIN_JOINTS - 1, -1)), *URDF_ROBOTS]
 
 

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: a567830d1c10e30cfa7162d7ce7c664089d3c13b90b77f239c7f8d5a67f37487
+ * derive sources sha256: d2f3067ffdaf8c1229995dd48a99c0a06867c9addb768e19a7c53dfc9b0213fe
  */
 #include "nsctrl_planar2_7ebc4445eae0.h"
 #include "nsctrl_registry.h"

@@ -51,7 +51,8 @@ class DOBMargin:
 
 
 def dob_margin(robot: Robot, J_n, Ts: float, g_dis: float, region) -> DOBMargin:
-    """The DOB sampling margin Ts g_dis rho(J_n R(q)^-1) over a region of configurations.
+    """The DOB sampling margin Ts g_dis rho(J_n R(q)^-1) over a region of configurations;
+    R(q) + diag(armature) for a robot with the drive terms of a ``[plant]`` (docs/franka.md).
 
     The condition concerns the observer mode alone; the sampled velocity feedback of
     the controllers (K_D in (31), K_D^work and the work-space observer) moves that
@@ -81,8 +82,10 @@ def dob_margin(robot: Robot, J_n, Ts: float, g_dis: float, region) -> DOBMargin:
         raise ValueError(f"dob_margin: region must be a non-empty array of finite configurations "
                          f"with {robot.n} columns, got shape {np.shape(region)}")
     J_n = np.asarray(J_n, float)
+    armature = getattr(robot.joint_dynamics, "armature", ())  # a plant's drives (docs/franka.md)
+    A = np.diag(armature) if len(armature) else 0.0
     per_q = np.array([Ts * g_dis * float(np.max(np.abs(np.linalg.eigvals(
-        np.diag(J_n) @ np.linalg.inv(robot.R(q)))))) for q in Q])
+        np.diag(J_n) @ np.linalg.inv(robot.R(q) + A))))) for q in Q])
     worst = int(np.argmax(per_q))
     m = float(per_q[worst])
     return DOBMargin(m, bool(m < DOB_LIMIT), Q[worst].copy(), DOB_LIMIT * g_dis / m, per_q, Ts,

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: d2f3067ffdaf8c1229995dd48a99c0a06867c9addb768e19a7c53dfc9b0213fe
+ * derive sources sha256: 9304e225641d6188181ba2e5b0f946fd7975d338b738cb85425f6f4e0f61a698
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -102,6 +102,15 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -110,6 +119,8 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_casadi_version(int* major,
 }
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_casadi_real_size(void) { return (int) sizeof(casadi_real); }
+
+#endif
 
 static const casadi_int casadi_s0[3] = {4, 1, 1};
 static const casadi_int casadi_s1[3] = {29, 1, 1};
@@ -126,6 +137,7 @@ static const casadi_int casadi_s11[3] = {39, 1, 1};
 static const casadi_int casadi_s12[3] = {17, 1, 1};
 static const casadi_int casadi_s13[3] = {10, 1, 1};
 
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_R:(q[4],p[29])->(R[4x4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -405,6 +417,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_R_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_S:(q[4],dq[4],p[29])->(S[4x4]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -797,6 +812,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_S_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_Rdot:(q[4],dq[4],p[29])->(Rdot[4x4]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1091,6 +1109,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_Rdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_g:(q[4],p[29])->(g[4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1269,6 +1290,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_g_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_U:(q[4],p[29])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1437,6 +1461,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_U_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_energy:(q[4],dq[4],p[29])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1804,6 +1831,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_energy_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_h:(q[4],dq[4],p[29])->(h[4]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2296,6 +2326,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_h_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_fk:(q[4],p[29])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2444,6 +2477,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_fk_work_bytes(casadi_int *s
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_J:(q[4],p[29])->(J[2x4]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2608,6 +2644,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_J_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_Jdot:(q[4],dq[4],p[29])->(Jdot[2x4]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2845,6 +2884,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_Jdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_points:(q[4],p[29])->(points[5x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3002,6 +3044,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_points_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_dgdq:(q[4],p[29])->(dgdq[4x4]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3196,6 +3241,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_disturbance:(t,q[4],p[29],d[12])->(tau_ext[4]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3428,6 +3476,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_disturbance_work_bytes(casa
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_qdd:(q[4],dq[4],tau[4],p[29])->(qdd[4]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3959,6 +4010,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_qdd_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* nsctrl_planar4_45c197bb950e_rk4:(q[4],dq[4],tau[4],dt,p[29])->(q_next[4],dq_next[4]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -5880,6 +5934,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_rk4_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar4_45c197bb950e_pid_position_step:(t,q[4],dq[4],s[14],r[18],p[29],c[42])->(tau[4],s_next[14],y[29]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6469,6 +6526,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_pid_position_init:(q[4],dq[4],p[29],c[42])->(s[14]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6731,6 +6791,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar4_45c197bb950e_nso_position_step:(t,q[4],dq[4],s[14],r[18],p[29],c[39])->(tau[4],s_next[14],y[29]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7389,6 +7452,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_nso_position_init:(q[4],dq[4],p[29],c[39])->(s[14]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7713,6 +7779,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_tpid_f:(x[12],p[29],c[17])->(xdot[12]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -8290,6 +8359,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_f_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_tpid_rk4:(x[12],dt,p[29],c[17])->(x_next[12]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -10040,6 +10112,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_rk4_work_bytes(casadi_
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_tpid_out:(x[12],p[29],c[17])->(y[10]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -11743,4 +11818,6 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_out_work_bytes(casadi_
   return 0;
 }
 
+
+#endif
 

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: d2f3067ffdaf8c1229995dd48a99c0a06867c9addb768e19a7c53dfc9b0213fe
+ * derive sources sha256: 9304e225641d6188181ba2e5b0f946fd7975d338b738cb85425f6f4e0f61a698
  */
 #include "nsctrl_urdf7_f02ac6f7dfc5.h"
 #include "nsctrl_registry.h"

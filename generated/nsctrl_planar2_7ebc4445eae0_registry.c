@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 9304e225641d6188181ba2e5b0f946fd7975d338b738cb85425f6f4e0f61a698
+ * derive sources sha256: 4074c3eeb2c6f651d6d3a69d9474e0a0fd6a9145c97bf3d4e5817988ca10ddb1
  */
 #include "nsctrl_planar2_7ebc4445eae0.h"
 #include "nsctrl_registry.h"

@@ -40,6 +40,7 @@ try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceb
     from .feasibility import check_feasible
     from .io import write_csv, write_json, write_npz
     from .model import Robot
+    from .null.reach import reach_check
     from .simulation import Result, SimulationError, simulate
     from .torque_pid import TorquePIDResult, simulate_torque_pid
 except KeyboardInterrupt:
@@ -168,6 +169,9 @@ def run(args) -> int:
     scenarios = select(base, args.controller)
     robot = Robot(base.robot)
     check_feasible(base, robot)  # before anything runs or is written
+    reach = reach_check(base, robot)  # limit avoidance: the task needs a joint inside a margin?
+    if reach is not None and not reach.reachable:
+        print(f"{PROG}: warning: {base.name}: {reach.detail}", file=sys.stderr)
     animations = animate_cli.prepare(args, base)  # its options too
     out = Path(args.out)
     results: dict[str, Result] = {}
@@ -190,7 +194,8 @@ def run(args) -> int:
     for r in results.values():
         save_result(r, out, args.csv)
     write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics,
-                                      **({"lyapunov": lyapunov} if lyapunov else {})})
+                                      **({"lyapunov": lyapunov} if lyapunov else {}),
+                                      **({"reach_check": reach.detail} if reach is not None else {})})
     if metrics:
         print(format_metrics(metrics, summary=True))
         for name, m in metrics.items():

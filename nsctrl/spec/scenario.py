@@ -23,10 +23,11 @@ from .disturbance import Disturbance, Noise, PlantError, read_disturbances
 from .parts import (GAINS, Actuation, Gains, JointDOB, Limits, NullCommand, Sensing, Singularity,
                     read_gains)
 from .reader import (AT_LEAST_ONE, NONNEGATIVE, POSITIVE, ConfigError, Table, Where, data_dir,
-                     flag, integer, is_name, number, read_toml, shipped_names, text, vector)
+                     flag, integer, is_name, number, per_joint, read_toml, shipped_names, text, vector)
 from .robot import RobotSpec, preset_robot, robot_file, robot_names
 from .planar import robot_from_dict
 from .task import WorkSpace, read_work
+from ..null.potential import margin_problem
 
 __all__ = ["Scenario", "scenario_from_dict", "load_scenario", "scenario_names"]
 
@@ -133,6 +134,11 @@ class Scenario:
     def with_controller(self, name: str) -> Scenario:
         """The same scenario with controller ``name`` selected.
 
+        Parameters
+        ----------
+        name : str
+            A controller of the scenario's ``[controllers]`` table (``pid``, ``nso``, ...).
+
         Raises
         ------
         ConfigError
@@ -178,6 +184,22 @@ def read_robot(value: object, where: Where, base) -> RobotSpec:
 
 
 
+def _limit_avoidance(c: Table, robot, n: int) -> dict:
+    """``[null] limit_margin`` and ``limit_gain`` (both or neither; :mod:`nsctrl.null`)."""
+    if "limit_margin" not in c and "limit_gain" not in c:
+        return {}
+    for key, other in (("limit_margin", "limit_gain"), ("limit_gain", "limit_margin")):
+        if key not in c:
+            raise (c.where / other).error(c.d[other], f"needs [null] {key} as well")
+    margin = c.get("limit_margin", per_joint, n=n, check=NONNEGATIVE)
+    gain = c.get("limit_gain", per_joint, n=n, check=NONNEGATIVE)
+    lower, upper = robot.limits()[:2]
+    problem = margin_problem(margin, lower, upper)
+    if problem:
+        raise (c.where / "limit_margin").error(c.d["limit_margin"], problem)
+    return {"limit_margin": margin, "limit_gain": gain}
+
+
 def _settings(t: Table, robot, n: int, q0: tuple, duration: float, base) -> dict:
     """The parts of a scenario after its robot, initial state and timing, by field name (read
     in this order, so that the first problem of a file is the one reported)."""
@@ -185,14 +207,16 @@ def _settings(t: Table, robot, n: int, q0: tuple, duration: float, base) -> dict
     o = t.table("dob", ("g_dis", "J_n"), required=True)
     parts["dob"] = JointDOB(g_dis=o.get("g_dis", number, check=POSITIVE),
                             J_n=o.get("J_n", vector, default=None, n=n, check=POSITIVE))
-    c = t.table("null", ("q_cmd", "blend_time", *trajectory_spec.NULL_KEYS))
+    c = t.table("null", ("q_cmd", "blend_time", "limit_margin", "limit_gain",
+                         *trajectory_spec.NULL_KEYS))
     try:  # [[null.waypoints]], [null.motion_limits] (nsctrl/trajectory/spec.py)
         null_path, null_limits = trajectory_spec.null_path(c.d, c.where.file, n)
     except trajectory_spec.PathError as e:
         raise ConfigError(e.file, e.field, e.value, e.problem) from None
     parts["null"] = NullCommand(q_cmd=c.get("q_cmd", vector, default=q0, n=n),
                                 blend_time=c.get("blend_time", number, default=0.0, check=NONNEGATIVE),
-                                path=null_path, motion_limits=null_limits)
+                                path=null_path, motion_limits=null_limits,
+                                **_limit_avoidance(c, robot, n))
     s = t.table("sensing", ("quantize", "velocity", "g_v"))
     parts["sensing"] = Sensing(
         quantize=s.get("quantize", flag, default=False),

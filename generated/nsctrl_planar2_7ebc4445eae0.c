@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4074c3eeb2c6f651d6d3a69d9474e0a0fd6a9145c97bf3d4e5817988ca10ddb1
+ * derive sources sha256: 744306dc3a48ef357700f8e708a753984c3c0ec723691870ad7051de0c0b6b48
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -101,6 +101,15 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -109,6 +118,8 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar2_7ebc4445eae0_casadi_version(int* major,
 }
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_casadi_real_size(void) { return (int) sizeof(casadi_real); }
+
+#endif
 
 static const casadi_int casadi_s0[3] = {2, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
@@ -124,6 +135,7 @@ static const casadi_int casadi_s10[3] = {35, 1, 1};
 static const casadi_int casadi_s11[3] = {6, 1, 1};
 static const casadi_int casadi_s12[3] = {17, 1, 1};
 
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_R:(q[2],p[15])->(R[2x2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
@@ -236,6 +248,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_R_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_S:(q[2],dq[2],p[15])->(S[2x2]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
@@ -347,6 +362,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_S_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_Rdot:(q[2],dq[2],p[15])->(Rdot[2x2]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
@@ -450,6 +468,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Rdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_g:(q[2],p[15])->(g[2]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -557,6 +578,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_g_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_U:(q[2],p[15])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -663,6 +687,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_U_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_energy:(q[2],dq[2],p[15])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -809,6 +836,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_energy_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_h:(q[2],dq[2],p[15])->(h[2]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
@@ -938,6 +968,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_h_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_fk:(q[2],p[15])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -1039,6 +1072,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_fk_work_bytes(casadi_int *s
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_J:(q[2],p[15])->(J[2x2]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -1144,6 +1180,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_J_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_Jdot:(q[2],dq[2],p[15])->(Jdot[2x2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -1264,6 +1303,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Jdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_points:(q[2],p[15])->(points[3x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
@@ -1370,6 +1412,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_points_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_dgdq:(q[2],p[15])->(dgdq[2x2]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -1481,6 +1526,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_disturbance:(t,q[2],p[15],d[10])->(tau_ext[2]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1641,6 +1689,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance_work_bytes(casa
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_qdd:(q[2],dq[2],tau[2],p[15])->(qdd[2]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1842,6 +1893,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_qdd_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* nsctrl_planar2_7ebc4445eae0_rk4:(q[2],dq[2],tau[2],dt,p[15])->(q_next[2],dq_next[2]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2506,6 +2560,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_rk4_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar2_7ebc4445eae0_pid_position_step:(t,q[2],dq[2],s[8],r[12],p[15],c[36])->(tau[2],s_next[8],y[19]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2947,6 +3004,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[15],c[36])->(s[8]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -3096,6 +3156,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar2_7ebc4445eae0_nso_position_step:(t,q[2],dq[2],s[8],r[12],p[15],c[35])->(tau[2],s_next[8],y[19]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3570,6 +3633,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_nso_position_init:(q[2],dq[2],p[15],c[35])->(s[8]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3755,6 +3821,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_tpid_f:(x[6],p[15],c[17])->(xdot[6]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4006,6 +4075,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_f_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar2_7ebc4445eae0_tpid_rk4:(x[6],dt,p[15],c[17])->(x_next[6]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4657,6 +4729,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_rk4_work_bytes(casadi_
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_tpid_out:(x[6],p[15],c[17])->(y[10]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5215,4 +5290,6 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_out_work_bytes(casadi_
   return 0;
 }
 
+
+#endif
 

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4074c3eeb2c6f651d6d3a69d9474e0a0fd6a9145c97bf3d4e5817988ca10ddb1
+ * derive sources sha256: 744306dc3a48ef357700f8e708a753984c3c0ec723691870ad7051de0c0b6b48
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -102,6 +102,15 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -110,6 +119,8 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar3_891831129565_casadi_version(int* major,
 }
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_casadi_real_size(void) { return (int) sizeof(casadi_real); }
+
+#endif
 
 static const casadi_int casadi_s0[3] = {3, 1, 1};
 static const casadi_int casadi_s1[3] = {22, 1, 1};
@@ -126,6 +137,7 @@ static const casadi_int casadi_s11[3] = {45, 1, 1};
 static const casadi_int casadi_s12[3] = {9, 1, 1};
 static const casadi_int casadi_s13[3] = {25, 1, 1};
 
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_R:(q[3],p[22])->(R[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -297,6 +309,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_R_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_S:(q[3],dq[3],p[22])->(S[3x3]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -488,6 +503,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_S_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_Rdot:(q[3],dq[3],p[22])->(Rdot[3x3]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -648,6 +666,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_Rdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_g:(q[3],p[22])->(g[3]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -784,6 +805,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_g_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_U:(q[3],p[22])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -916,6 +940,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_U_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_energy:(q[3],dq[3],p[22])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1145,6 +1172,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_energy_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_h:(q[3],dq[3],p[22])->(h[3]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1379,6 +1409,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_h_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_fk:(q[3],p[22])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1500,6 +1533,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_fk_work_bytes(casadi_int *s
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_J:(q[3],p[22])->(J[2x3]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1631,6 +1667,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_J_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_Jdot:(q[3],dq[3],p[22])->(Jdot[2x3]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1798,6 +1837,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_Jdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_points:(q[3],p[22])->(points[4x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1927,6 +1969,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_points_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_dgdq:(q[3],p[22])->(dgdq[3x3]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2072,6 +2117,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_disturbance:(t,q[3],p[22],d[11])->(tau_ext[3]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2264,6 +2312,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_disturbance_work_bytes(casa
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_qdd:(q[3],dq[3],tau[3],p[22])->(qdd[3]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2597,6 +2648,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_qdd_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* nsctrl_planar3_891831129565_rk4:(q[3],dq[3],tau[3],dt,p[22])->(q_next[3],dq_next[3]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3781,6 +3835,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_rk4_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar3_891831129565_pid_position_step:(t,q[3],dq[3],s[11],r[15],p[22],c[47])->(tau[3],s_next[11],y[24]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4343,6 +4400,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_pid_position_init:(q[3],dq[3],p[22],c[47])->(s[11]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4542,6 +4602,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar3_891831129565_nso_position_step:(t,q[3],dq[3],s[11],r[15],p[22],c[45])->(tau[3],s_next[11],y[24]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5148,6 +5211,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_nso_position_init:(q[3],dq[3],p[22],c[45])->(s[11]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5395,6 +5461,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_tpid_f:(x[9],p[22],c[25])->(xdot[9]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5803,6 +5872,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_f_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar3_891831129565_tpid_rk4:(x[9],dt,p[22],c[25])->(x_next[9]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -6977,6 +7049,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_rk4_work_bytes(casadi_
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar3_891831129565_tpid_out:(x[9],p[22],c[25])->(y[11]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -8019,4 +8094,6 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_tpid_out_work_bytes(casadi_
   return 0;
 }
 
+
+#endif
 

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4074c3eeb2c6f651d6d3a69d9474e0a0fd6a9145c97bf3d4e5817988ca10ddb1
+ * derive sources sha256: 744306dc3a48ef357700f8e708a753984c3c0ec723691870ad7051de0c0b6b48
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -101,6 +101,15 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -109,6 +118,8 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar4_45c197bb950e_casadi_version(int* major,
 }
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_casadi_real_size(void) { return (int) sizeof(casadi_real); }
+
+#endif
 
 static const casadi_int casadi_s0[3] = {4, 1, 1};
 static const casadi_int casadi_s1[3] = {29, 1, 1};
@@ -124,6 +135,7 @@ static const casadi_int casadi_s10[3] = {58, 1, 1};
 static const casadi_int casadi_s11[3] = {55, 1, 1};
 static const casadi_int casadi_s12[3] = {33, 1, 1};
 
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_R:(q[4],p[29])->(R[4x4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -403,6 +415,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_R_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_S:(q[4],dq[4],p[29])->(S[4x4]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -795,6 +810,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_S_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_Rdot:(q[4],dq[4],p[29])->(Rdot[4x4]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1089,6 +1107,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_Rdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_g:(q[4],p[29])->(g[4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1267,6 +1288,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_g_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_U:(q[4],p[29])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1435,6 +1459,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_U_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_energy:(q[4],dq[4],p[29])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1802,6 +1829,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_energy_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_h:(q[4],dq[4],p[29])->(h[4]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2294,6 +2324,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_h_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_fk:(q[4],p[29])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2442,6 +2475,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_fk_work_bytes(casadi_int *s
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_J:(q[4],p[29])->(J[2x4]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2606,6 +2642,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_J_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_Jdot:(q[4],dq[4],p[29])->(Jdot[2x4]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2843,6 +2882,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_Jdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_points:(q[4],p[29])->(points[5x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3000,6 +3042,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_points_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_dgdq:(q[4],p[29])->(dgdq[4x4]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3194,6 +3239,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_disturbance:(t,q[4],p[29],d[12])->(tau_ext[4]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3426,6 +3474,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_disturbance_work_bytes(casa
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_qdd:(q[4],dq[4],tau[4],p[29])->(qdd[4]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3957,6 +4008,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_qdd_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* nsctrl_planar4_45c197bb950e_rk4:(q[4],dq[4],tau[4],dt,p[29])->(q_next[4],dq_next[4]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -5878,6 +5932,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_rk4_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar4_45c197bb950e_pid_position_step:(t,q[4],dq[4],s[14],r[18],p[29],c[58])->(tau[4],s_next[14],y[29]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6569,6 +6626,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_pid_position_init:(q[4],dq[4],p[29],c[58])->(s[14]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6831,6 +6891,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar4_45c197bb950e_nso_position_step:(t,q[4],dq[4],s[14],r[18],p[29],c[55])->(tau[4],s_next[14],y[29]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7577,6 +7640,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_nso_position_init:(q[4],dq[4],p[29],c[55])->(s[14]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7901,6 +7967,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_tpid_f:(x[12],p[29],c[33])->(xdot[12]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -8532,6 +8601,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_f_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar4_45c197bb950e_tpid_rk4:(x[12],dt,p[29],c[33])->(x_next[12]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -10445,6 +10517,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_rk4_work_bytes(casadi_
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar4_45c197bb950e_tpid_out:(x[12],p[29],c[33])->(y[12]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -12307,4 +12382,6 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_tpid_out_work_bytes(casadi_
   return 0;
 }
 
+
+#endif
 

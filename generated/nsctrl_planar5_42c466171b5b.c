@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4074c3eeb2c6f651d6d3a69d9474e0a0fd6a9145c97bf3d4e5817988ca10ddb1
+ * derive sources sha256: 744306dc3a48ef357700f8e708a753984c3c0ec723691870ad7051de0c0b6b48
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -103,6 +103,15 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+
+/* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
+#ifdef NSCTRL_PART
+#define NSCTRL_IN_PART(k) ((k) == NSCTRL_PART)
+#else
+#define NSCTRL_IN_PART(k) 1
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -111,6 +120,8 @@ CASADI_SYMBOL_EXPORT void nsctrl_planar5_42c466171b5b_casadi_version(int* major,
 }
 CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_casadi_real_size(void) { return (int) sizeof(casadi_real); }
+
+#endif
 
 static const casadi_int casadi_s0[3] = {5, 1, 1};
 static const casadi_int casadi_s1[3] = {36, 1, 1};
@@ -128,6 +139,7 @@ static const casadi_int casadi_s12[3] = {65, 1, 1};
 static const casadi_int casadi_s13[3] = {15, 1, 1};
 static const casadi_int casadi_s14[3] = {41, 1, 1};
 
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_R:(q[5],p[36])->(R[5x5]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -590,6 +602,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_R_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_S:(q[5],dq[5],p[36])->(S[5x5]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1425,6 +1440,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_S_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_Rdot:(q[5],dq[5],p[36])->(Rdot[5x5]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2002,6 +2020,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_Rdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_g:(q[5],p[36])->(g[5]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2235,6 +2256,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_g_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_U:(q[5],p[36])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2447,6 +2471,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_U_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_energy:(q[5],dq[5],p[36])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3033,6 +3060,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_energy_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_h:(q[5],dq[5],p[36])->(h[5]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -4091,6 +4121,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_h_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_fk:(q[5],p[36])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4271,6 +4304,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_fk_work_bytes(casadi_int *s
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_J:(q[5],p[36])->(J[2x5]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4477,6 +4513,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_J_work_bytes(casadi_int *sz
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_Jdot:(q[5],dq[5],p[36])->(Jdot[2x5]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4811,6 +4850,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_Jdot_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_points:(q[5],p[36])->(points[6x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5002,6 +5044,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_points_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_dgdq:(q[5],p[36])->(dgdq[5x5]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5260,6 +5305,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_dgdq_work_bytes(casadi_int 
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_disturbance:(t,q[5],p[36],d[13])->(tau_ext[5]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5541,6 +5589,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_disturbance_work_bytes(casa
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_qdd:(q[5],dq[5],tau[5],p[36])->(qdd[5]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6367,6 +6418,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_qdd_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(0)
 /* nsctrl_planar5_42c466171b5b_rk4:(q[5],dq[5],tau[5],dt,p[36])->(q_next[5],dq_next[5]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -9354,6 +9408,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_rk4_work_bytes(casadi_int *
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar5_42c466171b5b_pid_position_step:(t,q[5],dq[5],s[17],r[21],p[36],c[69])->(tau[5],s_next[17],y[34]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -10182,6 +10239,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_pid_position_init:(q[5],dq[5],p[36],c[69])->(s[17]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -10523,6 +10583,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(1)
 /* nsctrl_planar5_42c466171b5b_nso_position_step:(t,q[5],dq[5],s[17],r[21],p[36],c[65])->(tau[5],s_next[17],y[34]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -11417,6 +11480,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_nso_position_init:(q[5],dq[5],p[36],c[65])->(s[17]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -11833,6 +11899,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_init_work_byte
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_tpid_f:(x[15],p[36],c[41])->(xdot[15]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12784,6 +12853,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_tpid_f_work_bytes(casadi_in
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar5_42c466171b5b_tpid_rk4:(x[15],dt,p[36],c[41])->(x_next[15]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -15764,6 +15836,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_tpid_rk4_work_bytes(casadi_
   return 0;
 }
 
+#endif
+
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar5_42c466171b5b_tpid_out:(x[15],p[36],c[41])->(y[13]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -19023,4 +19098,6 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_tpid_out_work_bytes(casadi_
   return 0;
 }
 
+
+#endif
 

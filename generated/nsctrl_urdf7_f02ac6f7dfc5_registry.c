@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4074c3eeb2c6f651d6d3a69d9474e0a0fd6a9145c97bf3d4e5817988ca10ddb1
+ * derive sources sha256: 744306dc3a48ef357700f8e708a753984c3c0ec723691870ad7051de0c0b6b48
  */
 #include "nsctrl_urdf7_f02ac6f7dfc5.h"
 #include "nsctrl_registry.h"

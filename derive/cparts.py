@@ -3,18 +3,22 @@
 CasADi writes one C file: a preamble (prefix macros, helpers, sparsity patterns)
 then one block per function, each opened by a ``/* <prefix>_<name>:(...)->(...) */``
 comment (a dependency that is not itself exported, e.g. the RK4's ``qdd_stage``,
-comes right before the function that calls it). :func:`split_blocks` cuts the code
-there; :func:`guard` wraps each block in ``#if NSCTRL_IN_PART(k)`` so that the one
+comes right before the function that calls it; an exported function another one calls,
+e.g. the 7-joint arms' ``tpid_f`` in ``tpid_rk4``, is emitted once, as its own block).
+:func:`split_blocks` cuts the code there, :func:`calls` finds which blocks call into
+which (a block's functions are ``static``: a caller must be in the callee's part); :func:`guard` wraps each block in ``#if NSCTRL_IN_PART(k)`` so that the one
 file compiles whole (no macro: every part, as before) or as part ``k`` alone
 (``-DNSCTRL_PART=k`` with ``-DCASADI_CODEGEN_PREFIX -DCODEGEN_PREFIX=<unique>_``
 so each part's copies of CasADi's helpers get their own names). The build
 (:mod:`nsctrl.build`) compiles the parts concurrently, each at the optimisation
 level the manifest gives it (``"parts"``), and links them.
 
-:func:`plan` groups the functions into parts: the functions a simulation calls every
-period (the RK4 step, the controllers' ``*_step``) at ``HOT_OPT``, balanced over
-``HOT_PARTS`` parts; all others (called once per run or per sample) at
-``COLD_OPT``, balanced over ``COLD_PARTS`` parts, by their size in lines.
+:func:`plan` groups the functions into parts, a block and the blocks it calls always
+together: the functions a simulation calls every period (the RK4 step, the
+controllers' ``*_step``) at ``HOT_OPT``, balanced over ``HOT_PARTS`` parts; all others
+(called once per run or per sample) at ``COLD_OPT``, balanced over ``COLD_PARTS``
+parts, by their size in lines. :func:`guard` checks that every part defines each
+function it calls.
 """
 
 from __future__ import annotations
@@ -68,27 +72,81 @@ def split_blocks(code: str, prefix: str, names: list[str]) -> tuple[str, str, st
     return pre[:i], pre[i:j], pre[j:], blocks
 
 
+STATIC_DEF = re.compile(r"^static int (casadi_f\d+)\(", re.M)
+CALL = re.compile(r"\b(casadi_f\d+)\(")
+
+
+def calls(blocks: list[tuple[str, str]]) -> dict[str, set[str]]:
+    """For each block, the other blocks whose (``static``) CasADi functions it calls.
+
+    Raises ValueError if a block calls a CasADi function no block defines.
+    """
+    owner = {f: name for name, text in blocks for f in STATIC_DEF.findall(text)}
+    out = {}
+    for name, text in blocks:
+        called = set(CALL.findall(text)) - set(STATIC_DEF.findall(text))
+        unknown = sorted(called - owner.keys())
+        if unknown:
+            raise ValueError(f"the block of {name} calls {unknown}, which no block defines")
+        out[name] = {owner[f] for f in called}
+    return out
+
+
+def clusters(blocks: list[tuple[str, str]]) -> list[list[int]]:
+    """The blocks (indices, in order) joined by calls either way: each cluster goes whole
+    into one part."""
+    index = {name: k for k, (name, _) in enumerate(blocks)}
+    root = list(range(len(blocks)))
+
+    def find(k):
+        while root[k] != k:
+            root[k] = root[root[k]]
+            k = root[k]
+        return k
+
+    for name, callees in calls(blocks).items():
+        for callee in callees:
+            root[find(index[callee])] = find(index[name])
+    groups: dict[int, list[int]] = {}
+    for k in range(len(blocks)):
+        groups.setdefault(find(k), []).append(k)
+    return list(groups.values())
+
+
 def plan(blocks: list[tuple[str, str]]) -> list[dict]:
     """Parts of the functions: [{"opt": flag, "functions": [names], "lines": lines}], balanced
-    by lines."""
+    by lines; a cluster (:func:`clusters`) is hot if any of its functions is."""
     parts = []
     for hot, opt, count in ((True, HOT_OPT, HOT_PARTS), (False, COLD_OPT, COLD_PARTS)):
-        mine = sorted(((text.count("\n"), k, name) for k, (name, text) in enumerate(blocks)
-                       if is_hot(name) == hot), reverse=True)
+        mine = sorted(((sum(blocks[k][1].count("\n") for k in ks), ks) for ks in clusters(blocks)
+                       if any(is_hot(blocks[k][0]) for k in ks) == hot), reverse=True)
         bins = [[0, []] for _ in range(min(count, len(mine)))]
-        for size, k, name in mine:  # largest first into the lightest part
+        for size, ks in mine:  # largest first into the lightest part
             b = min(bins, key=lambda x: x[0])
             b[0] += size
-            b[1].append((k, name))
-        parts += [{"opt": opt, "functions": [name for _, name in sorted(b[1])], "lines": b[0]}
+            b[1] += ks
+        parts += [{"opt": opt, "functions": [blocks[k][0] for k in sorted(b[1])], "lines": b[0]}
                   for b in bins]
     return parts
+
+
+def check_parts(blocks: list[tuple[str, str]], parts: list[dict]) -> None:
+    """Raise ValueError unless every function is in one part with every block it calls."""
+    part_of = {name: k for k, part in enumerate(parts) for name in part["functions"]}
+    if sorted(part_of) != sorted(name for name, _ in blocks) or len(part_of) != len(blocks):
+        raise ValueError(f"the parts {parts} do not hold each function once")
+    for name, callees in calls(blocks).items():
+        for callee in callees:
+            if part_of[callee] != part_of[name]:
+                raise ValueError(f"{name} (part {part_of[name]}) calls {callee} "
+                                 f"(part {part_of[callee]}): they must be in one part")
 
 
 def guard(code: str, prefix: str, names: list[str]) -> tuple[str, list[dict]]:
     """The C with each function block guarded by its part, and the parts."""
     pre, config, sparsity, blocks = split_blocks(code, prefix, names)
     parts = plan(blocks)
+    check_parts(blocks, parts)
     part_of = {name: k for k, part in enumerate(parts) for name in part["functions"]}
     out = [pre, GUARD, "\n#if NSCTRL_IN_PART(0)\n", config, "#endif\n\n", sparsity]
     for name, text in blocks:
@@ -121,4 +179,5 @@ def registry(prefix: str, names: list[str]) -> str:
     return "".join(reg)
 
 
-__all__ = ["guard", "header", "is_hot", "plan", "registry", "split_blocks"]
+__all__ = ["calls", "check_parts", "clusters", "guard", "header", "is_hot", "plan", "registry",
+           "split_blocks"]

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from sympy.core.parameters import distribute
 
-from . import checks, codegen, identities
+from . import checks, codegen, emit, identities
 from .chain import PlanarChain
 from nsctrl.spec.ident import model_id
 from .lagrangian import derive, model_from, potential_energy
@@ -67,7 +67,7 @@ def generate_robot(chain, outdir: Path, *, log=None) -> dict:
     checked = checks.check_numeric(gen)
     t4 = time.perf_counter()
     say(f"{len(checked)} identities checked numerically in {t4 - t3:.1f} s")
-    manifest = codegen.generate(gen, Path(outdir), proven + checked)
+    manifest = emit.generate(gen, Path(outdir), proven + checked)
     say(f"C generated in {time.perf_counter() - t4:.1f} s")
     return manifest
 

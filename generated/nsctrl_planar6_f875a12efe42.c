@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 744306dc3a48ef357700f8e708a753984c3c0ec723691870ad7051de0c0b6b48
+ * derive sources sha256: 42ab2ca120a1d2053ba426b0015abe34bcfadf738c7a1a16a9a6e7739906f570
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -7932,7 +7932,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar6_f875a12efe42_Jdot:(q[6],dq[6],p[43])->(Jdot[2x6]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -14514,7 +14514,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar6_f875a12efe42_nso_position_init:(q[6],dq[6],p[43],c[75])->(s[20]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -16449,7 +16449,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_tpid_f_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar6_f875a12efe42_tpid_rk4:(x[18],dt,p[43],c[49])->(x_next[18]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 744306dc3a48ef357700f8e708a753984c3c0ec723691870ad7051de0c0b6b48
+ * derive sources sha256: 42ab2ca120a1d2053ba426b0015abe34bcfadf738c7a1a16a9a6e7739906f570
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -4750,7 +4750,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_S_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(2)
 /* nsctrl_planar7_fcefa2b58c85_Rdot:(q[7],dq[7],p[50])->(Rdot[7x7]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -23062,7 +23062,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_init_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar7_fcefa2b58c85_tpid_f:(x[21],p[50],c[57])->(xdot[21]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -25110,7 +25110,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_tpid_f_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar7_fcefa2b58c85_tpid_rk4:(x[21],dt,p[50],c[57])->(x_next[21]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 744306dc3a48ef357700f8e708a753984c3c0ec723691870ad7051de0c0b6b48
+ * derive sources sha256: 42ab2ca120a1d2053ba426b0015abe34bcfadf738c7a1a16a9a6e7739906f570
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -177,7 +177,7 @@ static const casadi_int casadi_s18[3] = {15, 1, 1};
 static const casadi_real casadi_zeros[102] = 
   {0.};
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(2)
 /* nsctrl_urdf7_f02ac6f7dfc5_R:(q[7],p[102])->(R[7x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -6984,7 +6984,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_Rdot_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(2)
 /* nsctrl_urdf7_f02ac6f7dfc5_g:(q[7],p[102])->(g[7]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7496,7 +7496,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_g_work_bytes(casadi_int *sz_a
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_f02ac6f7dfc5_U:(q[7],p[102])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7747,7 +7747,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_U_work_bytes(casadi_int *sz_a
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_f02ac6f7dfc5_energy:(q[7],dq[7],p[102])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -8953,7 +8953,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_energy_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(2)
 /* nsctrl_urdf7_f02ac6f7dfc5_h:(q[7],dq[7],p[102])->(h[7]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -10179,7 +10179,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_h_work_bytes(casadi_int *sz_a
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(2)
 /* nsctrl_urdf7_f02ac6f7dfc5_fk:(q[7],p[102])->(x[3]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -10394,7 +10394,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_fk_work_bytes(casadi_int *sz_
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_f02ac6f7dfc5_J:(q[7],p[102])->(J[6x7]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12497,7 +12497,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_Jdot_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(2)
 /* nsctrl_urdf7_f02ac6f7dfc5_pose:(q[7],p[102])->(T[4x4]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12764,7 +12764,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_pose_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(2)
 /* nsctrl_urdf7_f02ac6f7dfc5_points:(q[7],p[102])->(points[8x3]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -14243,7 +14243,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_dgdq_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_f02ac6f7dfc5_disturbance:(t,q[7],p[102],d[16])->(tau_ext[7]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -23513,7 +23513,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_nso_position_step_work_bytes(
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_f02ac6f7dfc5_nso_position_init:(q[7],dq[7],p[102],c[87])->(s[24]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -36562,7 +36562,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_tpid_f_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_f02ac6f7dfc5_tpid_rk4:(x[21],dt,p[102],c[57])->(x_next[21]) */
 static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;

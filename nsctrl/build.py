@@ -41,9 +41,12 @@ import numpy as np
 from .spec import ident
 
 # -fvisibility=hidden: only PyInit is exported, so the compiler may inline CasADi's helpers.
+# -Werror=implicit-function-declaration: a part of the generated C calling a function that is
+# not in it fails to compile, naming the function (not to load, as an undefined symbol).
 # The -O level is per translation unit: the manifest's for each part of the generated C
 # (derive/cparts.py: -O3 for what runs every period, -O1 for the rest), MODULE_OPT here.
-BASE_CFLAGS = ("-fPIC", "-fvisibility=hidden", "-fno-math-errno", "-std=c99")
+BASE_CFLAGS = ("-fPIC", "-fvisibility=hidden", "-fno-math-errno", "-std=c99",
+               "-Werror=implicit-function-declaration")
 MODULE_OPT = "-O2"
 
 

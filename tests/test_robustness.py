@@ -30,7 +30,9 @@ import pytest
 import nsctrl
 from nsctrl import build
 from nsctrl.build import BuildError
-from nsctrl.spec import load_scenario
+from conftest import random_arm_data
+from nsctrl.derive import cparts
+from nsctrl.spec import ident, load_scenario
 
 P4 = build.planar_id(4)  # the model id of the 4-link planar arm
 from nsctrl.simulation import SimulationError, simulate
@@ -555,6 +557,114 @@ def test_eight_processes_on_an_empty_cache(tmp_path):
     assert len(compilations(cache)) == 1, compilations(cache)
     assert len(list(cache.glob(f"{P4}-*/_nsctrl_{P4}*"))) == 1
     assert not list(cache.rglob("*.tmp"))
+
+
+# --------------------------------------------------------------------------
+# 4b. The build in parts (derive/cparts.py, nsctrl/build.py)
+# --------------------------------------------------------------------------
+
+def shipped_robot(model_id: str) -> nsctrl.Robot:
+    """The shipped robot of a model id: a planar arm of random_arm_data, the Panda or the FR3."""
+    for n in range(2, 8):
+        if model_id == build.planar_id(n):
+            return nsctrl.Robot.planar(**random_arm_data(n, seed=2000 + n))
+    for robot in (nsctrl.Robot.panda(), nsctrl.Robot.fr3()):
+        if robot.model_id == model_id:
+            return robot
+    raise AssertionError(f"{model_id}: a shipped model this test does not know; add it")
+
+
+def whole_library(model_id: str, objdir: Path):
+    """The model's generated C compiled as ONE translation unit (no -DNSCTRL_PART: every
+    block), at -O0, with the same module.c, loop.c and registry, loaded beside the build in
+    parts: the oracle that the parts hold the same functions."""
+    jobs = [(cmd, obj) for cmd, obj in build.compile_jobs(model_id, objdir)
+            if not any(a.startswith("-DNSCTRL_PART=") for a in cmd)]
+    include = [f"-I{d}" for d in build.include_dirs(model_id)]
+    jobs.append(([*build.compiler(), *build.BASE_CFLAGS, *include, "-O0", "-c",
+                  str(build.sources(model_id)[0])], objdir / "whole.o"))
+    so = objdir / f"_nsctrl_{model_id}.so"
+    for cmd in [[*cmd, "-o", str(obj)] for cmd, obj in jobs] + [
+            [*build.compiler(), "-shared", *(str(obj) for _, obj in jobs), "-lm", "-o", str(so)]]:
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+    spec = importlib.util.spec_from_file_location(f"_nsctrl_{model_id}", so)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def function_inputs(man: dict, name: str, p: np.ndarray, rng) -> list[np.ndarray]:
+    """Seeded inputs of a generated function: the robot's p, dt = 1 ms, everything else
+    uniform in [0.1, 0.6] (angles in rad, rates in rad/s, gains and states in their units)."""
+    out = []
+    for arg, shape in man["functions"][name]["inputs"]:
+        size = int(np.prod(shape))
+        out.append(p if arg == "p" else np.array([1e-3]) if arg == "dt"
+                   else rng.uniform(0.1, 0.6, size))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model_id", build.shipped_models())
+def test_every_part_of_every_shipped_library_loads_and_matches_the_whole_file(model_id, tmp_path):
+    robot = shipped_robot(model_id)  # loads the build in parts (the dynamic loader resolves
+    man = robot.manifest             # every symbol at import: a part calling into another fails)
+    whole = whole_library(model_id, tmp_path)
+    assert len(man["parts"]) == 4 and sum(len(p["functions"]) for p in man["parts"]) == len(man["functions"])
+    rng = np.random.default_rng(7)
+    for k, part in enumerate(man["parts"]):
+        for name in part["functions"]:
+            args = function_inputs(man, name, robot.p, rng)
+            got, want = robot.lib.function(name)(*args), whole.function(name)(*args)
+            got, want = (got, want) if isinstance(got, tuple) else ((got,), (want,))
+            for g, w in zip(got, want, strict=True):
+                assert np.all(np.isfinite(g)), (k, name)
+                # the same C at other -O levels: no -ffast-math, so no reassociation; a
+                # few ulps allowed for the compiler's choice of instructions (libm calls)
+                np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12 * (1 + np.abs(w).max()),
+                                           err_msg=f"part {k}: {name}")
+
+
+@pytest.mark.parametrize("model_id", build.shipped_models())
+def test_shipped_parts_keep_each_caller_with_what_it_calls(model_id):
+    """generated/: every function in one part with the functions it calls (the 7-joint arms'
+    tpid_rk4 calls tpid_f, the RK4 step its forward dynamics)."""
+    man = build.manifest(model_id)
+    code = (build.generated_dir() / f"nsctrl_{model_id}.c").read_text()
+    blocks = cparts.split_blocks(code, man["prefix"], list(man["functions"]))[3]
+    cparts.check_parts(blocks, man["parts"])
+    if "tpid_f" in cparts.calls(blocks)["tpid_rk4"]:
+        (part,) = [p for p in man["parts"] if "tpid_rk4" in p["functions"]]
+        assert "tpid_f" in part["functions"]
+
+
+BLOCKS = [  # CasADi's block shape: a static function, then the exported one calling it
+    ("a", "static int casadi_f0(void) {\n}\nint a(void) { return casadi_f0(); }\n"),
+    ("b_step", "static int casadi_f1(void) {\n}\nint b(void) { return casadi_f1(); }\n"),
+    ("c", "static int casadi_f2(void) {\n  if (casadi_f0()) return 1;\n}\n"),
+    ("d", "static int casadi_f3(void) {\n}\n\n\n\n\n"),
+]
+
+
+def test_plan_puts_a_caller_in_its_callees_part():
+    assert cparts.calls(BLOCKS) == {"a": set(), "b_step": set(), "c": {"a"}, "d": set()}
+    parts = cparts.plan(BLOCKS)
+    cold = [p["functions"] for p in parts if p["opt"] == cparts.COLD_OPT]
+    assert [p["functions"] for p in parts if p["opt"] == cparts.HOT_OPT] == [["b_step"]]
+    assert sorted(cold) == [["a", "c"], ["d"]]
+    cparts.check_parts(BLOCKS, parts)
+    split = [{"opt": "-O1", "functions": ["a", "b_step", "d"]}, {"opt": "-O1", "functions": ["c"]}]
+    with pytest.raises(ValueError, match=r"^c \(part 1\) calls a \(part 0\): they must be in one part$"):
+        cparts.check_parts(BLOCKS, split)
+    with pytest.raises(ValueError, match=r"calls \['casadi_f9'\], which no block defines"):
+        cparts.calls([*BLOCKS, ("e", "int e(void) { return casadi_f9(); }\n")])
+
+
+def test_derive_sources_are_every_module_of_the_generator():
+    """What the cached models are keyed by (ident.source_hash) covers all of derive/."""
+    modules = {p.name for p in ident.derive_dir().glob("*.py")} - {"__init__.py", "__main__.py"}
+    assert sorted(ident.DERIVE_SOURCES) == sorted(modules)
 
 
 # --------------------------------------------------------------------------

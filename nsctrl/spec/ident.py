@@ -24,7 +24,8 @@ SPEC_DIR = Path(__file__).resolve().parent
 # generator's sources, and the reader of the chain it is given (this file, the URDF reader and
 # its rotations)
 DERIVE_SOURCES = ("chain.py", "spatial.py", "lagrangian.py", "rnea.py", "identities.py", "checks.py",
-                  "codegen.py", "cparts.py", "controllers.py", "sx.py", "pipeline.py")
+                  "codegen.py", "emit.py", "cparts.py", "controllers.py", "command.py", "limits.py",
+                  "sx.py", "pipeline.py")
 SPEC_SOURCES = ("ident.py", "urdf.py", "rotations.py")
 
 

@@ -568,7 +568,8 @@ def shipped_robot(model_id: str) -> nsctrl.Robot:
     for n in range(2, 8):
         if model_id == build.planar_id(n):
             return nsctrl.Robot.planar(**random_arm_data(n, seed=2000 + n))
-    for robot in (nsctrl.Robot.panda(), nsctrl.Robot.fr3()):
+    for make in (nsctrl.Robot.panda, nsctrl.Robot.fr3):
+        robot = make()
         if robot.model_id == model_id:
             return robot
     raise AssertionError(f"{model_id}: a shipped model this test does not know; add it")
@@ -576,9 +577,10 @@ def shipped_robot(model_id: str) -> nsctrl.Robot:
 
 def whole_library(model_id: str, objdir: Path):
     """The model's generated C compiled as ONE translation unit (no -DNSCTRL_PART: every
-    block), at -O0, with the same module.c, loop.c and registry, loaded beside the build in
-    parts: the oracle that the parts hold the same functions."""
-    jobs = [(cmd, obj) for cmd, obj in build.compile_jobs(model_id, objdir)
+    block), with the same module.c, loop.c and registry, all at -O0 (quick to compile),
+    loaded beside the build in parts: the oracle that the parts hold the same functions."""
+    jobs = [([a for a in cmd if a not in ("-O1", "-O2", "-O3")] + ["-O0"], obj)
+            for cmd, obj in build.compile_jobs(model_id, objdir)
             if not any(a.startswith("-DNSCTRL_PART=") for a in cmd)]
     include = [f"-I{d}" for d in build.include_dirs(model_id)]
     jobs.append(([*build.compiler(), *build.BASE_CFLAGS, *include, "-O0", "-c",
@@ -605,25 +607,40 @@ def function_inputs(man: dict, name: str, p: np.ndarray, rng) -> list[np.ndarray
     return out
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("model_id", build.shipped_models())
-def test_every_part_of_every_shipped_library_loads_and_matches_the_whole_file(model_id, tmp_path):
-    robot = shipped_robot(model_id)  # loads the build in parts (the dynamic loader resolves
-    man = robot.manifest             # every symbol at import: a part calling into another fails)
-    whole = whole_library(model_id, tmp_path)
-    assert len(man["parts"]) == 4 and sum(len(p["functions"]) for p in man["parts"]) == len(man["functions"])
-    rng = np.random.default_rng(7)
+def calls_of_every_part(robot: nsctrl.Robot, library, seed: int = 7):
+    """(part, function, outputs) of every function of every part of the model's manifest,
+    called in ``library`` (``robot.lib`` or an extension module) at seeded inputs."""
+    man, rng = robot.manifest, np.random.default_rng(seed)
     for k, part in enumerate(man["parts"]):
         for name in part["functions"]:
-            args = function_inputs(man, name, robot.p, rng)
-            got, want = robot.lib.function(name)(*args), whole.function(name)(*args)
-            got, want = (got, want) if isinstance(got, tuple) else ((got,), (want,))
-            for g, w in zip(got, want, strict=True):
-                assert np.all(np.isfinite(g)), (k, name)
-                # the same C at other -O levels: no -ffast-math, so no reassociation; a
-                # few ulps allowed for the compiler's choice of instructions (libm calls)
-                np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12 * (1 + np.abs(w).max()),
-                                           err_msg=f"part {k}: {name}")
+            out = library.function(name)(*function_inputs(man, name, robot.p, rng))
+            yield k, name, out if isinstance(out, tuple) else (out,)
+
+
+@pytest.mark.parametrize("model_id", build.shipped_models())
+def test_every_part_of_every_shipped_library_loads_and_runs(model_id):
+    robot = shipped_robot(model_id)  # loads the build in parts (the dynamic loader resolves
+    man = robot.manifest             # every symbol at import: a part calling into another fails)
+    assert len(man["parts"]) == 4 and sorted(f for p in man["parts"] for f in p["functions"]) == sorted(man["functions"])
+    for k, name, out in calls_of_every_part(robot, robot.lib):
+        sizes = [int(np.prod(shape)) for _, shape in man["functions"][name]["outputs"]]
+        assert [np.size(o) for o in out] == sizes, (k, name)
+        assert all(np.all(np.isfinite(o)) for o in out), (k, name, out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model_id", [build.planar_id(2), build.planar_id(6), "urdf7_5abff9f28e5e"],
+                         ids=["planar2", "planar6", "panda"])  # inlined and called tpid_rk4
+def test_the_parts_match_the_whole_file(model_id, tmp_path):
+    robot = shipped_robot(model_id)
+    whole = whole_library(model_id, tmp_path)
+    got, want = calls_of_every_part(robot, robot.lib), calls_of_every_part(robot, whole)
+    for (k, name, g), (_, _, w) in zip(got, want, strict=True):
+        for a, b in zip(g, w, strict=True):
+            # the same C at other -O levels: no -ffast-math, so no reassociation; a few ulps
+            # allowed for the compiler's choice of instructions
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * (1 + np.abs(b).max()),
+                                       err_msg=f"part {k}: {name}")
 
 
 @pytest.mark.parametrize("model_id", build.shipped_models())

@@ -1,11 +1,14 @@
 """A never-seen URDF's first ``Robot.from_urdf`` (derive + generate + compile), side by side.
 
-``python -m benchmarks.first_use_ab [--joints 7 6] [--rounds 1] [--base DIR]``
+``python -m benchmarks.first_use_ab [--joints 7 6] [--rounds 1] [--base DIR] [--base-python EXE]``
 
 Each case is a seeded random chain of tests/urdf_gen.py, loaded in a new process with
 an empty cache (``NSCTRL_CACHE_DIR``). With ``--base DIR`` (a checkout of another
 revision, e.g. ``git archive main | tar -x -C DIR``) the same cases also run with DIR
-first on ``PYTHONPATH``, interleaved with this tree's, so both see the same load.
+first on ``PYTHONPATH``, interleaved with this tree's, so both see the same load; with
+``--base-python EXE`` the base runs under that interpreter instead (another checkout's
+own virtual environment, e.g. ``/work/main/.venv/bin/python``: its editable install
+maps ``nsctrl.derive`` to that checkout's ``derive/`` too).
 Prints the wall time, the CPU time of the process and its compilers (user + sys of
 the waited-for children: what the first use costs on an idle machine with one core)
 and the step times of the progress lines.
@@ -36,14 +39,14 @@ print(json.dumps({"s": time.perf_counter() - t0, "model_id": robot.model_id, "fi
 """
 
 
-def run_case(urdf: Path, base: str | None) -> dict:
+def run_case(urdf: Path, base: str | None, python: str = sys.executable) -> dict:
     cache = tempfile.mkdtemp(prefix="nsctrl-first-")
-    env = {**os.environ, "NSCTRL_CACHE_DIR": cache}
-    if base:
+    env = {**os.environ, "NSCTRL_CACHE_DIR": cache, "PYTHONDONTWRITEBYTECODE": "1"}
+    if base and python == sys.executable:
         env["PYTHONPATH"] = base
     ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-c", CHILD, str(urdf)], capture_output=True, text=True,
+    res = subprocess.run([python, "-c", CHILD, str(urdf)], capture_output=True, text=True,
                          env=env, cwd=base or REPO, timeout=3600)
     wall = time.perf_counter() - t0
     ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -61,6 +64,7 @@ def main(argv=None) -> int:
     ap.add_argument("--joints", nargs="*", type=int, default=[7, 6])
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--base")
+    ap.add_argument("--base-python", default=sys.executable)
     args = ap.parse_args(argv)
     sys.path.insert(0, str(REPO / "tests"))
     from urdf_gen import random_chain_urdf
@@ -73,7 +77,7 @@ def main(argv=None) -> int:
                 for label, base in (("this tree", None), ("base", args.base)):
                     if label == "base" and not base:
                         continue
-                    d = run_case(urdf, base)
+                    d = run_case(urdf, base, args.base_python if base else sys.executable)
                     print(f"{n} joints, round {r}, {label}: wall {d['wall_s']:.1f} s, CPU {d['cpu_s']:.1f} s; "
                           + "; ".join(f"{k} {v} s" for k, v in d["steps"]) + f" ({d['file']})", flush=True)
     return 0

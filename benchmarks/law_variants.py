@@ -35,14 +35,14 @@ DRIVER = r"""
 #include <stdlib.h>
 #include <time.h>
 #include "law.h"
-static double in[6][512], out[3][512], w[20000];
+static double in[7][512], out[3][512], w[20000];
 static casadi_int iw[1000];
 int main(int argc, char **argv) {
   long calls = atol(argv[1]);
   FILE *f = fopen(argv[2], "r");
-  for (int i = 0; i < 6; i++) { int n; if (fscanf(f, "%d", &n) != 1) return 2;
+  for (int i = 0; i < 7; i++) { int n; if (fscanf(f, "%d", &n) != 1) return 2;
     for (int k = 0; k < n; k++) if (fscanf(f, "%lf", &in[i][k]) != 1) return 2; }
-  const double *arg[64] = {in[0], in[1], in[2], in[3], in[4], in[5]};
+  const double *arg[64] = {in[0], in[1], in[2], in[3], in[4], in[5], in[6]};  /* t q dq s r p c */
   double *res[64] = {out[0], out[1], out[2]};
   double acc = 0, best = 1e30;
   for (int r = 0; r < 20; r++) {
@@ -104,8 +104,8 @@ def inputs(law: str) -> list[np.ndarray]:
     q = np.array(sc.q0) + 0.05
     dq = np.full(sc.n, 0.1)
     ctrl.reset(q, dq)
-    return [np.array([0.01]), q, dq, np.asarray(ctrl.s, float), np.asarray(ctrl.model.p, float),
-            np.asarray(ctrl.c, float)]
+    return [np.array([0.01]), q, dq, np.asarray(ctrl.s, float), np.asarray(ctrl.r, float),
+            np.asarray(ctrl.model.p, float), np.asarray(ctrl.c, float)]
 
 
 def main(argv=None) -> int:

@@ -2,7 +2,7 @@
 
 One extension module per robot model, keyed by its model id (a content hash of
 the kinematic structure, :mod:`nsctrl.spec.ident`): ``nsctrl_<id>.c`` (CasADi), its
-registry, and the hand-written ``csrc/module.c`` and ``csrc/loop.c``. The generated files of the
+registry, and the hand-written C of ``csrc/`` (module.c, loop.c, cycle.c). The generated files of the
 shipped robots are package data (``generated/``); those of a URDF derived at run
 time live in the cache (``models/<id>-<derive hash>/``, see :mod:`nsctrl.derived`).
 The compiled library is a build product: it lives in a per-user cache directory
@@ -121,7 +121,8 @@ def sources(model_id: str) -> list[Path]:
     g, c = model_dir(model_id), csrc_dir()
     prefix = f"nsctrl_{model_id}"
     return [g / f"{prefix}.c", g / f"{prefix}_registry.c", g / f"{prefix}.h",
-            c / "module.c", c / "nsctrl_registry.h", c / "loop.c", c / "nsctrl_module.h"]
+            c / "module.c", c / "nsctrl_registry.h", c / "loop.c", c / "nsctrl_module.h",
+            c / "cycle.c", c / "nsctrl_call.h"]
 
 
 def check_generated(model_id: str) -> dict:
@@ -190,7 +191,7 @@ def parts(model_id: str) -> list[dict]:
 def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
     """The compiler commands of a model's extension, (command, object), costliest first:
     each part of the generated C at its own -O level (``-DNSCTRL_PART=k``, its CasADi
-    helpers prefixed per part), then ``module.c``, ``loop.c`` and the registry."""
+    helpers prefixed per part), then ``loop.c``, ``cycle.c``, ``module.c`` and the registry."""
     src, p = sources(model_id), f"nsctrl_{model_id}"
     base = [*compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in include_dirs(model_id))]
     user = shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))
@@ -203,8 +204,9 @@ def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
                 if len(units) > 1 else [])
         jobs.append(([*base, units[k]["opt"], *user, *defs, "-c", str(src[0])], objdir / f"part{k}.o"))
     mod = [f"-DNSCTRL_REGISTRY={p}_registry", f"-DNSCTRL_MODINIT=PyInit__{p}", f'-DNSCTRL_MODNAME="_{p}"']
-    for name, s, opt in (("loop", src[5], "-O3"), ("module", src[3], MODULE_OPT),
-                         ("registry", src[1], MODULE_OPT)):  # loop.c runs every period
+    hand = (("loop", src[5], "-O3"), ("cycle", src[7], "-O3"),  # run every period / cycle
+            ("module", src[3], MODULE_OPT), ("registry", src[1], MODULE_OPT))
+    for name, s, opt in hand:
         jobs.append(([*base, opt, *user, *mod, "-c", str(s)], objdir / f"{name}.o"))
     return jobs
 

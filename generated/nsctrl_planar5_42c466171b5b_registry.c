@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4074c3eeb2c6f651d6d3a69d9474e0a0fd6a9145c97bf3d4e5817988ca10ddb1
+ * derive sources sha256: 42ab2ca120a1d2053ba426b0015abe34bcfadf738c7a1a16a9a6e7739906f570
  */
 #include "nsctrl_planar5_42c466171b5b.h"
 #include "nsctrl_registry.h"

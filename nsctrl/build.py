@@ -191,7 +191,7 @@ def parts(model_id: str) -> list[dict]:
 def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
     """The compiler commands of a model's extension, (command, object), costliest first:
     each part of the generated C at its own -O level (``-DNSCTRL_PART=k``, its CasADi
-    helpers prefixed per part), then ``loop.c``, ``cycle.c``, ``module.c`` and the registry."""
+    helpers prefixed per part), then the registry and the hand-written C of ``csrc/``."""
     src, p = sources(model_id), f"nsctrl_{model_id}"
     base = [*compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in include_dirs(model_id))]
     user = shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))
@@ -204,10 +204,12 @@ def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
                 if len(units) > 1 else [])
         jobs.append(([*base, units[k]["opt"], *user, *defs, "-c", str(src[0])], objdir / f"part{k}.o"))
     mod = [f"-DNSCTRL_REGISTRY={p}_registry", f"-DNSCTRL_MODINIT=PyInit__{p}", f'-DNSCTRL_MODNAME="_{p}"']
-    hand = (("loop", src[5], "-O3"), ("cycle", src[7], "-O3"),  # run every period / cycle
-            ("module", src[3], MODULE_OPT), ("registry", src[1], MODULE_OPT))
-    for name, s, opt in hand:
-        jobs.append(([*base, opt, *user, *mod, "-c", str(s)], objdir / f"{name}.o"))
+    # every hand-written .c of csrc/ and the registry; those that run every period or cycle at -O3
+    hot = {"loop.c", "cycle.c", "command.c"}
+    for s in src[1:]:
+        if s.suffix == ".c":
+            opt = "-O3" if s.name in hot else MODULE_OPT
+            jobs.append(([*base, opt, *user, *mod, "-c", str(s)], objdir / f"{s.stem}.o"))
     return jobs
 
 

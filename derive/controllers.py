@@ -179,17 +179,19 @@ def add_controller(gen, kind: str, task: str) -> None:
     cond = condition_number(JJT)
     lam2 = ca.if_else(cond > C["cond_max"], C["damping"] ** 2, 0)
     solve = resolve(J, JJT, lam2)
-    qdd_ref_work = solve(u_x)
-    # 7. null space
+    # 7. null space, with the limit term N dU_L/dq (+0.0 outside the margins, derive/limits.py)
+    # resolved with the work-space acceleration in one solve: qdd_ref = Jp u_x + (... - N
+    # dU_L/dq) = Jp (u_x + J dU_L/dq) + (... - dU_L/dq), so Jp J dU_L/dq is in qdd_ref_work
     e = q_cmd - q
-    # dU_L/dq through the null space only, N dU_L/dq: +0.0 outside the margins (derive/limits.py)
-    grad_L = null_projector(J, solve)(limits.gradient(q, C))
-    if kind == "pid":  # (31), J_vn = I, with the command's feedforward, minus N dU_L/dq
+    grad_L = limits.gradient(q, C)
+    qdd_ref_work = solve(u_x + ca.mtimes(J, grad_L))
+    if kind == "pid":  # (31), J_vn = I, with the command's feedforward, minus dU_L/dq
         qdd_ref_null = (C["K_P"] * e + C["K_I"] * X["z"] + C["K_D"] * (qd_cmd - dq_u) + qdd_cmd
                         - grad_L)
         null_next = X["z"] + Ts * (e * limits.integrator_gate(q, C))
         qdd_dis_hat = ca.SX.zeros(n)
-    else:  # (32) with the null-space observer
+    else:  # (32) with the null-space observer; its input N (... - dU_L/dq) is N (... - N dU_L/dq)
+        # for the undamped N (N N = N)
         N = null_projector(J, solve)  # held at its current value
         Ndq = N(dq_u)
         qdd_dis_hat = X["xi_N"] - C["g_N"] * Ndq

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 42ab2ca120a1d2053ba426b0015abe34bcfadf738c7a1a16a9a6e7739906f570
+ * derive sources sha256: afba4582b2615b7323123265a03efe966bc62848589dbc5c699c73ef819c4fdc
  */
 #include "nsctrl_planar2_7ebc4445eae0.h"
 #include "nsctrl_registry.h"

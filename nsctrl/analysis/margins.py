@@ -76,14 +76,22 @@ def period_map_radius(scenario: Scenario, robot: Robot, step: float = 1e-7) -> f
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
+def _held(scenario: Scenario, robot: Robot, q) -> Scenario:
+    """The :func:`hold_scenario` at q with the scenario's J_n written into its [dob]."""
+    J_n = nominal_inertia(scenario, robot)
+    base = hold_scenario(scenario, robot, q)
+    return replace(base, dob=replace(scenario.dob, J_n=tuple(J_n)))
+
+
+def _radius_at(held: Scenario, robot: Robot, g_dis: float) -> float:
+    return period_map_radius(replace(held, dob=replace(held.dob, g_dis=g_dis)), robot)
+
+
 def sampled_loop_radius(scenario: Scenario, robot: Robot, q, g_dis: float | None = None) -> float:
     """Spectral radius of the linearised sampled loop holding the arm at rest at q with the
     scenario's J_n and ``g_dis`` (rad/s; default the scenario's): below 1 it is stable."""
-    J_n = nominal_inertia(scenario, robot)
-    base = hold_scenario(scenario, robot, q)
-    g = scenario.dob.g_dis if g_dis is None else g_dis
-    return period_map_radius(replace(base, dob=replace(scenario.dob, J_n=tuple(J_n), g_dis=g)),
-                             robot)
+    return _radius_at(_held(scenario, robot, q), robot,
+                      scenario.dob.g_dis if g_dis is None else g_dis)
 
 
 def sampled_loop_limit(scenario: Scenario, robot: Robot, q, rtol: float = 1e-4) -> float:
@@ -100,11 +108,13 @@ def sampled_loop_limit(scenario: Scenario, robot: Robot, q, rtol: float = 1e-4) 
     Returns 0 if the loop is unstable at both (the null-space or work-space gains alone
     are unstable at this Ts, or the scenario's g_dis is).
     """
-    def unstable(g):
-        return sampled_loop_radius(scenario, robot, q, g) >= 1.0
+    held = _held(scenario, robot, q)
 
-    J_n = nominal_inertia(scenario, robot)
-    hi = dob_margin(robot, J_n, scenario.Ts, scenario.dob.g_dis, [q]).max_stable_g_dis * 1.5
+    def unstable(g):
+        return _radius_at(held, robot, g) >= 1.0
+
+    hi = dob_margin(robot, np.asarray(held.dob.J_n), scenario.Ts, scenario.dob.g_dis,
+                    [q]).max_stable_g_dis * 1.5
     lo = hi / 1000
     if unstable(lo):
         lo = scenario.dob.g_dis

@@ -32,11 +32,12 @@ def setup(scenario: str, controller: str, **spec_changes):
 
 
 def twin(io, law, limiter, guards, rows: int):
-    """The cycle in NumPy: step, limits, observer correction, guards, record."""
+    """The cycle in NumPy: step, limits, observer correction, guards, record. Returns the
+    records and whether a guard tripped."""
     step = law.lib.function(law.name)
     s, prev = law.s0.copy(), np.zeros(len(limiter.sent))
     out = {k: [] for k in ("t", "q", "dq", "tau_law", "tau", "y", "s", "bite")}
-    why = None
+    tripped = False
     for k in range(rows):
         q, dq, _ = io.read()
         tau, s_next, y = (np.asarray(v, float) for v in step(k * law.Ts, q, dq, s, law.Rt[k],
@@ -51,31 +52,41 @@ def twin(io, law, limiter, guards, rows: int):
         for name, v in zip(out, (k * law.Ts, q, dq, tau, sent, y, s_next, np.abs(d).max())):
             out[name].append(np.array(v, float))
         s = s_next
-        why = guards.check(q, dq)
-        finished = k + 1 >= law.C.shape[0] or why is not None
+        tripped = not (np.all(q >= guards.lo) and np.all(q <= guards.hi)
+                       and np.all(np.abs(dq) <= guards.vmax))
+        finished = k + 1 >= law.C.shape[0] or tripped
         io.write(sent, finished)
         if finished:
             break
-    return {k: np.array(v) for k, v in out.items()}, why
+    return {k: np.array(v) for k, v in out.items()}, tripped
+
+
+def loop_and_twin(scenario: str, controller: str, rows: int, **spec_changes):
+    """The compiled loop and the NumPy twin, each from the same start on nsctrl's plant
+    (the pre-flight's): (outcome, the loop's records, the twin's, whether the twin's guard
+    tripped)."""
+    run, spec, model, tg, law = setup(scenario, controller, **spec_changes)
+    plant = preflight.robot_plant(run)
+
+    def io():
+        return loop.PlantIO(plant, tg.q0, np.zeros(run.n), run.Ts, run.substeps)
+
+    rec = preflight.recorder_for(run, model, rows)
+    out = loop.run(io(), law, preflight.limiter_for(run, spec, model),
+                   preflight.guards_for(spec, model), rec, loop.Stop())
+    ref, tripped = twin(io(), law, preflight.limiter_for(run, spec, model),
+                        preflight.guards_for(spec, model), rows)
+    return out, rec.arrays(), ref, tripped
 
 
 @pytest.mark.parametrize("controller", ["pid", "nso"])
 def test_cycle_matches_numpy_twin_bitwise(controller):
     # 3 s of fr3-pose (the task blend and the joint-3 blend moving): every recorded signal
     # equal bit for bit (same generated step, same operations: np.clip is min/max as fmin/fmax)
-    run, spec, model, tg, law = setup("fr3-pose", controller)
     rows = 3000
-    plant = preflight.robot_plant(run)
-    rec = preflight.recorder_for(run, model, rows)
-    out = loop.run(loop.PlantIO(plant, tg.q0, np.zeros(run.n), run.Ts, run.substeps), law,
-                   preflight.limiter_for(run, spec, model), preflight.guards_for(spec, model),
-                   rec, loop.Stop())
+    out, got, ref, tripped = loop_and_twin("fr3-pose", controller, rows)
     assert out.reason == "done" and out.cycles == rows
-    ref, why = twin(loop.PlantIO(plant, tg.q0, np.zeros(run.n), run.Ts, run.substeps), law,
-                    preflight.limiter_for(run, spec, model), preflight.guards_for(spec, model),
-                    rows)
-    assert why is None
-    got = rec.arrays()
+    assert not tripped
     for name, v in ref.items():
         assert np.array_equal(got[name], v), name
     assert np.abs(got["tau"]).max() > 0.1  # it did move the arm
@@ -85,30 +96,23 @@ def test_rate_limit_bites_and_observer_is_corrected():
     # a torque rate of 2 N m/s (0.002 N m a cycle; fr3-pose asks up to 34 N m/s) bites:
     # the sent torque moves by at most 0.002 N m a cycle, the bite is recorded, and the
     # records still equal the NumPy twin's (the observer fed the sent torque)
-    run, spec, model, tg, law = setup("fr3-pose", "pid", torque_rate=2.0)
-    rows = 1500
-    plant = preflight.robot_plant(run)
-    rec = preflight.recorder_for(run, model, rows)
-    lim = preflight.limiter_for(run, spec, model)
-    loop.run(loop.PlantIO(plant, tg.q0, np.zeros(run.n), run.Ts, run.substeps), law, lim,
-             preflight.guards_for(spec, model), rec, loop.Stop())
-    got = rec.arrays()
-    steps = np.abs(np.diff(np.vstack([np.zeros(run.n), got["tau"]]), axis=0))
+    out, got, ref, _ = loop_and_twin("fr3-pose", "pid", 1500, torque_rate=2.0)
+    steps = np.abs(np.diff(np.vstack([np.zeros(got["tau"].shape[1]), got["tau"]]), axis=0))
     assert steps.max() <= 0.002 * (1 + 1e-12)
     assert (got["bite"] > 0).sum() > 100 and got["bite"].max() > 1e-3
-    ref, _ = twin(loop.PlantIO(plant, tg.q0, np.zeros(run.n), run.Ts, run.substeps), law,
-                  preflight.limiter_for(run, spec, model), preflight.guards_for(spec, model),
-                  rows)
     for name in ("tau", "s", "bite", "q"):
         assert np.array_equal(got[name], ref[name]), name
 
 
-def cycle_for(scenario="fr3-pose"):
+def cycle_for(scenario="fr3-pose", C=None):
+    """A compiled cycle of the scenario's PID with 8 rows of records (``C``: another
+    parameter table)."""
     run, spec, model, tg, law = setup(scenario, "pid")
+    if C is not None:
+        law = replace(law, C=C(law.C))
     rec = preflight.recorder_for(run, model, 8)
     lim, g = preflight.limiter_for(run, spec, model), preflight.guards_for(spec, model)
-    s = law.s0.copy()
-    return loop.bind_cycle(law, lim, g, rec, s), tg.q0, lim, g, rec, law
+    return loop.bind_cycle(law, lim, g, rec, law.s0.copy()), tg.q0, lim, g, rec, law
 
 
 def test_guard_codes():
@@ -117,25 +121,26 @@ def test_guard_codes():
     assert cyc(0, 0, q0, dq) == 0
     q = q0.copy()
     q[3] = g.hi[3] + 1e-6  # joint 4 past its upper guard
-    assert cyc(1, 1, q, dq) == 4 and "joint joint4" in g.check(q, dq)
+    assert cyc(1, 1, q, dq) == 4 and "joint joint4" in g.message(4, q, dq)
+    assert "upper limit" in g.message(4, q, dq)
     q[3] = np.nan  # a non-finite position trips the position guard
     assert cyc(2, 2, q, dq) == 4
     fast = dq.copy()
     fast[1], fast[5] = 0.9 * g.vmax[1], -1.5 * g.vmax[5]  # joint 6 too fast
-    assert cyc(3, 3, q0, fast) == -6 and "faster than" in g.check(q0, fast)
+    assert cyc(3, 3, q0, fast) == -6 and "faster than" in g.message(-6, q0, fast)
+    assert "joint joint6" in g.message(-6, q0, fast)
 
 
 def test_non_finite_law_torque_holds_the_previous_command():
-    run, spec, model, tg, law = setup("fr3-pose", "pid")
-    C = law.C.copy()
-    C[1:] = np.nan  # every parameter of rows >= 1 non-finite: the law's torque is NaN there
-    law = replace(law, C=C)
-    rec = preflight.recorder_for(run, model, 4)
-    lim, g = preflight.limiter_for(run, spec, model), preflight.guards_for(spec, model)
-    cyc = loop.bind_cycle(law, lim, g, rec, law.s0.copy())
-    assert cyc(0, 0, tg.q0, np.zeros(7)) == 0
+    def nan_from_row_1(C):  # every parameter of rows >= 1 non-finite: the law's torque is NaN
+        C = C.copy()
+        C[1:] = np.nan
+        return C
+
+    cyc, q0, lim, g, rec, law = cycle_for(C=nan_from_row_1)
+    assert cyc(0, 0, q0, np.zeros(7)) == 0
     first = lim.sent.copy()
-    assert cyc(1, 1, tg.q0, np.zeros(7)) == 8  # n + 1
+    assert cyc(1, 1, q0, np.zeros(7)) == 8  # n + 1
     assert np.array_equal(lim.sent, first) and np.isnan(rec.bite[1])
 
 

@@ -123,9 +123,9 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
         if enabled:
             gc.enable()
     if code:
-        why = guards.check(q, dq) if code <= n else None
-        return Outcome("guard", rec.k, why or "the law's torque is not finite (the previous "
-                       "command held, the motion finished)")
+        return Outcome("guard", rec.k, guards.message(code, q, dq) if code <= n else
+                       "the law's torque is not finite (the previous command held, the motion "
+                       "finished)")
     return Outcome("stopped" if stop.requested and k < N else "done", rec.k)
 
 

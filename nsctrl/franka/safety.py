@@ -65,8 +65,10 @@ class Guards:
     """Ends the motion before a joint reaches its limits or its speed limit.
 
     The compiled cycle (``csrc/cycle.c``, ``guard``) tests q against [lo, hi] (the limits
-    less the margin) and |dq| against vmax each cycle; ``check(q, dq)`` gives the line
-    naming the joint and by how much (None when every joint is within its guards).
+    less the margin) and |dq| against vmax each cycle and returns a code: 1 + j for joint
+    j outside [lo, hi] (the first in joint order), -(1 + j) for the joint with the largest
+    |dq| / vmax above 1, 0 when every joint is within its guards. ``message(code, q, dq)``
+    is the line naming the joint and by how much.
     """
 
     def __init__(self, names, lower, upper, velocity, margin: float, fraction: float):
@@ -77,16 +79,13 @@ class Guards:
         self.margin, self.fraction = margin, fraction
         self.velocity = np.asarray(velocity, float)
 
-    def check(self, q, dq) -> str | None:
-        if np.all(q >= self.lo) and np.all(q <= self.hi) and np.all(np.abs(dq) <= self.vmax):
-            return None
-        q, dq = np.asarray(q), np.asarray(dq)
-        for j in range(len(self.names)):
-            if not self.lo[j] <= q[j] <= self.hi[j]:
-                side = "lower" if q[j] < self.lo[j] else "upper"
-                limit = self.lo[j] - self.margin if side == "lower" else self.hi[j] + self.margin
-                return (f"joint {self.names[j]} at {q[j]:.4f} rad, nearer its {side} limit "
-                        f"{limit:g} rad than the margin {self.margin:g} rad")
-        j = int(np.argmax(np.abs(dq) / self.vmax))
+    def message(self, code: int, q, dq) -> str:
+        """The line for the cycle's guard code (nonzero, |code| <= n) at (q, dq)."""
+        j = abs(code) - 1
+        if code > 0:
+            side = "lower" if q[j] < self.lo[j] else "upper"
+            limit = self.lo[j] - self.margin if side == "lower" else self.hi[j] + self.margin
+            return (f"joint {self.names[j]} at {q[j]:.4f} rad, nearer its {side} limit "
+                    f"{limit:g} rad than the margin {self.margin:g} rad")
         return (f"joint {self.names[j]} at {dq[j]:.3f} rad/s, faster than {self.fraction:g} of "
                 f"its velocity limit {self.velocity[j]:g} rad/s")

@@ -5,7 +5,7 @@ VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: all setup sim test derive check-generated docs-results check-results schema build bench bench-quick example docs clean
+.PHONY: all setup sim test derive check-generated docs-results docs-studies check-results schema build bench bench-quick example docs clean
 
 all: test
 
@@ -31,6 +31,9 @@ check-generated: $(STAMP)  ## regenerate into a temporary directory; fail on any
 
 docs-results: $(STAMP)  ## write the measured-results blocks of README.md and docs/ from fresh runs
 	$(VPY) -m docsgen
+
+docs-studies: $(STAMP)  ## run the shipped studies anew (minutes): their tables in docs/data, figures, and the blocks
+	$(VPY) -m docsgen --studies
 
 check-results: $(STAMP)  ## compare those blocks with fresh runs (to their printed digits); fail on any difference
 	$(VPY) -m docsgen --check

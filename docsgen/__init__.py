@@ -4,7 +4,7 @@ docs-results``) rewrites every marked block of the pages in :data:`PAGES`; ``--c
 
 A block is the text between ``<!-- results:NAME -->`` and ``<!-- /results:NAME -->`` on
 lines of their own (a table) or inline in a sentence; NAME is a key of
-:data:`docsgen.tables.TABLES`. Moving a block to another page keeps it pinned as long
+:data:`docsgen.registry.TABLES`. Moving a block to another page keeps it pinned as long
 as the page matches :data:`PAGES`.
 """
 

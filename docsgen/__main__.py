@@ -8,7 +8,8 @@ from pathlib import Path
 
 from .blocks import blocks, fill
 from .compare import differences
-from .tables import TABLES
+from .registry import TABLES
+from .studies import refresh
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,7 +54,15 @@ def write(root: Path = ROOT) -> list[Path]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m docsgen", description=__doc__)
     ap.add_argument("--check", action="store_true", help="compare instead of writing; exit 1 if they differ")
+    ap.add_argument("--studies", action="store_true",
+                    help="first run the shipped studies anew (minutes) and replace their committed "
+                         "tables (docs/data) and figures (docs/img)")
     args = ap.parse_args(argv)
+    if args.studies and args.check:
+        ap.error("--studies writes; it cannot be combined with --check")
+    if args.studies:
+        for path in refresh():
+            print(f"wrote {path.relative_to(ROOT)}", file=sys.stderr)
     if args.check:
         bad = problems()
         print("\n".join(bad) if bad else "the docs' measured results equal a fresh run", file=sys.stderr)

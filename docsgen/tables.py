@@ -1,5 +1,6 @@
 """The generated blocks: each a function of fresh runs of the shipped scenarios, registered
-in :data:`TABLES` under the name its markers use.
+in :data:`SCENARIO_TABLES` under the name its markers use (docsgen.registry joins them with the
+studies' blocks).
 
 Numbers are printed to the digits the docs quote: errors in scientific notation to two
 significant digits, times, lengths and torques to three (docsgen.compare explains how a
@@ -146,8 +147,9 @@ def panda_metrics() -> str:
     return table(["metric", "pose, PID", "pose, observer", "position, PID", "position, observer"], rows)
 
 
-#: name (as in the markers) -> the function writing the block.
-TABLES = {
+#: name (as in the markers) -> the function writing the block, for the shipped scenarios
+#: (docsgen.registry adds the studies').
+SCENARIO_TABLES = {
     "paper-metrics": paper_metrics,
     "paper-without-observer": paper_without_observer,
     "panda-metrics": panda_metrics,

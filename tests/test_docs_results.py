@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import docsgen.__main__ as cli
-from docsgen import tables
+from docsgen import registry, tables
 from docsgen.blocks import blocks, fill
 from docsgen.compare import differences, number_ok
 
@@ -23,17 +23,17 @@ def test_the_docs_blocks_equal_a_fresh_run():
 
 def test_every_block_is_on_a_page():
     names = {b.name for b in blocks(REPO)}
-    assert names == set(tables.TABLES)
+    assert names == set(registry.TABLES)
 
 
 def test_a_changed_result_is_caught():
     """The PID's peak deviation doubled, a settling time 1 % off, a final error 10 %
     off, a rounding-level error 100 times larger, a different joint: each is a difference."""
-    fresh = tables.TABLES["paper-metrics"]()
+    fresh = tables.SCENARIO_TABLES["paper-metrics"]()
     for old, new in [("15.3 mm", "30.6 mm"), ("4.76 /", "4.81 /"), ("3.2e-6 m", "3.5e-6 m")]:
         assert old in fresh
         assert differences(fresh.replace(old, new, 1), fresh), (old, new)
-    panda = tables.TABLES["panda-metrics"]()
+    panda = tables.SCENARIO_TABLES["panda-metrics"]()
     assert differences(panda, panda.replace("9.4e-14 m", "9.4e-12 m", 1))  # committed, fresh
     assert differences(panda.replace("joint 4,", "joint 5,", 1), panda)
     assert differences(panda.replace("| no |", "| yes |", 1), panda)

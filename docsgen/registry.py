@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
-from . import maps, robustness
+from . import maps, motion, robustness
 from .tables import SCENARIO_TABLES
 
 #: name -> the function writing the block: the shipped scenarios' (fresh runs) and the
 #: shipped studies' (their committed tables, docsgen.studies).
 TABLES = {
     **SCENARIO_TABLES,
+    "panda-selfmotion": motion.selfmotion,
+    "panda-saturation": motion.saturation,
+    "panda-slow-mode": motion.slow_mode,
+    "tracking": motion.tracking_table,
+    "tracking-without-null": motion.tracking_without_null,
+    "limits": motion.limits_table,
     "study-map-counts": maps.map_counts,
     "study-gains-counts": maps.gains_counts,
     "study-observer-counts": maps.observer_counts,

@@ -98,6 +98,13 @@ def paper_without_observer() -> str:
             f"of {sig(peak(on, 'pid'))} and {sig(peak(on, 'nso'))} mm")
 
 
+def paper_peaks_rounded() -> str:
+    """README, inline: the paper scenario's peak work-space deviations after reaching x_cmd, in
+    whole mm."""
+    peak = {kind: 1e3 * runs("paper")[kind][1]["peak_work_deviation_after_reach_m"] for kind in KINDS}
+    return f"within {peak['pid']:.0f} mm with the PID,\n{peak['nso']:.0f} mm with the observer"
+
+
 def _joints(r, values: dict, unit: str, digits=None) -> str:
     """``q3 1.4e-5 rad`` or ``q1, q3, q5, q7: 1.9e-3, 1.6e-3, 2.6e-4, 3.2e-4 rad`` (1-based)."""
     names = _names(r)
@@ -152,5 +159,6 @@ def panda_metrics() -> str:
 SCENARIO_TABLES = {
     "paper-metrics": paper_metrics,
     "paper-without-observer": paper_without_observer,
+    "paper-peaks-rounded": paper_peaks_rounded,
     "panda-metrics": panda_metrics,
 }

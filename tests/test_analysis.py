@@ -312,7 +312,8 @@ def test_check_paper_verdicts(paper_json):
     assert paper_json["alpha_interval"]["acceleration"] == pytest.approx([20 / 7, 45.0])
     assert paper_json["dob"]["stable"] is True
     assert paper_json["dob"]["max_stable_g_dis"] == pytest.approx(618.35, rel=1e-4)
-    assert 0.8 * 618.35 < paper_json["dob"]["max_stable_g_dis_loop"] < 618.35  # measured 565.9
+    # docs/usage.md states 566 rad/s (measured 565.9): the bisection ends within 1e-4 of it
+    assert paper_json["dob"]["max_stable_g_dis_loop"] == pytest.approx(565.9, rel=2e-4)
     assert paper_json["proposition1"] is False
     assert paper_json["region"]["configurations"] == 10001
 

@@ -57,7 +57,7 @@ def _holds34(col: pd.DataFrame) -> np.ndarray:
     return (col["check.assumption3"].fillna(False) & col["check.assumption4"].fillna(False)).to_numpy(bool)
 
 
-def _edge(col: pd.DataFrame, key: str) -> dict:
+def edge(col: pd.DataFrame, key: str) -> dict:
     """The simulated edge of one column of a map along ``key`` (ascending)."""
     out = col["outcome"]
     return {
@@ -81,7 +81,7 @@ def gains_edge() -> str:
     where the conditions stop, as ratios K_I / K_P (the grid's, to three digits)."""
     rows = []
     for kp, col in _columns("gains", KP, KI):
-        e = _edge(col, KI)
+        e = edge(col, KI)
         ratio = (lambda v: "-" if v is None else value(v / kp))
         rows.append([value(kp), ratio(e["settled"]), ratio(e["held"]), ratio(e["lost"]),
                      ratio(e["diverged"]), ratio(e["holds34"]), ratio(e["unstable_loop"])])
@@ -95,14 +95,14 @@ def gains_agreement() -> str:
     offsets = []
     for _kp, col in _columns("gains", KP, KI):
         ki = col[KI].to_numpy()
-        e = _edge(col, KI)
+        e = edge(col, KI)
         if e["lost"] is None or e["unstable_loop"] is None:
             continue
         offsets.append(int(np.searchsorted(ki, e["unstable_loop"]) - np.searchsorted(ki, e["lost"])))
-    return _offsets_text(offsets)
+    return offsets_text(offsets)
 
 
-def _offsets_text(offsets: list[int]) -> str:
+def offsets_text(offsets: list[int]) -> str:
     """``to the cell in 11 of the 13 columns ..., one cell early in 1, ...``: where a column's
     first cell the linearised whole loop calls unstable lies against its simulated edge."""
     n = len(offsets)
@@ -122,7 +122,7 @@ def observer_edge() -> str:
     nsctrl.analysis.margins.sampled_loop_limit), beside the first g_dis it calls unstable."""
     rows = []
     for kd, col in _columns("observer", KD, GDIS):
-        e = _edge(col, GDIS)
+        e = edge(col, GDIS)
         loop = float(col["check.dob_loop_limit_rad_s"].max())
         alone = float(col["check.dob_observer_limit_rad_s"].max())
         show = (lambda v: "-" if v is None else value(v))
@@ -138,12 +138,12 @@ def observer_agreement() -> str:
     """studies.md, inline: the g_dis x K_D edge against the linearised whole loop's."""
     offsets = []
     for _kd, col in _columns("observer", KD, GDIS):
-        e = _edge(col, GDIS)
+        e = edge(col, GDIS)
         if e["lost"] is None or e["unstable_loop"] is None:
             continue
         g = col[GDIS].to_numpy()
         offsets.append(int(np.searchsorted(g, e["unstable_loop"]) - np.searchsorted(g, e["lost"])))
-    return _offsets_text(offsets)
+    return offsets_text(offsets)
 
 
 def gains_conditions() -> str:
@@ -160,7 +160,7 @@ def gains_gap() -> str:
     turn unstable, as a factor in K_I over the columns that have both."""
     gaps = []
     for _kp, col in _columns("gains", KP, KI):
-        e = _edge(col, KI)
+        e = edge(col, KI)
         if e["lost"] is not None and e["holds34"] is not None:
             gaps.append(e["lost"] / e["holds34"])
     return f"a factor {value(min(gaps))}-{value(max(gaps))} in K_I"

@@ -113,10 +113,10 @@ def test_the_edge_of_a_map_column():
         "check.assumption3": [True, True, False, False, False],
         "check.assumption4": [True, False, False, False, False],
     })
-    e = maps._edge(col, maps.KI)
+    e = maps.edge(col, maps.KI)
     assert e == {"settled": 20.0, "held": 40.0, "lost": 80.0, "diverged": 160.0,
                  "unstable_loop": 80.0, "holds34": 10.0}
-    assert maps._offsets_text([0, 0, -1, 1, 3]) == (
+    assert maps.offsets_text([0, 0, -1, 1, 3]) == (
         "to the cell in 2 of the 5 columns with an edge on the grid, one cell early (below the "
         "simulated edge) in 1, one cell late in 1, further off in 1")
 

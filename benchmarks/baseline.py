@@ -131,7 +131,12 @@ class BaselineLoop:
         return w, eta_W, xi_d, null
 
     def run(self, n_periods: int | None = None, dq_limit: float = 1e3) -> dict:
-        """Simulate ``n_periods`` (default the scenario's) periods; see the class docstring."""
+        """Simulate ``n_periods`` (default the scenario's) periods; see the class docstring.
+
+        One function on purpose (longer than the project's 80 lines): the competent NumPy
+        loop hoists every parameter and work array into locals and makes no Python call of
+        its own per period; split into helpers, the baseline would pay call overhead that a
+        careful user's loop does not (benchmarks/README.md, the baselines line by line)."""
         sc, n, pin = self.sc, self.n, self.pin
         N = sc.n_periods if n_periods is None else int(n_periods)
         every = sc.record_every

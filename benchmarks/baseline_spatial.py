@@ -89,6 +89,11 @@ class SpatialBaselineLoop:
         return e, J6[:3]
 
     def run(self, n_periods: int | None = None, dq_limit: float = 1e3) -> dict:
+        """Simulate ``n_periods`` (default the scenario's) periods of the closed loop.
+
+        One function on purpose (longer than the project's 80 lines), as
+        :meth:`benchmarks.baseline.BaselineLoop.run`: parameters and work arrays in
+        locals, no Python call of its own per period, as a careful user's loop."""
         sc, n, pin = self.sc, self.n, self.pin
         N = sc.n_periods if n_periods is None else int(n_periods)
         every = sc.record_every

@@ -213,7 +213,16 @@ def add_controller(gen, kind: str, task: str) -> None:
             [("tau", tau), ("s_next", s_next), ("y", diag)],
             f"one sampling period of the {NAMES[kind]} controller, task {task} (m = {m}; "
             "docs/controller.md)")
-    # rest-consistent initial state
+    add_initial_state(gen, kind, task, law, J_f, g_f, c, C)
+    gen.layouts[law] = lay
+
+
+def add_initial_state(gen, kind: str, task: str, law: str, J_f, g_f, c, C) -> None:
+    """``<law>_init``: the controller state at rest-consistent values for (q, dq): the
+    velocity filter at q, the work-space observer's eta_W = g_W J dq, the joint observer's
+    xi_d = g_dis J_n dq + g(q) (tau_dis_hat = g(q) at rest) and the null-space state (the
+    PID's integral 0; the observer's xi_N = g_N N dq)."""
+    n, q, dq, p = gen.n, gen.q, gen.dq, gen.p
     J0 = J_f(q, p)
     if kind == "pid":
         null0 = ca.SX.zeros(n)
@@ -222,4 +231,3 @@ def add_controller(gen, kind: str, task: str) -> None:
     s0 = ca.vertcat(q, C["g_W"] * ca.mtimes(J0, dq), C["g_dis"] * C["J_n"] * dq + g_f(q, p), null0)
     gen.add(f"{law}_init", [("q", q), ("dq", dq), ("p", p), ("c", c)], [("s", s0)],
             f"rest-consistent initial state of the {NAMES[kind]} controller, task {task}")
-    gen.layouts[law] = lay

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: afba4582b2615b7323123265a03efe966bc62848589dbc5c699c73ef819c4fdc
+ * derive sources sha256: 1375fc9e901f005171842d95dac6b6c309136ddf2e4cc6704bbd5671b9c5fc45
  */
 #include "nsctrl_planar4_45c197bb950e.h"
 #include "nsctrl_registry.h"

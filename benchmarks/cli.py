@@ -33,6 +33,8 @@ CONFIG = {
     "python_calls": (5000, 20000), "python_trials": (3, 5),
     "scaling_duration_s": (0.2, 1.0), "scaling_trials": (2, 3),
     "long_run_periods": (100_000, 1_000_000),
+    "longrun_seconds": (20.0, 600.0), "longrun_hour_seconds": (None, 3600.0),
+    "longrun_chunk_rows": (5_000, 50_000),
     "batch_scenarios": (4, 16), "batch_duration_s": (1.0, 10.0), "batch_trials": (1, 3),
     "study_runs": (240, 2000), "study_duration_s": (0.5, 1.0), "study_trials": (1, 3),
     "profile_periods": (2000, 5000),
@@ -68,6 +70,8 @@ def parse(argv) -> argparse.Namespace:
     ap.add_argument("--plot", type=Path, default=Path("bench-results/scaling.png"), help="scaling plot")
     ap.add_argument("--no-profile", action="store_true", help="skip the callgrind profile")
     ap.add_argument("--memory-child", nargs=2, type=int, metavar=("PERIODS", "EVERY"), help=argparse.SUPPRESS)
+    ap.add_argument("--longrun-child", nargs=4, metavar=("MODE", "SECONDS", "CHUNK", "CSV"),
+                    help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.panda_only:
         args.only = ["panda"]
@@ -83,6 +87,12 @@ def main(argv=None) -> int:
         from benchmarks.sections.memory import memory_child
 
         memory_child(*args.memory_child)
+        return 0
+    if args.longrun_child:
+        from benchmarks.sections.longrun import longrun_child
+
+        mode, seconds, chunk, csv = args.longrun_child
+        longrun_child(mode, float(seconds), int(chunk), csv)
         return 0
     t0 = time.perf_counter()
     cfg = {"mode": "quick" if args.quick else "full"}

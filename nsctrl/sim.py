@@ -31,6 +31,8 @@ import signal
 import sys
 from pathlib import Path
 
+import numpy as np
+
 PROG = "python -m nsctrl.sim"
 
 try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceback
@@ -38,10 +40,12 @@ try:  # Ctrl-C while the modules load (~0.3 s) is an interrupt too, not a traceb
     from .build import BuildError
     from .spec import ConfigError, Scenario, load_scenario, scenario_names
     from .feasibility import check_feasible
-    from .io import write_csv, write_json, write_npz
+    from .io import (Streamed, check_writable, csv_names, scratch_dir, write_csv,
+                     write_csv_blocks, write_json, write_npz)
     from .model import Robot
     from .null.reach import reach_check
-    from .simulation import Result, SimulationError, simulate
+    from .recording import CHUNK_ROWS, check_chunk_rows
+    from .simulation import Result, SimulationError, n_records, simulate
     from .torque_pid import TorquePIDResult, simulate_torque_pid
 except KeyboardInterrupt:
     if __name__ != "__main__":
@@ -69,12 +73,24 @@ def want_csv(choice: str, rows: int) -> bool:
 
 
 def save_result(result: Result, out: Path, csv: str = "auto") -> None:
-    """DIR/<controller>.npz and, by ``csv`` (:func:`want_csv`), .csv (atomic)."""
-    arrays = result.arrays()
-    write_npz(out / f"{result.controller}.npz", {**arrays, "points": result.points,
-                                                 "tracked": list(result.tracked)})
+    """DIR/<controller>.npz and, by ``csv`` (:func:`want_csv`), .csv (atomic); a stored
+    result (``result.store``) is read from its files block by block, giving the same bytes."""
+    arrays, store = {**result.arrays(), "points": result.points}, result.store
+    if store is not None:
+        def blocks(name):
+            return lambda: (b[name] for b in store.blocks([name]))
+        arrays = {k: Streamed(v.shape, blocks(k)) for k, v in arrays.items()}
+    write_npz(out / f"{result.controller}.npz", {**arrays, "tracked": list(result.tracked)})
+    del arrays["points"]
     if want_csv(csv, len(result.t)):
-        write_csv(out / f"{result.controller}.csv", arrays)
+        if store is None:
+            write_csv(out / f"{result.controller}.csv", arrays)
+        else:
+            names = list(arrays)
+            write_csv_blocks(out / f"{result.controller}.csv",
+                             csv_names({k: store.shapes[k] for k in names}),
+                             (np.column_stack([b[k].reshape(len(b[k]), -1) for k in names])
+                              for b in store.blocks(names)))
     elif csv == "auto":
         print(f"{result.controller}.csv not written: {len(result.t)} rows > {CSV_AUTO_ROWS} "
               "(the .npz has every signal; --csv yes writes it)")
@@ -161,10 +177,45 @@ def save_figures(results: dict[str, Result], out: Path, fmt: str, robot: Robot |
     return written
 
 
-def run(args) -> int:
-    from .metrics import compute_metrics, format_metrics
-    from .trajectory.tracking import tracking_metrics
+def run_metrics(r: Result, robot: Robot) -> dict:
+    """The metrics of a run (nsctrl.metrics; a stored run's read block by block, the same
+    values) with its wall time and, for a moving command, the tracking metrics."""
+    from .metrics import compute_metrics
+    from .metrics.stream import stream_metrics, window_result
+    from .trajectory.tracking import tracking_metrics, window
 
+    m = compute_metrics(r, robot) if r.store is None else stream_metrics(r, robot)
+    m["wall_time_s"] = r.wall_time
+    span = window(r.scenario)
+    if span is not None and r.store is not None:
+        r = window_result(r, span)
+    if (tracking := tracking_metrics(r, robot)) is not None:
+        m["tracking"] = tracking
+    return m
+
+
+def run_sampled(sc: Scenario, args, out: Path, stack) -> Result:
+    """One sampled-law run: in memory, or for more than ``--chunk-rows`` rows written to a
+    scratch directory of ``out`` chunk by chunk (removed when ``stack`` closes)."""
+    chunk = check_chunk_rows(args.chunk_rows)
+    store = None
+    if n_records(sc.n_periods, sc.record_every) > chunk:
+        store = stack.enter_context(scratch_dir(out, f"{sc.controller}.chunks"))
+    r = simulate(sc, progress=not args.quiet, store=store, chunk_rows=chunk)
+    written = "" if r.store is None else (
+        f"; recorded in chunks of {chunk} rows to disk ({r.store.write_s:.3f} s)")
+    print(f"{sc.name}/{sc.controller}: {sc.n_periods} periods of {sc.Ts:g} s "
+          f"simulated in {r.wall_time:.3f} s{written}")
+    return r
+
+
+def run(args) -> int:
+    from contextlib import ExitStack
+
+    try:
+        check_chunk_rows(args.chunk_rows)
+    except ValueError:
+        raise ValueError(f"--chunk-rows {args.chunk_rows}: must be a whole number of rows >= 1") from None
     base = load_scenario(args.scenario)
     scenarios = select(base, args.controller)
     robot = Robot(base.robot)
@@ -173,7 +224,15 @@ def run(args) -> int:
     if reach is not None and not reach.reachable:
         print(f"{PROG}: warning: {base.name}: {reach.detail}", file=sys.stderr)
     animations = animate_cli.prepare(args, base)  # its options too
-    out = Path(args.out)
+    out = check_writable(args.out)
+    with ExitStack() as stack:  # a long run's chunks, removed at the end
+        return _run(args, base, scenarios, robot, reach, animations, out, stack)
+
+
+def _run(args, base, scenarios, robot, reach, animations, out, stack) -> int:
+    """The runs of ``run``, their files, metrics, figures and animations."""
+    from .metrics import format_metrics
+
     results: dict[str, Result] = {}
     lyapunov: dict[str, dict] = {}
     sampled = {sc.controller for sc in scenarios if sc.gains.kind != "torque-pid"}
@@ -182,17 +241,11 @@ def run(args) -> int:
             stem = "pid" if "pid" not in sampled else sc.controller
             lyapunov[sc.controller] = run_torque_pid(sc, out, stem, args)
             continue
-        results[sc.controller] = simulate(sc, progress=not args.quiet)
-        r = results[sc.controller]
-        print(f"{sc.name}/{sc.controller}: {sc.n_periods} periods of {sc.Ts:g} s "
-              f"simulated in {r.wall_time:.3f} s")
-    metrics = {name: compute_metrics(r, robot) for name, r in results.items()}
-    for name, r in results.items():
-        metrics[name]["wall_time_s"] = r.wall_time
-        if (tracking := tracking_metrics(r, robot)) is not None:
-            metrics[name]["tracking"] = tracking
+        results[sc.controller] = run_sampled(sc, args, out, stack)
+    metrics = {name: run_metrics(r, robot) for name, r in results.items()}
     for r in results.values():
         save_result(r, out, args.csv)
+    results = {name: r.preview() for name, r in results.items()}  # figures: in memory, decimated
     write_json(out / "metrics.json", {"scenario": base.name, "metrics": metrics,
                                       **({"lyapunov": lyapunov} if lyapunov else {}),
                                       **({"reach_check": reach.detail} if reach is not None else {})})
@@ -228,6 +281,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quiet", action="store_true", help="no progress line")
     ap.add_argument("--csv", choices=("auto", "yes", "no"), default="auto",
                     help=f"also write <controller>.csv: auto (default) up to {CSV_AUTO_ROWS} rows")
+    ap.add_argument("--chunk-rows", type=int, default=CHUNK_ROWS, metavar="N",
+                    help=f"a recording of more rows is written to disk N rows at a time "
+                         f"(memory bounded whatever the duration; default {CHUNK_ROWS})")
     animate_cli.add_arguments(ap)
     args = ap.parse_args(argv)
     _received.clear()
@@ -247,6 +303,8 @@ def main(argv=None) -> int:
             return _fail(f"build error: {exc}", 2)
         if isinstance(exc, SimulationError):
             return _fail(str(exc), 1)
+        if isinstance(exc, OSError):  # e.g. the disk full while writing (nothing half-written)
+            return _fail(f"error: {exc}", 2)
         if isinstance(exc, KeyboardInterrupt):
             return _fail(*_SIGNALS[signal.SIGINT])
         raise

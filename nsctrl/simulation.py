@@ -26,6 +26,7 @@ from .feasibility import check_feasible, cond_JJT, likely_cause
 from .construction import perturbed
 from .model import Robot
 from .trajectory.command import resolve
+from .recording import CHUNK_ROWS, PREVIEW_POINTS, Recorder, Store, check_chunk_rows, derive
 
 __all__ = ["CHUNK", "Result", "SimulationError", "check_feasible", "n_records", "simulate"]
 
@@ -91,6 +92,10 @@ class Result:
         Wall-clock time of the simulation, s.
     completed : bool
         False when the run was stopped before its duration.
+    store : Store or None
+        Where a run simulated with ``store=`` wrote its signals (:class:`nsctrl.recording.Store`);
+        the arrays above are then read-only memory maps of its files (``wall_time`` leaves out
+        the time spent writing them, ``store.write_s``). None: in memory.
     """
 
     scenario: Scenario
@@ -119,6 +124,7 @@ class Result:
     dq_meas: np.ndarray | None = None
     wall_time: float = 0.0
     completed: bool = True
+    store: Store | None = None
 
     SIGNALS = ("t", "q", "dq", "tau", "x", "e_x", "xd", "x_cmd", "q_cmd", "xdd_dis_hat",
                "tau_dis_hat", "qdd_ref_work", "qdd_ref_null", "qdd_dis_hat", "z", "cond_JJT",
@@ -131,6 +137,16 @@ class Result:
         out.update({k: v for k in ("q_meas", "dq_meas") if (v := getattr(self, k)) is not None})
         return out
 
+    def preview(self) -> "Result":
+        """This result, or for a stored one its rows kept in memory for figures
+        (:meth:`nsctrl.recording.Store.preview`: evenly spaced, at most about
+        ``preview_points``, the last one included)."""
+        if self.store is None:
+            return self
+        from dataclasses import replace
+
+        return replace(self, **self.store.preview(), store=None)
+
 
 def n_records(n_periods: int, record_every: int) -> int:
     """Samples kept: instants k = 0, r, 2r, ... and the final one k = n_periods."""
@@ -138,7 +154,8 @@ def n_records(n_periods: int, record_every: int) -> int:
 
 
 def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | None = None,
-             progress: bool | None = None, dq_limit: float = 1e3) -> Result:
+             progress: bool | None = None, dq_limit: float = 1e3, store=None,
+             chunk_rows: int = CHUNK_ROWS, preview_points: int = PREVIEW_POINTS) -> Result:
     """Run a scenario's selected controller against the robot's dynamics.
 
     Parameters
@@ -157,6 +174,16 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
         (default: when stderr is a terminal).
     dq_limit : float
         A joint speed above this (rad/s) counts as divergence.
+    store : path, optional
+        A directory: the signals are written there as the run goes, ``chunk_rows`` rows at
+        a time (:class:`nsctrl.recording.Store`), so the memory does not grow with the
+        duration; the Result's arrays are read-only memory maps of those files (equal to an
+        in-memory run's bit for bit) and ``Result.store`` reads them in blocks. The caller
+        owns the directory. Default: every row in memory.
+    chunk_rows : int
+        Rows per chunk of a stored run (>= 1).
+    preview_points : int
+        Rows of a stored run kept in memory for its figures (:meth:`Result.preview`).
 
     Raises
     ------
@@ -177,23 +204,33 @@ def simulate(scenario: Scenario, *, plant: Robot | None = None, model: Robot | N
     ctrl = Controller(scenario, model, vectors=vec)
     if progress is None:
         progress = sys.stderr.isatty()
-    rec = _records(scenario, ctrl, vec)
+    total = n_records(scenario.n_periods, scenario.record_every)
+    if store is not None:
+        chunk_rows = check_chunk_rows(chunk_rows)
+        store = Store(store, total, check_chunk_rows(preview_points))
+    rows = total if store is None else min(total, chunk_rows + 1)
+    rec = _records(scenario, ctrl, vec, rows)
+    recorder = Recorder(rec, total, lambda r, m: derive(scenario, ctrl, plant, vec, r, m), store,
+                        chunk_rows, last=scenario.n_periods)
     q, dq, s = np.array(scenario.q0, float), np.array(scenario.dq0, float), ctrl.s.copy()
     t0 = time.perf_counter()
-    status, k = _run_chunks(scenario, plant, ctrl.kind, vec, rec, (q, dq, s), progress, dq_limit)
-    wall = time.perf_counter() - t0
+    status, k = _run_chunks(scenario, plant, ctrl.kind, vec, recorder, (q, dq, s), progress,
+                            dq_limit)
+    wall = time.perf_counter() - t0 - (0.0 if store is None else store.write_s)  # the loop's
     every = scenario.record_every
-    kept = len(rec["t"]) if status == 0 else min(len(rec["t"]), (k - 1) // every + 1)
-    result = _make_result(scenario, ctrl, plant, vec, rec, kept, wall, status == 0)
+    kept = total if status == 0 else min(total, (k - 1) // every + 1)
+    signals = recorder.finish(kept)
+    result = Result(scenario=scenario, controller=ctrl.kind, tracked=scenario.tracked,
+                    wall_time=wall, completed=status == 0, store=store, **signals)
     if status:
-        raise _stop_error(scenario, ctrl, plant, (status, k), q, rec["q"][kept - 1], dq_limit,
+        raise _stop_error(scenario, ctrl, plant, (status, k), q, recorder.last_q(kept), dq_limit,
                           result)
     return result
 
 
-def _records(scenario: Scenario, ctrl: Controller, vec) -> dict[str, np.ndarray]:
-    """The zeroed arrays the compiled loop records into (``rec_*`` fields), by signal."""
-    R, n = n_records(scenario.n_periods, scenario.record_every), scenario.n
+def _records(scenario: Scenario, ctrl: Controller, vec, R: int) -> dict[str, np.ndarray]:
+    """The zeroed arrays of R rows the compiled loop records into (``rec_*`` fields)."""
+    n = scenario.n
     ns, ny = (ctrl.model.lib.size(ctrl.law, v) for v in ("s", "y"))
     noisy = bool(np.any(vec.q_std > 0) or np.any(vec.dq_std > 0))
     return {"t": np.zeros(R), "q": np.zeros((R, n)), "dq": np.zeros((R, n)),
@@ -201,23 +238,26 @@ def _records(scenario: Scenario, ctrl: Controller, vec) -> dict[str, np.ndarray]
             "q_meas": np.zeros((R if noisy else 0, n)), "dq_meas": np.zeros((R if noisy else 0, n))}
 
 
-def _run_chunks(scenario: Scenario, plant: Robot, kind: str, vec, rec, state, progress: bool,
-                dq_limit: float) -> tuple[int, int]:
-    """The compiled loop in chunks of CHUNK periods, with a progress line on stderr after the
-    first second; ``state`` = (q, dq, s), updated in place. Returns (status, k)."""
-    N, (q, dq, s) = scenario.n_periods, state
+def _run_chunks(scenario: Scenario, plant: Robot, kind: str, vec, recorder: Recorder, state,
+                progress: bool, dq_limit: float) -> tuple[int, int]:
+    """The compiled loop in calls of at most CHUNK periods (each within the recorder's chunk
+    of rows, written when full), with a progress line on stderr after the first second;
+    ``state`` = (q, dq, s), updated in place. Returns (status, k)."""
+    N, (q, dq, s), rec, every = scenario.n_periods, state, recorder.rec, scenario.record_every
     fields = vec.loop_fields()
     t0 = time.perf_counter()
     k, status, shown = 0, 0, False
     try:
         while k <= N and status == 0:
-            k1 = min(k + CHUNK, N + 1)
+            k1 = min(k + CHUNK, N + 1, recorder.limit(every))
             status, k = plant.lib.simulate(
                 **fields, k0=k, k1=k1, n_periods=N, substeps=scenario.substeps,
-                Ts=scenario.Ts, record_every=scenario.record_every, dq_limit=dq_limit, q=q, dq=dq,
+                Ts=scenario.Ts, record_every=every, dq_limit=dq_limit, q=q, dq=dq,
                 s=s, rec_t=rec["t"], rec_q=rec["q"], rec_dq=rec["dq"], rec_tau=rec["tau"],
                 rec_s=rec["s"], rec_y=rec["y"], rec_q_meas=rec["q_meas"],
-                rec_dq_meas=rec["dq_meas"])
+                rec_dq_meas=rec["dq_meas"], rec_row0=recorder.row0)
+            if status == 0:
+                recorder.after_call(k, every)
             elapsed = time.perf_counter() - t0
             if progress and elapsed > 1.0:
                 shown = True
@@ -250,28 +290,3 @@ def _stop_error(scenario, ctrl, plant, stop, q, q_last, dq_limit, result) -> Sim
     what = "a non-finite state" if status == 1 else f"a joint speed above {dq_limit:g} rad/s"
     return SimulationError(f"{where}: diverged at t = {k * scenario.Ts:.4f} s "
                            f"({what}); {likely_cause(ctrl, q_last)}", result)
-
-
-def _make_result(scenario, ctrl, plant, vec, rec, kept, wall, completed) -> Result:
-    lib = ctrl.model.lib
-    y, s = lib.unpack(ctrl.law, "y", rec["y"][:kept]), lib.unpack(ctrl.law, "s", rec["s"][:kept])
-    q = rec["q"][:kept]
-    d = len(scenario.work.x_cmd)
-    points = plant.points_along(q) if np.all(np.isfinite(q)) else \
-        np.full((kept, scenario.n + 1, d), np.nan)
-    z = s["z"] if "z" in s else np.zeros_like(q)
-    t = rec["t"][:kept]
-    x_cmd = (np.broadcast_to(np.asarray(scenario.work.x_cmd, float), (kept, d)).copy()
-             if vec.command.constant else vec.command.position(t))
-    tau_ext = np.zeros_like(q)
-    if np.any(vec.d) and np.all(np.isfinite(q)):  # what the plant received at the samples
-        tau_ext = plant.lib.function("disturbance", vec.p_plant, vec.d).map(t[:, None], q)
-    meas = {k: rec[k][:kept] if len(rec[k]) else None for k in ("q_meas", "dq_meas")}
-    return Result(scenario=scenario, controller=ctrl.kind, t=t, q=q, tau_ext=tau_ext, **meas,
-                  dq=rec["dq"][:kept], tau=rec["tau"][:kept], x=y["x"], e_x=y["e_x"], xd=y["xd"],
-                  x_cmd=x_cmd,
-                  q_cmd=y["q_cmd"], xdd_dis_hat=y["xdd_dis_hat"], tau_dis_hat=y["tau_dis_hat"],
-                  qdd_ref_work=y["qdd_ref_work"], qdd_ref_null=y["qdd_ref_null"],
-                  qdd_dis_hat=y["qdd_dis_hat"], z=z, cond_JJT=y["cond_JJT"][:, 0],
-                  state=rec["s"][:kept], points=points, tracked=scenario.tracked, wall_time=wall,
-                  completed=completed)

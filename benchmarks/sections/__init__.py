@@ -12,8 +12,8 @@ A section is a module with
 Adding a section is one new module here and one line in :data:`SECTIONS`.
 """
 
-from benchmarks.sections import (batch, limits, memory, panda, planar, profile, scaling,
-                                 studies, trajectory)
+from benchmarks.sections import (batch, limits, longrun, memory, panda, planar, profile,
+                                 scaling, studies, trajectory)
 
 #: The sections in the order they run and report.
 SECTIONS = (
@@ -21,6 +21,7 @@ SECTIONS = (
     scaling,    # n = 2..7
     profile,    # callgrind: where the time goes
     memory,     # long runs: time and peak memory
+    longrun,    # (w): writing long runs (600 s, 3600 s) through the CLI and simulate
     batch,      # simulate_batch against single runs
     studies,    # the study executors against simulate_batch
     panda,      # (f): the Panda (URDF)

@@ -26,7 +26,7 @@ static double gauss(uint64_t seed, long long k, long long j) {
 /* One call of the sampled loop: settings, the arrays it reads and writes, the scratch
  * vectors of a period, and the three generated functions. */
 typedef struct {
-  long long k0, k1, n_periods, substeps, record_every, cond_index;
+  long long k0, k1, n_periods, substeps, record_every, cond_index, row0;
   unsigned long long seed;
   int limit_stop, noisy, ci_r;
   double Ts, dq_limit, cond_stop, t, h;
@@ -48,10 +48,24 @@ typedef struct {
 static int loop_check(loop_t *L, const loop_arrays *A) {
   const char *f = "simulate";
   casadi_int n = L->n;
-  long long R = L->n_periods / L->record_every + 1 + (L->n_periods % L->record_every != 0);
   if (L->cond_index < 0 || L->cond_index >= L->ny) {
     PyErr_Format(PyExc_ValueError, "simulate: cond_index %lld outside y (%lld entries)",
                  L->cond_index, (long long)L->ny);
+    return -1;
+  }
+  /* the rec_* arrays hold rows rec_row0 .. rec_row0 + R - 1 (R = the entries of rec_t): every
+   * row this call records, ceil(k0 / record_every) .. ceil(k_last / record_every), must be there */
+  if (!PyArray_Check(A->rt) || L->record_every < 1 || L->k0 < 0) {
+    PyErr_SetString(PyExc_TypeError, "simulate: rec_t must be an array, record_every >= 1, k0 >= 0");
+    return -1;
+  }
+  long long R = (long long)PyArray_SIZE((PyArrayObject *)A->rt), re = L->record_every;
+  long long k_last = L->k1 > L->n_periods ? L->n_periods : L->k1 - 1;
+  long long r_first = (L->k0 + re - 1) / re, r_last = (k_last + re - 1) / re;
+  if (k_last >= L->k0 && (L->row0 < 0 || L->row0 > r_first || r_last >= L->row0 + R)) {
+    PyErr_Format(PyExc_ValueError,
+                 "simulate: the rec_* arrays hold rows %lld .. %lld, this call records %lld .. %lld",
+                 L->row0, L->row0 + R - 1, r_first, r_last);
     return -1;
   }
   if (check_vec(A->q, n, f, "q", 1, &L->q) || check_vec(A->dq, n, f, "dq", 1, &L->dq) ||
@@ -134,10 +148,10 @@ static void loop_measure(loop_t *L, long long k) {
   }
 }
 
-/* Record instant k at row ceil(k / record_every). */
+/* Record instant k at row ceil(k / record_every) (entry that - rec_row0 of the rec_* arrays). */
 static void loop_record(loop_t *L, long long k) {
   casadi_int n = L->n, ns = L->ns, ny = L->ny;
-  long long r = k / L->record_every + (k % L->record_every != 0);
+  long long r = k / L->record_every + (k % L->record_every != 0) - L->row0;
   L->rt[r] = L->t;
   memcpy(L->rq + r * n, L->q, n * sizeof(double));
   memcpy(L->rdq + r * n, L->dq, n * sizeof(double));
@@ -203,7 +217,7 @@ static int loop_run(loop_t *L, long long *k_out) {
 /* simulate(*, step, plant, disturbance, k0, k1, n_periods, substeps, Ts, record_every,
  *          dq_limit, cond_stop, cond_index, limit_stop, seed, q, dq, s, p_plant, p_ctrl, c, r,
  *          command, quantum, q_lower, q_upper, d, q_std, dq_std, rec_t, rec_q, rec_dq, rec_tau,
- *          rec_s, rec_y, rec_q_meas, rec_dq_meas) -> (status, k)          (keywords only)
+ *          rec_s, rec_y, rec_q_meas, rec_dq_meas[, rec_row0]) -> (status, k)  (keywords only)
  *
  * step, plant, disturbance: the generated controller step (<kind>_<task>_step), plant
  * (rk4) and disturbance functions. The plant is driven by tau + tau_ext, tau_ext =
@@ -221,7 +235,10 @@ static int loop_run(loop_t *L, long long *k_out) {
  * At instant k the controller maps (t, measured q, dq, s, r, p_ctrl, c) to (tau, s_next, y);
  * the plant maps (q, dq, tau, dt = Ts / substeps, p_plant) to (q_next, dq_next), substeps
  * times (arguments found by name). Samples with k % record_every == 0 or k == n_periods
- * are recorded at row r = ceil(k / record_every).
+ * are recorded at row r = ceil(k / record_every), entry r - rec_row0 of the rec_* arrays
+ * (rec_row0 default 0: arrays of every row; a chunk of rows for a recording written to disk
+ * as it comes, nsctrl/recording.py): they hold R = len(rec_t) rows, which must include every
+ * row of this call's instants (else a ValueError).
  * status: 0 ok, 1 non-finite state, 2 |dq| above dq_limit, 3 cond(J J^T) (entry cond_index
  * of y) above cond_stop, 4 a joint outside [q_lower, q_upper] (only when limit_stop);
  * k: the instant reached. */
@@ -231,15 +248,15 @@ static int loop_parse(PyObject *args, PyObject *kw, loop_t *L, loop_arrays *A, c
                            "limit_stop", "seed", "q", "dq", "s", "p_plant", "p_ctrl", "c", "r",
                            "command", "quantum", "q_lower", "q_upper", "d", "q_std", "dq_std",
                            "rec_t", "rec_q", "rec_dq", "rec_tau", "rec_s", "rec_y", "rec_q_meas",
-                           "rec_dq_meas", NULL};
+                           "rec_dq_meas", "rec_row0", NULL};
   if (keywords_only(args, kw, kwlist, "simulate")) return -1;
   return PyArg_ParseTupleAndKeywords(
-             args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOOO:simulate", kwlist, &names[0],
+             args, kw, "sssLLLLdLddLpKOOOOOOOOOOOOOOOOOOOOOO|L:simulate", kwlist, &names[0],
              &names[1], &names[2], &L->k0, &L->k1, &L->n_periods, &L->substeps, &L->Ts,
              &L->record_every, &L->dq_limit, &L->cond_stop, &L->cond_index, &L->limit_stop,
              &L->seed, &A->q, &A->dq, &A->s, &A->pp, &A->pc, &A->c, &A->r, &A->cmd, &A->quant,
              &A->lo, &A->hi, &A->d, &A->qs, &A->dqs, &A->rt, &A->rq, &A->rdq, &A->rtau, &A->rs,
-             &A->ry, &A->rqm, &A->rdqm)
+             &A->ry, &A->rqm, &A->rdqm, &L->row0)
              ? 0
              : -1;
 }

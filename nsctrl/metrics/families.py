@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..null.inside import inside_metrics
+from ..null.inside import inside_extremes, inside_summary
 from .signals import (BAND_FRACTION, MIN_STEP, ORIENTATION_AXES, POSITION_AXES, RunSignals,
                       limit_margins)
 
@@ -23,13 +23,34 @@ def _settling_time(t: np.ndarray, y: np.ndarray, y0: float, y_final: float,
     time of the last sample outside the band, 0.0 if no sample is outside, and
     ``None`` if the last sample is still outside.
     """
-    band = max(BAND_FRACTION * max(abs(y_final - y0), MIN_STEP), floor)
-    outside = np.flatnonzero(np.abs(y - y_final) > band)
+    outside = np.flatnonzero(np.abs(y - y_final) > settling_band(y0, y_final, floor))
     if outside.size == 0:
         return 0.0
     if outside[-1] == t.size - 1:
         return None
     return float(t[outside[-1]])
+
+
+def settling_band(y0: float, y_final: float, floor: float = 0.0) -> float:
+    """Half-width of the settling band from y0 to y_final: ``max(BAND_FRACTION *
+    max(|y_final - y0|, MIN_STEP), floor)`` (units of y)."""
+    return max(BAND_FRACTION * max(abs(y_final - y0), MIN_STEP), floor)
+
+
+def settled_signals(s: RunSignals, first: RunSignals, last: RunSignals,
+                    floors: dict | None = None) -> list[tuple]:
+    """What :func:`settling_times` settles, in its order: (name, y (N,), y0, y_final, floor)
+    with y from ``s`` and y0, y_final from the run's ``first`` and ``last`` samples (which
+    may be other RunSignals than ``s``: a part of a run)."""
+    floor = (floors or {}).get
+    out = [(name, s.x[:, i], first.x[0, i], last.x_cmd[-1, i], floor(name, 0.0))
+           for i, name in enumerate(POSITION_AXES[: s.x.shape[1]])]
+    if s.e_o is not None:
+        out += [(name, s.e_o[:, i], first.e_o[0, i], 0.0, floor(name, 0.0))
+                for i, name in enumerate(ORIENTATION_AXES)]
+    out += [(s.q_names[j], s.q[:, j], first.q[0, j], last.q_cmd[-1, j], floor(s.q_names[j], 0.0))
+            for j in s.tracked]
+    return out
 
 
 def _reach(t: np.ndarray, error: np.ndarray) -> tuple[float | None, float | None]:
@@ -130,20 +151,8 @@ def settling_times(s: RunSignals, floors: dict | None = None) -> dict:
     the last sample outside the band (the settling time up to one sample period), 0.0 if
     never outside, None if still outside at T.
     """
-    t, x, x_cmd, q, q_cmd, e_o = s.t, s.x, s.x_cmd, s.q, s.q_cmd, s.e_o
-    floor = (floors or {}).get
-    settling = {
-        name: _settling_time(t, x[:, i], x[0, i], x_cmd[-1, i], floor(name, 0.0))
-        for i, name in enumerate(POSITION_AXES[: x.shape[1]])
-    }
-    if e_o is not None:
-        settling.update({name: _settling_time(t, e_o[:, i], e_o[0, i], 0.0, floor(name, 0.0))
-                         for i, name in enumerate(ORIENTATION_AXES)})
-    settling.update({
-        s.q_names[j]: _settling_time(t, q[:, j], q[0, j], q_cmd[-1, j], floor(s.q_names[j], 0.0))
-        for j in s.tracked
-    })
-    return settling
+    return {name: _settling_time(s.t, y, y0, yf, floor)
+            for name, y, y0, yf, floor in settled_signals(s, s, s, floors)}
 
 
 def rms_null_error(s: RunSignals) -> float:
@@ -209,16 +218,26 @@ def limit_metrics(s: RunSignals, limits=None, limit_margin=None) -> dict:
     if limits is None:
         return {}
     to_lower, to_upper = limit_margins(s.q, limits.lower, limits.upper)
-    low, up = to_lower.min(axis=0), to_upper.min(axis=0)
-    ranged = [j for j in range(s.q.shape[1]) if np.isfinite(low[j]) or np.isfinite(up[j])]
+    inside = None
+    if limit_margin is not None:
+        inside = inside_extremes(s.t, s.q, limits.lower, limits.upper, limit_margin)
+    dt = float(s.t[1] - s.t[0]) if len(s.t) > 1 else 0.0
+    return limit_summary(to_lower.min(axis=0), to_upper.min(axis=0), s.q_names, inside, dt)
+
+
+def limit_summary(low, up, q_names, inside: dict | None = None, dt: float = 0.0) -> dict:
+    """The entries of :func:`limit_metrics` from each joint's closest approach to its lower
+    and upper limit over the run (``low``, ``up``, rad) and, with a limit margin, the run's
+    :func:`nsctrl.null.inside.inside_extremes` and sample spacing dt (s)."""
+    ranged = [j for j in range(len(low)) if np.isfinite(low[j]) or np.isfinite(up[j])]
     if not ranged:
         return {}
-    margin = {s.q_names[j]: float(min(low[j], up[j])) for j in ranged}
+    margin = {q_names[j]: float(min(low[j], up[j])) for j in ranged}
     closest = min(margin, key=margin.get)
     m = {"limit_margin_rad": margin,
-         "limit_side": {s.q_names[j]: "lower" if low[j] <= up[j] else "upper" for j in ranged},
+         "limit_side": {q_names[j]: "lower" if low[j] <= up[j] else "upper" for j in ranged},
          "closest_limit_joint": closest, "closest_limit_margin_rad": margin[closest],
          "left_limits": bool(margin[closest] < 0)}
-    if limit_margin is not None:  # limit avoidance (nsctrl.null)
-        m.update(inside_metrics(s.t, s.q, limits.lower, limits.upper, limit_margin, s.q_names))
+    if inside is not None:  # limit avoidance (nsctrl.null)
+        m.update(inside_summary(inside, dt, q_names))
     return m

@@ -43,16 +43,41 @@ def inside_metrics(t, q, lower, upper, margin, names) -> dict:
         ``inside_margin`` (bool: any joint was inside at any sample).
     """
     t = np.asarray(t, float)
-    d = distance_to_limits(q, lower, upper)
-    margin = np.asarray(margin, float)
-    inside = d < margin
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
-    total = inside.sum(axis=0) * dt
-    m = {"time_inside_margin_s": {names[j]: float(total[j]) for j in range(d.shape[1])}}
-    hit = [j for j in range(d.shape[1]) if inside[:, j].any()]
-    m["inside_margin_interval_s"] = {names[j]: [float(t[inside[:, j]][0]), float(t[inside[:, j]][-1])]
-                                     for j in hit}
-    m["deepest_in_margin_rad"] = {names[j]: float(np.max(margin[j] - d[:, j])) for j in hit}
+    return inside_summary(inside_extremes(t, q, lower, upper, margin), dt, names)
+
+
+def inside_extremes(t, q, lower, upper, margin) -> dict:
+    """What :func:`inside_summary` needs of samples (t, q) (arguments as :func:`inside_metrics`):
+    per joint the samples inside its margin (``count``), the first and last time inside
+    (``first``, ``last``, s, None if never) and the largest margin - distance (``deepest``,
+    rad). The extremes of consecutive parts of a run combine by :func:`combine_inside`."""
+    d = distance_to_limits(q, lower, upper)
+    inside = d < np.asarray(margin, float)
+    tj = [t[inside[:, j]] for j in range(d.shape[1])]
+    return {"count": inside.sum(axis=0), "first": [float(a[0]) if a.size else None for a in tj],
+            "last": [float(a[-1]) if a.size else None for a in tj],
+            "deepest": np.max(np.asarray(margin, float) - d, axis=0)}
+
+
+def combine_inside(a: dict | None, b: dict) -> dict:
+    """The :func:`inside_extremes` of part a followed by part b (a None: b alone)."""
+    if a is None:
+        return b
+    return {"count": a["count"] + b["count"],
+            "first": [x if x is not None else y for x, y in zip(a["first"], b["first"])],
+            "last": [y if y is not None else x for x, y in zip(a["last"], b["last"])],
+            "deepest": np.max(np.stack([a["deepest"], b["deepest"]]), axis=0)}
+
+
+def inside_summary(ext: dict, dt: float, names) -> dict:
+    """The entries of :func:`inside_metrics` from a run's :func:`inside_extremes` and its
+    sample spacing dt (s)."""
+    total = ext["count"] * dt
+    m = {"time_inside_margin_s": {names[j]: float(total[j]) for j in range(len(total))}}
+    hit = [j for j in range(len(total)) if ext["count"][j] > 0]
+    m["inside_margin_interval_s"] = {names[j]: [ext["first"][j], ext["last"][j]] for j in hit}
+    m["deepest_in_margin_rad"] = {names[j]: float(ext["deepest"][j]) for j in hit}
     m["inside_margin_joint"] = names[int(np.argmax(total))] if hit else None
     m["inside_margin"] = bool(hit)
     return m

@@ -2,7 +2,7 @@
 
     python -m nsctrl.sim [SCENARIO] [--controller pid|nso|both] [--out DIR]
                          [--no-plots] [--format png|pdf] [--csv auto|yes|no]
-                         [--animate [--fps N] [--video gif|mp4]]
+                         [--chunk-rows N] [--animate [--fps N] [--video gif|mp4]]
 
 SCENARIO is a shipped name (``paper``, ``paper-realistic``, ``panda-pose``, ...) or a
 TOML file. Writes ``DIR/<controller>.npz`` and ``.csv`` (t, q, dq, x, e_x, x_cmd,
@@ -22,6 +22,11 @@ K_D), its Lyapunov summary under ``lyapunov`` in ``metrics.json``, and the figur
 ``pid_lyapunov`` (S(t), dS/dt, (28)-(30)) and ``pid_alpha`` (Assumptions 3-4).
 Exit codes: 0 done, 1 the run diverged, 2 bad input or build fault, 130
 interrupted.
+
+A recording of more than ``--chunk-rows`` rows (a long run) is written to a scratch
+directory of DIR chunk by chunk as it runs (nsctrl.recording) and the files above are
+made from it block by block, the same bytes (figures: from a preview of its rows); the
+scratch directory is removed at the end (docs/usage.md, "Long runs").
 """
 
 from __future__ import annotations

@@ -195,3 +195,30 @@ def test_a_write_failure_leaves_nothing_half_written(tmp_path, capsys, monkeypat
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "No space left" in err[0]
     assert list((tmp_path / "out").iterdir()) == []
+
+
+def test_the_loop_records_only_inside_its_chunk_of_rows():
+    """csrc/loop.c with rec_row0: a call whose rows are not all in the arrays is refused
+    (ValueError naming both ranges) before it runs; one that fits writes entry r - rec_row0."""
+    from nsctrl.controller import Controller, loop_vectors
+
+    sc = load_scenario("paper", controller="pid")
+    robot = Robot(sc.robot)
+    vec = loop_vectors(sc, robot)
+    lib, law, n = robot.lib, vec.law, sc.n
+    ctrl = Controller(sc, robot, vectors=vec)
+    rows = 5
+    f = {**vec.loop_fields(), "n_periods": 100, "substeps": 1, "Ts": sc.Ts, "record_every": 1,
+         "dq_limit": 1e3, "q": np.array(sc.q0, float), "dq": np.array(sc.dq0, float),
+         "s": ctrl.s.copy(), "rec_t": np.full(rows, -1.0), "rec_q": np.zeros((rows, n)),
+         "rec_dq": np.zeros((rows, n)), "rec_tau": np.zeros((rows, n)),
+         "rec_s": np.zeros((rows, lib.size(law, "s"))), "rec_y": np.zeros((rows, lib.size(law, "y"))),
+         "rec_q_meas": np.zeros((0, n)), "rec_dq_meas": np.zeros((0, n))}
+    with pytest.raises(ValueError, match=r"hold rows 0 \.\. 4, this call records 0 \.\. 20"):
+        lib.simulate(**f, k0=0, k1=21)
+    assert np.all(f["rec_t"] == -1.0)  # nothing written
+    assert lib.simulate(**f, k0=0, k1=5) == (0, 5)
+    assert lib.simulate(**f, k0=5, k1=10, rec_row0=5) == (0, 10)
+    assert np.array_equal(f["rec_t"], np.arange(5, 10) * sc.Ts)  # rows 5..9 at entries 0..4
+    with pytest.raises(ValueError, match=r"hold rows 12 \.\. 16, this call records 10 \.\. 14"):
+        lib.simulate(**f, k0=10, k1=15, rec_row0=12)

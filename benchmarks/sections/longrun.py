@@ -77,6 +77,8 @@ def longrun_child(mode: str, seconds: float, chunk_rows: int, csv: str) -> None:
         out["files"] = {"store": r.store.nbytes()} if r.store is not None else {}
     out["wall_s"] = time.perf_counter() - t0
     out.update(times, peak_rss=peak_rss()[0])
+    if mode != "cli":
+        out["metrics"] = None  # not computed
     subprocess.run(["rm", "-rf", str(work)], check=False)
     print(json.dumps(out))
 
@@ -94,19 +96,20 @@ def _case(mode: str, seconds: float, chunk_rows: int, csv: str = "auto") -> dict
 
 
 def run(cfg: dict, ctx, R: dict) -> dict:
-    """The cases of the mode (quick: a short run in small chunks, the code exercised)."""
+    """The cases of the mode (quick: a short run in small chunks, the code exercised). The
+    CLI without its CSV (``--csv no``, what ``auto`` does for a 600 s run), then with it."""
     seconds, hour, chunk = cfg["longrun_seconds"], cfg["longrun_hour_seconds"], cfg["longrun_chunk_rows"]
-    cases = [("cli", seconds, chunk, "auto"), ("api", seconds, chunk, "auto"),
-             ("api-store", seconds, chunk, "auto")]
-    if hour:
-        cases += [("cli", seconds, chunk, "yes"), ("cli", hour, chunk, "auto"),
-                  ("api-store", hour, chunk, "auto")]
+    cases = [("cli", seconds, chunk, "no"), ("api", seconds, chunk, "no"),
+             ("api-store", seconds, chunk, "no")]
+    if hour:  # the 600 s run's CSV (--csv auto: not for 600,001 rows), the 1-hour run
+        cases += [("cli", seconds, chunk, "yes"), ("cli", hour, chunk, "no"),
+                  ("api-store", hour, chunk, "no")]
     log(f"long runs of paper/pid in subprocesses: {len(cases)} cases of {seconds:g}"
         + (f" and {hour:g} s" if hour else " s"))
     rows = [_case(*c) for c in cases]
     targets = [{"what": f"write / simulate, cli {d['seconds']:g} s", "value": d["write_ratio"],
                 "limit": WRITE_RATIO_MAX, "met": d["write_ratio"] <= WRITE_RATIO_MAX}
-               for d in rows if d["mode"] == "cli" and d["csv"] == "auto"]
+               for d in rows if d["mode"] == "cli" and d["csv"] == "no"]
     targets += [{"what": f"peak RSS, cli {d['seconds']:g} s, MB", "value": d["peak_rss"] / 1e6,
                  "limit": HOUR_RSS_MAX_MB, "met": d["peak_rss"] / 1e6 <= HOUR_RSS_MAX_MB}
                 for d in rows if d["mode"] == "cli" and d["seconds"] == hour]

@@ -9,7 +9,11 @@
   (``nsctrl_command_eval``, nsctrl/csrc/command.c);
 * ``Controller.step`` on the Panda: with a constant command, with an online target moving
   (Ruckig advancing every period), and with ``set_target`` before every period (Ruckig
-  replanning every period: the worst case), CPU time per call, medians.
+  replanning every period: the worst case), CPU time per call, medians;
+* ``Controller.step`` on the Panda along sampled paths of 10, 1,000 and 100,000 segments
+  (the command table opened once by the Controller, ``nsctrl/csrc/command.c``), against the
+  same step with the table re-opened (validated) at every call, as before the handle: CPU
+  time of the thread per call, the sizes interleaved in every round, medians.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from benchmarks.callgrind import annotated_callgrind, parse_callgrind
 from benchmarks.common import HERE, script_main
 from nsctrl import Controller, Robot, load_scenario, simulate
 from nsctrl.trajectory.command import resolve
+from nsctrl.trajectory.spec import Trajectory
 
 
 def held(sc, robot):
@@ -129,6 +134,54 @@ def bench_step(calls: int, rounds: int) -> dict:
             "added_moving_us": b - a, "added_replan_us": c - a}
 
 
+def long_path(segments: int):
+    """panda-circle with its path replaced by a sampled circle (radius 0.05 m in the y-z
+    plane, relative, orientation held) of ``segments`` segments over the same duration."""
+    sc = load_scenario("panda-circle", controller="pid")
+    t = np.linspace(0.0, sc.duration, segments + 1)
+    a = 2 * np.pi * t / sc.duration
+    pts = np.column_stack([np.zeros_like(a), 0.05 * np.sin(a), 0.05 * (np.cos(a) - 1)])
+    path = Trajectory("sampled", tuple(t), tuple(map(tuple, pts)), relative=True,
+                      source=f"bench: {segments} segments")
+    return replace(sc, work=replace(sc.work, path=path))
+
+
+def _per_call_reopened(ctrl, q, dq, calls: int) -> float:
+    """Thread CPU time per call of the step as it was before the command handle: the table
+    opened and validated by ``Library.command`` at every call, then the law's period."""
+    lib, table, tt, r = ctrl.model.lib, ctrl.command.table, np.zeros(1), ctrl.command.r0.copy()
+    s = ctrl.s.copy()
+    t0 = time.thread_time()
+    for k in range(calls):
+        tt[0] = k * ctrl.Ts
+        lib.command(command=table, t=tt, r=r)
+        _tau, s, _y = ctrl.period(q, dq, s, tt[0], r)
+    return (time.thread_time() - t0) / calls
+
+
+def bench_path_step(calls: int, rounds: int, sizes=(10, 1000, 100000)) -> dict:
+    """Controller.step on sampled paths of the given numbers of segments (:func:`long_path`),
+    and the same periods with the table re-opened at every call, thread CPU time per call,
+    medians of ``rounds`` rounds with the sizes interleaved in each."""
+    scs = {n: long_path(n) for n in sizes}
+    robot = Robot(scs[sizes[0]].robot)
+    q, dq = np.array(scs[sizes[0]].q0, float), np.zeros(robot.n)
+    ctrls = {n: Controller(sc, robot) for n, sc in scs.items()}
+    out = {n: {"step": [], "reopened": []} for n in sizes}
+    for _ in range(rounds):
+        for n, ctrl in ctrls.items():
+            ctrl.reset()
+            t0 = time.thread_time()
+            for _k in range(calls):
+                ctrl.step(q, dq)
+            out[n]["step"].append((time.thread_time() - t0) / calls)
+            ctrl.reset()
+            out[n]["reopened"].append(_per_call_reopened(ctrl, q, dq, calls))
+    return {"calls": calls, "rounds": rounds,
+            "sizes": [{"segments": n, "step_us": 1e6 * statistics.median(out[n]["step"]),
+                       "reopened_us": 1e6 * statistics.median(out[n]["reopened"])} for n in sizes]}
+
+
 def run(quick: bool = False) -> dict:
     rounds = 3 if quick else 7
     loops = [bench_loop(name, kind, rounds, 4.0 if quick else None)
@@ -136,6 +189,7 @@ def run(quick: bool = False) -> dict:
     instr = [] if quick else [loop_instructions(name, "pid", seconds)
                               for name, seconds in (("paper-circle", 3.0), ("panda-circle", 2.0))]
     return {"loops": loops, "step": bench_step(2000 if quick else 20000, rounds),
+            "path_step": bench_path_step(500 if quick else 5000, rounds),
             "instructions": [i for i in instr if i is not None]}
 
 
@@ -158,6 +212,14 @@ def report(R: dict) -> None:
           f"{s['moving_us']:.2f} us with an online target moving (Ruckig every period, targets at "
           f"100 Hz): +{s['added_moving_us']:.2f} us (target <= 3 us); {s['replan_us']:.2f} us with "
           f"set_target every period (replanning): +{s['added_replan_us']:.2f} us")
+    p = R.get("path_step")
+    if p:
+        print(f"    Controller.step on the Panda along sampled paths (thread CPU time per call, "
+              f"medians of {p['rounds']} x {p['calls']} calls, sizes interleaved): the table opened "
+              f"once against re-opened at every call")
+        for z in p["sizes"]:
+            print(f"      {z['segments']:7d} segments: {z['step_us']:8.2f} us, re-opened "
+                  f"{z['reopened_us']:9.2f} us")
 
 
 def main(argv=None) -> int:

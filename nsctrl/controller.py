@@ -209,7 +209,9 @@ class Controller:
         self._step = lib.function(lib.name(self.law, "step"), self.model.p, self.c)
         self._init = lib.function(lib.name(self.law, "init"), self.model.p, self.c)
         self.Ts = scenario.Ts
-        self._t = np.zeros(1)  # the time of _command_at, s
+        # the moving command's table, copied and checked once (nsctrl/csrc/command.c)
+        self._table = None if self.command.constant else lib.command_table(self.command.table,
+                                                                           self.command.size)
         self.reset()
 
     def reset(self, q=None, dq=None) -> None:
@@ -279,9 +281,9 @@ class Controller:
 
     def _command_at(self, t: float, r: np.ndarray) -> np.ndarray:
         """r (holding the constant parts) with the moving command's parts at t written in, by
-        the compiled loop's evaluation of the command table (nsctrl/csrc/command.c)."""
-        self._t[0] = t
-        self.model.lib.command(command=self.command.table, t=self._t, r=r)
+        the compiled loop's evaluation of the command table (nsctrl/csrc/command.c), read
+        once in __init__: the same cost per call whatever the path's number of segments."""
+        self._table(t, r)
         return r
 
     def step(self, q, dq) -> np.ndarray:

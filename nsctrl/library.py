@@ -5,7 +5,8 @@
 the vectors p, c, s, y, d, x, packing values into them and unpacking them by block
 name, block offsets, the names of the generated functions, and the calls into the
 compiled extension (``csrc/``): a function with bound trailing inputs, the closed loop
-``simulate``, the Franka cycle ``cycle``, the command table's ``command`` and the
+``simulate``, the Franka cycle ``cycle``, the command table's ``command`` and
+``command_table`` and the
 continuous loop ``integrate``, by named fields. The layout helpers are :mod:`nsctrl.layout`. A layout or signature change of the generated code breaks here, naming
 the block or the field, and nowhere else.
 
@@ -322,6 +323,34 @@ class Library:
             If the table is malformed (naming what is wrong in it).
         """
         self._ext.command(**fields)
+
+    def command_table(self, table: np.ndarray, size: int):
+        """A command table read once (``csrc/command.c``, ``command_table``): copied, so that
+        later changes to ``table`` do not reach it, and checked once, then evaluated at one time
+        per call in constant time whatever its number of segments, as the compiled loop does.
+
+        Parameters
+        ----------
+        table : ndarray
+            The table (:attr:`nsctrl.trajectory.command.Command.table`), C-contiguous float64.
+        size : int
+            The entries of the command r it writes (the manifest's layout ``r``).
+
+        Returns
+        -------
+        CommandTable
+            Called as ``cmd(t, r) -> None``: the moving parts of r (``size`` float64, holding
+            the constant parts) written in place at the time t (s). Its ``table`` is a
+            read-only view of the copy.
+
+        Raises
+        ------
+        TypeError
+            If ``table`` is not a C-contiguous float64 array.
+        ValueError
+            If the table is malformed (naming what is wrong in it, as :meth:`command`).
+        """
+        return self._ext.command_table(command=table, size=size)
 
     def integrate(self, **fields) -> tuple[int, int]:
         """Run a compiled continuous closed loop by RK4 (``csrc/loop.c``, ``integrate``).

@@ -1,7 +1,8 @@
 /* The moving command r in C: the command table of nsctrl/trajectory/table.py (a
  * trajectory's piecewise polynomials, segment by segment) evaluated into r at any time.
- * The sampled loop (loop.c) evaluates it every period; `command` evaluates it from Python
- * (Controller.step, the tests). Part of the extension of module.c.
+ * The sampled loop (loop.c) evaluates it every period; from Python, `command` gives rows of
+ * r at given times (the tests) and a CommandTable (`command_table`: the table copied and
+ * checked once) one row per call (Controller.step). Part of the extension of module.c.
  *
  * The operations are those of nsctrl/trajectory/spline.py (Hermite5) and waypoints.py
  * (WaypointRotation), in the same order, so the rows are NumPy's to the last bit where the
@@ -106,17 +107,12 @@ static int open_piece(nsctrl_piece *P, const double *tab, npy_intp size, npy_int
   return 0;
 }
 
-int nsctrl_command_open(nsctrl_command *cmd, PyObject *table, casadi_int nr, const char *fname) {
+/* Read the pieces of the table tab[0..size) for a command of nr entries (the pointers of cmd
+ * point into tab, which stays the caller's); -1 and a ValueError naming fname if malformed. */
+static int command_read(nsctrl_command *cmd, const double *tab, npy_intp size, casadi_int nr,
+                        const char *fname) {
   memset(cmd, 0, sizeof *cmd);
-  PyArrayObject *a = (PyArrayObject *)table;
-  if (!PyArray_Check(table) || PyArray_TYPE(a) != NPY_DOUBLE || !PyArray_IS_C_CONTIGUOUS(a) ||
-      PyArray_SIZE(a) < 1) {
-    PyErr_Format(PyExc_TypeError, "%s: command must be a C-contiguous float64 array (the "
-                 "command table of nsctrl/trajectory/table.py)", fname);
-    return -1;
-  }
-  const double *tab = (const double *)PyArray_DATA(a);
-  npy_intp size = PyArray_SIZE(a), k = 1;
+  npy_intp k = 1;
   if (!(tab[0] >= 0 && tab[0] <= NSCTRL_MAX_PIECES) || tab[0] != (int)tab[0])
     return bad_table(fname, "the piece count is not 0 .. NSCTRL_MAX_PIECES", 0);
   cmd->n = (int)tab[0];
@@ -124,6 +120,26 @@ int nsctrl_command_open(nsctrl_command *cmd, PyObject *table, casadi_int nr, con
     if (open_piece(&cmd->piece[b], tab, size, &k, nr, fname, b)) return -1;
   if (k != size) return bad_table(fname, "entries left over after the last piece", cmd->n);
   return 0;
+}
+
+/* The table as a 1-D C-contiguous float64 array of at least one entry: its data and size. */
+static int table_data(PyObject *table, const char *fname, const double **tab, npy_intp *size) {
+  PyArrayObject *a = (PyArrayObject *)table;
+  if (!PyArray_Check(table) || PyArray_NDIM(a) != 1 || PyArray_TYPE(a) != NPY_DOUBLE ||
+      !PyArray_IS_C_CONTIGUOUS(a) || PyArray_SIZE(a) < 1) {
+    PyErr_Format(PyExc_TypeError, "%s: command must be a 1-D C-contiguous float64 array (the "
+                 "command table of nsctrl/trajectory/table.py)", fname);
+    return -1;
+  }
+  *tab = (const double *)PyArray_DATA(a), *size = PyArray_SIZE(a);
+  return 0;
+}
+
+int nsctrl_command_open(nsctrl_command *cmd, PyObject *table, casadi_int nr, const char *fname) {
+  const double *tab;
+  npy_intp size;
+  memset(cmd, 0, sizeof *cmd);
+  return table_data(table, fname, &tab, &size) ? -1 : command_read(cmd, tab, size, nr, fname);
 }
 
 /* command(*, command, t, r) -> None                                     (keywords only)
@@ -147,4 +163,100 @@ PyObject *nsctrl_command_rows(PyObject *mod, PyObject *args, PyObject *kw) {
     return NULL;
   for (npy_intp j = 0; j < K; ++j) nsctrl_command_eval(&cmd, t[j], r + j * nr);
   Py_RETURN_NONE;
+}
+
+/* ---- CommandTable: a table read and checked once, evaluated at every step ----------- *
+ * command_table(*, command, size) -> CommandTable                       (keywords only)
+ *
+ * The table `command` for a command r of `size` entries, copied (later changes to the
+ * caller's array do not reach it) and checked once (ValueError naming what is wrong, as
+ * `command`); then table(t, r) writes the moving parts of r (`size` float64, in place) at
+ * the time t (s) by nsctrl_command_eval: constant time per call whatever the number of
+ * segments (the segment search starts from the last call's), as in the loop. Controller
+ * keeps one (nsctrl/controller.py). `table` is a read-only view of the copy. */
+typedef struct {
+  PyObject_HEAD
+  nsctrl_command cmd;
+  double *tab; /* the owned copy the pieces point into */
+  npy_intp size;
+  casadi_int nr;
+} TableObject;
+
+static void Table_dealloc(TableObject *self) {
+  PyMem_Free(self->tab);
+  Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static PyObject *Table_call(TableObject *self, PyObject *args, PyObject *kw) {
+  double t, *r;
+  PyObject *orr;
+  if (kw && PyDict_Size(kw)) return PyErr_Format(PyExc_TypeError, "CommandTable(t, r): positional only");
+  if (!PyArg_ParseTuple(args, "dO:CommandTable", &t, &orr) ||
+      check_vec(orr, self->nr, "CommandTable", "r", 1, &r))
+    return NULL;
+  nsctrl_command_eval(&self->cmd, t, r);
+  Py_RETURN_NONE;
+}
+
+static PyObject *Table_get_table(TableObject *self, void *closure) {
+  npy_intp dims[1] = {self->size};
+  PyObject *a = PyArray_SimpleNewFromData(1, dims, NPY_DOUBLE, self->tab);
+  if (!a) return NULL;
+  PyArray_CLEARFLAGS((PyArrayObject *)a, NPY_ARRAY_WRITEABLE);
+  Py_INCREF(self);
+  if (PyArray_SetBaseObject((PyArrayObject *)a, (PyObject *)self) < 0) {
+    Py_DECREF(a);
+    return NULL;
+  }
+  return a;
+}
+
+static PyObject *Table_get_size(TableObject *self, void *closure) {
+  return PyLong_FromLongLong((long long)self->nr);
+}
+
+static PyGetSetDef Table_getset[] = {
+    {"table", (getter)Table_get_table, NULL, "the table read (a read-only copy)", NULL},
+    {"size", (getter)Table_get_size, NULL, "the entries of r", NULL},
+    {NULL, NULL, NULL, NULL, NULL}};
+
+static PyTypeObject TableType = {
+    PyVarObject_HEAD_INIT(NULL, 0).tp_name = "nsctrl.CommandTable",
+    .tp_basicsize = sizeof(TableObject),
+    .tp_dealloc = (destructor)Table_dealloc,
+    .tp_call = (ternaryfunc)Table_call,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_getset = Table_getset,
+    .tp_doc = "table(t, r): the moving parts of r at t from a command table read once "
+              "(csrc/command.c)",
+};
+
+int nsctrl_command_ready(void) { return PyType_Ready(&TableType); }
+
+PyObject *nsctrl_command_table(PyObject *mod, PyObject *args, PyObject *kw) {
+  static char *kwlist[] = {"command", "size", NULL};
+  const char *f = "command_table";
+  PyObject *otab;
+  long long nr;
+  const double *tab;
+  npy_intp size;
+  if (keywords_only(args, kw, kwlist, f) ||
+      !PyArg_ParseTupleAndKeywords(args, kw, "OL:command_table", kwlist, &otab, &nr) ||
+      table_data(otab, f, &tab, &size))
+    return NULL;
+  if (nr < 0) return PyErr_Format(PyExc_ValueError, "%s: size = %lld is negative", f, nr);
+  TableObject *h = PyObject_New(TableObject, &TableType);
+  if (!h) return NULL;
+  h->tab = PyMem_Malloc((size_t)size * sizeof(double));
+  h->size = size, h->nr = (casadi_int)nr;
+  if (!h->tab) {
+    Py_DECREF(h);
+    return PyErr_NoMemory();
+  }
+  memcpy(h->tab, tab, (size_t)size * sizeof(double));
+  if (command_read(&h->cmd, h->tab, size, h->nr, f)) {
+    Py_DECREF(h);
+    return NULL;
+  }
+  return (PyObject *)h;
 }

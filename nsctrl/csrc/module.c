@@ -318,6 +318,9 @@ static PyMethodDef methods[] = {
      "one Franka torque-loop cycle in C, fields by keyword (see cycle.c)"},
     {"command", (PyCFunction)(void (*)(void))nsctrl_command_rows, METH_VARARGS | METH_KEYWORDS,
      "rows of the command r from its table, fields by keyword (see command.c)"},
+    {"command_table", (PyCFunction)(void (*)(void))nsctrl_command_table,
+     METH_VARARGS | METH_KEYWORDS,
+     "a command table read and checked once, called as table(t, r) (see command.c)"},
     {"names", mod_names, METH_NOARGS, "names of the generated functions"},
     {NULL, NULL, 0, NULL}};
 
@@ -326,7 +329,8 @@ static struct PyModuleDef moddef = {PyModuleDef_HEAD_INIT, NSCTRL_MODNAME,
 
 PyMODINIT_FUNC NSCTRL_MODINIT(void) {
   import_array();
-  if (PyType_Ready(&FuncType) < 0 || nsctrl_cycle_ready() < 0) return NULL;
+  if (PyType_Ready(&FuncType) < 0 || nsctrl_cycle_ready() < 0 ||
+      nsctrl_command_ready() < 0) return NULL;
   PyObject *m = PyModule_Create(&moddef);
   if (!m) return NULL;
   Py_INCREF(&FuncType);

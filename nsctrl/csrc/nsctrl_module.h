@@ -43,6 +43,10 @@ int nsctrl_command_open(nsctrl_command *cmd, PyObject *table, casadi_int nr, con
 void nsctrl_command_eval(nsctrl_command *cmd, double t, double *r);
 /* command(*, command, t, r): rows of r at the times t (command.c), fields by keyword. */
 PyObject *nsctrl_command_rows(PyObject *mod, PyObject *args, PyObject *kw);
+/* command_table(*, command, size): the table copied and checked once, a CommandTable
+ * called as table(t, r) (command.c); its type's set-up. */
+PyObject *nsctrl_command_table(PyObject *mod, PyObject *args, PyObject *kw);
+int nsctrl_command_ready(void);
 /* The Franka torque-loop cycle (cycle.c): its constructor and its type's set-up. */
 PyObject *nsctrl_cycle(PyObject *mod, PyObject *args, PyObject *kw);
 int nsctrl_cycle_ready(void);

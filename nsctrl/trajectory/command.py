@@ -114,6 +114,7 @@ class Command:
     table : ndarray
         The moving parts as polynomials (:mod:`.table`), evaluated by the compiled loop
         every period (``nsctrl/csrc/command.c``); ``[0.0]`` (no piece) for a constant r.
+        Read-only.
     """
 
     def __init__(self, scenario: Scenario, layout):
@@ -147,6 +148,7 @@ class Command:
         self.base = np.concatenate([np.asarray(base[n], float).reshape(-1) for n, _ in self.layout])
         self.r0 = self.samples(np.zeros(1))[0]
         self.table = command_table(self.task, self.rotation, self.joints, self.offsets, self.p)
+        self.table.setflags(write=False)  # read by the loop and by Controller's copy as it is
 
     def samples(self, t) -> np.ndarray:
         """r at the times t (s): shape (len(t), size), in NumPy (the compiled loop evaluates

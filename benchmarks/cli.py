@@ -29,6 +29,7 @@ CONFIG = {
     "baseline_periods": (500, 3000), "baseline_trials": (3, 5),
     "mujoco_steps": (5000, 20000), "mujoco_trials": (3, 7),
     "harness_periods": (20000, 100000), "harness_repeats": (2, 3),
+    "harness_rounds": (5, 7),  # interleaved rounds of the laws' harnesses (planar, Panda)
     "harness_sizes": ([4], [2, 3, 4, 5, 6, 7]),
     "python_calls": (5000, 20000), "python_trials": (3, 5),
     "scaling_duration_s": (0.2, 1.0), "scaling_trials": (2, 3),

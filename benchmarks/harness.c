@@ -14,19 +14,28 @@
  *
  * Usage: harness PERIODS REPEATS [profile]
  *
- * Timing mode: REPEATS times, (1) the closed loop over PERIODS periods as in
- * nsctrl's C loop (sensors, controller, `substeps` RK4 steps, state copy), timed
- * per chunk of CHUNK periods; the controller's inputs (t, q, dq, s) are kept;
- * (2) the controller alone, replayed over the kept inputs, timed per chunk; (3) the
- * plant alone (one RK4 step per period with the kept torques), timed per chunk.
- * (4) the forward dynamics alone (the RK4 evaluates it 4 times per step); (5) libm's
- * sin + cos of an angle; (6) the scalar floating-point rate of the machine (for the
- * arithmetic bound of a generated function: its operation count / this rate).
- * Reading the clock once per chunk of CHUNK calls keeps its cost (~20 ns) out of the
- * per-call figures; the closed loop timed is the one without the copies that keep
- * the inputs (those are kept in one untimed run first). Prints `key value` lines: medians over all chunks (ns per
- * call or period), the chunk count and the final state (a checksum that also keeps
- * the compiler from dropping any work).
+ * Timing mode: the closed loop over PERIODS periods once, untimed, keeping the inputs of
+ * every call; then REPEATS rounds, each timing chunk by chunk (CHUNK periods a chunk),
+ * in turn for each chunk: (1) the closed loop as in nsctrl's C loop (sensors, controller,
+ * `substeps` RK4 steps, state copy) from the start, continuing chunk after chunk; (2) the
+ * controller alone, replayed over the kept inputs (t, q, dq), its own state evolving as
+ * in the loop; (3) the plant alone (one RK4 step per period from the kept states with
+ * the kept torques); (4) the forward dynamics alone (the RK4 evaluates it 4 times per
+ * step). Then (5) libm's sin + cos of an angle; (6) the scalar floating-point rate of the
+ * machine (for the arithmetic bound of a generated function: its operation count / this
+ * rate). Every figure is CPU time of the thread (CLOCK_THREAD_CPUTIME_ID, nsctrl_cpu_now):
+ * time the program waits for a core on a loaded machine is not counted; and the four
+ * measurements' chunks alternate, so a stretch of slower running (the other core's jobs
+ * sharing the caches, which CPU time still counts) falls on each of them alike and on a
+ * few of its chunks, which the median leaves out. Reading the clock once per chunk keeps
+ * its cost (clock_read_ns, printed: a system call, about 1 us measured on a 2-core VM) out
+ * of the per-call figures (it adds clock_read_ns / CHUNK to each). Prints `key value`
+ * lines: for (1)-(4) the median over all chunks of all rounds (`loop_ns`, ...) and the
+ * fastest chunk (`loop_best_ns`, ...: on a loaded machine the chunks fall in a fast and a
+ * slow mode, the slow one up to twice as long; the fastest is the code's own cost, as
+ * benchmarks/law_variants.py's best chunk), ns per call or period; the chunk count, the
+ * clock's cost and the final state (a checksum that also keeps the compiler from dropping
+ * any work).
  *
  * Profile mode (for valgrind --tool=callgrind): the closed loop over PERIODS
  * periods once, then each generated function of interest called PERIODS times
@@ -86,111 +95,116 @@ static void reset(void) {
   memcpy(s, s0, sizeof s);
 }
 
-/* The closed loop over `periods` periods; per-chunk ns per period into out. With
- * `keep`, the inputs of every call are kept (an untimed run: the copies would add to
- * the time). */
-static long closed_loop(long periods, double *out, int keep) {
-  long n_out = 0;
+/* The closed loop over `periods` periods from the start, keeping the inputs of every call
+ * (untimed: the copies would add to the time). */
+static void keep_run(long periods) {
   reset();
-  double t0 = nsctrl_now();
   for (long k = 0; k < periods; ++k) {
     t = (double)k * NSCTRL_TS;
     read_sensors();
-    if (keep) {
-      memcpy(keep_q + k * NSCTRL_N, q_m, sizeof q_m);
-      memcpy(keep_dq + k * NSCTRL_N, dq_m, sizeof dq_m);
-      memcpy(keep_qp + k * NSCTRL_N, q, sizeof q);
-      memcpy(keep_dqp + k * NSCTRL_N, dq, sizeof dq);
-    }
+    memcpy(keep_q + k * NSCTRL_N, q_m, sizeof q_m);
+    memcpy(keep_dq + k * NSCTRL_N, dq_m, sizeof dq_m);
+    memcpy(keep_qp + k * NSCTRL_N, q, sizeof q);
+    memcpy(keep_dqp + k * NSCTRL_N, dq, sizeof dq);
     NSCTRL_STEP(step_arg, step_res, iw, w, 0);
-    if (keep) memcpy(keep_tau + k * NSCTRL_N, tau, sizeof tau);
+    memcpy(keep_tau + k * NSCTRL_N, tau, sizeof tau);
     for (int j = 0; j < NSCTRL_SUBSTEPS; ++j) {
       NSCTRL_PLANT(plant_arg, plant_res, iw, w, 0);
       memcpy(q, q_next, sizeof q);
       memcpy(dq, dq_next, sizeof dq);
     }
     memcpy(s, s_next, sizeof s);
-    if ((k + 1) % CHUNK == 0) {
-      double t1 = nsctrl_now();
-      out[n_out++] = 1e9 * (t1 - t0) / CHUNK;
-      t0 = t1;
-    }
   }
-  return n_out;
 }
 
-/* The controller alone over the kept inputs (its state evolving as in the loop). */
-static long controller_alone(long periods, double *out) {
-  long n_out = 0;
-  memcpy(s, s0, sizeof s);
-  double t0 = nsctrl_now();
-  for (long k = 0; k < periods; ++k) {
+/* Chunk c (periods c CHUNK .. (c + 1) CHUNK - 1) of the closed loop, continuing from the
+ * state the previous chunk left (reset() before chunk 0); ns per period. */
+static double loop_chunk(long c) {
+  double t0 = nsctrl_cpu_now();
+  for (long k = c * CHUNK; k < (c + 1) * CHUNK; ++k) {
     t = (double)k * NSCTRL_TS;
-    memcpy(q_m, keep_q + k * NSCTRL_N, sizeof q_m);
-    memcpy(dq_m, keep_dq + k * NSCTRL_N, sizeof dq_m);
+    read_sensors();
     NSCTRL_STEP(step_arg, step_res, iw, w, 0);
+    for (int j = 0; j < NSCTRL_SUBSTEPS; ++j) {
+      NSCTRL_PLANT(plant_arg, plant_res, iw, w, 0);
+      memcpy(q, q_next, sizeof q);
+      memcpy(dq, dq_next, sizeof dq);
+    }
     memcpy(s, s_next, sizeof s);
-    if ((k + 1) % CHUNK == 0) {
-      double t1 = nsctrl_now();
-      out[n_out++] = 1e9 * (t1 - t0) / CHUNK;
-      t0 = t1;
-    }
   }
-  return n_out;
+  return 1e9 * (nsctrl_cpu_now() - t0) / CHUNK;
 }
 
-/* The plant alone: one RK4 step per period from the kept states with the kept torques. */
-static long plant_alone(long periods, double *out) {
-  long n_out = 0;
-  double t0 = nsctrl_now();
-  for (long k = 0; k < periods; ++k) {
-    memcpy(q, keep_qp + k * NSCTRL_N, sizeof q);
-    memcpy(dq, keep_dqp + k * NSCTRL_N, sizeof dq);
-    memcpy(tau, keep_tau + k * NSCTRL_N, sizeof tau);
-    NSCTRL_PLANT(plant_arg, plant_res, iw, w, 0);
-    if ((k + 1) % CHUNK == 0) {
-      double t1 = nsctrl_now();
-      out[n_out++] = 1e9 * (t1 - t0) / CHUNK;
-      t0 = t1;
-    }
+/* The controller alone, chunk c of the kept inputs, its own state sa evolving as in the
+ * loop (sa = s0 before chunk 0); ns per call. */
+static casadi_real ta, qa[NSCTRL_N], dqa[NSCTRL_N], sa[NSCTRL_NS], sa_next[NSCTRL_NS];
+static casadi_real taua[NSCTRL_N], ya[NSCTRL_NY];
+static const casadi_real *alone_arg[MAX_ARG] = {&ta, qa, dqa, sa, nsctrl_r, nsctrl_p, nsctrl_c};
+static casadi_real *alone_res[MAX_RES] = {taua, sa_next, ya};
+
+static double controller_chunk(long c) {
+  double t0 = nsctrl_cpu_now();
+  for (long k = c * CHUNK; k < (c + 1) * CHUNK; ++k) {
+    ta = (double)k * NSCTRL_TS;
+    memcpy(qa, keep_q + k * NSCTRL_N, sizeof qa);
+    memcpy(dqa, keep_dq + k * NSCTRL_N, sizeof dqa);
+    NSCTRL_STEP(alone_arg, alone_res, iw, w, 0);
+    memcpy(sa, sa_next, sizeof sa);
   }
-  return n_out;
+  return 1e9 * (nsctrl_cpu_now() - t0) / CHUNK;
 }
 
-/* Forward dynamics alone (the plant's RK4 evaluates it 4 times per step). */
-static long qdd_alone(long periods, double *out) {
-  long n_out = 0;
+/* The plant alone, chunk c: one RK4 step per period from the kept states with the kept
+ * torques; ns per step. */
+static casadi_real qp[NSCTRL_N], dqp[NSCTRL_N], taup[NSCTRL_N], qp_next[NSCTRL_N], dqp_next[NSCTRL_N];
+static const casadi_real *plant_alone_arg[MAX_ARG] = {qp, dqp, taup, &h, nsctrl_p};
+static casadi_real *plant_alone_res[MAX_RES] = {qp_next, dqp_next};
+
+/* The kept plant state and torque of period k into qp, dqp, taup. */
+static void kept_plant(long k) {
+  memcpy(qp, keep_qp + k * NSCTRL_N, sizeof qp);
+  memcpy(dqp, keep_dqp + k * NSCTRL_N, sizeof dqp);
+  memcpy(taup, keep_tau + k * NSCTRL_N, sizeof taup);
+}
+
+static double plant_chunk(long c) {
+  double t0 = nsctrl_cpu_now();
+  for (long k = c * CHUNK; k < (c + 1) * CHUNK; ++k) {
+    kept_plant(k);
+    NSCTRL_PLANT(plant_alone_arg, plant_alone_res, iw, w, 0);
+  }
+  return 1e9 * (nsctrl_cpu_now() - t0) / CHUNK;
+}
+
+/* Forward dynamics alone, chunk c, at the kept states (the RK4 evaluates it 4 times per
+ * step); ns per call. */
+static double qdd_chunk(long c) {
   double qdd[NSCTRL_N];
-  const casadi_real *a[MAX_ARG] = {q, dq, tau, nsctrl_p};
+  const casadi_real *a[MAX_ARG] = {qp, dqp, taup, nsctrl_p};
   casadi_real *r[MAX_RES] = {qdd};
-  double t0 = nsctrl_now();
-  for (long k = 0; k < periods; ++k) {
-    memcpy(q, keep_qp + k * NSCTRL_N, sizeof q);
-    memcpy(dq, keep_dqp + k * NSCTRL_N, sizeof dq);
-    memcpy(tau, keep_tau + k * NSCTRL_N, sizeof tau);
+  double t0 = nsctrl_cpu_now();
+  for (long k = c * CHUNK; k < (c + 1) * CHUNK; ++k) {
+    kept_plant(k);
     NSCTRL_QDD(a, r, iw, w, 0);
-    if ((k + 1) % CHUNK == 0) {
-      double t1 = nsctrl_now();
-      out[n_out++] = 1e9 * (t1 - t0) / CHUNK;
-      t0 = t1;
-    }
   }
-  return n_out;
+  return 1e9 * (nsctrl_cpu_now() - t0) / CHUNK;
 }
 
 /* libm's sin and cos of one joint angle (the compiler merges the pair into sincos, as
- * in the generated code); ns per pair, median of chunks. */
+ * in the generated code); ns per pair, median of chunks, each the chunk's CHUNK angles 10
+ * times (a pair takes some 20 ns: the clock's reading stays below 1 % of a chunk). */
 static volatile double sink;
 static double sincos_ns(long periods) {
   long n = periods / CHUNK, m = 0;
   double *v = malloc(sizeof(double) * (n > 0 ? n : 1)), acc = 0;
   for (long c = 0; c < n; ++c) {
-    double t0 = nsctrl_now();
-    for (long k = c * CHUNK; k < (c + 1) * CHUNK; ++k) {
-      double x = keep_qp[k * NSCTRL_N];
-      acc += sin(x) * cos(x);
-    }
-    v[m++] = 1e9 * (nsctrl_now() - t0) / CHUNK;
+    double t0 = nsctrl_cpu_now();
+    for (int rep = 0; rep < 10; ++rep)
+      for (long k = c * CHUNK; k < (c + 1) * CHUNK; ++k) {
+        double x = keep_qp[k * NSCTRL_N] + 1e-9 * rep;
+        acc += sin(x) * cos(x);
+      }
+    v[m++] = 1e9 * (nsctrl_cpu_now() - t0) / (10 * CHUNK);
   }
   sink = acc;
   double r = nsctrl_median(v, m);
@@ -214,7 +228,7 @@ NO_VECTORIZE static double fp_rate(void) {
   double a = 0.9999999, b = 1e-9, best = 0;
   const long iters = 4000000;
   for (int rep = 0; rep < 5; ++rep) {
-    double t0 = nsctrl_now();
+    double t0 = nsctrl_cpu_now();
 #if defined(__clang__)
 #pragma clang loop vectorize(disable) interleave(disable)
 #endif
@@ -222,7 +236,7 @@ NO_VECTORIZE static double fp_rate(void) {
       x0 *= a; y0 += b; x1 *= a; y1 += b; x2 *= a; y2 += b;
       x3 *= a; y3 += b; x4 *= a; y4 += b; x5 *= a; y5 += b;
     }
-    double rate = 12.0 * iters / (1e9 * (nsctrl_now() - t0));
+    double rate = 12.0 * iters / (1e9 * (nsctrl_cpu_now() - t0));
     if (rate > best) best = rate;
   }
   sink = x0 + x1 + x2 + x3 + x4 + x5 + y0 + y1 + y2 + y3 + y4 + y5;
@@ -288,7 +302,7 @@ int main(int argc, char **argv) {
     fprintf(stderr, "harness: init failed\n");
     return 1;
   }
-  closed_loop(periods, c_loop, 1); /* untimed: keeps the inputs of every call */
+  keep_run(periods); /* untimed: keeps the inputs of every call */
   if (prof) {
     profile(periods);
     printf("final_q0 %.17g\n", q[0]);
@@ -298,10 +312,14 @@ int main(int argc, char **argv) {
   double *c_qdd = malloc(sizeof(double) * n_chunks);
   if (!c_qdd) return 1;
   for (int r = 0; r < repeats; ++r) {
-    nl += closed_loop(periods, c_loop + nl, 0);
-    nc += controller_alone(periods, c_ctrl + nc);
-    np_ += plant_alone(periods, c_plant + np_);
-    nq += qdd_alone(periods, c_qdd + nq);
+    reset();
+    memcpy(sa, s0, sizeof sa);
+    for (long c = 0; c < periods / CHUNK; ++c) { /* the four, chunk by chunk in turn */
+      c_loop[nl++] = loop_chunk(c);
+      c_ctrl[nc++] = controller_chunk(c);
+      c_plant[np_++] = plant_chunk(c);
+      c_qdd[nq++] = qdd_chunk(c);
+    }
   }
   double qf = keep_qp[(periods - 1) * NSCTRL_N];
   if (!isfinite(qf)) {
@@ -309,12 +327,13 @@ int main(int argc, char **argv) {
     return 1;
   }
   printf("periods %ld\nrepeats %d\nchunk %d\nchunks %ld\n", periods, repeats, CHUNK, nl);
-  printf("loop_ns %.3f\n", nsctrl_median(c_loop, nl));
-  printf("controller_ns %.3f\n", nsctrl_median(c_ctrl, nc));
-  printf("plant_ns %.3f\n", nsctrl_median(c_plant, np_) * NSCTRL_SUBSTEPS);
-  printf("qdd_ns %.3f\n", nsctrl_median(c_qdd, nq));
+  nsctrl_print_chunks("loop", c_loop, nl, 1.0);
+  nsctrl_print_chunks("controller", c_ctrl, nc, 1.0);
+  nsctrl_print_chunks("plant", c_plant, np_, NSCTRL_SUBSTEPS);
+  nsctrl_print_chunks("qdd", c_qdd, nq, 1.0);
   printf("sincos_ns %.3f\n", sincos_ns(periods));
   printf("fp_ops_per_ns %.3f\n", fp_rate());
+  printf("clock_read_ns %.3f\n", nsctrl_cpu_clock_ns());
   printf("final_q0 %.17g\nfinal_s0 %.17g\n", qf, s[0]);
   return 0;
 }

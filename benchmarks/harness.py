@@ -1,11 +1,13 @@
 """The C timing programs (harness.c: controller and closed loop; rk4_timing.c: a robot's
 RK4 step), compiled against the generated code in a work directory; both include
-bench_timing.h."""
+nsctrl/csrc/nsctrl_timing.h and time by the thread's CPU clock (CLOCK_THREAD_CPUTIME_ID);
+:meth:`Harness.interleaved` runs several executables in interleaved rounds."""
 
 from __future__ import annotations
 
 import os
 import shlex
+import statistics
 import subprocess
 import time
 from pathlib import Path
@@ -82,6 +84,22 @@ class Harness:
             key, value = line.split()
             out[key] = float(value)
         return out
+
+    @staticmethod
+    def interleaved(exes: dict, periods: int, rounds: int) -> dict:
+        """Several harness executables timed side by side: ``rounds`` rounds, each running
+        every executable once in turn (one repeat of ``periods`` periods, figures in the
+        thread's CPU time), so a change of the machine's load falls on all of them alike.
+        Per key of ``exes``: the median over the rounds of each figure of :meth:`run`,
+        ``rounds``, and ``controller_ns_rounds`` (each round's controller figure)."""
+        runs = {k: [] for k in exes}
+        for _ in range(rounds):
+            for k, exe in exes.items():
+                runs[k].append(Harness.run(exe, periods, 1))
+        return {k: {**{key: statistics.median(r[key] for r in rs) for key in rs[0]},
+                    "repeats": 1, "rounds": rounds,
+                    "controller_ns_rounds": [r["controller_ns"] for r in rs]}
+                for k, rs in runs.items()}
 
 
 

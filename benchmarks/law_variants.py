@@ -11,6 +11,12 @@ executables are run in interleaved rounds; medians of ns per call are printed, w
 the largest difference of the outputs from the first variant. The driver times with
 the thread's CPU clock (CLOCK_THREAD_CPUTIME_ID), so time the process spends waiting
 for a core on a loaded machine is not counted.
+
+``--harness`` adds, in the same interleaved rounds, the suite's C harness for each law
+(benchmarks/harness.c: the law as generated into the shipped library, replayed over the
+inputs of a closed-loop run of panda-pose / panda-position, the same clock; its fastest
+chunk ``controller_best_ns``, the suite's figure, and its median chunk ``controller_ns``),
+so the two timings of the laws can be compared side by side.
 """
 
 from __future__ import annotations
@@ -148,12 +154,29 @@ def _compile(gen, law: str, name: str, tmp: Path) -> Path:
     return d / "x"
 
 
-def measure(laws, variants, rounds: int = 7, calls: int = 200000) -> dict:
+def harness_exes(laws, tmp: Path) -> dict:
+    """The C harness (benchmarks/harness.py) of each law on its Panda scenario."""
+    from benchmarks.harness import Harness
+    from nsctrl import load_scenario
+
+    h = Harness(tmp)
+    return {law: h.executable(load_scenario(f"panda-{law.split('_')[1]}", controller=law.split("_")[0]),
+                              f"harness-{law}") for law in laws}
+
+
+def measure(laws, variants, rounds: int = 7, calls: int = 200000, harness: bool = False) -> dict:
     """{(law, variant): (median ns per call, max |tau - tau of the first variant|)} over
-    ``rounds`` interleaved rounds (each the best of 20 chunks of ``calls`` / 20 calls)."""
+    ``rounds`` interleaved rounds (each the best of 20 chunks of ``calls`` / 20 calls); with
+    ``harness`` also (law, "harness") and (law, "harness-median"): (the median over the rounds
+    of the C harness's fastest chunk, controller_best_ns, or of its median chunk,
+    controller_ns; NaN), run in the same rounds."""
+    from benchmarks.harness import Harness
+
     gen = generator()
     exes = {}
     with tempfile.TemporaryDirectory(prefix="nsctrl-law-") as tmp:
+        hexes = harness_exes(laws, Path(tmp)) if harness else {}
+        hruns = {law: [] for law in hexes}
         for law in laws:
             data = Path(tmp) / f"{law}.txt"
             data.write_text("\n".join(f"{v.size} " + " ".join(repr(float(x)) for x in v)
@@ -162,13 +185,21 @@ def measure(laws, variants, rounds: int = 7, calls: int = 200000) -> dict:
                 exes[law, name] = (_compile(gen, law, name, Path(tmp)), data)
         runs = {k: [] for k in exes}
         for _ in range(rounds):
-            for k, (exe, data) in exes.items():
-                out = subprocess.run([str(exe), str(calls), str(data)], capture_output=True,
-                                     text=True, check=True).stdout.split()
-                runs[k].append((float(out[0]), np.array([float(v) for v in out[2:]])))
-    return {(law, name): (statistics.median(r[0] for r in rs),
-                          float(np.max(np.abs(rs[0][1] - runs[law, variants[0]][0][1]))))
-            for (law, name), rs in runs.items()}
+            for law in laws:  # each law's variants, then its harness
+                for name in variants:
+                    exe, data = exes[law, name]
+                    out = subprocess.run([str(exe), str(calls), str(data)], capture_output=True,
+                                         text=True, check=True).stdout.split()
+                    runs[law, name].append((float(out[0]), np.array([float(v) for v in out[2:]])))
+                if harness:
+                    hruns[law].append(Harness.run(hexes[law], 20000, 1))
+    res = {(law, name): (statistics.median(r[0] for r in rs),
+                         float(np.max(np.abs(rs[0][1] - runs[law, variants[0]][0][1]))))
+           for (law, name), rs in runs.items()}
+    for law, rs in hruns.items():
+        res[law, "harness"] = (statistics.median(r["controller_best_ns"] for r in rs), float("nan"))
+        res[law, "harness-median"] = (statistics.median(r["controller_ns"] for r in rs), float("nan"))
+    return res
 
 
 def main(argv=None) -> int:
@@ -177,11 +208,15 @@ def main(argv=None) -> int:
     ap.add_argument("--variant", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--calls", type=int, default=200000)
+    ap.add_argument("--harness", action="store_true",
+                    help="also the suite's C harness of each law (controller_ns), same rounds")
     args = ap.parse_args(argv)
-    res = measure(args.law, args.variant, args.rounds, args.calls)
+    res = measure(args.law, args.variant, args.rounds, args.calls, args.harness)
     print(f"ns per call, median over {args.rounds} interleaved rounds of the best of 20 chunks")
     for (law, name), (ns, diff) in res.items():
-        print(f"{law:14s} {name:14s} {ns:9.1f} ns  max|tau - tau_ref| {diff:.3g}")
+        note = {"harness": "(benchmarks/harness.c, fastest chunk)",
+                "harness-median": "(benchmarks/harness.c, median chunk)"}
+        print(f"{law:14s} {name:14s} {ns:9.1f} ns  " + note.get(name, f"max|tau - tau_ref| {diff:.3g}"))
     return 0
 
 

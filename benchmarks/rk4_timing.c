@@ -18,9 +18,12 @@
  * REPEATS times: STEPS RK4 steps of length NSCTRL_DT from (q0, 0) with zero torque, each
  * step starting from the previous one's result (as MuJoCo's rollout of the bare arm),
  * timed per chunk of CHUNK steps; then the forward dynamics alone at the states visited.
- * Reading the clock once per chunk keeps its cost (~20 ns) out of the per-call figures.
- * Prints `key value` lines: medians over all chunks (ns per call) and the final state
- * (a checksum that also keeps the compiler from dropping any work).
+ * Timed by the thread's CPU clock (CLOCK_THREAD_CPUTIME_ID, nsctrl_cpu_now: waiting for a
+ * core on a loaded machine is not counted); reading it once per chunk keeps its cost
+ * (clock_read_ns, printed) out of the per-call figures. Prints `key value` lines: the
+ * median over all chunks and the fastest chunk (`rk4_ns`, `rk4_best_ns`, ...; ns per call),
+ * the clock's cost and the final state (a checksum that also keeps the compiler from
+ * dropping any work).
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -84,13 +87,13 @@ int main(int argc, char **argv) {
   for (int r = 0; r < repeats; ++r) {
     memcpy(q, nsctrl_q0, sizeof q);
     memset(dq, 0, sizeof dq);
-    double t0 = nsctrl_now();
+    double t0 = nsctrl_cpu_now();
     for (long k = 0; k < steps; ++k) {
       NSCTRL_RK4(a_rk4, r_rk4, iw_rk4, w_rk4, 0);
       memcpy(q, q_next, sizeof q);
       memcpy(dq, dq_next, sizeof dq);
       if ((k + 1) % CHUNK == 0) {
-        double t1 = nsctrl_now();
+        double t1 = nsctrl_cpu_now();
         c_rk4[nr++] = 1e9 * (t1 - t0) / CHUNK;
         t0 = t1;
       }
@@ -113,22 +116,23 @@ int main(int argc, char **argv) {
   }
   double acc = 0;
   for (int r = 0; r < repeats; ++r) {
-    double t0 = nsctrl_now();
+    double t0 = nsctrl_cpu_now();
     for (long k = 0; k < steps; ++k) {
       memcpy(q, keep_q + k * NSCTRL_N, sizeof q);
       memcpy(dq, keep_dq + k * NSCTRL_N, sizeof dq);
       NSCTRL_QDD(a_qdd, r_qdd, iw_qdd, w_qdd, 0);
       acc += qdd[0];
       if ((k + 1) % CHUNK == 0) {
-        double t1 = nsctrl_now();
+        double t1 = nsctrl_cpu_now();
         c_qdd[nq++] = 1e9 * (t1 - t0) / CHUNK;
         t0 = t1;
       }
     }
   }
   printf("steps %ld\nrepeats %d\nchunk %d\nchunks %ld\n", steps, repeats, CHUNK, nr);
-  printf("rk4_ns %.3f\n", nsctrl_median(c_rk4, nr));
-  printf("qdd_ns %.3f\n", nsctrl_median(c_qdd, nq));
+  nsctrl_print_chunks("rk4", c_rk4, nr, 1.0);
+  nsctrl_print_chunks("qdd", c_qdd, nq, 1.0);
+  printf("clock_read_ns %.3f\n", nsctrl_cpu_clock_ns());
   printf("final_q0 %.17g\nfinal_dq0 %.17g\nqdd_checksum %.17g\n", qf, dqf, acc);
   return 0;
 }

@@ -155,11 +155,12 @@ def baseline_breakdown(loop, states, calls: int, trials: int) -> dict:
 
 
 def bench_panda_control(harness, trials: int, baseline_periods: int, calls: int,
-                        duration: float | None = None) -> dict:
+                        duration: float | None = None, rounds: int = 5) -> dict:
     """The chapter's controllers on the Panda, per period: nsctrl.simulate end to end (the
     whole call) and its C loop alone, the C harness (controller alone, closed loop), the
     NumPy + Pinocchio loop of the same law (benchmarks/baseline_spatial.py) with its cost
-    broken down, and Controller.step from Python on 1,000 states of the run."""
+    broken down, and Controller.step from Python on 1,000 states of the run. The four laws'
+    harnesses run side by side first (``rounds`` interleaved rounds, thread CPU time)."""
     import dataclasses
     import time
 
@@ -167,30 +168,36 @@ def bench_panda_control(harness, trials: int, baseline_periods: int, calls: int,
     from nsctrl import Controller, load_scenario, simulate
 
     out = {}
+    scenarios = {}
     for name in PANDA_SCENARIOS:
         for kind in CONTROLLERS:
             sc = load_scenario(name, controller=kind)
-            if duration is not None:
-                sc = dataclasses.replace(sc, duration=duration)
-            simulate(sc)  # warm
-            walls, loops = [], []
-            for _ in range(trials):
-                t0 = time.perf_counter()
-                loops.append(simulate(sc).wall_time)
-                walls.append(time.perf_counter() - t0)
-            c = Harness.run(harness.executable(sc, f"{name}-{kind}"), 20000, 3)
-            loop = SpatialBaselineLoop(sc)
-            base = [loop.run(baseline_periods)["wall_time"] for _ in range(trials)]
-            states = trajectory_states(sc)
-            ctrl = Controller(sc)
-            step = time_calls(ctrl.step, [(q, dq) for q, dq, _ in states], calls, trials, setup=ctrl.reset)
-            out[f"{name}/{kind}"] = {
-                "periods": sc.n_periods, "simulate_us": 1e6 * med(walls) / sc.n_periods,
-                "simulate_loop_us": 1e6 * med(loops) / sc.n_periods,
-                "c_loop_us": c["loop_ns"] / 1e3, "c_controller_us": c["controller_ns"] / 1e3,
-                "c_plant_us": c["plant_ns"] / 1e3, "baseline_us": 1e6 * med(base) / baseline_periods,
-                "baseline_breakdown": baseline_breakdown(loop, states, calls, trials),
-                "controller_step_us": 1e6 * step}
+            scenarios[name, kind] = sc if duration is None else dataclasses.replace(sc, duration=duration)
+    # the four laws' C harness side by side: interleaved rounds, thread CPU time, the medians
+    # over the rounds of each run's fastest chunk (the controller's median chunk: c_controller_median_us)
+    C = Harness.interleaved({key: harness.executable(sc, "-".join(key)) for key, sc in scenarios.items()},
+                            20000, rounds)
+    for (name, kind), sc in scenarios.items():
+        simulate(sc)  # warm
+        walls, loops = [], []
+        for _ in range(trials):
+            t0 = time.perf_counter()
+            loops.append(simulate(sc).wall_time)
+            walls.append(time.perf_counter() - t0)
+        c = C[name, kind]
+        loop = SpatialBaselineLoop(sc)
+        base = [loop.run(baseline_periods)["wall_time"] for _ in range(trials)]
+        states = trajectory_states(sc)
+        ctrl = Controller(sc)
+        step = time_calls(ctrl.step, [(q, dq) for q, dq, _ in states], calls, trials, setup=ctrl.reset)
+        out[f"{name}/{kind}"] = {
+            "periods": sc.n_periods, "simulate_us": 1e6 * med(walls) / sc.n_periods,
+            "simulate_loop_us": 1e6 * med(loops) / sc.n_periods,
+            "c_loop_us": c["loop_best_ns"] / 1e3, "c_controller_us": c["controller_best_ns"] / 1e3,
+            "c_plant_us": c["plant_best_ns"] / 1e3, "c_controller_median_us": c["controller_ns"] / 1e3,
+            "baseline_us": 1e6 * med(base) / baseline_periods,
+            "baseline_breakdown": baseline_breakdown(loop, states, calls, trials),
+            "controller_step_us": 1e6 * step}
     return out
 
 
@@ -250,7 +257,7 @@ def run(cfg: dict, ctx, R: dict) -> dict:
         log("(f) the Panda: the chapter's controllers, closed loop (nsctrl, C harness, NumPy + Pinocchio)")
         P["control"] = bench_panda_control(Harness(work), cfg["simulate_trials"],
                                            cfg["panda_baseline_periods"], cfg["python_calls"],
-                                           cfg["panda_duration_s"])
+                                           cfg["panda_duration_s"], cfg["harness_rounds"])
         if quick:
             log("(f) quick run: first use and python -m derive skipped")
             P["first_use"], P["derive"] = None, None
@@ -310,7 +317,8 @@ def report(R: dict) -> None:
         print(table(rows, ["robot", "total", "steps"]))
     if P.get("control"):
         print("\n  The chapter's controllers on the Panda, per 0.1 ms period (panda-pose: 6-D pose task; "
-              "panda-position: 3-D)")
+              "panda-position: 3-D; C: the harness's thread CPU time, the four laws in interleaved "
+              "rounds, medians of each run's fastest chunk)")
         rows = [[case, fmt(r["simulate_us"], " us"), fmt(r["c_loop_us"], " us"), fmt(r["c_controller_us"], " us"),
                  fmt(r["baseline_us"], " us"), fmt(r["baseline_us"] / r["simulate_us"], "x"),
                  fmt(r["simulate_us"] / mj["us"] if mj else None, "x"), fmt(r["controller_step_us"], " us")]

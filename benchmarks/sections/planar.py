@@ -139,11 +139,10 @@ def run(cfg: dict, ctx, R: dict) -> dict:
     harness = ctx.harness()
     log(f"compiling the C harness ({', '.join(f'n={n}' for n in cfg['harness_sizes'])}) in {harness.dir}")
     harness.precompile(cfg["harness_sizes"])
-    out["c"] = {}
-    for kind in CONTROLLERS:
-        log(f"(d) C harness paper/{kind}")
-        exe = harness.executable(paper(kind), f"paper-{kind}")
-        out["c"][kind] = Harness.run(exe, cfg["harness_periods"], cfg["harness_repeats"])
+    log(f"(d) C harness paper/{', '.join(CONTROLLERS)}, interleaved rounds")
+    out["c"] = Harness.interleaved({kind: harness.executable(paper(kind), f"paper-{kind}")
+                                    for kind in CONTROLLERS}, cfg["harness_periods"],
+                                   cfg["harness_rounds"])
     out["ratios"], out["targets"] = ratios_and_targets(out)
     return out
 

@@ -1,6 +1,6 @@
 """Running studies on the local executor: rows equal the single runs, the same table
 bit for bit with any number of workers, outcomes, checks, resume after SIGINT (no run
-lost, none twice), a killed worker, figures. Short runs (0.05-0.5 s of the paper
+lost, none twice), a killed worker, figures. Short runs (0.05-1 s of the paper
 scenario); no timing is asserted."""
 
 from __future__ import annotations
@@ -173,14 +173,20 @@ def wait_for_parts(out: Path, proc: subprocess.Popen, count: int = 1, limit: flo
         time.sleep(0.01)
 
 
+# LONG_RUNS runs of 1 s (10000 periods), one a task, so one part each: a SIGINT or a killed
+# worker lands while most tasks are still to run (the tests act when the first part appears).
+# A task costs mostly the parent's handling of it (about 40 ms of its CPU here), not the
+# run: these tests pay for the number of tasks, and resuming and replacing a worker need
+# many tasks left at that moment, not 160 of them
+LONG_RUNS = 80
 LONG = """
 scenario = "paper"
-task_periods = 20000
+task_periods = 10000
 [set]
-duration = 2.0
+duration = 1.0
 [sweeps.a]
-axes = [{ field = "dob.g_dis", grid = { start = 100.0, stop = 500.0, num = 160 } }]
-"""
+axes = [{ field = "dob.g_dis", grid = { start = 100.0, stop = 500.0, num = %d } }]
+""" % LONG_RUNS
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +209,7 @@ def test_resume_after_sigint_loses_no_run_and_runs_none_twice(tmp_path, long_fre
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     kept = parts_rows(out)
-    assert 0 < len(kept) < 160 and len(set(kept)) == len(kept)
+    assert 0 < len(kept) < LONG_RUNS and len(set(kept)) == len(kept)
     last = err.strip().splitlines()[-1]
     assert last == (f"python -m nsctrl.study: interrupted: {len(kept)} finished runs are kept in {out}/parts; "
                     "--resume runs only the others"), last
@@ -215,10 +221,10 @@ def test_resume_after_sigint_loses_no_run_and_runs_none_twice(tmp_path, long_fre
     stdout, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
     summary = json.loads((out / "study.json").read_text())
-    assert summary["this_session"] == {"runs": 160 - len(kept), "already_done": len(kept),
+    assert summary["this_session"] == {"runs": LONG_RUNS - len(kept), "already_done": len(kept),
                                        "tasks": summary["this_session"]["tasks"]}
     table = pd.read_parquet(out / "results.parquet")
-    assert table["run"].tolist() == list(range(160))
+    assert table["run"].tolist() == list(range(LONG_RUNS))
     fresh, fresh_out = long_fresh
     pd.testing.assert_frame_equal(table, fresh, check_exact=True)
     assert_same_files(out, fresh_out)
@@ -251,7 +257,7 @@ def test_a_killed_local_worker_is_replaced_and_the_study_completes(tmp_path, lon
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     summary = json.loads((out / "study.json").read_text())
-    assert summary["executor"]["restarts"] == 1 and summary["this_session"]["runs"] == 160
+    assert summary["executor"]["restarts"] == 1 and summary["this_session"]["runs"] == LONG_RUNS
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), long_fresh[0],
                                   check_exact=True)
 

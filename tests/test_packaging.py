@@ -1,13 +1,12 @@
 """Packaging: the wheel installs the generator as nsctrl.derive (no top-level ``derive`` in
 site-packages), ships the JSON Schemas, and, installed with its dependencies from the
 package index into a fresh virtual environment, derives a URDF it has not seen
-(docs/configuration.md, issue 18)."""
+(docs/configuration.md, issue 18). The wheel is the session's (tests/conftest.py)."""
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import venv
@@ -18,12 +17,10 @@ import numpy as np
 import pytest
 
 import nsctrl
+from conftest import unoptimised_build
 from urdf_gen import random_chain_urdf
 
 REPO = Path(__file__).resolve().parents[1]
-COPY_IGNORE = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "results",
-                                     ".hypothesis", ".pytest_cache", "__pycache__", "bin",
-                                     "bench-results", "*.so", "*.o")
 CHILD = r"""
 import json, sys
 import numpy as np
@@ -47,20 +44,6 @@ def test_the_runtime_does_not_import_the_generator_or_sympy():
                        text=True, timeout=900)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]", r.stdout
-
-
-@pytest.fixture(scope="module")
-def wheel(tmp_path_factory) -> Path:
-    """The wheel, built from a copy of the checkout without build isolation."""
-    tmp = tmp_path_factory.mktemp("wheel")
-    src, dist = tmp / "src", tmp / "dist"
-    shutil.copytree(REPO, src, ignore=COPY_IGNORE)
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps",
-                        "--no-build-isolation", "--disable-pip-version-check", "-w", str(dist),
-                        str(src)], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout + r.stderr
-    (found,) = dist.glob("nsctrl-*.whl")
-    return found
 
 
 @pytest.mark.slow
@@ -87,12 +70,19 @@ def test_wheel_has_no_top_level_derive_and_ships_the_generator_and_schemas(wheel
 def test_wheel_in_a_fresh_venv_derives_a_new_urdf(wheel, tmp_path):
     """pip install of the wheel (dependencies from the index) into an empty venv, then
     Robot.from_urdf of a URDF no cache has seen, from a directory without the sources: it
-    derives, compiles and gives the model the development install gives."""
+    derives, compiles and gives the model the development install gives.
+
+    The venv is created without pip of its own and this pip installs into it
+    (``pip --python``: the same resolver and index, the venv's own site-packages), with
+    ``--no-compile``: no .pyc written ahead for the thousands of modules of SymPy,
+    matplotlib and NumPy (Python compiles what it imports, as it does after any
+    ``--no-compile`` install); what is installed, and from where, is the same."""
     env_dir, work, cache = tmp_path / "venv", tmp_path / "work", tmp_path / "cache"
-    venv.EnvBuilder(with_pip=True, system_site_packages=False).create(env_dir)
+    venv.EnvBuilder(with_pip=False, system_site_packages=False).create(env_dir)
     py = env_dir / "bin" / "python"
-    r = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-                        str(wheel)], capture_output=True, text=True, timeout=1200)
+    r = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "--quiet",
+                        "--no-compile", "--disable-pip-version-check", str(wheel)],
+                       capture_output=True, text=True, timeout=1200)
     assert r.returncode == 0, r.stdout + r.stderr
     work.mkdir()
     urdf = work / "arm3.urdf"
@@ -110,10 +100,12 @@ def test_wheel_in_a_fresh_venv_derives_a_new_urdf(wheel, tmp_path):
                                capture_output=True, text=True)
     assert no_derive.returncode != 0 and "No module named 'derive'" in no_derive.stderr
 
-    ours = nsctrl.Robot.from_urdf(urdf, tip="tip")  # the development install (its own cache)
+    with unoptimised_build():  # the development install (its own cache; a test-only library)
+        ours = nsctrl.Robot.from_urdf(urdf, tip="tip")
     q = np.linspace(0.1, 0.4, ours.n)
     assert got["model_id"] == ours.model_id
-    # the same generated C from the same pinned SymPy/CasADi, compiled by the same compiler:
+    # the same generated C from the same pinned SymPy/CasADi, compiled by the same compiler
+    # (the wheel's at the shipped -O levels, ours at -O0: conftest.unoptimised_build):
     # equal to rounding (1e-12 relative, far below any physical meaning)
     np.testing.assert_allclose(got["fk"], ours.fk(q), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(got["g"], ours.g(q), rtol=1e-12, atol=1e-12)

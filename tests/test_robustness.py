@@ -3,9 +3,8 @@ packaging and determinism, through the real CLI (``python -m nsctrl.sim`` in a
 subprocess, cwd = a temporary directory) wherever the issue speaks of exit codes
 and output files. docs/troubleshooting.md quotes the messages checked here.
 
-Every subprocess gets its own NSCTRL_CACHE_DIR: a session-wide temporary cache,
-compiled once, for the tests that do not test the cache, and an empty one for
-each test that does.
+Every subprocess is given its NSCTRL_CACHE_DIR: the session's cache for the tests
+that do not test the cache, and an empty one for each test that does.
 """
 
 from __future__ import annotations
@@ -30,7 +29,7 @@ import pytest
 import nsctrl
 from nsctrl import build
 from nsctrl.build import BuildError
-from conftest import random_arm_data
+from conftest import random_arm_data, unoptimised_env
 from nsctrl.derive import cparts
 from nsctrl.spec import ident, load_scenario
 
@@ -95,13 +94,13 @@ def compilations(cache: Path) -> list[str]:
 
 
 @pytest.fixture(scope="session")
-def cache(tmp_path_factory) -> Path:
-    """A cache with the n=2 and n=4 libraries, shared by the tests that do not test the cache."""
-    d = tmp_path_factory.mktemp("nsctrl-cache")
-    r = python("from nsctrl import build; build.load(build.planar_id(2)); "
-               "build.load(build.planar_id(4))", cwd=d, cache=d)
-    assert r.returncode == 0, r.stderr
-    return d
+def cache() -> Path:
+    """The session's own cache (:func:`nsctrl.build.cache_dir`: ``NSCTRL_CACHE_DIR``, as in CI,
+    else the user's) with the n=2 and n=4 libraries, shared by the tests that do not test the
+    cache: the libraries the other tests compiled there are not compiled again."""
+    build.load(build.planar_id(2))
+    build.load(build.planar_id(4))
+    return build.cache_dir()
 
 
 # --------------------------------------------------------------------------
@@ -533,17 +532,18 @@ def test_stale_generated_cli(tmp_path, cache):
 def test_corrupted_cached_library_is_rebuilt(tmp_path):
     cache = tmp_path / "cache"
     load = "import nsctrl; print(nsctrl.Robot.paper().fk([0, 0, 0, 0]))"
-    r = python(load, cwd=tmp_path, cache=cache)
+    flags = unoptimised_env()  # a throw-away cache: its builds at -O0 (tests/conftest.py)
+    r = python(load, cwd=tmp_path, cache=cache, **flags)
     assert r.returncode == 0, r.stderr
     (lib,) = cache.glob(f"{P4}-*/_nsctrl_{P4}*")
     lib.write_bytes(b"\x7fELF garbage " * 100)
-    r = python(load, cwd=tmp_path, cache=cache)
+    r = python(load, cwd=tmp_path, cache=cache, **flags)
     assert r.returncode == 0, r.stderr
     assert "0.8835" in r.stdout  # fk of the stretched arm: the rebuilt library works
     lines = compilations(cache)
     assert len(lines) == 2, lines
     assert "rebuilt: the cached library could not be loaded" in lines[1]
-    r = python(load, cwd=tmp_path, cache=cache)  # and now it is good again
+    r = python(load, cwd=tmp_path, cache=cache, **flags)  # and now it is good again
     assert r.returncode == 0 and len(compilations(cache)) == 2
 
 
@@ -690,26 +690,23 @@ def test_derive_sources_are_every_module_of_the_generator():
 # 5. Packaging: a non-editable install runs from any directory
 # --------------------------------------------------------------------------
 
-COPY_IGNORE = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "results",
-                                     ".hypothesis", ".pytest_cache", "__pycache__", "bin",
-                                     "bench-results", "*.so", "*.o")
-
-
 @pytest.mark.slow
-def test_non_editable_install_runs_from_anywhere(tmp_path):
+def test_non_editable_install_runs_from_anywhere(tmp_path, request):
+    """pip install (not editable) of the checkout into a folder of its own, then the package
+    from a directory outside the checkout: everything it uses comes from the installed copy.
+    The install is of the session's wheel of the checkout (tests/conftest.py), which is what
+    ``pip install <checkout>`` builds and installs; building it needs setuptools and wheel."""
     for module in ("setuptools", "wheel"):
         if importlib.util.find_spec(module) is None:
             pytest.fail(f"{module} is not installed in {sys.prefix}: the Makefile's set-up must "
                         "install the build requirements (pip install 'setuptools>=68' wheel)")
     assert tuple(map(int, version("setuptools").split(".")[:2])) >= (68, 0)
-    src, site, elsewhere = tmp_path / "src", tmp_path / "site", tmp_path / "elsewhere"
-    shutil.copytree(REPO, src, ignore=COPY_IGNORE)  # pip builds in the tree: not in the checkout
+    wheel = request.getfixturevalue("wheel")
+    site, elsewhere = tmp_path / "site", tmp_path / "elsewhere"
     r = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                        "--no-build-isolation", "--no-index", "--disable-pip-version-check",
-                        "--target", str(site), str(src)],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=600)
+                        "--no-index", "--disable-pip-version-check", "--target", str(site),
+                        str(wheel)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
-    shutil.rmtree(src)
     elsewhere.mkdir()
     cache = tmp_path / "cache"  # empty: the shipped C is compiled from the installed copy
     where = ("import sys, nsctrl, nsctrl.build as b, nsctrl.plots\n"

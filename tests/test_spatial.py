@@ -7,11 +7,13 @@ The arms:
 * one seeded random chain per n = 2..7 (:func:`urdf_gen.random_chain_urdf`, seed 100 n:
   revolute, continuous and prismatic joints, massless fixed frames, fixed side links, a
   hand and two prismatic fingers, one a mimic), written to a file and loaded with
-  ``Robot.from_urdf(path, tip="tip")``. Each is derived and compiled at its first use
-  (5 to 70 s on the 2-core machine, mostly the C compiler), once per cache: the session
-  fixture does that in two subprocesses at a time, the largest first (about 2 min for
-  all six in an empty cache, seconds afterwards). These cases are marked ``slow`` (CI
-  runs them).
+  ``Robot.from_urdf(path, tip="tip")``. Each is derived and compiled at its first use,
+  once per cache: the session fixture does that in two subprocesses at a time, the
+  largest first. These libraries exist only for this module, so they are compiled at
+  ``-O0`` (:func:`conftest.unoptimised_build`: 2.5 times faster to compile than the shipped
+  levels, the same floating-point results); the checks and their tolerances are the same
+  at either level, and the Panda cases run a library built at the shipped levels. These
+  cases are marked ``slow`` (CI runs them).
 
 The oracle is Pinocchio's own URDF parser, reduced to the chain from base to tip with
 every other joint locked at zero (:func:`urdf_gen.pinocchio_reference`), with
@@ -58,6 +60,7 @@ import pytest
 import nsctrl
 from nsctrl.spec.urdf import load_chain
 from nsctrl import build
+from conftest import unoptimised_build, unoptimised_env
 from urdf_gen import pinocchio_q, pinocchio_reference, random_chain_urdf
 
 PANDA = Path(str(resources.files("nsctrl") / "robots" / "panda.urdf"))
@@ -193,11 +196,12 @@ def _derive_in_subprocesses(paths, jobs: int = 2) -> None:
 def random_arms(tmp_path_factory) -> dict:
     """The random chains n = 2..7 as Robots with their references (derived once per cache)."""
     paths = _random_paths(tmp_path_factory.mktemp("urdf"))
-    _derive_in_subprocesses([paths[n] for n in sorted(paths, reverse=True)])  # longest first
     arms = {}
-    for n, path in paths.items():
-        robot = nsctrl.Robot.from_urdf(path, tip="tip")
-        arms[f"random{n}"] = reference(f"random{n}", robot, path, "base", "tip")
+    with unoptimised_build():
+        _derive_in_subprocesses([paths[n] for n in sorted(paths, reverse=True)])  # longest first
+        for n, path in paths.items():
+            robot = nsctrl.Robot.from_urdf(path, tip="tip")
+            arms[f"random{n}"] = reference(f"random{n}", robot, path, "base", "tip")
     return arms
 
 
@@ -452,7 +456,7 @@ def test_first_use_derives_with_progress_and_a_fresh_process_loads_the_cache(tmp
     a second, fresh process loads the same model without a progress line."""
     path = tmp_path / "arm.urdf"
     path.write_text(random_chain_urdf(np.random.default_rng(2024), 2))
-    env = {**os.environ, "NSCTRL_CACHE_DIR": str(tmp_path / "cache")}
+    env = {**os.environ, "NSCTRL_CACHE_DIR": str(tmp_path / "cache"), **unoptimised_env()}
     code = ("import sys, nsctrl; r = nsctrl.Robot.from_urdf(sys.argv[1], tip='tip'); "
             "print(r.model_id, r.n)")
 

@@ -192,7 +192,14 @@ def test_a_worker_killed_during_the_study_the_study_completes_and_is_equal(fresh
         assert time.monotonic() < deadline, "no part appeared"
         time.sleep(0.01)
     victim = cluster.workers[0]
-    os.kill(victim.pid, signal.SIGKILL)
+    with distributed.Client(cluster.address, timeout=30) as client:
+        # kill it while the scheduler has a study task on it (else nothing is lost to rerun)
+        address = next(a for a, w in client.scheduler_info()["workers"].items() if w["name"] == "w0")
+        while not client.processing(workers=[address]).get(address):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the victim never had a task"
+            time.sleep(0.005)
+        os.kill(victim.pid, signal.SIGKILL)
     assert victim.wait(timeout=30) == -signal.SIGKILL
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err

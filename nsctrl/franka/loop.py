@@ -36,10 +36,19 @@ class Recorder:
     controller's diagnostics and state after the step), bite (largest torque cut by a limit,
     N m), compute_us (state arrival -> write call), duration_ms (libfranka's Duration since
     the previous state), success (control command success rate).
+
+    The arrays are written through once here, before any cycle: ``np.zeros`` maps fresh
+    pages that the kernel supplies (and zeroes, 2 MB at a time where transparent huge pages
+    are on) at their first write, which would otherwise fall inside the real-time loop, every
+    few cycles (a 60 s run of the FR3 records tens of MB).
     """
 
     def __init__(self, rows: int, n: int, ny: int, ns: int):
-        z = lambda *shape: np.zeros(shape)  # noqa: E731
+        def z(*shape):
+            a = np.empty(shape)
+            a.fill(0.0)  # every page written now, not in the loop
+            return a
+
         self.t, self.q, self.dq, self.tau_law, self.tau = z(rows), z(rows, n), z(rows, n), \
             z(rows, n), z(rows, n)
         self.tau_J, self.tau_ext, self.y, self.s = z(rows, n), z(rows, n), z(rows, ny), z(rows, ns)

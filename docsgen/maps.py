@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+import nsctrl
+
 from .studies import counts, results, value
 from .tables import table
 
@@ -90,16 +92,22 @@ def gains_edge() -> str:
                   "whole-loop DOB limit below g_dis from"], rows)
 
 
-def gains_agreement() -> str:
-    """studies.md, inline: how the whole-loop DOB limit predicts the K_P x K_I edge."""
+def _agreement(sweep: str, across: str, along: str) -> str:
+    """Per column of a map, the first cell the linearised whole loop calls unstable against
+    the first unstable-or-worse cell, in grid steps, as :func:`offsets_text` words it."""
     offsets = []
-    for _kp, col in _columns("gains", KP, KI):
-        ki = col[KI].to_numpy()
-        e = edge(col, KI)
+    for _v, col in _columns(sweep, across, along):
+        e = edge(col, along)
         if e["lost"] is None or e["unstable_loop"] is None:
             continue
-        offsets.append(int(np.searchsorted(ki, e["unstable_loop"]) - np.searchsorted(ki, e["lost"])))
+        grid = col[along].to_numpy()
+        offsets.append(int(np.searchsorted(grid, e["unstable_loop"]) - np.searchsorted(grid, e["lost"])))
     return offsets_text(offsets)
+
+
+def gains_agreement() -> str:
+    """studies.md, inline: how the whole-loop DOB limit predicts the K_P x K_I edge."""
+    return _agreement("gains", KP, KI)
 
 
 def offsets_text(offsets: list[int]) -> str:
@@ -136,14 +144,7 @@ def observer_edge() -> str:
 
 def observer_agreement() -> str:
     """studies.md, inline: the g_dis x K_D edge against the linearised whole loop's."""
-    offsets = []
-    for _kd, col in _columns("observer", KD, GDIS):
-        e = edge(col, GDIS)
-        if e["lost"] is None or e["unstable_loop"] is None:
-            continue
-        g = col[GDIS].to_numpy()
-        offsets.append(int(np.searchsorted(g, e["unstable_loop"]) - np.searchsorted(g, e["lost"])))
-    return offsets_text(offsets)
+    return _agreement("observer", KD, GDIS)
 
 
 def gains_conditions() -> str:
@@ -170,8 +171,6 @@ def observer_bound() -> str:
     """studies.md, inline: Ts g_dis rho(J_n R^-1) over the base run at the paper scenario's
     g_dis, 2 g_dis / (its limit), and for a plant 30 % lighter (the limit scales with the
     plant's inertia)."""
-    import nsctrl
-
     g_dis = nsctrl.load_scenario("paper").dob.g_dis
     limit = float(_sweep("stability-map", "observer")["check.dob_observer_limit_rad_s"].max())
     return (f"{2 * g_dis / limit:.2f} over the paper run) scales with the inverse of the plant's "

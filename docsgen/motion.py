@@ -21,7 +21,7 @@ from nsctrl.metrics import compute_metrics
 from nsctrl.spec import scenario_from_dict
 from nsctrl.trajectory.tracking import tracking_metrics
 
-from .tables import KINDS, sci, sig, table
+from .tables import KINDS, joint_names, runs, sci, sig, table
 
 
 @cache
@@ -49,8 +49,8 @@ def _tracking(name: str, kind: str, variant: str = "shipped") -> dict:
 
 
 def _joint_label(r, joint: str) -> str:
-    names = list(getattr(r.scenario.robot, "joint_names", None) or [f"q{j + 1}" for j in range(r.q.shape[1])])
-    return joint if joint.startswith("q") else f"joint {names.index(joint) + 1}"
+    """``joint 3`` (1-based) for a joint of the run's robot."""
+    return f"joint {joint_names(r).index(joint) + 1}"
 
 
 def tracking_table() -> str:
@@ -133,8 +133,6 @@ def _null_error(r) -> np.ndarray:
 
 def selfmotion() -> str:
     """results.md, inline: the task errors of the Panda scenarios during the self-motion (m)."""
-    from .tables import runs
-
     def err(name, kind, t0, orientation=False):
         r = runs(name)[kind][0]
         e = r.e_x[r.t >= t0]
@@ -152,8 +150,6 @@ def selfmotion() -> str:
 
 def saturation() -> str:
     """results.md, inline: how long the step command of panda-pose holds a joint at its limit."""
-    from .tables import runs
-
     r = runs("panda-pose")["pid"][0]
     effort = np.asarray(nsctrl.Robot(r.scenario.robot).limits.effort)
     at = np.abs(r.tau) >= effort * (1 - 1e-9)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .studies import counts, results
+from .studies import results
 from .tables import sci, sig, table
 
 ARMS = {"paper arm": "robustness", "Panda": "panda-robustness"}
@@ -143,13 +143,9 @@ def plant_effect() -> str:
     for arm, study in ARMS.items():
         change = []
         for metric in ("peak after reach", "rms null-space"):
-            for k, (plant, nominal) in enumerate(zip(pairs(study, "plant"), pairs(study, "nominal"))):
+            for plant, nominal in zip(pairs(study, "plant"), pairs(study, "nominal")):
                 ref = float(METRICS[metric](nominal).iloc[0])
                 change.append(100 * np.abs(METRICS[metric](plant).to_numpy(float) / ref - 1).max())
         parts.append(f"{sig(max(change[:2]), 2)} % ({arm}; RMS null-space error {sig(max(change[2:]), 2)} %)")
     return "at most " + " and ".join(parts)
 
-
-def outcome_counts(study: str) -> str:
-    """The outcomes of every run of ``study``."""
-    return counts(results(study))

@@ -52,7 +52,8 @@ def table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join([lines[0], rule, *lines[1:]])
 
 
-def _names(r) -> list[str]:
+def joint_names(r) -> list[str]:
+    """The joint names of a run's robot (q1, q2, ... where it names none)."""
     n = r.q.shape[1]
     names = getattr(r.scenario.robot, "joint_names", None)
     return list(names) if names is not None and len(names) == n else [f"q{j + 1}" for j in range(n)]
@@ -64,7 +65,7 @@ def _peak_torque(r, m: dict, fraction: bool) -> str:
     value, t = sig(float(np.abs(r.tau[k, j]))), sig(float(r.t[k])) if r.t[k] else "0"
     if not fraction:
         return f"{value} N m (t = {t})"
-    share = sig(100 * m["peak_tau_fraction"][_names(r)[j]])
+    share = sig(100 * m["peak_tau_fraction"][joint_names(r)[j]])
     return f"{value} N m, joint {j + 1} ({share} %, t = {t})"
 
 
@@ -107,7 +108,7 @@ def paper_peaks_rounded() -> str:
 
 def _joints(r, values: dict, unit: str, digits=None) -> str:
     """``q3 1.4e-5 rad`` or ``q1, q3, q5, q7: 1.9e-3, 1.6e-3, 2.6e-4, 3.2e-4 rad`` (1-based)."""
-    names = _names(r)
+    names = joint_names(r)
     fmt = sci if digits is None else (lambda v: sig(v, digits))
     labels = [f"q{names.index(k) + 1}" for k in values]
     nums = [fmt(v) for v in values.values()]
@@ -118,7 +119,7 @@ def _joints(r, values: dict, unit: str, digits=None) -> str:
 
 def _panda_column(r, m: dict) -> list[str]:
     s, pose = m["settling_time_s"], "final_orientation_error_rad" in m
-    names = _names(r)
+    names = joint_names(r)
     tracked = {k: s[k] for k in m["final_joint_error_rad"]}
     closest = m["closest_limit_joint"]
     reach = sig(m["reach_time_s"], 2)

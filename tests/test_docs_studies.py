@@ -3,9 +3,7 @@ claim of the docs) follow from the code as it is: a seeded sample of each study'
 re-run here, gives the committed rows.
 
 Running the three studies whole takes minutes (2,082 runs), so the suite re-runs a sample:
-two runs of every outcome class a study has (the edge cells among them: the first
-unstable and the last settled run of a map column are such runs), drawn with a fixed
-seed. A change of the controller, the plant, the metrics, the outcome rules or the
+two runs of every outcome class a study has, drawn with a fixed seed. A change of the controller, the plant, the metrics, the outcome rules or the
 checks that changes any study result changes some of these rows with near certainty,
 and then `make docs-studies` has to be run and the docs re-read.
 """

@@ -202,7 +202,7 @@ def run_metrics(r: Result, robot: Robot) -> dict:
 def run_sampled(sc: Scenario, args, out: Path, stack) -> Result:
     """One sampled-law run: in memory, or for more than ``--chunk-rows`` rows written to a
     scratch directory of ``out`` chunk by chunk (removed when ``stack`` closes)."""
-    chunk = check_chunk_rows(args.chunk_rows)
+    chunk = args.chunk_rows  # checked by run
     store = None
     if n_records(sc.n_periods, sc.record_every) > chunk:
         store = stack.enter_context(scratch_dir(out, f"{sc.controller}.chunks"))
@@ -218,7 +218,7 @@ def run(args) -> int:
     from contextlib import ExitStack
 
     try:
-        check_chunk_rows(args.chunk_rows)
+        args.chunk_rows = check_chunk_rows(args.chunk_rows)  # once, for every run below
     except ValueError:
         raise ValueError(f"--chunk-rows {args.chunk_rows}: must be a whole number of rows >= 1") from None
     base = load_scenario(args.scenario)

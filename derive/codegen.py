@@ -22,6 +22,7 @@ import sympy as sp
 from . import limits
 from .controllers import KINDS, add_controller, tasks
 from .lagrangian import SymbolicModel, jacobian
+from .products import matmul
 from .sx import horner, ldl_solve, layout_size, split
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -149,7 +150,7 @@ class Generator:
                  "dR/dt, kg m^2/s")
         self.add("g", [("q", q), ("p", p)], [("g", self.g)], "gravity torque g(q) = dU/dq, N m")
         self.add("U", [("q", q), ("p", p)], [("U", sx(M.U))], "potential energy U(q), J")
-        E = (M.chain.dq.T * M.R * M.chain.dq)[0] / 2 + M.U
+        E = matmul(M.chain.dq.T, M.R, M.chain.dq)[0] / 2 + M.U
         self.add("energy", [("q", q), ("dq", dq), ("p", p)], [("E", sx(E))],
                  "total energy 1/2 dq^T R dq + U, J")
         self.add("h", [("q", q), ("dq", dq), ("p", p)], [("h", h)],

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from .products import matmul
+
 
 @dataclass(frozen=True)
 class SymbolicModel:
@@ -101,9 +103,9 @@ def kinetic_energy(chain) -> sp.Expr:
     q, dq = chain.q, chain.dq
     T = sp.Integer(0)
     for i in range(chain.n_bodies):
-        v = jacobian(chain.com_position(i), q) * dq
-        w = chain.angular_velocity_jacobian(i) * dq
-        T += chain.mass(i) * (v.T * v)[0] / 2 + (w.T * chain.inertia(i) * w)[0] / 2
+        v = matmul(jacobian(chain.com_position(i), q), dq)
+        w = matmul(chain.angular_velocity_jacobian(i), dq)
+        T += chain.mass(i) * matmul(v.T, v)[0] / 2 + matmul(w.T, chain.inertia(i), w)[0] / 2
     return chain.reduce(T)
 
 
@@ -111,7 +113,7 @@ def potential_energy(chain) -> sp.Expr:
     """U = -sum_i m_i gravity . p_c,i, J (zero when every centre of mass is at height 0)."""
     U = sp.Integer(0)
     for i in range(chain.n_bodies):
-        U -= chain.mass(i) * (chain.gravity.T * chain.com_position(i))[0]
+        U -= chain.mass(i) * matmul(chain.gravity.T, chain.com_position(i))[0]
     return chain.simplify(U)
 
 

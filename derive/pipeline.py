@@ -25,6 +25,7 @@ from . import checks, codegen, emit, identities
 from .chain import PlanarChain
 from nsctrl.spec.ident import model_id
 from .lagrangian import derive, model_from, potential_energy
+from .products import matmul
 from .spatial import SpatialChain
 
 
@@ -34,7 +35,7 @@ def symbolic_model(chain):
         return derive(chain)
     with distribute(False):
         R = chain.inertia_matrix_crba()
-        T = (chain.dq.T * R * chain.dq)[0] / 2
+        T = matmul(chain.dq.T, R, chain.dq)[0] / 2
         return model_from(chain, T, R, potential_energy(chain), h=chain.bias_torque())
 
 

@@ -39,6 +39,8 @@ from sympy.core.parameters import distribute
 
 from nsctrl.spec.ident import urdf_structure
 
+from .products import matmul
+
 SNAP = 1e-14
 INERTIA_KEYS = ("xx", "xy", "xz", "yy", "yz", "zz")
 
@@ -77,7 +79,7 @@ def inertia_matrix(I6) -> sp.Matrix:
 def about_origin(m, c, Ic) -> sp.Matrix:
     """Inertia about the frame origin of a body with mass m, centre c, inertia Ic about c:
     Ic + m ([c]x^T [c]x) (parallel axes), kg m^2."""
-    return Ic + m * (skew(c).T * skew(c))
+    return Ic + m * matmul(skew(c).T, skew(c))
 
 
 @dataclass(frozen=True)
@@ -164,7 +166,7 @@ class SpatialChain:
         if j.kind == "prismatic":
             return sp.eye(3), a * qi
         s, c = sp.sin(qi), sp.cos(qi)
-        return c * sp.eye(3) + s * skew(a) + (1 - c) * (a * a.T), sp.zeros(3, 1)
+        return c * sp.eye(3) + s * skew(a) + (1 - c) * matmul(a, a.T), sp.zeros(3, 1)
 
     def _kinematics(self) -> None:
         """World rotations R0_i, joint origins p0_i, axes z_i; body-frame transforms."""
@@ -176,16 +178,16 @@ class SpatialChain:
             Ro, po = T[:3, :3], T[:3, 3]
             Rm, pm = self._joint_motion(i)
             a = sp.Matrix([_num(v) for v in j.axis])
-            R_rel = Ro * Rm                      # frame i in frame i-1
-            p_rel = po + Ro * pm                 # origin of frame i in frame i-1
-            pw = pw + Rw * p_rel
-            Rw = Rw * R_rel
+            R_rel = matmul(Ro, Rm)                     # frame i in frame i-1
+            p_rel = po + matmul(Ro, pm)                # origin of frame i in frame i-1
+            pw = pw + matmul(Rw, p_rel)
+            Rw = matmul(Rw, R_rel)
             axes.append(a)
             rel_R.append(R_rel)
             rel_p.append(p_rel)
             R0.append(Rw)
             p0.append(pw)
-            z.append(Rw * a)
+            z.append(matmul(Rw, a))
         Tt = _mat(self.urdf.tip_offset)
         put("axes", axes)
         put("rel_R", rel_R)
@@ -195,8 +197,8 @@ class SpatialChain:
         put("z", z)
         put("R_tip_local", Tt[:3, :3])
         put("p_tip_local", Tt[:3, 3])
-        put("R_tip", R0[-1] * Tt[:3, :3])
-        put("p_tip", p0[-1] + R0[-1] * Tt[:3, 3])
+        put("R_tip", matmul(R0[-1], Tt[:3, :3]))
+        put("p_tip", p0[-1] + matmul(R0[-1], Tt[:3, 3]))
 
     def is_prismatic(self, i: int) -> bool:
         return self.urdf.joints[i].kind == "prismatic"
@@ -231,14 +233,14 @@ class SpatialChain:
         if i < self.n:
             return i, self.m[i], self.c[i], inertia_matrix(self.I[i])
         Rt = self.R_tip_local
-        return (self.n - 1, self.mP, self.p_tip_local + Rt * self.cP,
-                Rt * inertia_matrix(self.IP) * Rt.T)
+        return (self.n - 1, self.mP, self.p_tip_local + matmul(Rt, self.cP),
+                matmul(Rt, inertia_matrix(self.IP), Rt.T))
 
     def com_position(self, i: int) -> sp.Matrix:
         """Centre of mass of body i in the base frame, m."""
         k, _, c, _ = self._body(i)
         with distribute(False):
-            return self.p0[k] + self.R0[k] * c
+            return self.p0[k] + matmul(self.R0[k], c)
 
     def angular_velocity_jacobian(self, i: int) -> sp.Matrix:
         """J_w,i (3 x n) with omega_i = J_w,i dq: the world axes of the revolute joints up to i."""
@@ -251,7 +253,7 @@ class SpatialChain:
         """Inertia of body i about its centre of mass in base-frame axes, kg m^2 (3 x 3)."""
         k, _, _, Ic = self._body(i)
         with distribute(False):
-            return self.R0[k] * Ic * self.R0[k].T
+            return matmul(self.R0[k], Ic, self.R0[k].T)
 
     def mass(self, i: int) -> sp.Symbol:
         return self._body(i)[1]
@@ -295,8 +297,8 @@ class SpatialChain:
             Rt = self.rel_R[i].T               # frame i-1 -> frame i
             r = self.rel_p[i]
             ax = self.axes[i]
-            a = Rt * (a + cross(dw, r) + cross(w, cross(w, r)))
-            w_in, dw_in = Rt * w, Rt * dw
+            a = matmul(Rt, a + cross(dw, r) + cross(w, cross(w, r)))
+            w_in, dw_in = matmul(Rt, w), matmul(Rt, dw)
             if self.is_prismatic(i):
                 w, dw = w_in, dw_in
                 a = a + 2 * cross(w, ax * self.dq[i]) + ax * ddq[i]
@@ -312,12 +314,12 @@ class SpatialChain:
             m, h, I = self.composite_body(i)
             w, dw, a = ws[i], dws[i], acc[i]
             f = m * a + cross(dw, h) + cross(w, cross(w, h)) + f_child
-            mom = I * dw + cross(w, I * w) + cross(h, a) + n_child
+            mom = matmul(I, dw) + cross(w, matmul(I, w)) + cross(h, a) + n_child
             ax = self.axes[i]
             tau[i] = dot(ax, f) if self.is_prismatic(i) else dot(ax, mom)
             Rr, r = self.rel_R[i], self.rel_p[i]   # to the parent's frame
-            f_child = Rr * f
-            n_child = Rr * mom + cross(r, f_child)
+            f_child = matmul(Rr, f)
+            n_child = matmul(Rr, mom) + cross(r, f_child)
         return sp.Matrix(tau)
 
     def bias_torque(self) -> sp.Matrix:
@@ -335,11 +337,11 @@ class SpatialChain:
         for i in reversed(range(1, n)):        # add body i's composite into its parent's
             m, h, I = comp[i]
             Q, r = self.rel_R[i], self.rel_p[i]
-            Qh = Q * h
+            Qh = matmul(Q, h)
             mp, hp, Ip = comp[i - 1]
             comp[i - 1] = [mp + m, hp + Qh + m * r,
-                           Ip + Q * I * Q.T - skew(r) * skew(Qh) - skew(Qh) * skew(r)
-                           - m * skew(r) * skew(r)]
+                           Ip + matmul(Q, I, Q.T) - matmul(skew(r), skew(Qh)) - matmul(skew(Qh), skew(r))
+                           - matmul(m * skew(r), skew(r))]
         R = sp.zeros(n, n)
         for i in range(n):
             m, h, I = comp[i]
@@ -347,12 +349,12 @@ class SpatialChain:
             if self.is_prismatic(i):           # unit linear acceleration along the axis
                 f, mom = m * ax, cross(h, ax)
             else:                              # unit angular acceleration about the axis
-                f, mom = cross(ax, h), I * ax
+                f, mom = cross(ax, h), matmul(I, ax)
             for j in range(i, -1, -1):
                 aj = self.axes[j]
                 R[i, j] = R[j, i] = dot(aj, f) if self.is_prismatic(j) else dot(aj, mom)
                 if j:
                     Q, r = self.rel_R[j], self.rel_p[j]
-                    f = Q * f
-                    mom = Q * mom + cross(r, f)
+                    f = matmul(Q, f)
+                    mom = matmul(Q, mom) + cross(r, f)
         return R

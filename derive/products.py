@@ -1,0 +1,55 @@
+"""Products of SymPy matrices whose entries are finite: SymPy's result, without its
+infinity checks.
+
+SymPy 1.14 multiplies matrices of general expressions (its ``EXRAW`` domain,
+``sympy.polys.matrices.sdm.sdm_matmul_exraw``) term by term like any sparse product,
+but first asks of every entry whether ``0 * entry`` is 0, i.e. whether the entry may
+be infinite, so that ``0 * oo`` gives ``nan``. For the chains' expressions (sums and
+products of parameters, joint positions and velocities, their sines and cosines:
+finite everywhere) the answer is always yes, and asking it runs SymPy's assumption
+system over every new node of the DAG: measured on a random 7-joint URDF chain, 26 of
+the 32 s of the first use's derivation (docs/performance.md).
+
+:func:`matmul` forms the same sums in the same order (for each row i and column j, the
+products ``A[i, k] * B[k, j]`` of the nonzero entries, k ascending, added by one
+``Add``), so its result is the very expression SymPy's ``A * B`` gives for finite
+entries; it does not decide finiteness and must not be used where an entry may be
+infinite.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+
+def _product(A: sp.MatrixBase, B: sp.MatrixBase) -> sp.Matrix:
+    if A.cols != B.rows:
+        raise sp.ShapeError(f"matrix size mismatch: {A.shape} * {B.shape}")
+    o, inner = B.cols, A.cols
+    a, b = list(A), list(B)  # row-major entries
+    rows_b = [[(j, b[k * o + j]) for j in range(o) if b[k * o + j]] for k in range(inner)]
+    out = []
+    for i in range(A.rows):
+        terms: list[list] = [[] for _ in range(o)]
+        for k in range(inner):
+            aik = a[i * inner + k]
+            if aik:
+                for j, bkj in rows_b[k]:
+                    terms[j].append(aik * bkj)
+        out.append([sp.Add(*t) if t else sp.S.Zero for t in terms])
+    return sp.Matrix(A.rows, o, [e for row in out for e in row])
+
+
+def matmul(*factors: sp.MatrixBase) -> sp.Matrix:
+    """The product ``factors[0] * factors[1] * ...`` (left to right) of matrices with finite
+    entries, the same expression as SymPy's (module docstring).
+
+    Raises sympy.ShapeError if two consecutive factors do not conform.
+    """
+    out = factors[0]
+    for f in factors[1:]:
+        out = _product(out, f)
+    return out
+
+
+__all__ = ["matmul"]

@@ -14,7 +14,7 @@ the 32 s of the first use's derivation (docs/performance.md).
 products ``A[i, k] * B[k, j]`` of the nonzero entries, k ascending, added by one
 ``Add``), so its result is the very expression SymPy's ``A * B`` gives for finite
 entries; it does not decide finiteness and must not be used where an entry may be
-infinite.
+infinite. :func:`times` does the same for one product of two expressions.
 """
 
 from __future__ import annotations
@@ -40,6 +40,12 @@ def _product(A: sp.MatrixBase, B: sp.MatrixBase) -> sp.Matrix:
     return sp.Matrix(A.rows, o, [e for row in out for e in row])
 
 
+def times(x: sp.Expr, y: sp.Expr) -> sp.Expr:
+    """``x * y`` of finite expressions, without SymPy's question whether the other factor may
+    be infinite when one is the exact 0 (the result is then 0, as SymPy's)."""
+    return sp.S.Zero if x is sp.S.Zero or y is sp.S.Zero else x * y
+
+
 def matmul(*factors: sp.MatrixBase) -> sp.Matrix:
     """The product ``factors[0] * factors[1] * ...`` (left to right) of matrices with finite
     entries, the same expression as SymPy's (module docstring).
@@ -52,4 +58,4 @@ def matmul(*factors: sp.MatrixBase) -> sp.Matrix:
     return out
 
 
-__all__ = ["matmul"]
+__all__ = ["matmul", "times"]

@@ -39,7 +39,7 @@ from sympy.core.parameters import distribute
 
 from nsctrl.spec.ident import urdf_structure
 
-from .products import matmul
+from .products import matmul, times
 
 SNAP = 1e-14
 INERTIA_KEYS = ("xx", "xy", "xz", "yy", "yz", "zz")
@@ -63,11 +63,14 @@ def skew(v) -> sp.Matrix:
 
 
 def cross(a, b) -> sp.Matrix:
-    return sp.Matrix([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    """a x b (entries by :func:`derive.products.times`: an exact 0 factor skipped)."""
+    return sp.Matrix([times(a[1], b[2]) - times(a[2], b[1]), times(a[2], b[0]) - times(a[0], b[2]),
+                      times(a[0], b[1]) - times(a[1], b[0])])
 
 
 def dot(a, b) -> sp.Expr:
-    return sp.Add(*[x * y for x, y in zip(a, b)])
+    """a . b (products by :func:`derive.products.times`)."""
+    return sp.Add(*[times(x, y) for x, y in zip(a, b)])
 
 
 def inertia_matrix(I6) -> sp.Matrix:

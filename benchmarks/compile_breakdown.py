@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -33,9 +34,14 @@ def cpu_compile(src: Path, opt: str, defines=()) -> float:
     return ru.ru_utime + ru.ru_stime
 
 
+GUARDED = re.compile(r"^#if NSCTRL_IN_PART\(\d+\)\n(.*?)^#endif\n", re.M | re.S)
+
+
 def blocks_of(model_id: str):
+    """(whole file, preamble + sparsity, [(function, block)]) of a model's C, its part
+    guards (derive/cparts.py) removed so that each block compiles alone."""
     man = build.manifest(model_id)
-    code = (build.model_dir(model_id) / f"{man['prefix']}.c").read_text()
+    code = GUARDED.sub(r"\1", (build.model_dir(model_id) / f"{man['prefix']}.c").read_text())
     pre, config, sparsity, blocks = cparts.split_blocks(code, man["prefix"], list(man["functions"]))
     return code, pre + sparsity, blocks
 
@@ -52,10 +58,12 @@ def main(argv=None) -> int:
             print(f"{mid}: CPU seconds of the compiler (user + sys), per function")
             print(f"{'function':24s} {'lines':>6s} " + " ".join(f"{o:>7s}" for o in args.opt))
             tot = {o: 0.0 for o in args.opt}
-            for name, text in blocks:
+            texts, callees, own = dict(blocks), cparts.calls(blocks), {}
+            for name, text in blocks:  # a block that calls another is compiled with it, less its time
                 src = Path(tmp) / f"{name}.c"
-                src.write_text(common + text)
-                ts = {o: cpu_compile(src, o) for o in args.opt}
+                src.write_text(common + "".join(texts[c] for c in sorted(callees[name])) + text)
+                ts = own[name] = {o: cpu_compile(src, o) - sum(own.get(c, {}).get(o, 0.0) for c in callees[name])
+                                  for o in args.opt}
                 for o in args.opt:
                     tot[o] += ts[o]
                 print(f"{name:24s} {text.count(chr(10)):6d} " + " ".join(f"{ts[o]:7.2f}" for o in args.opt),

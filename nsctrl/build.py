@@ -10,6 +10,9 @@ The compiled library is a build product: it lives in a per-user cache directory
 under a key that hashes the sources, the compiler, the flags, the Python ABI and
 the NumPy version, so a change to any of them rebuilds. Concurrent first runs are
 safe: one process compiles under a file lock, to a temporary name renamed into place.
+The hand-written C that is the same for every model (``SHARED_C``) is compiled once into
+``shared/<hash>/`` of the cache and linked into each model's library; a new URDF's first
+use compiles it in the background while it derives the model (:func:`precompile_shared`).
 
 Each compilation appends a line to ``build.log`` in the library's cache folder.
 
@@ -32,6 +35,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import threading
 import time
 from functools import lru_cache
 from pathlib import Path
@@ -48,6 +52,10 @@ from .spec import ident
 BASE_CFLAGS = ("-fPIC", "-fvisibility=hidden", "-fno-math-errno", "-std=c99",
                "-Werror=implicit-function-declaration")
 MODULE_OPT = "-O2"
+# The hand-written C that is the same for every model (no model's names or header: module.c
+# has those) and runs every period or cycle: compiled once per compiler, flags, Python and
+# NumPy into the cache (``shared/<hash>/``) and linked into every model's extension.
+SHARED_C, SHARED_OPT = ("loop.c", "cycle.c", "command.c"), "-O3"
 
 
 class BuildError(RuntimeError):
@@ -172,13 +180,73 @@ def build_key(model_id: str) -> str:
     return h.hexdigest()[:20]
 
 
-def include_dirs(model_id: str) -> list[str]:
-    """Include folders of a model's extension: Python, NumPy, csrc/ and the generated C."""
+def _csrc_includes() -> list[str]:
     py = sysconfig.get_paths()["include"]
     if not (Path(py) / "Python.h").exists():
         raise BuildError(f"Python.h not found in {py}: install the Python development headers "
                          "(e.g. `apt-get install python3-dev`)")
-    return [py, np.get_include(), str(csrc_dir()), str(model_dir(model_id))]
+    return [py, np.get_include(), str(csrc_dir())]
+
+
+def include_dirs(model_id: str) -> list[str]:
+    """Include folders of a model's extension: Python, NumPy, csrc/ and the generated C."""
+    return [*_csrc_includes(), str(model_dir(model_id))]
+
+
+def shared_jobs() -> list[tuple[list[str], Path]]:
+    """The compiler commands of :data:`SHARED_C`, (command, object in the cache): the
+    object's folder is named by a hash of csrc/, the compiler, the flags, Python and NumPy."""
+    cc, user = compiler(), shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))
+    base = [*cc, *BASE_CFLAGS, *(f"-I{d}" for d in _csrc_includes()), SHARED_OPT, *user]
+    h = hashlib.sha256()
+    for path in sorted(csrc_dir().glob("*.[ch]")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    for part in (_compiler_id(cc), *base, sys.version, sysconfig.get_config_var("SOABI") or "", np.__version__):
+        h.update(part.encode())
+    d = cache_dir() / "shared" / h.hexdigest()[:20]
+    return [([*base, "-c", str(csrc_dir() / name)], d / f"{Path(name).stem}.o") for name in SHARED_C]
+
+
+def _missing_shared(jobs: list[tuple[list[str], Path]], objdir: Path) -> list[list[str]]:
+    """The commands compiling the objects of ``jobs`` (:func:`shared_jobs`) not yet in the
+    cache, each into ``objdir``; :func:`_install_shared` then moves them into place."""
+    return [[*cmd, "-o", str(objdir / f"shared-{obj.name}")] for cmd, obj in jobs if not obj.exists()]
+
+
+def _install_shared(jobs: list[tuple[list[str], Path]], objdir: Path) -> None:
+    """Rename the objects compiled by :func:`_missing_shared` into the cache (concurrent
+    builds may both compile one: the same object, renamed atomically)."""
+    for _, obj in jobs:
+        if (objdir / f"shared-{obj.name}").exists():
+            obj.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(objdir / f"shared-{obj.name}", obj)
+
+
+_precompiling: list[threading.Thread] = []
+
+
+def precompile_shared() -> None:
+    """Start compiling the missing objects of :data:`SHARED_C` in the background, one at a
+    time: a new model's first use calls this before deriving the model, so that they
+    compile on the core the derivation leaves idle; :func:`compile_library` waits for them."""
+    jobs = shared_jobs()
+    if _precompiling or all(obj.exists() for _, obj in jobs):
+        return
+    cache_dir().mkdir(parents=True, exist_ok=True)
+    objdir = Path(tempfile.mkdtemp(prefix="shared.", suffix=".objs", dir=cache_dir()))
+
+    def work():
+        try:
+            _run(_missing_shared(jobs, objdir), "shared", width=1)
+            _install_shared(jobs, objdir)
+        except (BuildError, OSError):
+            pass  # compile_library compiles them again and reports the error
+        finally:
+            shutil.rmtree(objdir, ignore_errors=True)
+
+    _precompiling.append(threading.Thread(target=work, name="nsctrl-precompile", daemon=True))
+    _precompiling[-1].start()
 
 
 def parts(model_id: str) -> list[dict]:
@@ -213,20 +281,27 @@ def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
     return jobs
 
 
-def _run(cmds: list[list[str]], model_id: str) -> None:
-    """Run compiler commands, as many at once as this process may use cores; raise
-    :class:`BuildError` with the first error line of the first that fails."""
-    width = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+def _run(cmds: list[list[str]], model_id: str, width: int | None = None) -> None:
+    """Run compiler commands, as many at once as this process may use cores, the next one
+    started as soon as any finishes; raise :class:`BuildError` with the first error line of
+    the first that fails."""
+    width = width or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                         else os.cpu_count() or 1)
     todo, running, failed = list(cmds), [], None
     while (todo and failed is None) or running:
         while todo and failed is None and len(running) < width:
-            cmd = todo.pop(0)
-            running.append((cmd, subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                                  text=True)))
-        cmd, proc = running.pop(0)
-        out = proc.communicate()[0]
-        if proc.returncode != 0 and failed is None:
-            failed = (cmd, out)
+            cmd, out = todo.pop(0), tempfile.TemporaryFile("w+")  # a file: no pipe to fill up
+            running.append((cmd, out, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True)))
+        done = [r for r in running if r[2].poll() is not None]
+        if not done:
+            time.sleep(0.005)
+            continue
+        for cmd, out, proc in done:
+            running.remove((cmd, out, proc))
+            out.seek(0)
+            if proc.returncode != 0 and failed is None:
+                failed = (cmd, out.read())
+            out.close()
     if failed:
         cmd, out = failed
         err = out.strip().splitlines()
@@ -239,14 +314,20 @@ def _run(cmds: list[list[str]], model_id: str) -> None:
 
 def compile_library(model_id: str, target: Path) -> None:
     """Compile the extension of a model into ``target``: its translation units in parallel
-    (:func:`compile_jobs`), linked to a temporary name, then renamed."""
+    (:func:`compile_jobs`; those of :data:`SHARED_C` from the cache, compiled in the same
+    batch if missing), linked to a temporary name, then renamed."""
     objdir = Path(tempfile.mkdtemp(prefix=target.name + ".", suffix=".objs", dir=target.parent))
     tmp = objdir / target.name
     try:
-        jobs = compile_jobs(model_id, objdir)
-        _run([[*cmd, "-o", str(obj)] for cmd, obj in jobs], model_id)
+        for thread in _precompiling:
+            thread.join()
+        _precompiling.clear()
+        shared = shared_jobs()
+        jobs = [(cmd, obj) for cmd, obj in compile_jobs(model_id, objdir) if Path(cmd[-1]).name not in SHARED_C]
+        _run([[*cmd, "-o", str(obj)] for cmd, obj in jobs] + _missing_shared(shared, objdir), model_id)
+        _install_shared(shared, objdir)
         _run([[*compiler(), "-shared", *shlex.split(os.environ.get("NSCTRL_CFLAGS", "")),
-               *(str(obj) for _, obj in jobs), "-lm", "-o", str(tmp)]], model_id)
+               *(str(obj) for _, obj in jobs + shared), "-lm", "-o", str(tmp)]], model_id)
         os.replace(tmp, target)
     finally:
         shutil.rmtree(objdir, ignore_errors=True)

@@ -73,6 +73,7 @@ def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
                              f"nsctrl.derive and SymPy ({exc}); reinstall nsctrl with its "
                              "dependencies: pip install --force-reinstall nsctrl") from None
         t0 = time.perf_counter()
+        build.precompile_shared()  # the C every model shares, on the core the derivation leaves idle
 
         def say(msg: str) -> None:
             if progress:

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 1375fc9e901f005171842d95dac6b6c309136ddf2e4cc6704bbd5671b9c5fc45
+ * derive sources sha256: 752ebfb02d71ac93f0edb48cf93e7d35a273431ebb9d2cf44bd766d19f1b324a
  */
 #include "nsctrl_planar4_45c197bb950e.h"
 #include "nsctrl_registry.h"

@@ -81,7 +81,7 @@ def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
 
         say(f"new model {mid} ({spec.summary}): deriving R, S, g, U, "
             "h, J, the pose and the forward dynamics (SymPy), checking the identities, "
-            "generating C (15-45 s for 7 joints, most of it compiling)")
+            "generating C (10-40 s for 7 joints on 2 cores, most of it compiling)")
         tmp = tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent)
         try:
             generate_robot(chain_for(spec.kinematics()), tmp, log=say)

@@ -109,7 +109,7 @@ class Robot:
 
         The first use of a URDF whose kinematics nsctrl has not seen derives, checks,
         generates and compiles its model into the cache (a progress line on stderr,
-        15-45 s for 7 joints, most of it compiling); later uses load it. Raises
+        10-40 s for 7 joints on 2 cores, most of it compiling); later uses load it. Raises
         :class:`nsctrl.spec.urdf.URDFError` (a ValueError) naming the file, the element and
         the problem for a URDF nsctrl cannot model.
 

@@ -17,7 +17,8 @@ from nsctrl import load_scenario, simulate
 from nsctrl import sim as cli
 from nsctrl.io import atomic_path
 from nsctrl.metrics import compute_metrics
-from nsctrl.metrics.stream import PairwiseSum, stream_metrics
+from nsctrl.metrics.pairwise import PairwiseSum
+from nsctrl.metrics.stream import stream_metrics
 from nsctrl.model import Robot
 from nsctrl.recording import Recorder
 from nsctrl.simulation import SimulationError

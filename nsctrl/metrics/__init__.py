@@ -18,8 +18,8 @@ can be written to JSON directly.
 from __future__ import annotations
 
 from ..spec.reader import flatten
-from .families import (disturbance_metrics, final_errors, limit_metrics, reach_metrics,
-                       rms_null_error, settling_times, torque_metrics)
+from .families import final_errors, limit_summary, torque_metrics  # noqa: F401
+from .reductions import Reductions, run_metrics
 from .signals import (BAND_FRACTION, MIN_STEP, ORIENTATION_AXES, POSITION_AXES,  # noqa: F401
                       RunSignals, disturbance_end, disturbance_start, joint_labels, limit_margins,
                       orientation_error, robot_of, run_signals)
@@ -52,23 +52,20 @@ def compute_metrics(result, robot=None, floors: dict | None = None) -> dict:
         joints named by :func:`joint_labels` (``"q1"``, ``"tau1"`` for a planar arm,
         ``"panda_joint3"`` for the Panda), in this order: ``controller``
         (``result.controller``, str); the entries of :func:`final_errors`,
-        :func:`reach_metrics`, :func:`disturbance_metrics` (when the scenario has a
-        ``[disturbance]``); ``settling_time_s`` (:func:`settling_times`, with ``floors``);
-        ``rms_null_error_rad`` (:func:`rms_null_error`); the entries of
-        :func:`torque_metrics` and :func:`limit_metrics`. Entries marked (pose), (effort)
+        :meth:`Reductions.reach`, :meth:`Reductions.disturbance` (when the scenario has a
+        ``[disturbance]``); ``settling_time_s`` (:meth:`Reductions.settling`, with
+        ``floors``); ``rms_null_error_rad`` (:meth:`Reductions.rms_null_error`); the entries
+        of :func:`torque_metrics` and :func:`limit_summary`. Entries marked (pose), (effort)
         and (range) there are present only when the run has an orientation error, finite
         effort limits, finite position limits.
     """
     robot = robot_of(result, robot)
     s = run_signals(result, robot)
-    limits = getattr(robot, "limits", None)
     null = getattr(getattr(result, "scenario", None), "null", None)
-    m = {"controller": str(result.controller), **final_errors(s), **reach_metrics(s),
-         **disturbance_metrics(s, disturbance_start(result)),
-         "settling_time_s": settling_times(s, floors), "rms_null_error_rad": rms_null_error(s),
-         **torque_metrics(s, limits),
-         **limit_metrics(s, limits, getattr(null, "limit_margin", None))}
-    return m
+    dt = float(s.t[1] - s.t[0]) if len(s.t) > 1 else 0.0
+    return run_metrics(str(result.controller), s, s, len(s.t), (s,), disturbance_start(result),
+                       dt, getattr(robot, "limits", None), getattr(null, "limit_margin", None),
+                       floors)
 
 #: The entries :func:`format_metrics` shows with ``summary=True`` (the headline values).
 SUMMARY = ("final_work_error_m", "final_orientation_error_rad", "final_joint_error_rad",

@@ -19,8 +19,9 @@ setup: $(STAMP)  ## the virtual environment with the derive and test extras
 sim: $(STAMP)  ## run the chapter's scenario, both controllers, figures in $(OUT)/
 	$(VPY) -m nsctrl.sim paper --out $(OUT)
 
-test: $(STAMP)  ## the whole test suite (slow tests included)
-	$(VPY) -m pytest -q
+TEST_JOBS ?= auto
+test: $(STAMP)  ## the whole test suite (slow tests included), on every core (TEST_JOBS=1: one process)
+	$(VPY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup
 
 derive: $(STAMP)  ## regenerate generated/ from derive/ (SymPy -> CasADi C)
 	PYTHONHASHSEED=0 $(VPY) -m derive --out generated

@@ -66,6 +66,8 @@ def allowed_skips(path: Path = ALLOWED) -> dict[str, str]:
 class Policy:
     """The pytest plugin: collects skips and deselections; in CI turns them into a failure."""
 
+    KEY = "nsctrl_ci_policy_deselected"
+
     def __init__(self, allowed: dict[str, str], enforce: bool):
         self.allowed, self.enforce = allowed, enforce
         self.bad: list[tuple[str, str]] = []  # (node id, what happened)
@@ -82,6 +84,27 @@ class Policy:
         for item in items:
             self._note(item.nodeid, "deselected")
 
+    # pytest-xdist (``make test`` runs the suite on every core): a worker's deselections are
+    # not sent to the controller, which alone decides the exit status; each worker hands
+    # its own list over when it finishes (xdist's ``workeroutput``), and the controller
+    # adds it to its own. Skips reach the controller as reports and are noted there.
+    @pytest.hookimpl(trylast=True)
+    def pytest_sessionfinish(self, session, exitstatus):
+        worker = getattr(session.config, "workeroutput", None)
+        if worker is not None:
+            worker[self.KEY] = [list(b) for b in self.bad if b[1] == "deselected"]
+            return
+        if not self.enforce:
+            return
+        if exitstatus == pytest.ExitCode.NO_TESTS_COLLECTED or (self.bad and exitstatus == 0):
+            session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+    @pytest.hookimpl(optionalhook=True)
+    def pytest_testnodedown(self, node, error):
+        for nodeid, what in getattr(node, "workeroutput", {}).get(self.KEY, []):
+            if (nodeid, what) not in self.bad:  # every worker collects (and deselects) all
+                self.bad.append((nodeid, what))
+
     def pytest_runtest_logreport(self, report):
         if report.skipped:
             kind = "xfailed" if hasattr(report, "wasxfail") else "skipped"
@@ -92,13 +115,6 @@ class Policy:
         if report.skipped:  # a whole module skipped at collection
             reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
             self._note(report.nodeid, f"skipped at collection: {reason}")
-
-    @pytest.hookimpl(trylast=True)
-    def pytest_sessionfinish(self, session, exitstatus):
-        if not self.enforce:
-            return
-        if exitstatus == pytest.ExitCode.NO_TESTS_COLLECTED or (self.bad and exitstatus == 0):
-            session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
     def pytest_terminal_summary(self, terminalreporter, exitstatus):
         if not self.enforce:

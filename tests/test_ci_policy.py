@@ -105,3 +105,39 @@ def test_the_suites_allow_list_is_valid():
     from ci_policy import allowed_skips
 
     assert isinstance(allowed_skips(), dict)
+
+
+XDIST = ("-p", "xdist", "-n", "2")  # as `make test` runs the suite: on two worker processes
+
+
+def test_on_xdist_workers_a_deselection_a_skip_and_a_missing_part_still_fail(tmp_path):
+    suite = SUITE + "def test_other():\n    pass\n"
+    r = run(tmp_path, suite, True, *XDIST, "-k", "not other")
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "test_suite.py::test_other: deselected" in r.stdout, r.stdout
+    assert "test_suite.py::test_skips: skipped" in r.stdout, r.stdout
+    assert "missing part of the test set-up: the Nosuch simulator" in r.stdout, r.stdout
+    assert r.stdout.count("test_suite.py::test_other: deselected") == 1, r.stdout  # once, not per worker
+
+
+def test_on_xdist_workers_a_clean_run_passes_and_a_collection_skip_fails(tmp_path):
+    r = run(tmp_path, SUITE.split("def test_skips")[0], True, *XDIST)
+    assert r.returncode == 0 and "1 passed" in r.stdout, r.stdout + r.stderr
+    suite = "import pytest\npytest.importorskip('no_such_module_nsctrl')\ndef test_never():\n    pass\n"
+    r = run(tmp_path, suite, True, *XDIST)
+    assert r.returncode != 0 and "skipped at collection" in r.stdout, r.stdout + r.stderr
+
+
+def test_an_xdist_group_runs_on_one_worker(tmp_path):
+    """tests/test_franka.py relies on it: its servers all bind 127.0.0.1:1337, so its tests
+    must never run at once (pytest-xdist < 3.9 ignored the group under pytest 9.2)."""
+    out = tmp_path / "workers"
+    out.mkdir()
+    suite = ("import os, pathlib, pytest\npytestmark = pytest.mark.xdist_group('one-port')\n"
+             "@pytest.mark.parametrize('i', range(6))\ndef test_i(i):\n"
+             f"    (pathlib.Path({str(out)!r}) / f'{{i}}.worker').write_text(\n"
+             "        os.environ['PYTEST_XDIST_WORKER'])\n")
+    r = run(tmp_path, suite, True, *XDIST, "--dist", "loadgroup")
+    assert r.returncode == 0 and "6 passed" in r.stdout, r.stdout + r.stderr
+    workers = [p.read_text() for p in out.glob("*.worker")]
+    assert len(workers) == 6 and len(set(workers)) == 1, workers

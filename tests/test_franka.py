@@ -27,6 +27,10 @@ from nsctrl.franka import simserver  # noqa: E402
 from nsctrl.franka.commands import rotation_vector  # noqa: E402
 from nsctrl.model import Robot  # noqa: E402
 
+# One server at a time: every test here binds 127.0.0.1:1337 (libfranka's port), so under
+# pytest-xdist (`make test`) they run one after another on one worker.
+pytestmark = pytest.mark.xdist_group("franka-sim")
+
 HOST = "127.0.0.1"
 DATA = Path(__file__).parent / "data"
 ROOT = Path(__file__).resolve().parent.parent

@@ -32,6 +32,7 @@ from nsctrl.build import BuildError
 from conftest import random_arm_data, unoptimised_env
 from nsctrl.derive import cparts
 from nsctrl.spec import ident, load_scenario
+from nsctrl.spec.reader import short_repr
 
 P4 = build.planar_id(4)  # the model id of the 4-link planar arm
 from nsctrl.simulation import SimulationError, simulate
@@ -215,8 +216,9 @@ def test_bad_file_is_rejected_before_anything_runs(tmp_path, cache, files, arg, 
     r = cli(tmp_path / arg, "--out", "out", *extra, cwd=tmp_path, cache=cache)
     assert r.returncode == 2, r.stderr
     line = one_line(r.stderr)
-    assert line.startswith(f"{PROG}: error: {tmp_path / named}: {field} = "
-                           f"{value.format(dir=tmp_path)}: "), line
+    if "{dir}" in value:  # a path, shown as the reader shows every value (cut to 80 characters)
+        value = short_repr(value.format(dir=tmp_path)[1:-1])
+    assert line.startswith(f"{PROG}: error: {tmp_path / named}: {field} = {value}: "), line
     assert r.stdout == ""
     assert not (tmp_path / "out").exists() and tree(tmp_path) == before
 

@@ -5,6 +5,9 @@
 Side by side, against one franka-sim server (both enforce flags on, bound to ``--host``):
 
 * a bare pylibfranka torque loop: the state to NumPy (q, dq), zero Torques, GC off;
+* the same bare loop sending a precomputed swing of joint 3 (:func:`swing`): the server's
+  plant moves, as under a controller, with nothing computed in the loop (whether a lost
+  cycle is the client's or the moving plant's);
 * nsctrl's loop (:func:`nsctrl.franka.loop.run`): the fr3-null-sweep controller (null-space
   observer), its parameter table held at its last row past the scenario's 20 s, the torque
   limiter, the guards, the recording.
@@ -40,14 +43,25 @@ def stats(compute_us, duration_ms, success) -> dict:
         "success_min": float(np.min(success))}
 
 
-def bare_loop(host: str, cycles: int) -> dict:
-    """Zero torques, the state to NumPy, GC off."""
+def swing(cycles: int, amplitude: float = 3.0, hz: float = 0.5) -> np.ndarray:
+    """The moving bare loop's torques (cycles, 7), N m: ``amplitude sin(2 pi hz t)`` on joint 3
+    (index 2), zero elsewhere, t = k ms; it starts from zero and changes by at most
+    2 pi hz amplitude = 9.4 N m/s (the FCI allows 1000), and swings joint 3 by a few tenths
+    of a radian against the plant's armature, damping and friction."""
+    tau = np.zeros((cycles, 7))
+    tau[:, 2] = amplitude * np.sin(2 * np.pi * hz * 1e-3 * np.arange(cycles))
+    return tau
+
+
+def bare_loop(host: str, cycles: int, torques: np.ndarray | None = None) -> dict:
+    """The state to NumPy, precomputed Torques (zero, or the rows of ``torques``: the plant
+    moves as it does under a controller, with no computation in the loop), GC off."""
     import pylibfranka as franka
 
     robot = franka.Robot(host, franka.RealtimeConfig.kIgnore)
     control = robot.start_torque_control()
-    comp, dur, succ = np.zeros(cycles), np.zeros(cycles), np.zeros(cycles)
-    zeros = [0.0] * 7
+    comp, dur, succ, q3 = np.zeros(cycles), np.zeros(cycles), np.zeros(cycles), np.zeros(cycles)
+    rows = [[0.0] * 7] * cycles if torques is None else [list(map(float, r)) for r in torques]
     clock = time.perf_counter_ns
     gc.disable()
     k, fault = 0, None
@@ -56,17 +70,20 @@ def bare_loop(host: str, cycles: int) -> dict:
             state, duration = control.readOnce()
             t0 = clock()
             q, dq = np.asarray(state.q, float), np.asarray(state.dq, float)  # noqa: F841
-            cmd = franka.Torques(zeros)
+            cmd = franka.Torques(rows[k])
             cmd.motion_finished = k == cycles - 1
             comp[k] = (clock() - t0) * 1e-3
             control.writeOnce(cmd)
             dur[k], succ[k] = duration.to_sec() * 1e3, state.control_command_success_rate
+            q3[k] = q[2]
         k = cycles
     except franka.ControlException as exc:  # reported, not hidden: the cycles up to it count
         fault = str(exc)
     finally:
         gc.enable()
-    return {**stats(comp[:max(k, 2)], dur[:max(k, 2)], succ[:max(k, 2)]), "fault": fault}
+    m = max(k, 2)
+    return {**stats(comp[:m], dur[:m], succ[:m]), "fault": fault,
+            "joint3_travel_rad": float(np.ptp(q3[:m]))}
 
 
 def nsctrl_loop(host: str, cycles: int) -> dict:
@@ -97,7 +114,8 @@ def nsctrl_loop(host: str, cycles: int) -> dict:
                 raise
             fault = str(exc)
     a = rec.arrays()
-    return {**stats(a["compute_us"], a["duration_ms"], a["success"]), "fault": fault}
+    return {**stats(a["compute_us"], a["duration_ms"], a["success"]), "fault": fault,
+            "joint3_travel_rad": float(np.ptp(a["q"][:, 2]))}
 
 
 def main(argv=None) -> int:
@@ -118,6 +136,8 @@ def main(argv=None) -> int:
         with loop_priority():
             out["bare"] = bare_loop(args.host, cycles)
         out["nsctrl"] = nsctrl_loop(args.host, cycles)
+        with loop_priority():  # the same plant motion as a controller's, nothing computed
+            out["bare_moving"] = bare_loop(args.host, cycles, swing(cycles))
     out["added_median_us"] = out["nsctrl"]["compute_us"]["median"] - out["bare"]["compute_us"]["median"]
     text = json.dumps(out, indent=2)
     print(text)

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from benchmarks import cli
@@ -39,3 +40,15 @@ def test_python_m_benchmarks_help():
     r = subprocess.run([sys.executable, "-m", "benchmarks", "--help"], cwd=REPO, capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0 and "--quick" in r.stdout and "--only" in r.stdout, r.stderr
+
+
+def test_the_franka_benchs_moving_bare_loop_sends_what_the_fci_accepts():
+    """benchmarks/franka.py's swing: zero at the first cycle (the FCI's first command starts
+    from zero), on joint 3 only, within the torque-rate limit 1000 N m/s x 1 ms per cycle."""
+    from benchmarks.franka import swing
+
+    tau = swing(60_000)
+    assert tau.shape == (60_000, 7) and tau[0, 2] == 0.0
+    assert np.all(tau[:, [0, 1, 3, 4, 5, 6]] == 0.0)
+    assert np.abs(np.diff(tau, axis=0)).max() <= 2 * np.pi * 0.5 * 3.0 * 1e-3 * (1 + 1e-12)
+    assert np.abs(tau).max() == pytest.approx(3.0, rel=1e-6)  # the full swing is reached

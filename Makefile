@@ -19,8 +19,8 @@ setup: $(STAMP)  ## the virtual environment with the derive and test extras
 sim: $(STAMP)  ## run the chapter's scenario, both controllers, figures in $(OUT)/
 	$(VPY) -m nsctrl.sim paper --out $(OUT)
 
-TEST_JOBS ?= auto
-test: $(STAMP)  ## the whole test suite (slow tests included), on every core (TEST_JOBS=1: one process)
+TEST_JOBS ?= logical
+test: $(STAMP)  ## the whole test suite (slow tests included), one worker per core (TEST_JOBS=0: serially, in one process)
 	$(VPY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup
 
 derive: $(STAMP)  ## regenerate generated/ from derive/ (SymPy -> CasADi C)

@@ -1,65 +1,113 @@
-"""Symbolic proofs of the chapter's identities, by expansion to zero.
+"""Symbolic proofs of the chapter's identities, exact (never sampled).
 
-Each function returns the residual (a SymPy matrix or expression) whose
-expansion must vanish identically; :func:`check_all` expands them and raises
-:class:`IdentityError` naming the first one that does not. No ``simplify`` or
-``trigsimp`` is used: with R reduced by the chain, every residual cancels term
-by term, so the cost grows with the size of the expressions, not exponentially.
+Each ``*_residual`` function computes, from a :class:`View` of a model, the
+residual that must vanish identically; :func:`check_all` and
+:func:`check_all_generic` raise :class:`IdentityError` naming the first one that
+does not. The same residual code runs in two exact representations:
+
+* the planar arm's model in the polynomial ring of :mod:`derive.trigpoly`
+  (sines and cosines of the absolute link angles as variables, the relations
+  C_k^2 + S_k^2 = 1 reduced by their Groebner basis): a residual is zero there
+  exactly when it is zero for every q and every parameter (:func:`planar_view`);
+* the generic symmetric R(q) of undefined SymPy functions, as SymPy expressions
+  expanded to zero (:func:`generic_view`).
+
+No ``simplify`` or ``trigsimp`` is used.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Callable
+
 import sympy as sp
 
-from types import SimpleNamespace
-
 from .lagrangian import SymbolicModel, model_from
+from .trigpoly import TrigRing
 
 
 class IdentityError(AssertionError):
     """An identity of the chapter does not hold for the derived model."""
 
 
-def skew_residual(M: SymbolicModel) -> sp.Matrix:
+@dataclass(frozen=True)
+class View:
+    """The objects of a model that the identities speak about, in one exact representation.
+
+    ``R, S, Rdot`` are lists of rows, ``q, dq, g, h`` lists; ``q_sym`` the SymPy symbols
+    q_i; ``d(e, x)`` is the partial derivative of e in the SymPy symbol x (a q_i or a z_i),
+    the chain rule through every sine and cosine included; ``sym(x)`` represents a further
+    SymPy symbol; ``is_zero(e)`` is the exact zero test; ``rnea(qdd)`` is the tau of (1)
+    by recursive Newton-Euler for the symbols qdd (None where there is none).
+    """
+
+    n: int
+    q_sym: list
+    q: list
+    dq: list
+    R: list
+    S: list
+    Rdot: list
+    g: list
+    T: object
+    U: object
+    h: list
+    d: Callable
+    sym: Callable
+    is_zero: Callable
+    half: object
+    rnea: Callable | None = None
+
+
+def _mv(A: list, v: list) -> list:
+    return [sum((a * x for a, x in zip(row, v)), 0 * v[0]) for row in A]
+
+
+def _dot(u: list, v: list):
+    return sum((a * b for a, b in zip(u, v)), 0 * u[0])
+
+
+def skew_residual(V: View) -> list:
     """S + S^T, which is zero: S is skew-symmetric as a matrix (docs/interpretation.md section 2)."""
-    return M.S + M.S.T
+    return [V.S[i][j] + V.S[j][i] for i in range(V.n) for j in range(i, V.n)]
 
 
-def eq2_residual(M: SymbolicModel) -> sp.Matrix:
+def eq2_residual(V: View) -> list:
     """(2): S dq - 1/2 [Rdot dq - d/dq(dq^T R dq)^T]."""
-    dq, q = M.chain.dq, M.chain.q
-    quad = (dq.T * M.R * dq)[0]
-    grad = sp.Matrix([quad]).jacobian(q).T
-    return M.S * dq - (M.Rdot * dq - grad) / 2
+    quad = _dot(V.dq, _mv(V.R, V.dq))
+    grad = [V.d(quad, qs) for qs in V.q_sym]
+    return [s - (r - gr) * V.half for s, r, gr in zip(_mv(V.S, V.dq), _mv(V.Rdot, V.dq), grad)]
 
 
-def eq3_residual(M: SymbolicModel) -> sp.Expr:
+def eq3_residual(V: View) -> list:
     """(3): dq^T S dq."""
-    dq = M.chain.dq
-    return (dq.T * M.S * dq)[0]
+    return [_dot(V.dq, _mv(V.S, V.dq))]
 
 
-def eq_lagrange_residual(M: SymbolicModel) -> sp.Matrix:
+def eq_lagrange_residual(V: View) -> list:
     """(1) against the Euler-Lagrange equations: with R qdd left out,
 
     d/dt(dT/ddq) - dT/dq + dU/dq - R qdd = Rdot dq - dT/dq + g must equal
     1/2 Rdot dq + S dq + g.
     """
-    q, dq = M.chain.q, M.chain.dq
-    dTdq = sp.Matrix([M.T]).jacobian(q).T
-    lhs = M.Rdot * dq - dTdq + M.g
-    return lhs - (M.Rdot * dq / 2 + M.S * dq + M.g)
+    Rdq, Sdq = _mv(V.Rdot, V.dq), _mv(V.S, V.dq)
+    return [(r - V.d(V.T, qs) + gi) - (r * V.half + s + gi)
+            for r, s, gi, qs in zip(Rdq, Sdq, V.g, V.q_sym)]
 
 
 def pid_symbols(n: int):
-    """Symbols of the PID analysis: z, q_cmd, diagonal gains, alpha."""
-    z = sp.Matrix(sp.symbols(f"z1:{n + 1}", real=True))
-    q_cmd = sp.Matrix(sp.symbols(f"qc1:{n + 1}", real=True))
-    K_P = sp.diag(*sp.symbols(f"KP1:{n + 1}", positive=True))
-    K_I = sp.diag(*sp.symbols(f"KI1:{n + 1}", positive=True))
-    K_D = sp.diag(*sp.symbols(f"KD1:{n + 1}", positive=True))
+    """Symbols of the PID analysis: z, q_cmd, the diagonals of K_P, K_I, K_D, alpha."""
+    z = list(sp.symbols(f"z1:{n + 1}", real=True))
+    q_cmd = list(sp.symbols(f"qc1:{n + 1}", real=True))
+    K_P, K_I, K_D = (list(sp.symbols(f"{k}1:{n + 1}", positive=True)) for k in ("KP", "KI", "KD"))
     alpha = sp.Symbol("alpha", positive=True)
     return z, q_cmd, K_P, K_I, K_D, alpha
+
+
+def _diag_quad(u: list, k: list, v: list):
+    """u^T diag(k) v."""
+    return sum((a * ki * b for a, ki, b in zip(u, k, v)), 0 * u[0])
 
 
 def eq22_residual(n: int) -> sp.Expr:
@@ -67,45 +115,34 @@ def eq22_residual(n: int) -> sp.Expr:
 
     With e = q_cmd - q (q_cmd constant), zd = e (19) and edot = -dq.
     """
-    q = sp.Matrix(sp.symbols(f"q1:{n + 1}", real=True))
-    dq = sp.Matrix(sp.symbols(f"dq1:{n + 1}", real=True))
+    q = list(sp.symbols(f"q1:{n + 1}", real=True))
+    dq = list(sp.symbols(f"dq1:{n + 1}", real=True))
     z, q_cmd, K_P, K_I, K_D, _ = pid_symbols(n)
-    e = q_cmd - q
-    tau = K_P * e + K_I * z - K_D * dq  # (20)
-    Sc = (z.T * K_I * z)[0] / 2 + (e.T * K_D * e)[0] / 2  # (21)
-    state, rate = list(z) + list(q), list(e) + list(dq)
-    dSc = sum(sp.diff(Sc, s) * r for s, r in zip(state, rate))
-    return dSc - ((e.T * tau)[0] - (e.T * K_P * e)[0])
+    e = [qc - qi for qc, qi in zip(q_cmd, q)]
+    tau = [kp * ei + ki * zi - kd * dqi for kp, ei, ki, zi, kd, dqi in zip(K_P, e, K_I, z, K_D, dq)]  # (20)
+    Sc = _diag_quad(z, K_I, z) / 2 + _diag_quad(e, K_D, e) / 2  # (21)
+    dSc = sum(sp.diff(Sc, s) * r for s, r in zip(z + q, e + dq))
+    return dSc - (_dot(e, tau) - _diag_quad(e, K_P, e))
 
 
-def lyapunov_S27(M: SymbolicModel, z, q_cmd, K_P, K_I, K_D, alpha) -> sp.Expr:
-    """The Lyapunov candidate (27)."""
-    q, dq = M.chain.q, M.chain.dq
-    e = q_cmd - q
-    return (
-        alpha * (z.T * K_I * z)[0] / 2
-        + alpha * (e.T * K_D * e)[0] / 2
-        + (z.T * K_I * e)[0]
-        + (dq.T * M.R * dq)[0] / 2
-        + M.U
-        + (e.T * K_P * e)[0] / 2
-        - alpha * (e.T * M.R * dq)[0]
-    )
+def lyapunov_S27(V: View, z, q_cmd, K_P, K_I, K_D, alpha):
+    """The Lyapunov candidate (27) (gains: the diagonals)."""
+    e = [qc - qi for qc, qi in zip(q_cmd, V.q)]
+    return (alpha * _diag_quad(z, K_I, z) * V.half + alpha * _diag_quad(e, K_D, e) * V.half
+            + _diag_quad(z, K_I, e) + _dot(V.dq, _mv(V.R, V.dq)) * V.half + V.U
+            + _diag_quad(e, K_P, e) * V.half - alpha * _dot(e, _mv(V.R, V.dq)))
 
 
-def lyapunov_dS28(M: SymbolicModel, z, q_cmd, K_P, K_I, K_D, alpha) -> sp.Expr:
+def lyapunov_dS28(V: View, z, q_cmd, K_P, K_I, K_D, alpha):
     """The right-hand side of (28)."""
-    q, dq = M.chain.q, M.chain.dq
-    e = q_cmd - q
-    return (
-        -(e.T * (alpha * K_P - K_I) * e)[0]
-        - (dq.T * (K_D - alpha * M.R) * dq)[0]
-        + alpha * (e.T * (-M.Rdot / 2 + M.S) * dq)[0]
-        + alpha * (e.T * M.g)[0]
-    )
+    e = [qc - qi for qc, qi in zip(q_cmd, V.q)]
+    mid = [[s - r * V.half for s, r in zip(srow, rrow)] for srow, rrow in zip(V.S, V.Rdot)]
+    return (-_diag_quad(e, [alpha * kp - ki for kp, ki in zip(K_P, K_I)], e)
+            - _diag_quad(V.dq, K_D, V.dq) + alpha * _dot(V.dq, _mv(V.R, V.dq))
+            + alpha * _dot(e, _mv(mid, V.dq)) + alpha * _dot(e, V.g))
 
 
-def eq28_residual(M: SymbolicModel) -> sp.Expr:
+def eq28_residual(V: View) -> list:
     """(28): dS/dt along the closed loop (23), minus the right-hand side of (28).
 
     dS/dt = dS/dz zd + dS/dq dq + dS/ddq qdd. Since dS/ddq = R (dq - alpha e)
@@ -113,32 +150,25 @@ def eq28_residual(M: SymbolicModel) -> sp.Expr:
     exactly: R qdd = K_P e + K_I z - K_D dq - 1/2 Rdot dq - S dq - g. No inverse
     of R is formed, so the identity is proven for the symbolic R.
     """
-    n, q, dq = M.chain.n, M.chain.q, M.chain.dq
-    z, q_cmd, K_P, K_I, K_D, alpha = pid_symbols(n)
-    e = q_cmd - q
-    S = lyapunov_S27(M, z, q_cmd, K_P, K_I, K_D, alpha)
-    R_qdd = K_P * e + K_I * z - K_D * dq - M.Rdot * dq / 2 - M.S * dq - M.g  # (23)
-    dS = sum(sp.diff(S, zi) * ei for zi, ei in zip(z, e))
-    dS += sum(sp.diff(S, qi) * dqi for qi, dqi in zip(q, dq))
-    dS += ((dq - alpha * e).T * R_qdd)[0]
-    return dS - lyapunov_dS28(M, z, q_cmd, K_P, K_I, K_D, alpha)
+    z_s, qc_s, kp_s, ki_s, kd_s, alpha_s = pid_symbols(V.n)
+    z, q_cmd, K_P, K_I, K_D = ([V.sym(s) for s in syms] for syms in (z_s, qc_s, kp_s, ki_s, kd_s))
+    alpha = V.sym(alpha_s)
+    e = [qc - qi for qc, qi in zip(q_cmd, V.q)]
+    S = lyapunov_S27(V, z, q_cmd, K_P, K_I, K_D, alpha)
+    Rdq, Sdq = _mv(V.Rdot, V.dq), _mv(V.S, V.dq)
+    R_qdd = [kp * ei + ki * zi - kd * dqi - r * V.half - s - gi  # (23)
+             for kp, ei, ki, zi, kd, dqi, r, s, gi in zip(K_P, e, K_I, z, K_D, V.dq, Rdq, Sdq, V.g)]
+    dS = sum((V.d(S, zs) * ei for zs, ei in zip(z_s, e)), 0 * S)
+    dS += sum((V.d(S, qs) * dqi for qs, dqi in zip(V.q_sym, V.dq)), 0 * S)
+    dS += _dot([dqi - alpha * ei for dqi, ei in zip(V.dq, e)], R_qdd)
+    return [dS - lyapunov_dS28(V, z, q_cmd, K_P, K_I, K_D, alpha)]
 
 
-def _is_zero(expr) -> bool:
-    if isinstance(expr, sp.MatrixBase):
-        return all(sp.expand(x) == 0 for x in expr)
-    return sp.expand(expr) == 0
-
-
-def rnea_residual(M: SymbolicModel) -> sp.Matrix:
-    """(1) by recursive Newton-Euler (derive.rnea) minus (1) by the Lagrangian, for symbolic qdd.
-
-    The recursion works with absolute link angles, so the residual is reduced by
-    the chain (products of sin/cos to sums) before it is expanded.
-    """
-    chain = M.chain
-    qdd = sp.Matrix(sp.symbols(f"qdd1:{chain.n + 1}", real=True))
-    return (chain.inverse_dynamics(qdd) - M.R * qdd - M.h).applyfunc(chain.reduce)
+def rnea_residual(V: View) -> list:
+    """(1) by recursive Newton-Euler (derive.rnea) minus (1) by the Lagrangian, for symbolic qdd."""
+    qdd_s = list(sp.symbols(f"qdd1:{V.n + 1}", real=True))
+    qdd = [V.sym(s) for s in qdd_s]
+    return [t - rq - h for t, rq, h in zip(V.rnea(qdd_s), _mv(V.R, qdd), V.h)]
 
 
 CHECKS = {
@@ -156,6 +186,41 @@ GENERIC_CHECKS = ("S + S^T = 0 (skew-symmetry)", "(1) equals the Euler-Lagrange 
                   "(28) dS/dt along (23)")
 
 
+def _rows(A) -> list:
+    return [list(A.row(i)) for i in range(A.rows)]
+
+
+def planar_view(M: SymbolicModel) -> View:
+    """The planar model M in the ring of :class:`derive.trigpoly.TrigRing` (exact)."""
+    chain = M.chain
+    z, q_cmd, K_P, K_I, K_D, alpha = pid_symbols(chain.n)
+    qdd = list(sp.symbols(f"qdd1:{chain.n + 1}", real=True))
+    others = [*chain.dq, *chain.params, *qdd, *z, *q_cmd, *K_P, *K_I, *K_D, alpha]
+    ring = TrigRing(list(chain.q), others)
+    conv = ring.convert
+
+    def mat(A):
+        return [[conv(x) for x in row] for row in _rows(A)]
+
+    def rnea(qdd_s):
+        return [conv(t) for t in chain.inverse_dynamics(qdd_s)]
+
+    return View(chain.n, list(chain.q), [conv(x) for x in chain.q], [conv(x) for x in chain.dq],
+                mat(M.R), mat(M.S), mat(M.Rdot), [conv(x) for x in M.g], conv(M.T), conv(M.U),
+                [conv(x) for x in M.h], ring.d, conv, ring.is_zero, ring.ring.one / 2, rnea)
+
+
+def _expr_is_zero(e) -> bool:
+    return sp.expand(e) == 0
+
+
+def generic_view(M: SymbolicModel) -> View:
+    """A model of SymPy expressions (the generic R(q) of undefined functions) as it is."""
+    return View(M.chain.n, list(M.chain.q), list(M.chain.q), list(M.chain.dq), _rows(M.R),
+                _rows(M.S), _rows(M.Rdot), list(M.g), M.T, M.U, list(M.h), sp.diff, lambda s: s,
+                _expr_is_zero, sp.Rational(1, 2))
+
+
 def generic_model(n: int) -> SymbolicModel:
     """The model of (1)-(3) for an arbitrary symmetric R(q) and U(q) of n joints.
 
@@ -171,25 +236,26 @@ def generic_model(n: int) -> SymbolicModel:
     return model_from(chain, (dq.T * R * dq)[0] / 2, R, U)
 
 
+def prove(V: View, names, label: str) -> list[str]:
+    """Prove the identities ``names`` (keys of CHECKS) for the view V; raise IdentityError."""
+    for name in names:
+        if not all(V.is_zero(r) for r in CHECKS[name](V)):
+            raise IdentityError(f"{label}: identity {name} does not hold")
+    return list(names)
+
+
 def check_all_generic(n_max: int = 7) -> list[str]:
     """Prove skew-symmetry, Euler-Lagrange, (2), (3) and (28) for a symbolic symmetric
     R(q) and U(q) (:func:`generic_model`) of every n from 2 to n_max."""
     for n in range(2, n_max + 1):
-        M = generic_model(n)
-        for name in GENERIC_CHECKS:
-            if not _is_zero(CHECKS[name](M)):
-                raise IdentityError(f"generic n={n}: identity {name} does not hold")
+        prove(generic_view(generic_model(n)), GENERIC_CHECKS, f"generic n={n}")
     return [f"{name} (generic R(q), n = 2..{n_max})" for name in GENERIC_CHECKS]
 
 
-def check_all(M: SymbolicModel) -> list[str]:
-    """Prove every identity for model M; return their names, raise IdentityError if one fails."""
-    proven = []
-    for name, residual in CHECKS.items():
-        if not _is_zero(residual(M)):
-            raise IdentityError(f"n={M.chain.n}: identity {name} does not hold")
-        proven.append(name)
-    if not _is_zero(eq22_residual(M.chain.n)):
+def check_all(M: SymbolicModel, names=tuple(CHECKS)) -> list[str]:
+    """Prove the identities ``names`` (default: every one) for the planar model M, and (22);
+    return their names, raise IdentityError if one fails."""
+    proven = prove(planar_view(M), names, f"n={M.chain.n}")
+    if sp.expand(eq22_residual(M.chain.n)) != 0:
         raise IdentityError(f"n={M.chain.n}: identity (22) dS_c/dt does not hold")
-    proven.append("(22) dS_c/dt = e^T tau - e^T K_P e")
-    return proven
+    return proven + ["(22) dS_c/dt = e^T tau - e^T K_P e"]

@@ -139,6 +139,28 @@ class PlanarChain:
         """J = df/dq of (6), m/rad (2 x n)."""
         return self.fk().applyfunc(sp.expand).jacobian(self.q)
 
+    def kinetic_energy(self) -> sp.Expr:
+        """T of the arm, J, expanded and reduced: what :func:`derive.lagrangian.kinetic_energy`'s
+        sum gives after :meth:`reduce`, written in closed form.
+
+        With w_a = dq_1 + ... + dq_a the rate of link a and L_a = l_a (a < i), lc_i (a = i),
+        the centre of mass of link i moves with |v_i|^2 = sum_ab L_a L_b cos(theta_a -
+        theta_b) w_a w_b (the product-to-sum step of :meth:`reduce` done by hand), so
+        T = sum_i m_i |v_i|^2 / 2 + I_i w_i^2 / 2. Expanded, this is the same expression
+        (tests/test_identities.py), without expanding and reducing the unreduced sum.
+        """
+        w = [sum(self.dq[: a + 1], sp.Integer(0)) for a in range(self.n)]
+        T = sp.Integer(0)
+        for i in range(self.n):
+            L = [*self.l[:i], self.lc[i]]
+            v2 = sp.Integer(0)
+            for a in range(i + 1):
+                v2 += L[a] ** 2 * w[a] ** 2
+                for b in range(a):
+                    v2 += 2 * L[a] * L[b] * sp.cos(self.theta(a) - self.theta(b)) * w[a] * w[b]
+            T += self.m[i] * v2 / 2 + self.I[i] * w[i] ** 2 / 2
+        return sp.expand(T)
+
     def joint_positions(self) -> list[sp.Matrix]:
         """Positions of the joints 1..n and of the tip, m (for drawing the arm)."""
         return [self._point(i, 0) for i in range(self.n)] + [self.fk()]

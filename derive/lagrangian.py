@@ -97,7 +97,18 @@ def time_derivative(M: sp.Matrix, q: sp.Matrix, dq: sp.Matrix, simplify=sp.expan
 
 
 def kinetic_energy(chain) -> sp.Expr:
-    """T = sum_i 1/2 m_i |Jv_i dq|^2 + 1/2 (Jw_i dq)^T I_i (Jw_i dq), J."""
+    """T = sum_i 1/2 m_i |Jv_i dq|^2 + 1/2 (Jw_i dq)^T I_i (Jw_i dq), J.
+
+    A chain that has this sum in closed form (``chain.kinetic_energy()``, the planar arm)
+    supplies it; otherwise it is summed here and reduced by the chain.
+    """
+    if hasattr(chain, "kinetic_energy"):
+        return chain.kinetic_energy()
+    return kinetic_energy_sum(chain)
+
+
+def kinetic_energy_sum(chain) -> sp.Expr:
+    """The sum of :func:`kinetic_energy` over the bodies of any chain, reduced by the chain, J."""
     q, dq = chain.q, chain.dq
     T = sp.Integer(0)
     for i in range(chain.n_bodies):
@@ -151,5 +162,6 @@ def derive(chain) -> SymbolicModel:
     """Derive R, U, g, C, Rdot, S, f, J, Jdot of a chain from its Lagrangian:
     R is the Hessian of the kinetic energy in dq."""
     T = kinetic_energy(chain)
-    R = sp.hessian(T, chain.dq).applyfunc(chain.simplify)
+    grad = jacobian(sp.Matrix([T]), chain.dq)  # dT/ddq (1 x n), then its Jacobian: the Hessian
+    R = jacobian(grad.T, chain.dq).applyfunc(chain.simplify)
     return model_from(chain, T, R, potential_energy(chain))

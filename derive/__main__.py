@@ -28,6 +28,11 @@ ROBOTS = ROOT / "nsctrl" / "robots"
 # URDF robots shipped with generated code: their robot files in nsctrl/robots (URDF, base, tip)
 URDF_ROBOTS = ("panda", "fr3")
 SHIPPED = [*(f"planar{n}" for n in range(MAX_JOINTS, MIN_JOINTS - 1, -1)), *URDF_ROBOTS]
+GENERIC = "generic"  # the job of the proofs for a generic symmetric R(q)
+# CPU seconds of each job, measured (docs/performance.md): the pool takes the longest first,
+# so that the last job to start is a short one and both processes finish together
+COST = {"planar7": 9.0, "panda": 7.5, "fr3": 7.5, "planar6": 4.5, GENERIC: 3.0, "planar5": 2.2,
+        "planar4": 1.0, "planar3": 0.4, "planar2": 0.2}
 
 
 def chain_of(name: str):
@@ -59,13 +64,12 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "__init__.py").write_text(INIT)
-    order = sorted(args.robot, key=lambda r: (r not in URDF_ROBOTS, SHIPPED.index(r)))  # longest first
+    order = sorted([*args.robot, GENERIC], key=lambda r: -COST[r])  # longest first
     try:
         with ProcessPoolExecutor(max_workers=args.jobs) as ex:
-            # submitted longest first; the generic proofs after the two longest robots
-            jobs = [ex.submit(one, name, args.out) for name in order[:2]]
-            generic = ex.submit(timed_generic)
-            jobs += [generic, *(ex.submit(one, name, args.out) for name in order[2:])]
+            jobs = [ex.submit(timed_generic) if name == GENERIC else ex.submit(one, name, args.out)
+                    for name in order]
+            generic = jobs[order.index(GENERIC)]
             for job in jobs:
                 if job is generic:
                     proven, dt = job.result()

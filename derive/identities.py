@@ -190,35 +190,41 @@ def _rows(A) -> list:
     return [list(A.row(i)) for i in range(A.rows)]
 
 
-def planar_view(M: SymbolicModel) -> View:
-    """The planar model M in the ring of :class:`derive.trigpoly.TrigRing` (exact)."""
+def ring_view(M: SymbolicModel, params=(), functions=()) -> View:
+    """The model M in the exact ring of :class:`derive.trigpoly.TrigRing`: its symbols q, dq,
+    ``params``, the symbols of (23)-(28) and of qdd; ``functions`` the undefined functions of q
+    (with their first derivatives). Every entry is converted exactly or the conversion fails."""
     chain = M.chain
     z, q_cmd, K_P, K_I, K_D, alpha = pid_symbols(chain.n)
     qdd = list(sp.symbols(f"qdd1:{chain.n + 1}", real=True))
-    others = [*chain.dq, *chain.params, *qdd, *z, *q_cmd, *K_P, *K_I, *K_D, alpha]
-    ring = TrigRing(list(chain.q), others)
+    others = [*chain.dq, *params, *qdd, *z, *q_cmd, *K_P, *K_I, *K_D, alpha]
+    ring = TrigRing(list(chain.q), others, tuple(functions))
     conv = ring.convert
 
     def mat(A):
         return [[conv(x) for x in row] for row in _rows(A)]
 
-    def rnea(qdd_s):
-        return [conv(t) for t in chain.inverse_dynamics(qdd_s)]
+    rnea = None
+    if hasattr(chain, "inverse_dynamics"):
+        def rnea(qdd_s):
+            return [conv(t) for t in chain.inverse_dynamics(qdd_s)]
 
     return View(chain.n, list(chain.q), [conv(x) for x in chain.q], [conv(x) for x in chain.dq],
                 mat(M.R), mat(M.S), mat(M.Rdot), [conv(x) for x in M.g], conv(M.T), conv(M.U),
                 [conv(x) for x in M.h], ring.d, conv, ring.is_zero, ring.ring.one / 2, rnea)
 
 
-def _expr_is_zero(e) -> bool:
-    return sp.expand(e) == 0
+def planar_view(M: SymbolicModel) -> View:
+    """The planar model M in the ring (sines and cosines of the link angles as variables)."""
+    return ring_view(M, M.chain.params)
 
 
 def generic_view(M: SymbolicModel) -> View:
-    """A model of SymPy expressions (the generic R(q) of undefined functions) as it is."""
-    return View(M.chain.n, list(M.chain.q), list(M.chain.q), list(M.chain.dq), _rows(M.R),
-                _rows(M.S), _rows(M.Rdot), list(M.g), M.T, M.U, list(M.h), sp.diff, lambda s: s,
-                _expr_is_zero, sp.Rational(1, 2))
+    """The generic model (:func:`generic_model`) in the ring: its R_ij(q) and U(q) and their
+    first partial derivatives as variables."""
+    n = M.chain.n
+    functions = [M.R[i, j] for i in range(n) for j in range(i, n)] + [M.U]
+    return ring_view(M, (), functions)
 
 
 def generic_model(n: int) -> SymbolicModel:
@@ -231,7 +237,7 @@ def generic_model(n: int) -> SymbolicModel:
     dq = sp.Matrix(sp.symbols(f"dq1:{n + 1}", real=True))
     R = sp.Matrix(n, n, lambda i, j: sp.Function(f"R{min(i, j) + 1}{max(i, j) + 1}")(*q))
     U = sp.Function("U")(*q)
-    chain = SimpleNamespace(n=n, q=q, dq=dq, simplify=sp.expand, fk=lambda: sp.zeros(1, 1),
+    chain = SimpleNamespace(n=n, q=q, dq=dq, simplify=lambda e: e, fk=lambda: sp.zeros(1, 1),
                             jacobian=lambda: sp.zeros(1, n))
     return model_from(chain, (dq.T * R * dq)[0] / 2, R, U)
 

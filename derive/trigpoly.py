@@ -21,29 +21,39 @@ quotient. No SymPy expression is expanded: sums and products are those of
 from __future__ import annotations
 
 import sympy as sp
+from sympy.core.function import AppliedUndef
 from sympy.polys.domains import QQ
 from sympy.polys.rings import ring as poly_ring
 
 
 class TrigRing:
-    """QQ[q, C, S, other symbols] for the planar chain of n joints q (a list of SymPy symbols).
+    """QQ[q, C, S, other symbols, jets] for a chain of n joints q (a list of SymPy symbols).
 
     ``others`` are the further symbols (rates, parameters, gains) as they appear in the
-    SymPy expressions given to :meth:`convert`; each becomes a generator.
+    SymPy expressions given to :meth:`convert`; each becomes a generator. ``functions``
+    are undefined functions of q (the generic R_ij(q), U(q)): each f(q) and each first
+    partial derivative df/dq_k is a generator (its jet), and d/dq_k maps f to df/dq_k.
+    Distinct jets are algebraically independent for arbitrary functions, so a polynomial
+    in them is zero for every f exactly when it is zero in the ring.
     """
 
-    def __init__(self, q: list, others: list) -> None:
+    def __init__(self, q: list, others: list, functions: tuple = ()) -> None:
         self.n = n = len(q)
         cs = sp.symbols(f"C_1:{n + 1}"), sp.symbols(f"S_1:{n + 1}")
-        gens = [*q, *cs[0], *cs[1], *others]
-        if len(set(gens)) != len(gens):
+        jets = [f.diff(qk) for f in functions for qk in q]
+        keys = [*q, *cs[0], *cs[1], *others, *functions, *jets]
+        if len(set(keys)) != len(keys):
             raise ValueError("the symbols of a TrigRing must be distinct")
-        self.ring, *elems = poly_ring(gens, QQ)
-        self.index = {s: i for i, s in enumerate(gens)}
-        self.elem = dict(zip(gens, elems))
+        self.ring, *elems = poly_ring([sp.Dummy(f"x{i}") for i in range(len(keys))], QQ)
+        self.index = {s: i for i, s in enumerate(keys)}
+        self.elem = dict(zip(keys, elems))
         self.q_idx = list(range(n))
         self.c_idx = list(range(n, 2 * n))
         self.s_idx = list(range(2 * n, 3 * n))
+        first = 3 * n + len(others)  # f_a at first + a, df_a/dq_k at first + F + a n + k
+        F = len(functions)
+        self.f_idx = list(range(first, first + F))
+        self.jet_idx = {(a, k): first + F + a * n + k for a in range(F) for k in range(n)}
         self.q = list(q)
         self._memo: dict = {}
         self._trig: dict = {}
@@ -58,10 +68,10 @@ class TrigRing:
         hit = memo.get(expr)
         if hit is not None:
             return hit
-        if isinstance(expr, sp.Symbol):
-            if expr not in self.elem:
-                raise ValueError(f"symbol {expr} is not a generator of the ring")
+        if expr in self.elem:
             out = self.elem[expr]
+        elif isinstance(expr, (sp.Symbol, AppliedUndef, sp.Derivative)):
+            raise ValueError(f"{expr} is not a generator of the ring")
         elif isinstance(expr, sp.Rational):
             out = self.ring(QQ(int(expr.p), int(expr.q)))
         elif isinstance(expr, sp.Add):
@@ -110,15 +120,23 @@ class TrigRing:
 
     # -- calculus and the zero test -----------------------------------------------
     def d(self, p, x: sp.Symbol):
-        """dp/dx for x a generator; for x = q_i the chain rule through every theta_k, k >= i."""
+        """dp/dx for x a generator; for x = q_i the chain rule through every theta_k, k >= i,
+        and every function f(q) (to its jet df/dq_i)."""
         i = self.index[x]
         if i not in self.q_idx:
             return p.diff(self.ring.gens[i])
         pairs = [(self.c_idx[k], self.s_idx[k]) for k in range(i, self.n)]
+        jets = [(fi, self.jet_idx[a, i]) for a, fi in enumerate(self.f_idx)]
+        second = set(self.jet_idx.values())
         out: dict = {}
         for monom, coeff in p.items():
             if monom[i]:
                 self._add(out, monom, ((i, -1),), coeff * monom[i])
+            for fi, ji in jets:
+                if monom[fi]:  # d f^a / dq_i = a f^(a-1) df/dq_i
+                    self._add(out, monom, ((fi, -1), (ji, 1)), coeff * monom[fi])
+            if second and any(monom[j] for j in second):
+                raise ValueError("second derivatives of the functions are not in the ring")
             for ci, si in pairs:
                 if monom[ci]:  # d C^a / dq = -a C^(a-1) S
                     self._add(out, monom, ((ci, -1), (si, 1)), -coeff * monom[ci])

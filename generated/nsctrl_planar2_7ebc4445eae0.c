@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 1375fc9e901f005171842d95dac6b6c309136ddf2e4cc6704bbd5671b9c5fc45
+ * derive sources sha256: e388cdc0aa2baec4525b97afdb2dcc342f7594147b69351ec7a78e2d84739b55
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

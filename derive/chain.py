@@ -180,5 +180,5 @@ class PlanarChain:
 
     @staticmethod
     def simplify(expr: sp.Expr) -> sp.Expr:
-        """Every entry of the model is kept expanded (the identities are proven by expansion)."""
+        """Every entry of the model is kept expanded (the form the generated C is written from)."""
         return sp.expand(expr)

@@ -4,7 +4,7 @@ Works on any chain object with the attributes of :class:`derive.chain.PlanarChai
 or :class:`derive.spatial.SpatialChain` (``n, n_bodies, q, dq, com_position,
 angular_velocity_jacobian, inertia, mass, gravity, fk, jacobian, reduce,
 simplify``); nothing here is planar. A chain's ``simplify`` is applied to every
-entry: the planar chain expands (its identities are proven by expansion to zero),
+entry: the planar chain expands (the generated C is written from the expanded entries),
 the spatial chain keeps DAGs (docs/spatial.md).
 
 Units: R kg m^2, S and Rdot kg m^2/s, g and tau N m, U J, f m, J m/rad.

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: e388cdc0aa2baec4525b97afdb2dcc342f7594147b69351ec7a78e2d84739b55
+ * derive sources sha256: 46afd8aa34cad46204ef9031abf97a910a5b0407aab05fe34e338004bdaac95e
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -3,16 +3,19 @@
 Each ``*_residual`` function computes, from a :class:`View` of a model, the
 residual that must vanish identically; :func:`check_all` and
 :func:`check_all_generic` raise :class:`IdentityError` naming the first one that
-does not. The same residual code runs in two exact representations:
+does not. The residuals are computed in the exact polynomial ring of
+:mod:`derive.trigpoly` (rational coefficients, nothing sampled or rounded):
 
-* the planar arm's model in the polynomial ring of :mod:`derive.trigpoly`
-  (sines and cosines of the absolute link angles as variables, the relations
-  C_k^2 + S_k^2 = 1 reduced by their Groebner basis): a residual is zero there
-  exactly when it is zero for every q and every parameter (:func:`planar_view`);
-* the generic symmetric R(q) of undefined SymPy functions, as SymPy expressions
-  expanded to zero (:func:`generic_view`).
+* the planar arm (:func:`planar_view`): the sines and cosines of the absolute link
+  angles are variables and the relations C_k^2 + S_k^2 = 1 are reduced by their
+  Groebner basis, so a residual is zero there exactly when it is zero for every q
+  and every parameter;
+* the generic symmetric R(q) (:func:`generic_view`): the undefined functions R_ij(q),
+  U(q) and their first partial derivatives are variables, so a residual zero there
+  is zero for every robot of n joints.
 
-No ``simplify`` or ``trigsimp`` is used.
+Only (22), which involves no model, is expanded as a SymPy expression. No
+``simplify`` or ``trigsimp`` is used.
 """
 
 from __future__ import annotations
@@ -258,10 +261,10 @@ def check_all_generic(n_max: int = 7) -> list[str]:
     return [f"{name} (generic R(q), n = 2..{n_max})" for name in GENERIC_CHECKS]
 
 
-def check_all(M: SymbolicModel, names=tuple(CHECKS)) -> list[str]:
-    """Prove the identities ``names`` (default: every one) for the planar model M, and (22);
-    return their names, raise IdentityError if one fails."""
-    proven = prove(planar_view(M), names, f"n={M.chain.n}")
+def check_all(M: SymbolicModel) -> list[str]:
+    """Prove every identity for the planar model M, and (22); return their names, raise
+    IdentityError if one fails."""
+    proven = prove(planar_view(M), CHECKS, f"n={M.chain.n}")
     if sp.expand(eq22_residual(M.chain.n)) != 0:
         raise IdentityError(f"n={M.chain.n}: identity (22) dS_c/dt does not hold")
     return proven + ["(22) dS_c/dt = e^T tau - e^T K_P e"]

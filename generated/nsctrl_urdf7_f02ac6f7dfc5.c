@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 46afd8aa34cad46204ef9031abf97a910a5b0407aab05fe34e338004bdaac95e
+ * derive sources sha256: 665cd4cb22d28832b1129f8f82f8c5a564f34fdfa604406562da97c78b8d2762
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

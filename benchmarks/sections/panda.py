@@ -28,14 +28,14 @@ PANDA_CALLS = ("R", "g", "h", "J", "fk", "pose", "forward_dynamics")
 PANDA_SIZES = ("R", "h", "qdd", "rk4", "S", "J")
 PANDA_TARGETS = {  # the issue's targets for URDF arms
     "call_vs_pinocchio": 1.0,     # each Panda model call from Python no slower than Pinocchio's
-    "rk4_vs_mujoco": 0.2,         # the Panda's RK4 step in C <= 0.2 x MuJoCo's RK4 step
-    "first_from_urdf_s": 60.0,    # a new URDF's first from_urdf (derive + generate + compile)
+    "rk4_vs_mujoco": 0.15,        # the Panda's RK4 step in C <= 0.15 x MuJoCo's step (issue 19)
+    "first_from_urdf_s": 8.0,     # a new 7-joint URDF's first from_urdf, derive + compile (issue 19)
     "cached_from_urdf_s": 0.1,    # a cached one, in a new process
-    "derive_all_s": 120.0,        # python -m derive for every shipped robot
+    "derive_all_s": 40.0,         # python -m derive for every shipped robot (issue 19)
     # the chapter's controllers on the Panda (panda-pose, panda-position; pid and nso)
-    "loop_vs_mujoco": 0.3,        # a closed-loop period of nsctrl.simulate <= 0.3 x MuJoCo's step
+    "loop_vs_mujoco": 0.2,        # a closed-loop period of nsctrl.simulate <= 0.2 x MuJoCo's step (issue 19)
     "baseline_over_loop": 1 / 25,  # >= 25 x faster than NumPy + Pinocchio (as loop / baseline <= 1/25)
-    "controller_c_us": 1.0,       # the generated controller alone in C
+    "controller_c_us": 0.5,       # the generated controller alone in C (issue 19)
     "controller_step_us": 3.0,    # Controller.step from Python
 }
 PANDA_SCENARIOS = ("panda-pose", "panda-position")

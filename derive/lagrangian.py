@@ -4,7 +4,7 @@ Works on any chain object with the attributes of :class:`derive.chain.PlanarChai
 or :class:`derive.spatial.SpatialChain` (``n, n_bodies, q, dq, com_position,
 angular_velocity_jacobian, inertia, mass, gravity, fk, jacobian, reduce,
 simplify``); nothing here is planar. A chain's ``simplify`` is applied to every
-entry: the planar chain expands (its identities are proven by expansion to zero),
+entry: the planar chain expands (the generated C is written from the expanded entries),
 the spatial chain keeps DAGs (docs/spatial.md).
 
 Units: R kg m^2, S and Rdot kg m^2/s, g and tau N m, U J, f m, J m/rad.
@@ -99,7 +99,18 @@ def time_derivative(M: sp.Matrix, q: sp.Matrix, dq: sp.Matrix, simplify=sp.expan
 
 
 def kinetic_energy(chain) -> sp.Expr:
-    """T = sum_i 1/2 m_i |Jv_i dq|^2 + 1/2 (Jw_i dq)^T I_i (Jw_i dq), J."""
+    """T = sum_i 1/2 m_i |Jv_i dq|^2 + 1/2 (Jw_i dq)^T I_i (Jw_i dq), J.
+
+    A chain that has this sum in closed form (``chain.kinetic_energy()``, the planar arm)
+    supplies it; otherwise it is summed here and reduced by the chain.
+    """
+    if hasattr(chain, "kinetic_energy"):
+        return chain.kinetic_energy()
+    return kinetic_energy_sum(chain)
+
+
+def kinetic_energy_sum(chain) -> sp.Expr:
+    """The sum of :func:`kinetic_energy` over the bodies of any chain, reduced by the chain, J."""
     q, dq = chain.q, chain.dq
     T = sp.Integer(0)
     for i in range(chain.n_bodies):
@@ -153,5 +164,6 @@ def derive(chain) -> SymbolicModel:
     """Derive R, U, g, C, Rdot, S, f, J, Jdot of a chain from its Lagrangian:
     R is the Hessian of the kinetic energy in dq."""
     T = kinetic_energy(chain)
-    R = sp.hessian(T, chain.dq).applyfunc(chain.simplify)
+    grad = jacobian(sp.Matrix([T]), chain.dq)  # dT/ddq (1 x n), then its Jacobian: the Hessian
+    R = jacobian(grad.T, chain.dq).applyfunc(chain.simplify)
     return model_from(chain, T, R, potential_energy(chain))

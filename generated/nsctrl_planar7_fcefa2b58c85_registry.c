@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 752ebfb02d71ac93f0edb48cf93e7d35a273431ebb9d2cf44bd766d19f1b324a
+ * derive sources sha256: 665cd4cb22d28832b1129f8f82f8c5a564f34fdfa604406562da97c78b8d2762
  */
 #include "nsctrl_planar7_fcefa2b58c85.h"
 #include "nsctrl_registry.h"

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 665cd4cb22d28832b1129f8f82f8c5a564f34fdfa604406562da97c78b8d2762
+ * derive sources sha256: c149977c62354f306e93e94b2f810d32fd8a2a9ef2782edde4d0d5217d027a87
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -21,6 +21,7 @@ sim: $(STAMP)  ## run the chapter's scenario, both controllers, figures in $(OUT
 
 TEST_JOBS ?= logical
 test: $(STAMP)  ## the whole test suite (slow tests included), one worker per core (TEST_JOBS=0: serially, in one process)
+	$(VPY) -m nsctrl.build >/dev/null  # the shipped libraries first, on every core (a no-op when cached)
 	$(VPY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup
 
 derive: $(STAMP)  ## regenerate generated/ from derive/ (SymPy -> CasADi C)

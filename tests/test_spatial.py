@@ -90,6 +90,12 @@ def rel(a, b, scale=None) -> float:
     return float(np.max(np.abs(a - b)) / s)
 
 
+# The seeded random chains (the session fixture random_arms) are derived and compiled once:
+# under pytest-xdist (`make test`) this module runs on one worker, so that a second worker
+# does not wait for (or repeat) the same derivation.
+pytestmark = pytest.mark.xdist_group("random-arms")
+
+
 @pytest.fixture(scope="module", autouse=True)
 def report_worst():
     yield

@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 import nsctrl
+import xdist_machine
 from ci_policy import Policy, allowed_skips, in_ci
 
 REPO = Path(__file__).resolve().parents[1]
@@ -64,6 +65,7 @@ def pytest_configure(config):
     """In CI a skip, an xfail or a deselection fails the run unless tests/allowed_skips.toml
     lists it with its reason (tests/ci_policy.py)."""
     config.pluginmanager.register(Policy(allowed_skips(), enforce=in_ci()), "nsctrl-ci-policy")
+    xdist_machine.register(config)  # on every core: one BLAS thread, exclusive real-time tests
 
 
 def random_arm_data(n: int, seed: int) -> dict:

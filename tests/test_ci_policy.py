@@ -4,6 +4,7 @@ allowed skip does not; outside CI skips are reported and the run passes."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -141,3 +142,39 @@ def test_an_xdist_group_runs_on_one_worker(tmp_path):
     assert r.returncode == 0 and "6 passed" in r.stdout, r.stdout + r.stderr
     workers = [p.read_text() for p in out.glob("*.worker")]
     assert len(workers) == 6 and len(set(workers)) == 1, workers
+
+
+MACHINE_CONFTEST = """
+import xdist_machine
+
+def pytest_configure(config):
+    xdist_machine.register(config)
+"""
+
+
+def test_an_exclusive_test_runs_alone_and_the_others_in_parallel(tmp_path):
+    """tests/xdist_machine.py: under -n 2, no other test overlaps an ``exclusive`` one (the
+    Franka runs), the other tests do overlap each other, and the workers get one BLAS thread."""
+    out = tmp_path / "spans"
+    out.mkdir()
+    record = (f"import json, os, pathlib, time, pytest\nOUT = pathlib.Path({str(out)!r})\n"
+              "def span(name, seconds):\n    t0 = time.monotonic(); time.sleep(seconds)\n"
+              "    (OUT / name).write_text(json.dumps([t0, time.monotonic(),"
+              " os.environ.get('OPENBLAS_NUM_THREADS')]))\n")
+    suite = record + "@pytest.mark.exclusive\ndef test_x():\n    span('x', 1.0)\n"  # first:
+    # without the lock, the other worker's first tests would run beside it
+    suite += "".join(f"def test_n{i}():\n    span('n{i}', 0.3)\n" for i in range(10))
+    (tmp_path / "conftest.py").write_text(MACHINE_CONFTEST)
+    (tmp_path / "test_suite.py").write_text(suite)
+    env = {k: v for k, v in os.environ.items() if k not in ("CI", "OPENBLAS_NUM_THREADS")}
+    env.update(PYTHONPATH=str(HERE), PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p",
+                        "xdist", "-n", "2", str(tmp_path)], cwd=tmp_path,
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "11 passed" in r.stdout, r.stdout + r.stderr
+    spans = {p.name: json.loads(p.read_text()) for p in out.iterdir()}
+    x0, x1, _ = spans.pop("x")
+    assert all(b <= x0 or a >= x1 for a, b, _ in spans.values()), spans  # none overlaps x
+    normal = sorted(spans.values())
+    assert any(normal[i + 1][0] < normal[i][1] for i in range(len(normal) - 1))  # parallel
+    assert {threads for *_, threads in spans.values()} == {"1"}

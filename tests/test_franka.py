@@ -28,8 +28,10 @@ from nsctrl.franka.commands import rotation_vector  # noqa: E402
 from nsctrl.model import Robot  # noqa: E402
 
 # One server at a time: every test here binds 127.0.0.1:1337 (libfranka's port), so under
-# pytest-xdist (`make test`) they run one after another on one worker.
-pytestmark = pytest.mark.xdist_group("franka-sim")
+# pytest-xdist (`make test`) they run one after another on one worker, and each with no
+# other test running (a second worker's load aborted a 1 kHz run here:
+# communication_constraints_violation; tests/xdist_machine.py).
+pytestmark = [pytest.mark.xdist_group("franka-sim"), pytest.mark.exclusive]
 
 HOST = "127.0.0.1"
 DATA = Path(__file__).parent / "data"

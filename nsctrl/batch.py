@@ -47,7 +47,7 @@ from .spec import Scenario
 from .construction import model_id_of
 from .progress import ProgressBar
 from .simulation import Result, SimulationError
-from .workers import start_method
+from .workers import POLL_S, HeldSignals, start_method
 
 __all__ = ["simulate_batch"]
 
@@ -221,14 +221,21 @@ def _run_pool(scenarios: list[Scenario], workers: int, models: tuple, tally: _Ta
             frozen = ctx.get_start_method() == "fork"
             if frozen:
                 gc.freeze()
+            held = HeldSignals()  # a Ctrl-C raised inside the pool's submit() or wait() can hang it
+            held.hold()
             try:
                 pending = {pool.submit(_run, i, sc, outdir) for i, sc in enumerate(scenarios)}
             finally:
                 if frozen:
                     gc.unfreeze()
+                held.release()
             try:
                 while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    held.hold()
+                    try:
+                        finished, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                    finally:
+                        held.release()
                     for fut in finished:
                         index, path = fut.result()
                         tally.finish(index, _collect(path))

@@ -1,19 +1,23 @@
-"""How worker processes are started (nsctrl.simulate_batch, nsctrl.study's process pool)."""
+"""How worker processes are started, and how a Ctrl-C reaches the loop that waits for them
+(nsctrl.simulate_batch, nsctrl.study's process pool)."""
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import threading
 
-__all__ = ["start_method"]
+__all__ = ["start_method", "HeldSignals", "POLL_S"]
+
+#: Seconds between a pool loop's looks at a held-back SIGINT or SIGTERM.
+POLL_S = 0.1
 
 
 def start_method() -> str:
     """``fork`` where the platform has it and no other Python thread runs (forking a
     threaded process can deadlock the child), else ``forkserver`` or ``spawn``;
     ``NSCTRL_BATCH_START`` overrides it."""
-    import threading
-
     env = os.environ.get("NSCTRL_BATCH_START")
     if env:
         return env
@@ -21,3 +25,40 @@ def start_method() -> str:
     if "fork" in methods and threading.active_count() == 1:
         return "fork"
     return "forkserver" if "forkserver" in methods else "spawn"
+
+
+class HeldSignals:
+    """SIGINT and SIGTERM held back while this (main) thread is inside the process pool's
+    machinery, and acted on when it is out of it.
+
+    A handler's exception (KeyboardInterrupt) raised inside ``concurrent.futures.wait`` or
+    ``submit`` can leave a future's lock held; the pool's manager thread then waits for that
+    lock forever, and so do ``shutdown`` and the interpreter's exit (a Ctrl-C hung a study
+    in CI this way: tests/test_study_run.py shows it). Between :meth:`hold` and
+    :meth:`release` a signal is only recorded; :meth:`release` puts the handlers back and
+    calls the recorded signal's own handler, so it raises where no lock is held. Signals
+    with no Python handler (ignored, or the default action) are left as they are, and so
+    is everything off the main thread, where handlers cannot be set."""
+
+    def __init__(self):
+        self.handlers: dict = {}
+        self.caught: list[int] = []
+
+    def _record(self, signum, frame):
+        self.caught.append(signum)
+
+    def hold(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if callable(signal.getsignal(sig)):
+                self.handlers[sig] = signal.signal(sig, self._record)
+
+    def release(self) -> None:
+        handlers, self.handlers = self.handlers, {}
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        if self.caught:
+            signum = self.caught[0]
+            self.caught.clear()
+            handlers[signum](signum, None)

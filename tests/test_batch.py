@@ -131,3 +131,45 @@ def test_other_start_methods_give_the_same_results(method, monkeypatch):
     assert isinstance(out[1], SimulationError)
     assert_same(out[0], simulate(scenarios[0], progress=False))
     assert_same(out[2], simulate(scenarios[2], progress=False))
+
+
+# A Ctrl-C made to land inside concurrent.futures' wait() after it took every pending
+# future's lock (as one did in a study in CI): raised there, the KeyboardInterrupt left the
+# locks held and the pool's shutdown waited for them forever. simulate_batch holds the
+# signal back until it is out of the pool's machinery (nsctrl.workers.HeldSignals).
+SIGINT_INSIDE_WAIT = """
+import dataclasses, os, signal, sys
+from concurrent.futures import _base
+from nsctrl.batch import simulate_batch
+from nsctrl.spec import load_scenario
+
+calls = [0]
+
+def enter(self):
+    for future in self.futures:
+        future._condition.acquire()
+    calls[0] += 1
+    if calls[0] == 2:
+        os.kill(os.getpid(), signal.SIGINT)
+
+_base._AcquireFutures.__enter__ = enter
+sc = dataclasses.replace(load_scenario("paper"), duration=0.5, record_every=5)
+try:
+    simulate_batch([sc] * 8, workers=2, progress=False)
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
+def test_a_sigint_inside_the_pools_wait_ends_the_batch(tmp_path):
+    import subprocess
+
+    proc = subprocess.Popen([sys.executable, "-c", SIGINT_INSIDE_WAIT], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _, err = proc.communicate(timeout=120)  # about 3 s here; a hang never ends
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("simulate_batch hung after a SIGINT inside the pool's wait()")
+    assert proc.returncode == 130, err

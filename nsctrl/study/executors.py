@@ -25,14 +25,13 @@ from __future__ import annotations
 import gc
 import multiprocessing
 import os
-import signal
-import threading
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Iterable, Iterator
 
+from ..workers import POLL_S, HeldSignals
 from . import runner
 
 __all__ = ["Task", "tasks", "LocalExecutor", "DaskExecutor", "StudyFailed", "IN_FLIGHT"]
@@ -41,45 +40,6 @@ __all__ = ["Task", "tasks", "LocalExecutor", "DaskExecutor", "StudyFailed", "IN_
 IN_FLIGHT = 2
 #: Times the local pool is started anew after a worker died, per study.
 MAX_RESTARTS = 3
-#: Seconds between the local pool loop's looks at a held-back SIGINT or SIGTERM.
-POLL_S = 0.1
-
-
-class _HeldSignals:
-    """SIGINT and SIGTERM held back while this (main) thread is inside the process pool's
-    machinery, and acted on when it is out of it.
-
-    A handler's exception (KeyboardInterrupt) raised inside ``concurrent.futures.wait`` or
-    ``submit`` can leave a future's lock held; the pool's manager thread then waits for that
-    lock forever, and so do ``shutdown`` and the interpreter's exit (a Ctrl-C hung a study
-    in CI this way: tests/test_study_run.py shows it). Between :meth:`hold` and
-    :meth:`release` a signal is only recorded; :meth:`release` puts the handlers back and
-    calls the recorded signal's own handler, so it raises where no lock is held. Signals
-    with no Python handler (ignored, or the default action) are left as they are, and so
-    is everything off the main thread, where handlers cannot be set."""
-
-    def __init__(self):
-        self.handlers: dict = {}
-        self.caught: list[int] = []
-
-    def _record(self, signum, frame):
-        self.caught.append(signum)
-
-    def hold(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            if callable(signal.getsignal(sig)):
-                self.handlers[sig] = signal.signal(sig, self._record)
-
-    def release(self) -> None:
-        handlers, self.handlers = self.handlers, {}
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
-        if self.caught:
-            signum = self.caught[0]
-            self.caught.clear()
-            handlers[signum](signum, None)
 
 
 @dataclass(frozen=True)
@@ -168,7 +128,7 @@ class LocalExecutor:
         todo = iter(tasks)
         retry: deque = deque()  # tasks of a broken pool, sent again first
         pending: dict = {}
-        held = _HeldSignals()
+        held = HeldSignals()
         while True:
             try:
                 held.hold()
@@ -222,7 +182,7 @@ class LocalExecutor:
         pool, self.pool = self.pool, None
         if pool is None:
             return
-        held = _HeldSignals()  # a second Ctrl-C waits until the pool is shut: see _HeldSignals
+        held = HeldSignals()  # a second Ctrl-C waits until the pool is shut: see nsctrl.workers.HeldSignals
         held.hold()
         try:
             if now:

@@ -46,23 +46,37 @@ def blocks_of(model_id: str):
     return code, pre + sparsity, blocks
 
 
+def reach(callees: dict[str, set[str]], name: str) -> set[str]:
+    """The blocks ``name`` calls, directly or through others (CasADi emits a callee first)."""
+    seen, todo = set(), list(callees[name])
+    while todo:
+        c = todo.pop()
+        if c not in seen:
+            seen.add(c)
+            todo += callees[c]
+    return seen
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.compile_breakdown")
     ap.add_argument("models", nargs="*", default=[build.shipped_models()[-1]])
-    ap.add_argument("--opt", nargs="*", default=["-O1", "-O2", "-O3"])
+    ap.add_argument("--opt", nargs="*",
+                    help="levels, e.g. --opt=-O1 --opt=-O3 (argparse takes no bare -O1)", action="extend")
     ap.add_argument("--whole", action="store_true")
     args = ap.parse_args(argv)
+    args.opt = args.opt or ["-O1", "-O2", "-O3"]
     for mid in args.models:
         code, common, blocks = blocks_of(mid)
         with tempfile.TemporaryDirectory() as tmp:
             print(f"{mid}: CPU seconds of the compiler (user + sys), per function")
             print(f"{'function':24s} {'lines':>6s} " + " ".join(f"{o:>7s}" for o in args.opt))
             tot = {o: 0.0 for o in args.opt}
-            texts, callees, own = dict(blocks), cparts.calls(blocks), {}
-            for name, text in blocks:  # a block that calls another is compiled with it, less its time
+            callees, own = cparts.calls(blocks), {}
+            for name, text in blocks:  # a block that calls others is compiled with them, less their time
                 src = Path(tmp) / f"{name}.c"
-                src.write_text(common + "".join(texts[c] for c in sorted(callees[name])) + text)
-                ts = own[name] = {o: cpu_compile(src, o) - sum(own.get(c, {}).get(o, 0.0) for c in callees[name])
+                need = reach(callees, name)
+                src.write_text(common + "".join(t for nm, t in blocks if nm in need) + text)
+                ts = own[name] = {o: cpu_compile(src, o) - sum(own.get(c, {}).get(o, 0.0) for c in need)
                                   for o in args.opt}
                 for o in args.opt:
                     tot[o] += ts[o]

@@ -20,10 +20,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from benchmarks.__main__ import HARNESS_C, HARNESS_CFLAGS, Harness
+from benchmarks.harness import HARNESS_C, HARNESS_CFLAGS, Harness
 from nsctrl import build, load_scenario
 from nsctrl.export import c_header
-from nsctrl.model import model_id_of
+from nsctrl.construction import model_id_of
 
 KEYS = ("controller_ns", "plant_ns", "loop_ns")
 
@@ -39,7 +39,8 @@ def executable(sc, opt: str, work: Path, tag: str) -> Path:
     obj = sub / "gen.o"
     gen = build.model_dir(mid)
     steps = [[*build.compiler(), *HARNESS_CFLAGS, opt, "-c", str(gen / f"{prefix}.c"), "-o", str(obj)],
-             [*build.compiler(), *HARNESS_CFLAGS, f"-I{sub}", f"-I{gen}", '-DNSCTRL_SCENARIO="scenario.h"',
+             [*build.compiler(), *HARNESS_CFLAGS, f"-I{sub}", f"-I{gen}", f"-I{build.csrc_dir()}",
+              '-DNSCTRL_SCENARIO="scenario.h"',
               *(f"-DNSCTRL_{k}={prefix}_{v}" for k, v in fns.items()), str(HARNESS_C), str(obj),
               "-lm", "-o", str(sub / "harness")]]
     for cmd in steps:

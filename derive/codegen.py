@@ -28,6 +28,8 @@ from .sx import horner, ldl_solve, layout_size, split
 ROOT = Path(__file__).resolve().parent.parent
 INLINE_MAX = 1000  # operations of a forward dynamics that the RK4 step inlines (more: called)
 # the plant's drive terms per joint, appended to p after the chain's parameters (docs/franka.md)
+TPID_DOCS = {"tpid_f": "vector field of the closed loop (23) with (19), state (z, q, dq)",
+             "tpid_out": "tau (20), S (27), dS/dt by AD, (28), (29), (30), cross term, U_L, its term of (28)"}
 JOINT_DYNAMICS = ("armature", "damping", "friction")
 FRICTION_VELOCITY = 0.01  # rad/s: Coulomb friction F tanh(dq / FRICTION_VELOCITY)
 
@@ -309,7 +311,8 @@ class Generator:
         alpha = C["alpha"]
         grad_L = limits.gradient(q, C)
         tau = ca.mtimes(KP, e) + ca.mtimes(KI, z) - ca.mtimes(KD, dq) - grad_L  # (20) - dU_L/dq
-        qdd = self.qdd_fn(q, dq, tau, p)
+        big = self.qdd_sc.n_instructions() > INLINE_MAX
+        qdd = ca.SX.sym("qdd", n) if big else self.qdd_fn(q, dq, tau, p)  # big: called, see below
         f = ca.vertcat(e, dq, qdd)  # (19), (23)
         quad = lambda a, W, b: ca.mtimes([a.T, W, b])  # noqa: E731
         S27 = (alpha * quad(z, KI, z) / 2 + alpha * quad(e, KD, e) / 2 + quad(z, KI, e)
@@ -324,16 +327,45 @@ class Generator:
         dS28 = dS28 + dS_L
         bound30 = -alpha / 16 * quad(e, KP, e) - quad(dq, KD, dq) / 4
         bound29 = bound30 + cross
-        tpid_f = self.add("tpid_f", [("x", x), ("p", p), ("c", c)], [("xdot", f)],
-                          "vector field of the closed loop (23) with (19), state (z, q, dq)")
-        self.add_tpid_rk4(tpid_f, (x, p, c), f)
         out = ca.vertcat(tau, S27, dS_ad, dS28, bound29, bound30, cross, U_L, dS_L)
-        self.add("tpid_out", [("x", x), ("p", p), ("c", c)], [("y", out)],
-                 "tau (20), S (27), dS/dt by AD, (28), (29), (30), cross term, U_L, its term of (28)")
+        if big:
+            tpid_f, tpid_out = self.tpid_called((x, p, c), tau, qdd, f, out)
+            self.add_mx(tpid_f)
+        else:
+            tpid_f = self.add("tpid_f", [("x", x), ("p", p), ("c", c)], [("xdot", f)], TPID_DOCS["tpid_f"])
+        self.add_tpid_rk4(tpid_f, (x, p, c), f)
+        if big:
+            self.add_mx(tpid_out)
+        else:
+            self.add("tpid_out", [("x", x), ("p", p), ("c", c)], [("y", out)], TPID_DOCS["tpid_out"])
         self.layouts["tpid"] = {"c": layout, "x": [("z", n), ("q", n), ("dq", n)],
                                 "y": [("tau", n), ("S27", 1), ("dS_ad", 1), ("dS28", 1),
                                       ("bound29", 1), ("bound30", 1), ("cross", 1),
                                       ("U_L", 1), ("dS_L", 1)]}
+
+    def add_mx(self, fn: ca.Function):
+        """Add a function of (23) built as a call graph (:meth:`tpid_called`), documented in TPID_DOCS."""
+        self.functions.append(fn)
+        self.docs[fn.name()[len(self.prefix) + 1:]] = TPID_DOCS[fn.name()[len(self.prefix) + 1:]]
+
+    def tpid_called(self, xpc, tau, qdd, f, out) -> tuple[ca.Function, ca.Function]:
+        """``tpid_f`` and ``tpid_out`` of (23) calling the forward dynamics ``qdd`` (one
+        generated function) instead of inlining it: ``f`` and ``out`` are the SX of
+        :meth:`add_torque_pid` with qdd a symbol; ``tpid_f`` evaluates tau (20), calls ``qdd``
+        and stacks (19), (23); ``tpid_out`` evaluates ``out`` with ``tpid_f``'s result as
+        the direction of dS/dt's derivative (the same operations as inlined: the direction
+        enters that derivative as a value, not differentiated). Returns both.
+        """
+        (x, p, c), n, pre = xpc, self.n, self.prefix
+        X, P, C = (ca.MX.sym(k, *v.shape) for k, v in zip("xpc", xpc))
+        tau_fn = ca.Function(f"{pre}_tpid_tau", [x, c], ca.cse([tau]))
+        xdot_fn = ca.Function(f"{pre}_tpid_xdot", [x, c, qdd], ca.cse([f]))
+        xdot = xdot_fn(X, C, self.qdd_fn(X[n:2 * n], X[2 * n:], tau_fn(X, C), P))
+        tpid_f = ca.Function(f"{pre}_tpid_f", [X, P, C], [xdot], ["x", "p", "c"], ["xdot"])
+        y_fn = ca.Function(f"{pre}_tpid_y", [x, p, c, qdd], ca.cse([out]))
+        tpid_out = ca.Function(f"{pre}_tpid_out", [X, P, C], [y_fn(X, P, C, tpid_f(X, P, C)[2 * n:])],
+                               ["x", "p", "c"], ["y"])
+        return tpid_f, tpid_out
 
     def add_tpid_rk4(self, tpid_f, xpc, f):
         """One RK4 step of (23) by the vector field ``f`` (``tpid_f``); as in :meth:`add_rk4`,

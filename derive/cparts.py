@@ -17,7 +17,7 @@ level the manifest gives it (``"parts"``), and links them.
 together: the functions a simulation calls every period (the RK4 step, the
 controllers' ``*_step``) at ``HOT_OPT``, balanced over ``HOT_PARTS`` parts; all others
 (called once per run or per sample) at ``COLD_OPT``, balanced over ``COLD_PARTS``
-parts, by their size in lines. :func:`guard` checks that every part defines each
+parts, by their estimated compile time (lines ** ``COST_EXPONENT`` per block). :func:`guard` checks that every part defines each
 function it calls.
 """
 
@@ -27,7 +27,10 @@ import re
 from pathlib import Path
 
 HOT_OPT, COLD_OPT = "-O3", "-O1"
-HOT_PARTS, COLD_PARTS = 2, 2
+HOT_PARTS, COLD_PARTS = 2, 4
+# a function's compile time grows faster than its lines (register allocation over its
+# live values): parts are balanced by lines ** COST_EXPONENT (docs/performance.md)
+COST_EXPONENT = 1.5
 CONFIG = "/* Configuration this file was compiled with */"
 GUARD = """
 /* nsctrl: this file compiles whole, or as one part (-DNSCTRL_PART=k, see the manifest's "parts") */
@@ -115,18 +118,20 @@ def clusters(blocks: list[tuple[str, str]]) -> list[list[int]]:
 
 def plan(blocks: list[tuple[str, str]]) -> list[dict]:
     """Parts of the functions: [{"opt": flag, "functions": [names], "lines": lines}], balanced
-    by lines; a cluster (:func:`clusters`) is hot if any of its functions is."""
+    by the estimated compile time (each block's lines ** COST_EXPONENT); a cluster
+    (:func:`clusters`) is hot if any of its functions is."""
     parts = []
+    lines = [text.count("\n") for _, text in blocks]
     for hot, opt, count in ((True, HOT_OPT, HOT_PARTS), (False, COLD_OPT, COLD_PARTS)):
-        mine = sorted(((sum(blocks[k][1].count("\n") for k in ks), ks) for ks in clusters(blocks)
+        mine = sorted(((sum(lines[k] ** COST_EXPONENT for k in ks), ks) for ks in clusters(blocks)
                        if any(is_hot(blocks[k][0]) for k in ks) == hot), reverse=True)
-        bins = [[0, []] for _ in range(min(count, len(mine)))]
-        for size, ks in mine:  # largest first into the lightest part
+        bins = [[0.0, []] for _ in range(min(count, len(mine)))]
+        for cost, ks in mine:  # costliest first into the lightest part
             b = min(bins, key=lambda x: x[0])
-            b[0] += size
+            b[0] += cost
             b[1] += ks
-        parts += [{"opt": opt, "functions": [blocks[k][0] for k in sorted(b[1])], "lines": b[0]}
-                  for b in bins]
+        parts += [{"opt": opt, "functions": [blocks[k][0] for k in sorted(b[1])],
+                   "lines": sum(lines[k] for k in b[1])} for b in bins]
     return parts
 
 

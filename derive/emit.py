@@ -41,6 +41,11 @@ def generate(gen: Generator, outdir: Path, identities: list[str] = ()) -> dict:
     """Write the C, header, registry and manifest of one model; return the manifest.
 
     ``identities``: what was proven or checked before generation (recorded)."""
+    return write_manifest(gen, outdir, write_code(gen, outdir), identities)
+
+
+def write_code(gen: Generator, outdir: Path) -> list[dict]:
+    """Write the C (in parts), header and registry of one model; return the parts."""
     outdir.mkdir(parents=True, exist_ok=True)
     prefix = gen.prefix
     cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "verbose": False})
@@ -53,6 +58,14 @@ def generate(gen: Generator, outdir: Path, identities: list[str] = ()) -> dict:
     write_text(outdir / f"{prefix}.c", banner(gen) + code)
     write_text(outdir / f"{prefix}.h", banner(gen) + header)
     write_text(outdir / f"{prefix}_registry.c", banner(gen) + cparts.registry(prefix, names))
+    return parts
+
+
+def write_manifest(gen: Generator, outdir: Path, parts: list[dict], identities: list[str] = ()) -> dict:
+    """Write the manifest of the files :func:`write_code` wrote (hashed); return it.
+
+    ``identities``: what was proven or checked before generation (recorded)."""
+    prefix = gen.prefix
     manifest = {
         "model_id": gen.model_id,
         "structure": gen.chain.structure(),
@@ -78,4 +91,4 @@ def generate(gen: Generator, outdir: Path, identities: list[str] = ()) -> dict:
     return manifest
 
 
-__all__ = ["banner", "generate", "write_text"]
+__all__ = ["banner", "generate", "write_code", "write_manifest", "write_text"]

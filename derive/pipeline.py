@@ -45,10 +45,15 @@ def chain_for(kinematics):
     return PlanarChain(kinematics) if isinstance(kinematics, int) else SpatialChain(kinematics)
 
 
-def generate_robot(chain, outdir: Path, *, log=None) -> dict:
+def generate_robot(chain, outdir: Path, *, log=None, on_code=None) -> dict:
     """Derive, prove/check and generate one robot into ``outdir``; return its manifest.
 
     ``log(message)`` is called at each step with the time it took (default: silent).
+    ``on_code(model_id, outdir)``, if given, is called once the C, header, registry and a
+    first manifest are written, before the numeric checks (a new URDF's first use starts
+    compiling then, :func:`nsctrl.build.precompile_model`); the manifest is written again
+    after them with what they checked. Without it the files are written only after the
+    checks passed (``make derive``: nothing half-written).
     Raises :class:`~derive.identities.IdentityError` if an identity fails.
     """
     say = log or (lambda msg: None)
@@ -65,12 +70,21 @@ def generate_robot(chain, outdir: Path, *, log=None) -> dict:
     gen.controller_functions()
     t3 = time.perf_counter()
     say(f"CasADi functions in {t3 - t2:.1f} s")
-    checked = checks.check_numeric(gen)
+    if on_code is None:
+        checked = checks.check_numeric(gen)
+        t4 = time.perf_counter()
+        say(f"{len(checked)} identities checked numerically in {t4 - t3:.1f} s")
+        manifest = emit.generate(gen, Path(outdir), proven + checked)
+        say(f"C generated in {time.perf_counter() - t4:.1f} s")
+        return manifest
+    parts = emit.write_code(gen, Path(outdir))  # the C first: compiled while the checks run
+    emit.write_manifest(gen, Path(outdir), parts, proven)
     t4 = time.perf_counter()
-    say(f"{len(checked)} identities checked numerically in {t4 - t3:.1f} s")
-    manifest = emit.generate(gen, Path(outdir), proven + checked)
-    say(f"C generated in {time.perf_counter() - t4:.1f} s")
-    return manifest
+    say(f"C generated in {t4 - t3:.1f} s")
+    on_code(gen.model_id, Path(outdir))
+    checked = checks.check_numeric(gen)
+    say(f"{len(checked)} identities checked numerically in {time.perf_counter() - t4:.1f} s")
+    return emit.write_manifest(gen, Path(outdir), parts, proven + checked)
 
 
 __all__ = ["chain_for", "generate_robot", "symbolic_model"]

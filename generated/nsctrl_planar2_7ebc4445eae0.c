@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c149977c62354f306e93e94b2f810d32fd8a2a9ef2782edde4d0d5217d027a87
+ * derive sources sha256: 60f01bfc772ca92f6b75039cf41e23d13050515e54b5b596083c4ea1322d9492
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -135,7 +135,7 @@ static const casadi_int casadi_s10[3] = {35, 1, 1};
 static const casadi_int casadi_s11[3] = {6, 1, 1};
 static const casadi_int casadi_s12[3] = {17, 1, 1};
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_R:(q[2],p[15])->(R[2x2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
@@ -250,7 +250,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_R_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_S:(q[2],dq[2],p[15])->(S[2x2]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
@@ -364,7 +364,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_S_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_Rdot:(q[2],dq[2],p[15])->(Rdot[2x2]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
@@ -470,7 +470,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Rdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_g:(q[2],p[15])->(g[2]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -580,7 +580,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_g_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_U:(q[2],p[15])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -689,7 +689,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_U_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_energy:(q[2],dq[2],p[15])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -838,7 +838,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_energy_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_h:(q[2],dq[2],p[15])->(h[2]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
@@ -970,7 +970,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_fk:(q[2],p[15])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -1074,7 +1074,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_fk_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_J:(q[2],p[15])->(J[2x2]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -1182,7 +1182,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_Jdot:(q[2],dq[2],p[15])->(Jdot[2x2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -1305,7 +1305,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Jdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_points:(q[2],p[15])->(points[3x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
@@ -1414,7 +1414,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_points_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_dgdq:(q[2],p[15])->(dgdq[2x2]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
@@ -1528,7 +1528,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_disturbance:(t,q[2],p[15],d[10])->(tau_ext[2]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1691,7 +1691,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance_work_bytes(casa
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_qdd:(q[2],dq[2],tau[2],p[15])->(qdd[2]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2994,7 +2994,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[15],c[36])->(s[8]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -3611,7 +3611,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_nso_position_init:(q[2],dq[2],p[15],c[35])->(s[8]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3799,7 +3799,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_tpid_f:(x[6],p[15],c[17])->(xdot[6]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

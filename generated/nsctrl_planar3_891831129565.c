@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c149977c62354f306e93e94b2f810d32fd8a2a9ef2782edde4d0d5217d027a87
+ * derive sources sha256: 60f01bfc772ca92f6b75039cf41e23d13050515e54b5b596083c4ea1322d9492
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -137,7 +137,7 @@ static const casadi_int casadi_s11[3] = {45, 1, 1};
 static const casadi_int casadi_s12[3] = {9, 1, 1};
 static const casadi_int casadi_s13[3] = {25, 1, 1};
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_R:(q[3],p[22])->(R[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -311,7 +311,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_R_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_S:(q[3],dq[3],p[22])->(S[3x3]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -505,7 +505,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_S_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_Rdot:(q[3],dq[3],p[22])->(Rdot[3x3]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -668,7 +668,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_Rdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_g:(q[3],p[22])->(g[3]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -807,7 +807,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_g_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_U:(q[3],p[22])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -942,7 +942,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_U_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_energy:(q[3],dq[3],p[22])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1174,7 +1174,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_energy_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_h:(q[3],dq[3],p[22])->(h[3]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1411,7 +1411,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_fk:(q[3],p[22])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1535,7 +1535,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_fk_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_J:(q[3],p[22])->(J[2x3]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1669,7 +1669,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_Jdot:(q[3],dq[3],p[22])->(Jdot[2x3]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1839,7 +1839,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_Jdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_points:(q[3],p[22])->(points[4x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1971,7 +1971,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_points_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_dgdq:(q[3],p[22])->(dgdq[3x3]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2119,7 +2119,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_disturbance:(t,q[3],p[22],d[11])->(tau_ext[3]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2314,7 +2314,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_disturbance_work_bytes(casa
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_qdd:(q[3],dq[3],tau[3],p[22])->(qdd[3]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4386,7 +4386,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_pid_position_init:(q[3],dq[3],p[22],c[47])->(s[11]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5181,7 +5181,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_nso_position_init:(q[3],dq[3],p[22],c[45])->(s[11]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5431,7 +5431,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_init_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_tpid_f:(x[9],p[22],c[25])->(xdot[9]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c149977c62354f306e93e94b2f810d32fd8a2a9ef2782edde4d0d5217d027a87
+ * derive sources sha256: 60f01bfc772ca92f6b75039cf41e23d13050515e54b5b596083c4ea1322d9492
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -135,7 +135,7 @@ static const casadi_int casadi_s10[3] = {58, 1, 1};
 static const casadi_int casadi_s11[3] = {55, 1, 1};
 static const casadi_int casadi_s12[3] = {33, 1, 1};
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_R:(q[4],p[29])->(R[4x4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -417,7 +417,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_R_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_S:(q[4],dq[4],p[29])->(S[4x4]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -812,7 +812,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_S_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_Rdot:(q[4],dq[4],p[29])->(Rdot[4x4]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1109,7 +1109,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_Rdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_g:(q[4],p[29])->(g[4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1290,7 +1290,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_g_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_U:(q[4],p[29])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1461,7 +1461,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_U_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_energy:(q[4],dq[4],p[29])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1831,7 +1831,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_energy_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_h:(q[4],dq[4],p[29])->(h[4]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2326,7 +2326,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_fk:(q[4],p[29])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2477,7 +2477,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_fk_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_J:(q[4],p[29])->(J[2x4]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2644,7 +2644,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_Jdot:(q[4],dq[4],p[29])->(Jdot[2x4]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2884,7 +2884,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_Jdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_points:(q[4],p[29])->(points[5x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3044,7 +3044,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_points_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_dgdq:(q[4],p[29])->(dgdq[4x4]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3241,7 +3241,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_disturbance:(t,q[4],p[29],d[12])->(tau_ext[4]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3476,7 +3476,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_disturbance_work_bytes(casa
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_qdd:(q[4],dq[4],tau[4],p[29])->(qdd[4]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6608,7 +6608,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_pid_position_init:(q[4],dq[4],p[29],c[58])->(s[14]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7602,7 +7602,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_nso_position_init:(q[4],dq[4],p[29],c[55])->(s[14]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7929,7 +7929,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_init_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_tpid_f:(x[12],p[29],c[33])->(xdot[12]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c149977c62354f306e93e94b2f810d32fd8a2a9ef2782edde4d0d5217d027a87
+ * derive sources sha256: 60f01bfc772ca92f6b75039cf41e23d13050515e54b5b596083c4ea1322d9492
  */
 #include "nsctrl_planar4_45c197bb950e.h"
 #include "nsctrl_registry.h"

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c149977c62354f306e93e94b2f810d32fd8a2a9ef2782edde4d0d5217d027a87
+ * derive sources sha256: 60f01bfc772ca92f6b75039cf41e23d13050515e54b5b596083c4ea1322d9492
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -139,7 +139,7 @@ static const casadi_int casadi_s12[3] = {65, 1, 1};
 static const casadi_int casadi_s13[3] = {15, 1, 1};
 static const casadi_int casadi_s14[3] = {41, 1, 1};
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_R:(q[5],p[36])->(R[5x5]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -604,7 +604,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_R_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_S:(q[5],dq[5],p[36])->(S[5x5]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1442,7 +1442,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_S_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_Rdot:(q[5],dq[5],p[36])->(Rdot[5x5]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2022,7 +2022,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_Rdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_g:(q[5],p[36])->(g[5]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2258,7 +2258,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_g_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_U:(q[5],p[36])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2473,7 +2473,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_U_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_energy:(q[5],dq[5],p[36])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3062,7 +3062,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_energy_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_h:(q[5],dq[5],p[36])->(h[5]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -4123,7 +4123,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_fk:(q[5],p[36])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4306,7 +4306,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_fk_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_J:(q[5],p[36])->(J[2x5]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4515,7 +4515,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_Jdot:(q[5],dq[5],p[36])->(Jdot[2x5]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4852,7 +4852,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_Jdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_points:(q[5],p[36])->(points[6x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5046,7 +5046,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_points_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_dgdq:(q[5],p[36])->(dgdq[5x5]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5307,7 +5307,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_disturbance:(t,q[5],p[36],d[13])->(tau_ext[5]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5591,7 +5591,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_disturbance_work_bytes(casa
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_qdd:(q[5],dq[5],tau[5],p[36])->(qdd[5]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -10217,7 +10217,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_pid_position_init:(q[5],dq[5],p[36],c[69])->(s[17]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -11434,7 +11434,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_nso_position_init:(q[5],dq[5],p[36],c[65])->(s[17]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -11853,7 +11853,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_init_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(2)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_tpid_f:(x[15],p[36],c[41])->(xdot[15]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -29,9 +29,7 @@ import importlib.resources
 import importlib.util
 import json
 import os
-import shlex
 import shutil
-import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -42,15 +40,12 @@ from pathlib import Path
 
 import numpy as np
 
+from . import toolchain
 from .spec import ident
+from .toolchain import BASE_CFLAGS, CompileError, compiler, user_flags
 
-# -fvisibility=hidden: only PyInit is exported, so the compiler may inline CasADi's helpers.
-# -Werror=implicit-function-declaration: a part of the generated C calling a function that is
-# not in it fails to compile, naming the function (not to load, as an undefined symbol).
 # The -O level is per translation unit: the manifest's for each part of the generated C
 # (derive/cparts.py: -O3 for what runs every period, -O1 for the rest), MODULE_OPT here.
-BASE_CFLAGS = ("-fPIC", "-fvisibility=hidden", "-fno-math-errno", "-std=c99",
-               "-Werror=implicit-function-declaration")
 MODULE_OPT = "-O2"
 # The hand-written C that is the same for every model (no model's names or header: module.c
 # has those) and runs every period or cycle: compiled once per compiler, flags, Python and
@@ -115,18 +110,18 @@ def planar_id(n: int) -> str:
     return ident.model_id(ident.planar_structure(n))
 
 
-def manifest(model_id: str) -> dict:
+def manifest(model_id: str, where: Path | None = None) -> dict:
     """The manifest ``nsctrl_<id>.json`` (layouts, functions, hashes): the one owner of the
-    interface with the generated C."""
-    path = model_dir(model_id) / f"nsctrl_{model_id}.json"
+    interface with the generated C; in ``where`` if given, else in :func:`model_dir`."""
+    path = (where or model_dir(model_id)) / f"nsctrl_{model_id}.json"
     try:
         return json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise BuildError(f"{path} is corrupt ({exc}); {regenerate_hint(path)}") from None
 
 
-def sources(model_id: str) -> list[Path]:
-    g, c = model_dir(model_id), csrc_dir()
+def sources(model_id: str, where: Path | None = None) -> list[Path]:
+    g, c = where or model_dir(model_id), csrc_dir()
     prefix = f"nsctrl_{model_id}"
     return [g / f"{prefix}.c", g / f"{prefix}_registry.c", g / f"{prefix}.h",
             c / "module.c", c / "nsctrl_registry.h", c / "loop.c", c / "nsctrl_module.h",
@@ -147,33 +142,24 @@ def check_generated(model_id: str) -> dict:
     return man
 
 
-def compiler() -> list[str]:
-    """The C compiler command: ``$CC``, else the one Python was built with, else ``cc``."""
-    return shlex.split(os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc")[:1] or ["cc"]
-
-
 def _flags() -> list[str]:
-    return [*BASE_CFLAGS, *shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))]
+    return [*BASE_CFLAGS, *user_flags()]
 
 
 def _compiler_id(cc: list[str]) -> str:
     try:
-        out = subprocess.run([*cc, "--version"], capture_output=True, text=True, timeout=30)
-    except (FileNotFoundError, PermissionError):
-        raise BuildError(f"C compiler {cc[0]!r} not found: install one (e.g. `apt-get install gcc`) "
-                         "or set CC to its path") from None
-    except subprocess.TimeoutExpired:
-        raise BuildError(f"C compiler {cc[0]!r} did not answer `--version` within 30 s") from None
-    return out.stdout.splitlines()[0] if out.stdout else cc[0]
+        return toolchain.compiler_id(cc)
+    except CompileError as exc:
+        raise BuildError(str(exc)) from None
 
 
-def build_key(model_id: str) -> str:
+def build_key(model_id: str, where: Path | None = None) -> str:
     cc = compiler()
     h = hashlib.sha256()
-    for path in sources(model_id):
+    for path in sources(model_id, where):
         h.update(path.name.encode())
         h.update(path.read_bytes())
-    h.update(json.dumps(parts(model_id), sort_keys=True).encode())
+    h.update(json.dumps(parts(model_id, where), sort_keys=True).encode())
     for part in (_compiler_id(cc), *cc, *_flags(), MODULE_OPT, sys.version, sysconfig.get_config_var("SOABI") or "",
                  np.__version__):
         h.update(part.encode())
@@ -188,15 +174,15 @@ def _csrc_includes() -> list[str]:
     return [py, np.get_include(), str(csrc_dir())]
 
 
-def include_dirs(model_id: str) -> list[str]:
+def include_dirs(model_id: str, where: Path | None = None) -> list[str]:
     """Include folders of a model's extension: Python, NumPy, csrc/ and the generated C."""
-    return [*_csrc_includes(), str(model_dir(model_id))]
+    return [*_csrc_includes(), str(where or model_dir(model_id))]
 
 
 def shared_jobs() -> list[tuple[list[str], Path]]:
     """The compiler commands of :data:`SHARED_C`, (command, object in the cache): the
     object's folder is named by a hash of csrc/, the compiler, the flags, Python and NumPy."""
-    cc, user = compiler(), shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))
+    cc, user = compiler(), user_flags()
     base = [*cc, *BASE_CFLAGS, *(f"-I{d}" for d in _csrc_includes()), SHARED_OPT, *user]
     h = hashlib.sha256()
     for path in sorted(csrc_dir().glob("*.[ch]")):
@@ -249,21 +235,22 @@ def precompile_shared() -> None:
     _precompiling[-1].start()
 
 
-def parts(model_id: str) -> list[dict]:
+def parts(model_id: str, where: Path | None = None) -> list[dict]:
     """The translation units of a model's generated C (manifest ``"parts"``, see
     :mod:`derive.cparts`): each ``{"opt", "functions", "lines"}``."""
-    man = manifest(model_id)
+    man = manifest(model_id, where)
     return man.get("parts") or [{"opt": "-O3", "functions": sorted(man["functions"]), "lines": 1}]
 
 
-def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
+def compile_jobs(model_id: str, objdir: Path, where: Path | None = None) -> list[tuple[list[str], Path]]:
     """The compiler commands of a model's extension, (command, object), costliest first:
     each part of the generated C at its own -O level (``-DNSCTRL_PART=k``, its CasADi
-    helpers prefixed per part), then the registry and the hand-written C of ``csrc/``."""
-    src, p = sources(model_id), f"nsctrl_{model_id}"
-    base = [*compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in include_dirs(model_id))]
-    user = shlex.split(os.environ.get("NSCTRL_CFLAGS", ""))
-    units = parts(model_id)
+    helpers prefixed per part), then the registry and the hand-written C of ``csrc/``
+    (the generated files in ``where`` if given, else in :func:`model_dir`)."""
+    src, p = sources(model_id, where), f"nsctrl_{model_id}"
+    base = [*compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in include_dirs(model_id, where))]
+    user = user_flags()
+    units = parts(model_id, where)
     weight = {"-O3": 1.8, "-O2": 1.6}  # compile time per line against -O1's (derive/cparts.py)
     order = sorted(range(len(units)), key=lambda k: -units[k]["lines"] * weight.get(units[k]["opt"], 1))
     jobs = []
@@ -281,41 +268,35 @@ def compile_jobs(model_id: str, objdir: Path) -> list[tuple[list[str], Path]]:
     return jobs
 
 
-def _run(cmds: list[list[str]], model_id: str, width: int | None = None) -> None:
-    """Run compiler commands, as many at once as this process may use cores, the next one
-    started as soon as any finishes; raise :class:`BuildError` with the first error line of
-    the first that fails."""
-    width = width or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                         else os.cpu_count() or 1)
-    todo, running, failed = list(cmds), [], None
-    while (todo and failed is None) or running:
-        while todo and failed is None and len(running) < width:
-            cmd, out = todo.pop(0), tempfile.TemporaryFile("w+")  # a file: no pipe to fill up
-            running.append((cmd, out, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True)))
-        done = [r for r in running if r[2].poll() is not None]
-        if not done:
-            time.sleep(0.005)
-            continue
-        for cmd, out, proc in done:
-            running.remove((cmd, out, proc))
-            out.seek(0)
-            if proc.returncode != 0 and failed is None:
-                failed = (cmd, out.read())
-            out.close()
-    if failed:
-        cmd, out = failed
-        err = out.strip().splitlines()
-        first = next((ln for ln in err if "error" in ln), err[0] if err else "")
-        raise BuildError(f"compiling the {model_id} library failed: {first.strip() or 'no output'}; "
-                         f"fix: set CC to a working C compiler (now {cmd[0]!r}) and check "
-                         f"NSCTRL_CFLAGS (now {os.environ.get('NSCTRL_CFLAGS', '')!r}) "
-                         f"(command: {shlex.join(cmd)})")
+def precompile_model(model_id: str, where: Path) -> None:
+    """Start compiling a model's translation units (not :data:`SHARED_C`) from its generated
+    files in ``where`` (a folder not yet in place: a new URDF's C, while its identities are
+    checked) in the background (:func:`nsctrl.toolchain.start_background`, under the build
+    key of those files); :func:`compile_library` of the same key takes the objects,
+    :func:`nsctrl.toolchain.cancel_background` drops them."""
+    cache_dir().mkdir(parents=True, exist_ok=True)
+    objdir = Path(tempfile.mkdtemp(prefix=f"{model_id}.", suffix=".pre", dir=cache_dir()))
+    src = objdir / "src"  # a copy: ``where`` is renamed into place while the compilers run
+    src.mkdir()
+    for path in Path(where).glob(f"nsctrl_{model_id}*"):
+        shutil.copyfile(path, src / path.name)
+    jobs = [(cmd, obj) for cmd, obj in compile_jobs(model_id, objdir, src) if Path(cmd[-1]).name not in SHARED_C]
+    toolchain.start_background(build_key(model_id, src), jobs, objdir, model_id)
 
 
-def compile_library(model_id: str, target: Path) -> None:
+def _run(cmds: list[list[str]], what: str, width: int | None = None, stop=None) -> None:
+    """:func:`nsctrl.toolchain.run`, its failure a :class:`BuildError`."""
+    try:
+        toolchain.run(cmds, what, width, stop)
+    except CompileError as exc:
+        raise BuildError(str(exc)) from None
+
+
+def compile_library(model_id: str, target: Path) -> int:
     """Compile the extension of a model into ``target``: its translation units in parallel
     (:func:`compile_jobs`; those of :data:`SHARED_C` from the cache, compiled in the same
-    batch if missing), linked to a temporary name, then renamed."""
+    batch if missing), linked to a temporary name, then renamed. Returns how many objects
+    :func:`precompile_model` had compiled already."""
     objdir = Path(tempfile.mkdtemp(prefix=target.name + ".", suffix=".objs", dir=target.parent))
     tmp = objdir / target.name
     try:
@@ -324,11 +305,14 @@ def compile_library(model_id: str, target: Path) -> None:
         _precompiling.clear()
         shared = shared_jobs()
         jobs = [(cmd, obj) for cmd, obj in compile_jobs(model_id, objdir) if Path(cmd[-1]).name not in SHARED_C]
-        _run([[*cmd, "-o", str(obj)] for cmd, obj in jobs] + _missing_shared(shared, objdir), model_id)
+        done = toolchain.take_background(build_key(model_id), objdir)
+        _run([[*cmd, "-o", str(obj)] for cmd, obj in jobs if obj.name not in done]
+             + _missing_shared(shared, objdir), model_id)
         _install_shared(shared, objdir)
-        _run([[*compiler(), "-shared", *shlex.split(os.environ.get("NSCTRL_CFLAGS", "")),
+        _run([[*compiler(), "-shared", *user_flags(),
                *(str(obj) for _, obj in jobs + shared), "-lm", "-o", str(tmp)]], model_id)
         os.replace(tmp, target)
+        return len(done)
     finally:
         shutil.rmtree(objdir, ignore_errors=True)
 
@@ -349,7 +333,8 @@ def _load(model_id: str, path: Path):
 def _compile_logged(model_id: str, path: Path, note: str = "") -> None:
     """Compile into ``path`` and append a ``compiled ...`` line to ``build.log`` beside it."""
     t0 = time.perf_counter()
-    compile_library(model_id, path)
+    early = compile_library(model_id, path)
+    note += f" ({early} objects compiled while the model was checked)" if early else ""
     with open(path.parent / "build.log", "a") as log:
         log.write(f"compiled {path.name} in {time.perf_counter() - t0:.2f} s "
                   f"by pid {os.getpid()}{note}\n")

@@ -25,6 +25,7 @@ import time
 
 from . import build
 from .build import BuildError
+from .toolchain import cancel_background
 
 
 def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
@@ -84,10 +85,14 @@ def ensure_generated(spec, *, progress: bool = True) -> tuple[str, bool]:
             "generating C (10-40 s for 7 joints on 2 cores, most of it compiling)")
         tmp = tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent)
         try:
-            generate_robot(chain_for(spec.kinematics()), tmp, log=say)
+            generate_robot(chain_for(spec.kinematics()), tmp, log=say, on_code=build.precompile_model)
             os.replace(tmp, target)
         except IdentityError as exc:
+            cancel_background()
             raise BuildError(f"{spec.source}: {exc}") from None
+        except BaseException:
+            cancel_background()
+            raise
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         say(f"generated in {time.perf_counter() - t0:.1f} s -> {target}")

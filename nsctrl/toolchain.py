@@ -61,11 +61,11 @@ def cores() -> int:
 
 
 def run(cmds: list[list[str]], what: str, width: int | None = None,
-        stop: threading.Event | None = None) -> None:
-    """Run compiler commands, ``width`` (default :func:`cores`) at once, the next one started
-    as soon as any finishes; raise :class:`CompileError` with the first error line of the
-    first that fails, or :class:`Cancelled` (the running ones killed) once ``stop`` is set."""
-    width = width or cores()
+        stop: threading.Event | None = None, widen: threading.Event | None = None) -> None:
+    """Run compiler commands, ``width`` (default :func:`cores`) at once (all cores once
+    ``widen`` is set), the next one started as soon as any finishes; raise
+    :class:`CompileError` with the first error line of the first that fails, or
+    :class:`Cancelled` (the running ones killed) once ``stop`` is set."""
     todo, running, failed = list(cmds), [], None
     while (todo and failed is None) or running:
         if stop is not None and stop.is_set():
@@ -74,7 +74,8 @@ def run(cmds: list[list[str]], what: str, width: int | None = None,
                 proc.wait()
                 out.close()
             raise Cancelled(what)
-        while todo and failed is None and len(running) < width:
+        while todo and failed is None and len(running) < (
+                cores() if width is None or (widen is not None and widen.is_set()) else width):
             cmd, out = todo.pop(0), tempfile.TemporaryFile("w+")  # a file: no pipe to fill up
             running.append((cmd, out, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True)))
         done = [r for r in running if r[2].poll() is not None]
@@ -97,27 +98,29 @@ def run(cmds: list[list[str]], what: str, width: int | None = None,
                            f"(command: {shlex.join(cmd)})")
 
 
-_background: dict[str, tuple[threading.Thread, threading.Event, Path]] = {}
+_background: dict[str, tuple[threading.Thread, threading.Event, Path, threading.Event]] = {}
 
 
 def start_background(key: str, jobs: list[tuple[list[str], Path]], objdir: Path, what: str) -> None:
     """Run the compiler commands of ``jobs`` ((command, object in ``objdir``), :func:`run`)
-    in a background thread, under ``key``; :func:`take_background` of the same key waits
-    for them and takes the objects. A failed command leaves no objects (the caller
+    in a background thread, under ``key``, on all cores but one (the caller's work goes
+    on meanwhile); :func:`take_background` of the same key widens them to every core,
+    waits for them and takes the objects. A failed command leaves no objects (the caller
     compiles them again and reports the error)."""
     if key in _background:
         shutil.rmtree(objdir, ignore_errors=True)
         return
-    stop = threading.Event()
+    stop, widen = threading.Event(), threading.Event()
 
     def work():
         try:
-            run([[*cmd, "-o", str(obj)] for cmd, obj in jobs], what, stop=stop)
+            run([[*cmd, "-o", str(obj)] for cmd, obj in jobs], what, max(1, cores() - 1), stop, widen)
         except (CompileError, Cancelled, OSError):
             for _, obj in jobs:
                 obj.unlink(missing_ok=True)
 
-    _background[key] = (threading.Thread(target=work, name=f"nsctrl-compile-{what}", daemon=True), stop, objdir)
+    _background[key] = (threading.Thread(target=work, name=f"nsctrl-compile-{what}", daemon=True), stop, objdir,
+                        widen)
     _background[key][0].start()
 
 
@@ -126,7 +129,8 @@ def take_background(key: str, objdir: Path) -> set[str]:
     ``objdir``; their file names."""
     if key not in _background:
         return set()
-    thread, _, pre = _background.pop(key)
+    thread, _, pre, widen = _background.pop(key)
+    widen.set()
     thread.join()
     names = {obj.name for obj in pre.glob("*.o")}
     for name in names:
@@ -138,7 +142,7 @@ def take_background(key: str, objdir: Path) -> set[str]:
 def cancel_background() -> None:
     """Stop every :func:`start_background` and drop its objects (e.g. its model failed its checks)."""
     while _background:
-        thread, stop, pre = _background.popitem()[1]
+        thread, stop, pre, _ = _background.popitem()[1]
         stop.set()
         thread.join()
         shutil.rmtree(pre, ignore_errors=True)

@@ -152,29 +152,86 @@ def pytest_configure(config):
 """
 
 
-def test_an_exclusive_test_runs_alone_and_the_others_in_parallel(tmp_path):
+def test_exclusive_tests_run_first_alone_as_one_block_and_the_others_in_parallel(tmp_path):
     """tests/xdist_machine.py: under -n 2, no other test overlaps an ``exclusive`` one (the
-    Franka runs), the other tests do overlap each other, and the workers get one BLAS thread."""
-    out = tmp_path / "spans"
+    Franka runs); two exclusive tests of one group run as one block, with no test between
+    them; they run first although they are collected last; the other tests do overlap each
+    other; the workers get one BLAS thread; the run's lock files are gone afterwards."""
+    out, tmp = tmp_path / "spans", tmp_path / "tmp"
     out.mkdir()
+    tmp.mkdir()
     record = (f"import json, os, pathlib, time, pytest\nOUT = pathlib.Path({str(out)!r})\n"
               "def span(name, seconds):\n    t0 = time.monotonic(); time.sleep(seconds)\n"
               "    (OUT / name).write_text(json.dumps([t0, time.monotonic(),"
               " os.environ.get('OPENBLAS_NUM_THREADS')]))\n")
-    suite = record + "@pytest.mark.exclusive\ndef test_x():\n    span('x', 1.0)\n"  # first:
-    # without the lock, the other worker's first tests would run beside it
-    suite += "".join(f"def test_n{i}():\n    span('n{i}', 0.3)\n" for i in range(10))
+    suite = record + "".join(f"def test_n{i}():\n    span('n{i}', 0.3)\n" for i in range(10))
+    suite += "".join(f"@pytest.mark.exclusive\n@pytest.mark.xdist_group('rt')\ndef test_x{i}():\n"
+                     f"    span('x{i}', {t})\n" for i, t in ((1, 2.0), (2, 0.3)))  # collected last;
+    # x1 long enough for the other worker to be up and waiting when it ends
     (tmp_path / "conftest.py").write_text(MACHINE_CONFTEST)
     (tmp_path / "test_suite.py").write_text(suite)
     env = {k: v for k, v in os.environ.items() if k not in ("CI", "OPENBLAS_NUM_THREADS")}
-    env.update(PYTHONPATH=str(HERE), PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")
+    env.update(PYTHONPATH=str(HERE), PYTEST_DISABLE_PLUGIN_AUTOLOAD="1", TMPDIR=str(tmp))
     r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p",
-                        "xdist", "-n", "2", str(tmp_path)], cwd=tmp_path,
+                        "xdist", "-n", "2", "--dist", "loadgroup", str(tmp_path)], cwd=tmp_path,
                        env=env, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0 and "11 passed" in r.stdout, r.stdout + r.stderr
+    assert r.returncode == 0 and "12 passed" in r.stdout, r.stdout + r.stderr
     spans = {p.name: json.loads(p.read_text()) for p in out.iterdir()}
-    x0, x1, _ = spans.pop("x")
-    assert all(b <= x0 or a >= x1 for a, b, _ in spans.values()), spans  # none overlaps x
+    (x0, _, _), (_, x1, _) = spans.pop("x1"), spans.pop("x2")
+    assert all(b <= x0 or a >= x1 for a, b, _ in spans.values()), spans  # none within the block
+    assert sum(a < x0 for a, _, _ in spans.values()) <= 1, spans  # the block first (one test
+    # may start on the other worker before it takes the lock)
     normal = sorted(spans.values())
     assert any(normal[i + 1][0] < normal[i][1] for i in range(len(normal) - 1))  # parallel
     assert {threads for *_, threads in spans.values()} == {"1"}
+    assert not list(tmp.glob("nsctrl-xdist-*")), list(tmp.iterdir())
+
+
+class _Item:
+    def __init__(self, exclusive: bool):
+        self.exclusive = exclusive
+
+    def get_closest_marker(self, name):
+        return object() if name == "exclusive" and self.exclusive else None
+
+
+def _machine_is_free(path) -> bool:
+    """Whether another test could take its shared lock now (a non-blocking try)."""
+    import fcntl
+
+    with open(path, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False
+        fcntl.flock(f, fcntl.LOCK_UN)
+        return True
+
+
+def test_consecutive_exclusive_tests_hold_the_machine_between_them(tmp_path, monkeypatch):
+    """The block, deterministically (the timing test above catches its absence only when the
+    other worker wins the race for the lock): between two exclusive tests the machine stays
+    locked, after the last one it is free."""
+    import tempfile
+
+    import xdist_machine
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    plugin = xdist_machine.Exclusive("t")
+    machine = xdist_machine.lock_files("t")[1]
+    x1, x2, n = _Item(True), _Item(True), _Item(False)
+
+    def protocol(item, nextitem, during):
+        gen = plugin.pytest_runtest_protocol(item, nextitem)
+        next(gen)
+        assert _machine_is_free(machine) is during
+        with pytest.raises(StopIteration):
+            gen.send(None)
+
+    protocol(x1, x2, during=False)
+    assert not _machine_is_free(machine)  # between x1 and x2
+    protocol(x2, n, during=False)
+    assert _machine_is_free(machine)
+    protocol(n, None, during=True)  # a shared lock leaves the machine to other shared ones
+    protocol(x1, None, during=False)
+    assert _machine_is_free(machine)

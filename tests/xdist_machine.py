@@ -11,7 +11,14 @@ each other or the real-time tests.
   worker starts another until it is done. Each test holds a shared lock, an exclusive
   test the exclusive one (``fcntl.flock`` on files named by xdist's run id, shared by the
   run's workers only), with a turnstile so that waiting exclusive tests are not starved.
-  Without xdist nothing is locked.
+  Consecutive exclusive tests on a worker (an ``xdist_group`` of them) hold the lock as one
+  block: between two of them the other worker would otherwise run one test alone each
+  time, and the next waits for it. Without xdist nothing is locked.
+* :func:`order`: under xdist the exclusive tests come first, then the ``slow`` ones, then the
+  rest (each in its collection order), and xdist's reordering of groups by size is off: the
+  exclusive block starts while the other worker runs its first, short test (not within a
+  long one it would have to wait for), and the long tests start early instead of being the
+  last a worker takes while the other has nothing left.
 """
 
 from __future__ import annotations
@@ -19,7 +26,8 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
-from contextlib import contextmanager
+import uuid
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import pytest
@@ -30,9 +38,14 @@ BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 def one_blas_thread(config) -> None:
     """On the xdist controller (before it starts the workers, which inherit it): one BLAS
     thread per process unless the environment says otherwise."""
-    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
-        for name in BLAS_THREADS:
-            os.environ.setdefault(name, "1")
+    for name in BLAS_THREADS:
+        os.environ.setdefault(name, "1")
+
+
+def lock_files(run_id: str) -> tuple[Path, Path]:
+    """The turnstile and the machine lock of the xdist run ``run_id``."""
+    base = Path(tempfile.gettempdir()) / f"nsctrl-xdist-{run_id}"
+    return base.with_suffix(".turn"), base.with_suffix(".lock")
 
 
 @contextmanager
@@ -45,37 +58,85 @@ def _locked(path: Path, mode: int):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+def _exclusive(item) -> bool:
+    return item is not None and item.get_closest_marker("exclusive") is not None
+
+
 class Exclusive:
     """The pytest plugin (registered on xdist workers): see the module's docstring."""
 
     def __init__(self, run_id: str):
-        base = Path(tempfile.gettempdir()) / f"nsctrl-xdist-{run_id}"
-        self.turnstile, self.machine = base.with_suffix(".turn"), base.with_suffix(".lock")
+        self.turnstile, self.machine = lock_files(run_id)
+        self.block: ExitStack | None = None  # the exclusive lock, held across consecutive tests
 
-    @contextmanager
-    def holding(self, exclusive: bool):
-        if exclusive:
-            with _locked(self.turnstile, fcntl.LOCK_EX), _locked(self.machine, fcntl.LOCK_EX):
-                yield
-            return
-        with _locked(self.turnstile, fcntl.LOCK_EX):  # waits while an exclusive test waits
-            f = open(self.machine, "a+")
-            fcntl.flock(f, fcntl.LOCK_SH)
-        try:
-            yield
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
-            f.close()
+    def _shared(self) -> ExitStack:
+        """The shared lock, taken through the turnstile (which waits while an exclusive test
+        waits) and held after it is passed."""
+        held = ExitStack()
+        with _locked(self.turnstile, fcntl.LOCK_EX):
+            held.enter_context(_locked(self.machine, fcntl.LOCK_SH))
+        return held
+
+    def _exclusive_block(self) -> ExitStack:
+        held = ExitStack()
+        held.enter_context(_locked(self.turnstile, fcntl.LOCK_EX))
+        held.enter_context(_locked(self.machine, fcntl.LOCK_EX))
+        return held
 
     @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_protocol(self, item, nextitem):
-        with self.holding(item.get_closest_marker("exclusive") is not None):
+        if not _exclusive(item):
+            with self._shared():
+                yield
+            return
+        if self.block is None:
+            self.block = self._exclusive_block()
+        try:
             yield
+        finally:
+            if not _exclusive(nextitem):
+                self.block.close()
+                self.block = None
+
+    def pytest_sessionfinish(self, session):
+        if self.block is not None:
+            self.block.close()
+            self.block = None
+
+
+def order(items) -> None:
+    """Exclusive tests first, then ``slow`` ones, then the rest, each in collection order."""
+    items.sort(key=lambda item: 0 if _exclusive(item) else 1 if item.get_closest_marker("slow") else 2)
+
+
+class Controller:
+    """The xdist controller's part: it names the run (so that it can remove the run's lock
+    files when the workers are done) and turns xdist's reordering of groups off."""
+
+    def __init__(self, config):
+        if config.getoption("testrunuid", None) is None:
+            config.option.testrunuid = uuid.uuid4().hex
+        self.run_id = config.option.testrunuid
+        config.option.loadscopereorder = False
+
+    def pytest_unconfigure(self, config):
+        for path in lock_files(self.run_id):
+            path.unlink(missing_ok=True)
+
+
+class Worker:
+    """A worker's ordering of its collection (the same on every worker, as xdist requires)."""
+
+    def pytest_collection_modifyitems(self, items):
+        order(items)
 
 
 def register(config) -> None:
     """Set up the above for a run (called from conftest's ``pytest_configure``)."""
-    one_blas_thread(config)
     worker = getattr(config, "workerinput", None)
     if worker is not None:
         config.pluginmanager.register(Exclusive(worker["testrunuid"]), "nsctrl-exclusive")
+        config.pluginmanager.register(Worker(), "nsctrl-order")
+    elif getattr(config.option, "numprocesses", None):
+        one_blas_thread(config)
+        config.pluginmanager.register(Controller(config), "nsctrl-xdist-controller")

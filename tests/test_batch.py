@@ -133,26 +133,18 @@ def test_other_start_methods_give_the_same_results(method, monkeypatch):
     assert_same(out[2], simulate(scenarios[2], progress=False))
 
 
-# A Ctrl-C made to land inside concurrent.futures' wait() after it took every pending
-# future's lock (as one did in a study in CI): raised there, the KeyboardInterrupt left the
-# locks held and the pool's shutdown waited for them forever. simulate_batch holds the
-# signal back until it is out of the pool's machinery (nsctrl.workers.HeldSignals).
-SIGINT_INSIDE_WAIT = """
-import dataclasses, os, signal, sys
-from concurrent.futures import _base
+# A Ctrl-C inside the pool's wait() (tests/pool_race.py) ends the batch with the interrupt.
+BATCH = """
+import dataclasses, sys
 from nsctrl.batch import simulate_batch
 from nsctrl.spec import load_scenario
 
 calls = [0]
 
-def enter(self):
-    for future in self.futures:
-        future._condition.acquire()
+def ready():
     calls[0] += 1
-    if calls[0] == 2:
-        os.kill(os.getpid(), signal.SIGINT)
+    return calls[0] == 2
 
-_base._AcquireFutures.__enter__ = enter
 sc = dataclasses.replace(load_scenario("paper"), duration=0.5, record_every=5)
 try:
     simulate_batch([sc] * 8, workers=2, progress=False)
@@ -162,14 +154,7 @@ except KeyboardInterrupt:
 
 
 def test_a_sigint_inside_the_pools_wait_ends_the_batch(tmp_path):
-    import subprocess
+    from pool_race import run_interrupted
 
-    proc = subprocess.Popen([sys.executable, "-c", SIGINT_INSIDE_WAIT], cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        _, err = proc.communicate(timeout=120)  # about 3 s here; a hang never ends
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        pytest.fail("simulate_batch hung after a SIGINT inside the pool's wait()")
-    assert proc.returncode == 130, err
+    code, err = run_interrupted(BATCH, cwd=tmp_path, what="simulate_batch")
+    assert code == 130, err

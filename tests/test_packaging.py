@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import nsctrl
-from conftest import unoptimised_build
+from conftest import unoptimised_build, unoptimised_env
 from urdf_gen import random_chain_urdf
 
 REPO = Path(__file__).resolve().parents[1]
@@ -89,7 +89,8 @@ def test_wheel_in_a_fresh_venv_derives_a_new_urdf(wheel, tmp_path):
     urdf.write_text(random_chain_urdf(np.random.default_rng(20261217), 3, prismatic=False,
                                       hand=False, fingers=False))
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
-    env.update(NSCTRL_CACHE_DIR=str(cache), PYTHONHASHSEED="0")
+    env.update(NSCTRL_CACHE_DIR=str(cache), PYTHONHASHSEED="0", **unoptimised_env())  # -O0: what
+    # is tested is the wheel's derive and build, not the optimiser (which the rest of the suite has)
     r = subprocess.run([str(py), "-c", CHILD, str(urdf)], cwd=work, env=env, capture_output=True,
                        text=True, timeout=900)
     assert r.returncode == 0, r.stderr
@@ -105,7 +106,7 @@ def test_wheel_in_a_fresh_venv_derives_a_new_urdf(wheel, tmp_path):
     q = np.linspace(0.1, 0.4, ours.n)
     assert got["model_id"] == ours.model_id
     # the same generated C from the same pinned SymPy/CasADi, compiled by the same compiler
-    # (the wheel's at the shipped -O levels, ours at -O0: conftest.unoptimised_build):
+    # (both at -O0: conftest.unoptimised_env):
     # equal to rounding (1e-12 relative, far below any physical meaning)
     np.testing.assert_allclose(got["fk"], ours.fk(q), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(got["g"], ours.g(q), rtol=1e-12, atol=1e-12)

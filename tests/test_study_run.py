@@ -234,42 +234,33 @@ def test_resume_after_sigint_loses_no_run_and_runs_none_twice(tmp_path, long_fre
     assert done.returncode == 0 and "nothing to resume" in stdout, err
 
 
-# The Ctrl-C that hung a study in CI, made to land on purpose: inside concurrent.futures'
-# wait(), after it took every pending future's lock. Raised there, the KeyboardInterrupt left
-# the locks held and the pool's shutdown (or the interpreter's exit) waited for them forever;
-# the local executor now holds the signal back until it is out of the pool's machinery.
-SIGINT_INSIDE_WAIT = """
-import os, signal, sys
-from concurrent.futures import _base
+# The Ctrl-C that hung a study in CI, on purpose: inside the pool's wait() (tests/pool_race.py),
+# once the first part is written.
+STUDY = """
+import sys
 from pathlib import Path
-
-out, armed = Path(sys.argv[2]), [True]
-
-def enter(self):
-    for future in self.futures:
-        future._condition.acquire()
-    if armed[0] and any((out / "parts").glob("runs-*.parquet")):
-        armed[0] = False
-        os.kill(os.getpid(), signal.SIGINT)
-
-_base._AcquireFutures.__enter__ = enter
 from nsctrl.study.cli import main
+
+out = Path(sys.argv[2])
+
+def ready():
+    return any((out / "parts").glob("runs-*.parquet"))
+
 sys.exit(main([sys.argv[1], "--out", str(out), "--no-plots", "--quiet", "--workers", "2"]))
 """
 
 
 def test_a_sigint_inside_the_pools_wait_ends_the_study(tmp_path):
+    from pool_race import run_interrupted
+
     path = write(tmp_path, LONG, "long.toml")
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-c", SIGINT_INSIDE_WAIT, str(path), str(out)], cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        _, err = proc.communicate(timeout=120)  # about 5 s here; a hang never ends
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        pytest.fail("the study hung after a SIGINT inside the pool's wait()")
-    assert proc.returncode == 130, err
+    code, err = run_interrupted(STUDY, path, out, cwd=tmp_path, what="the study")
+    assert code == 130, err
+    kept = parts_rows(out)
+    assert 0 < len(kept) < LONG_RUNS and err.strip().splitlines()[-1] == (
+        f"python -m nsctrl.study: interrupted: {len(kept)} finished runs are kept in {out}/parts; "
+        "--resume runs only the others")
     kept = parts_rows(out)
     assert 0 < len(kept) < LONG_RUNS and len(set(kept)) == len(kept)
     assert err.strip().splitlines()[-1] == (

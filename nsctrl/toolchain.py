@@ -7,6 +7,7 @@ the generated C with it.
 
 from __future__ import annotations
 
+import atexit
 import os
 import shlex
 import shutil
@@ -146,6 +147,9 @@ def cancel_background() -> None:
         stop.set()
         thread.join()
         shutil.rmtree(pre, ignore_errors=True)
+
+
+atexit.register(cancel_background)  # a process that never took its objects leaves none behind
 
 
 __all__ = ["cancel_background", "start_background", "take_background", "BASE_CFLAGS", "Cancelled", "CompileError", "compiler", "compiler_id", "cores", "run",

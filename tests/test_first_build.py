@@ -7,6 +7,8 @@ nsctrl/toolchain.py (``run``, ``start_background``), derive/codegen.py (``tpid_c
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 import threading
 
@@ -19,7 +21,7 @@ from nsctrl.build import BuildError
 from nsctrl.derive import checks, cparts
 from nsctrl.derive.identities import IdentityError
 from nsctrl.spec.urdf_robot import urdf_spec
-from conftest import unoptimised_build
+from conftest import unoptimised_build, unoptimised_env
 from urdf_gen import random_chain_urdf
 
 PANDA_ID = "urdf7_5abff9f28e5e"  # the shipped Panda: its forward dynamics is called, not inlined
@@ -127,3 +129,18 @@ def test_a_failed_check_stops_the_early_compile(tmp_path, monkeypatch):
     cache = tmp_path / "cache"
     assert not list(cache.glob("*.pre"))
     assert not [p for p in (cache / "models").iterdir() if not p.name.endswith(".lock")]
+
+
+def test_a_process_that_never_builds_leaves_no_objects(tmp_path):
+    """Only the model id asked for (derived, never loaded): at exit the background compile
+    is stopped and its folder removed."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(random_chain_urdf(np.random.default_rng(2033), 2))
+    code = ("import sys; from nsctrl.construction import model_id_of; "
+            "from nsctrl.spec.urdf_robot import urdf_spec; "
+            "print(model_id_of(urdf_spec(sys.argv[1], tip='tip')))")
+    env = {**os.environ, "NSCTRL_CACHE_DIR": str(tmp_path / "cache"), **unoptimised_env()}
+    r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
+                       env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "cache" / "models").is_dir() and not list((tmp_path / "cache").glob("*.pre"))

@@ -311,8 +311,7 @@ class Generator:
         alpha = C["alpha"]
         grad_L = limits.gradient(q, C)
         tau = ca.mtimes(KP, e) + ca.mtimes(KI, z) - ca.mtimes(KD, dq) - grad_L  # (20) - dU_L/dq
-        big = self.qdd_sc.n_instructions() > INLINE_MAX
-        qdd = ca.SX.sym("qdd", n) if big else self.qdd_fn(q, dq, tau, p)  # big: called, see below
+        qdd = self.qdd_fn(q, dq, tau, p)
         f = ca.vertcat(e, dq, qdd)  # (19), (23)
         quad = lambda a, W, b: ca.mtimes([a.T, W, b])  # noqa: E731
         S27 = (alpha * quad(z, KI, z) / 2 + alpha * quad(e, KD, e) / 2 + quad(z, KI, e)
@@ -328,44 +327,33 @@ class Generator:
         bound30 = -alpha / 16 * quad(e, KP, e) - quad(dq, KD, dq) / 4
         bound29 = bound30 + cross
         out = ca.vertcat(tau, S27, dS_ad, dS28, bound29, bound30, cross, U_L, dS_L)
-        if big:
-            tpid_f, tpid_out = self.tpid_called((x, p, c), tau, qdd, f, out)
-            self.add_mx(tpid_f)
+        if self.qdd_sc.n_instructions() > INLINE_MAX:
+            tpid_f = self.tpid_f_called((x, p, c), tau, f)
         else:
             tpid_f = self.add("tpid_f", [("x", x), ("p", p), ("c", c)], [("xdot", f)], TPID_DOCS["tpid_f"])
         self.add_tpid_rk4(tpid_f, (x, p, c), f)
-        if big:
-            self.add_mx(tpid_out)
-        else:
-            self.add("tpid_out", [("x", x), ("p", p), ("c", c)], [("y", out)], TPID_DOCS["tpid_out"])
+        self.add("tpid_out", [("x", x), ("p", p), ("c", c)], [("y", out)], TPID_DOCS["tpid_out"])
         self.layouts["tpid"] = {"c": layout, "x": [("z", n), ("q", n), ("dq", n)],
                                 "y": [("tau", n), ("S27", 1), ("dS_ad", 1), ("dS28", 1),
                                       ("bound29", 1), ("bound30", 1), ("cross", 1),
                                       ("U_L", 1), ("dS_L", 1)]}
 
-    def add_mx(self, fn: ca.Function):
-        """Add a function of (23) built as a call graph (:meth:`tpid_called`), documented in TPID_DOCS."""
-        self.functions.append(fn)
-        self.docs[fn.name()[len(self.prefix) + 1:]] = TPID_DOCS[fn.name()[len(self.prefix) + 1:]]
-
-    def tpid_called(self, xpc, tau, qdd, f, out) -> tuple[ca.Function, ca.Function]:
-        """``tpid_f`` and ``tpid_out`` of (23) calling the forward dynamics ``qdd`` (one
-        generated function) instead of inlining it: ``f`` and ``out`` are the SX of
-        :meth:`add_torque_pid` with qdd a symbol; ``tpid_f`` evaluates tau (20), calls ``qdd``
-        and stacks (19), (23); ``tpid_out`` evaluates ``out`` with ``tpid_f``'s result as
-        the direction of dS/dt's derivative (the same operations as inlined: the direction
-        enters that derivative as a value, not differentiated). Returns both.
-        """
+    def tpid_f_called(self, xpc, tau, f) -> ca.Function:
+        """``tpid_f`` of (23) calling the forward dynamics ``qdd`` (one generated function)
+        instead of inlining it: tau (20) and the stacked (19), (23) as in the SX ``f`` of
+        :meth:`add_torque_pid`, the same operations. ``tpid_out`` keeps its forward
+        dynamics inlined: it shares the kinematics with R, S and Rdot there (called, it
+        cost the 7-joint torque loop about 10 % a step)."""
         (x, p, c), n, pre = xpc, self.n, self.prefix
         X, P, C = (ca.MX.sym(k, *v.shape) for k, v in zip("xpc", xpc))
+        a = ca.SX.sym("qdd", n)
         tau_fn = ca.Function(f"{pre}_tpid_tau", [x, c], ca.cse([tau]))
-        xdot_fn = ca.Function(f"{pre}_tpid_xdot", [x, c, qdd], ca.cse([f]))
+        xdot_fn = ca.Function(f"{pre}_tpid_xdot", [x, c, a], ca.cse([ca.vertcat(f[:2 * n], a)]))
         xdot = xdot_fn(X, C, self.qdd_fn(X[n:2 * n], X[2 * n:], tau_fn(X, C), P))
         tpid_f = ca.Function(f"{pre}_tpid_f", [X, P, C], [xdot], ["x", "p", "c"], ["xdot"])
-        y_fn = ca.Function(f"{pre}_tpid_y", [x, p, c, qdd], ca.cse([out]))
-        tpid_out = ca.Function(f"{pre}_tpid_out", [X, P, C], [y_fn(X, P, C, tpid_f(X, P, C)[2 * n:])],
-                               ["x", "p", "c"], ["y"])
-        return tpid_f, tpid_out
+        self.functions.append(tpid_f)
+        self.docs["tpid_f"] = TPID_DOCS["tpid_f"]
+        return tpid_f
 
     def add_tpid_rk4(self, tpid_f, xpc, f):
         """One RK4 step of (23) by the vector field ``f`` (``tpid_f``); as in :meth:`add_rk4`,

@@ -1,8 +1,8 @@
 """A new URDF's first build (issue 19): compiled while its identities are checked, the
-torque loop's functions calling the forward dynamics, the compiler runner's stop.
+torque loop's vector field calling the forward dynamics, the compiler runner's stop.
 
 derive/pipeline.py (``on_code``), nsctrl/build.py (``precompile_model``),
-nsctrl/toolchain.py (``run``, ``start_background``), derive/codegen.py (``tpid_called``).
+nsctrl/toolchain.py (``run``, ``start_background``), derive/codegen.py (``tpid_f_called``).
 """
 
 from __future__ import annotations
@@ -35,12 +35,13 @@ def blocks_and_calls(model_id: str):
 
 
 def test_the_panda_torque_loop_calls_one_forward_dynamics():
-    """tpid_f calls the generated qdd, tpid_out calls tpid_f (no inlined copy), and the
-    parts keep them together; a planar arm's (small) forward dynamics stays inlined."""
+    """tpid_f calls the generated qdd (no inlined copy), tpid_rk4 calls tpid_f, and the
+    parts keep them together; tpid_out keeps its inlined copy (it shares the kinematics
+    with R, S and Rdot there); a planar arm's (small) forward dynamics stays inlined."""
     man, calls = blocks_and_calls(PANDA_ID)
-    assert "qdd" in calls["tpid_f"] and "tpid_f" in calls["tpid_out"] and "tpid_f" in calls["tpid_rk4"]
-    (part,) = [p for p in man["parts"] if "tpid_out" in p["functions"]]
-    assert {"qdd", "tpid_f", "tpid_rk4"} <= set(part["functions"])
+    assert "qdd" in calls["tpid_f"] and "tpid_f" in calls["tpid_rk4"] and calls["tpid_out"] == set()
+    (part,) = [p for p in man["parts"] if "tpid_f" in p["functions"]]
+    assert {"qdd", "tpid_rk4"} <= set(part["functions"])
     _, planar = blocks_and_calls(build.planar_id(4))
     assert planar["tpid_f"] == planar["tpid_out"] == set()
 

@@ -17,10 +17,11 @@ Pinocchio programmer would:
 * the damping's condition number is ``cond(A, 'fro') = |A|_F |A^-1|_F`` (what
   ``np.linalg.cond(A, 'fro')`` computes) from that inverse: two dot products, where
   ``eigvalsh`` every period would cost about one more solve. It bounds cond_2 from above
-  (cond_2 <= cond_F <= m cond_2); nsctrl's generated law estimates cond_2 from below by 5
-  power and 5 inverse iterations (docs/controller.md step 6). Both switch the damping on
-  only near a singular configuration (cond_max = 1e4); on the shipped scenarios cond_2 <
-  100, the damping never switches on in either, and the laws are the same;
+  (cond_2 <= cond_F <= m cond_2), the same estimate nsctrl's generated law compares with
+  cond_max (docs/controller.md step 6, from its LDL^T factorisation). Both switch the
+  damping on only near a singular configuration (cond_max = 1e4); on the shipped
+  scenarios cond_2 < 100, the damping never switches on in either, and the laws are the
+  same;
 * arrays are allocated once: A, A^-1 J, J+ J, N, the task error and the joint-space
   vectors are written in place (``out=``) every period.
 

@@ -3,8 +3,9 @@
 ``python -m benchmarks.law_variants [--law pid_pose ...] [--rounds 7] [--calls 200000]``
 
 The Panda's symbolic model is built once; for each variant (functions of the derivation
-replaced for the variant's generation, see VARIANTS: the condition estimate and the
-resolution of derive/controllers.py, or the limit term of derive/limits.py left out) the
+replaced for the variant's generation, see VARIANTS: the resolution of
+derive/controllers.py with the condition estimate the laws had before, or the limit term
+of derive/limits.py left out) the
 ``<law>_step`` function is generated alone, compiled at the build's hot level (-O3) with a small driver that
 calls it ``calls`` times on the panda scenario's state and parameters, and the
 executables are run in interleaved rounds; medians of ns per call are printed, with
@@ -67,24 +68,28 @@ int main(int argc, char **argv) {
 """
 
 
-def variant_unnormalised():
-    """cond by power / inverse iterations without the per-iteration normalisation (the
-    Rayleigh quotients are scale invariant; vectors scaled by tr or 1/tr to stay bounded)."""
-    def condition_number(JJT):
+def variant_iterations():
+    """The estimate the laws had before kappa_F (issue 19): cond_2 by the Rayleigh quotients
+    after 5 power and 5 inverse iterations from the all-ones vector (unnormalised, scaled
+    by 1/tr and tr), through a factorisation of A + 1e-15 tr I, then the damped or undamped
+    factorisation of A for the solve, dividing by the pivots at each use."""
+    def resolution(J, JJT, cond_max, damping):
         m = JJT.shape[0]
         if m == 2:
-            return ORIGINAL[controllers, "condition_number"](JJT)
+            return ORIGINAL[controllers, "resolution"](J, JJT, cond_max, damping)
         tr = sum(JJT[i, i] for i in range(m))
         inv_tr = 1 / tr
         factor = controllers.ldl_factor(JJT + 1e-15 * tr * ca.SX.eye(m))
         x = y = ca.SX.ones(m)
-        for _ in range(controllers.COND_ITERATIONS):
+        for _ in range(5):
             x = ca.mtimes(JJT, x) * inv_tr
             y = controllers.ldl_apply(factor, y) * tr
         lam_max = ca.mtimes([x.T, JJT, x]) / ca.dot(x, x)
         lam_min = ca.mtimes([y.T, JJT, y]) / ca.dot(y, y)
-        return lam_max / ca.fmax(lam_min, 1e-300 * lam_max)
-    return condition_number, controllers.resolve
+        cond = lam_max / ca.fmax(lam_min, 1e-300 * lam_max)
+        lam2 = ca.if_else(cond > cond_max, damping ** 2, 0)
+        return controllers.resolve(J, JJT, lam2), cond
+    return {(controllers, "resolution"): resolution}
 
 
 def variant_without_limits():
@@ -95,9 +100,7 @@ def variant_without_limits():
 
 
 #: name -> the replacements {(module, attribute): function} of that variant's derivation
-VARIANTS = {"current": lambda: {},
-            "unnormalised": lambda: dict(zip(((controllers, "condition_number"),
-                                              (controllers, "resolve")), variant_unnormalised())),
+VARIANTS = {"current": lambda: {}, "iterations": variant_iterations,
             "without_limits": variant_without_limits}
 
 
@@ -123,8 +126,7 @@ def inputs(law: str) -> list[np.ndarray]:
             np.asarray(ctrl.model.p, float), np.asarray(ctrl.c, float)]
 
 
-ORIGINAL = {(controllers, "condition_number"): controllers.condition_number,
-            (controllers, "resolve"): controllers.resolve,
+ORIGINAL = {(controllers, "resolution"): controllers.resolution,
             (limits, "gradient"): limits.gradient,
             (limits, "integrator_gate"): limits.integrator_gate}
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import casadi as ca
 
+from .sx import reciprocal
+
 SERIES_BELOW = 1e-2  # |phi| (rad) below which Exp and J_l use their Taylor series
 
 
@@ -40,11 +42,14 @@ def _coefficients(phi):
     series in th^2 below SERIES_BELOW (no square root there, so derivatives stay finite)."""
     t2 = ca.dot(phi, phi)
     th = ca.sqrt(ca.fmax(t2, SERIES_BELOW**2 / 4))
+    r = reciprocal(th)  # 1/th once, the rest products
     small = t2 < SERIES_BELOW**2
-    a = ca.if_else(small, 1 - t2 / 6 * (1 - t2 / 20 * (1 - t2 / 42)), ca.sin(th) / th)
-    b = ca.if_else(small, (1 - t2 / 12 * (1 - t2 / 30 * (1 - t2 / 56))) / 2, (1 - ca.cos(th)) / t2)
-    c = ca.if_else(small, (1 - t2 / 20 * (1 - t2 / 42 * (1 - t2 / 72))) / 6,
-                   (th - ca.sin(th)) / (t2 * th))
+    a = ca.if_else(small, 1 - t2 * (1 / 6) * (1 - t2 * (1 / 20) * (1 - t2 * (1 / 42))),
+                   ca.sin(th) * r)
+    b = ca.if_else(small, (1 - t2 * (1 / 12) * (1 - t2 * (1 / 30) * (1 - t2 * (1 / 56)))) * 0.5,
+                   (1 - ca.cos(th)) * (r * r))
+    c = ca.if_else(small, (1 - t2 * (1 / 20) * (1 - t2 * (1 / 42) * (1 - t2 * (1 / 72)))) * (1 / 6),
+                   (th - ca.sin(th)) * (r * r * r))
     return a, b, c
 
 
@@ -63,21 +68,41 @@ def left_jacobian(phi):
     return ca.SX.eye(3) + b * K + c * ca.mtimes(K, K)
 
 
+def _rates(phi):
+    """(beta, gamma) with d/dt b = beta (phi . dphi) and d/dt c = gamma (phi . dphi), b and
+    c of :func:`_coefficients`: beta = 2 db/dth^2 = (a - 2 b) / th^2 and gamma = 2 dc/dth^2
+    = (b - 3 c) / th^2 (1/rad^2), by their series in th^2 below SERIES_BELOW."""
+    a, b, c = _coefficients(phi)
+    t2 = ca.dot(phi, phi)
+    r = reciprocal(ca.sqrt(ca.fmax(t2, SERIES_BELOW**2 / 4)))
+    small = t2 < SERIES_BELOW**2
+    beta = ca.if_else(small, -(1 / 12) + t2 * ((1 / 180) - t2 * (1 / 6720)), (a - 2 * b) * (r * r))
+    gamma = ca.if_else(small, -(1 / 60) + t2 * ((1 / 1260) - t2 * (1 / 60480)),
+                       (b - 3 * c) * (r * r))
+    return beta, gamma
+
+
 def task_command(Rv: dict, p: int, m: int):
     """(x_cmd, R_cmd or None, xd_cmd, xdd_cmd) of the task from the blocks of r.
 
     Position rows: as given. Orientation rows (pose): R_cmd = Exp(phi) R_a, the angular
     velocity w_cmd = J_l(phi) dphi and acceleration dw_cmd = J_l(phi) ddphi +
-    (d/dt J_l(phi)) dphi, rad/s and rad/s^2 in the base frame.
+    (d/dt J_l(phi)) dphi, rad/s and rad/s^2 in the base frame. With J_l v = v + b phi x v
+    + c phi x (phi x v) and dphi x dphi = 0, (d/dt J_l(phi)) dphi = db/dt u + dc/dt phi x u
+    + c dphi x u, u = phi x dphi (:func:`_rates`): cross products, not a derivative of
+    the 3 x 3 J_l.
     """
     if m == p:
         return Rv["x_cmd"], None, Rv["xd_cmd"], Rv["xdd_cmd"]
     phi, dphi, ddphi = Rv["phi_cmd"], Rv["xd_cmd"][p:], Rv["xdd_cmd"][p:]
     R_cmd = ca.mtimes(so3_exp(phi), ca.reshape(Rv["R_a"], 3, 3))  # R_a column-major
-    v = ca.SX.sym("v", 3)
-    Jl_v = ca.mtimes(left_jacobian(phi), v)
-    omega = ca.substitute(Jl_v, v, dphi)
-    domega = ca.mtimes(left_jacobian(phi), ddphi) + ca.substitute(ca.jtimes(Jl_v, phi, dphi), v, dphi)
+    _, b, c = _coefficients(phi)
+    beta, gamma = _rates(phi)
+    u, s = ca.cross(phi, dphi), ca.dot(phi, dphi)
+    omega = dphi + b * u + c * ca.cross(phi, u)
+    uu = ca.cross(phi, ddphi)
+    domega = (ddphi + b * uu + c * ca.cross(phi, uu)
+              + (s * beta) * u + (s * gamma) * ca.cross(phi, u) + c * ca.cross(dphi, u))
     return (Rv["x_cmd"], R_cmd, ca.vertcat(Rv["xd_cmd"][:p], omega),
             ca.vertcat(Rv["xdd_cmd"][:p], domega))
 

@@ -22,11 +22,11 @@ import casadi as ca
 
 from . import limits
 from .command import null_command, r_layout, task_command
-from .sx import layout_size, ldl_apply, ldl_factor, split
+from .sx import layout_size, ldl_apply, ldl_factor, ldl_inverse, reciprocal, split
 
 KINDS = ("pid", "nso")
 NAMES = {"pid": "null-space PID (31)", "nso": "null-space observer (32)"}
-COND_ITERATIONS = 5   # power and inverse iterations of the cond(J J^T) estimate (m > 2)
+DBL_MAX = 1.7976931348623157e308  # the largest finite double
 LOG_SWITCH = -0.9     # cos(angle) below which rotation_log takes the axis from the symmetric part
 
 
@@ -63,19 +63,19 @@ def rotation_log(Re):
     is the shortest rotation and continuous up to pi itself. No NaN at 0 or at pi.
     """
     tr = Re[0, 0] + Re[1, 1] + Re[2, 2]
-    c = ca.fmin(ca.fmax((tr - 1) / 2, -1), 1)
-    v = ca.vertcat(Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]) / 2
+    c = ca.fmin(ca.fmax((tr - 1) * 0.5, -1), 1)
+    v = ca.vertcat(Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]) * 0.5
     s = ca.norm_2(v)
     theta = ca.atan2(s, c)
-    ratio = ca.if_else(theta < 1e-3, 1 + theta**2 / 6 + 7 * theta**4 / 360,
+    ratio = ca.if_else(theta < 1e-3, 1 + theta**2 * (1 / 6) + theta**4 * (7 / 360),
                        theta / ca.fmax(s, 1e-300))
-    B = (Re + Re.T) / 2 - c * ca.SX.eye(3)
+    B = (Re + Re.T) * 0.5 - c * ca.SX.eye(3)
     k0 = ca.if_else(B[0, 0] >= B[1, 1], 0, 1)
     d01 = ca.fmax(B[0, 0], B[1, 1])
     use2 = B[2, 2] > d01
     col = ca.if_else(use2, B[:, 2], ca.if_else(k0 < 0.5, B[:, 0], B[:, 1]))
     dkk = ca.if_else(use2, B[2, 2], d01)
-    a = col / ca.sqrt(ca.fmax((1 - c) * dkk, 1e-300))
+    a = col * reciprocal(ca.sqrt(ca.fmax((1 - c) * dkk, 1e-300)))
     sign = ca.if_else(ca.dot(a, v) < 0, -1, 1)
     return ca.if_else(c < LOG_SWITCH, theta * sign * a, ratio * v)
 
@@ -87,29 +87,76 @@ def _inv2(A):
     return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])) / det
 
 
+def gram(J):
+    """J J^T (m x m, symmetric) from the m (m + 1) / 2 products of rows of J on and below
+    the diagonal, mirrored (``ca.mtimes(J, J.T)`` computes all m^2: for the pose task's
+    6 x 7 J, 15 dot products of 7 twice). Used for m > 2; the planar laws (m = 2, one
+    product more) keep ``ca.mtimes``, and so their generated C."""
+    m = J.shape[0]
+    rows = [J[i, :] for i in range(m)]
+    dots = {(i, j): ca.dot(rows[i], rows[j]) for i in range(m) for j in range(i + 1)}
+    return ca.vertcat(*[ca.horzcat(*[dots[max(i, j), min(i, j)] for j in range(m)])
+                        for i in range(m)])
+
+
 def condition_number(JJT):
-    """cond(J J^T): exact for m = 2 (closed-form eigenvalues); for m > 2 the ratio of the
-    Rayleigh quotients x^T A x / x^T x after COND_ITERATIONS power iterations (largest
-    eigenvalue) and inverse iterations (smallest, through an LDL^T factorisation), from
-    the all-ones vector. The Rayleigh quotient does not depend on the vector's scale, so
-    the iterates are not normalised (no square root or division per iteration, which
-    made the estimate a long chain of dependent latencies); they are scaled by 1/tr and
-    tr instead, which keeps them within (1e-15)^COND_ITERATIONS of 1 (no overflow)."""
+    """cond(J J^T) of a 2 x 2 J J^T (planar arm), exact: the ratio of its closed-form
+    eigenvalues."""
+    tr, det = JJT[0, 0] + JJT[1, 1], JJT[0, 0] * JJT[1, 1] - JJT[0, 1] ** 2
+    disc = ca.sqrt(ca.fmax(tr**2 / 4 - det, 0))
+    return (tr / 2 + disc) / ca.fmax(tr / 2 - disc, 1e-300)
+
+
+def frobenius_sq(A):
+    """||A||_F^2 of a symmetric m x m A (SX, or nested lists as :func:`ldl_inverse` gives),
+    from its upper triangle: sum_i A_ii^2 + 2 sum_{i<j} A_ij^2."""
+    m = len(A) if isinstance(A, list) else A.shape[0]
+    at = (lambda i, j: A[i][j]) if isinstance(A, list) else (lambda i, j: A[i, j])
+    return sum((at(i, j) ** 2 * (1 if i == j else 2) for i in range(m) for j in range(i, m)),
+               ca.SX(0))
+
+
+def frobenius_cond_sq(JJT, factor):
+    """kappa_F^2 = ||A||_F^2 ||A^-1||_F^2 of A = J J^T (m > 2), A^-1 from the LDL^T
+    ``factor`` of A (:func:`ldl_inverse`).
+
+    For A symmetric positive definite with eigenvalues lambda_1 >= ... >= lambda_m > 0,
+    ||A||_F = sqrt(sum lambda_i^2) lies in [lambda_1, sqrt(m) lambda_1] and ||A^-1||_F in
+    [1/lambda_m, sqrt(m)/lambda_m], so cond(A) <= kappa_F <= m cond(A): an upper bound
+    on the 2-norm condition number, never below it (docs/controller.md, step 6). An
+    exactly singular A gives inf or NaN.
+    """
+    return frobenius_sq(JJT) * frobenius_sq(ldl_inverse(factor))
+
+
+def resolution(J, JJT, cond_max, damping):
+    """(solve, cond) of step 6: solve is b -> J^T (J J^T + lambda^2 I)^-1 b, the
+    resolution (8) of a task acceleration b (m/s^2, rad/s^2) into a joint acceleration
+    (rad/s^2), damped with lambda^2 = damping^2 (m^2) once the condition estimate cond of
+    J J^T (dimensionless) exceeds cond_max.
+
+    m = 2: cond is cond(J J^T) exactly (:func:`condition_number`), the inverse by the
+    adjugate. m > 2: cond = kappa_F = ||J J^T||_F ||(J J^T)^-1||_F
+    (:func:`frobenius_cond_sq`, cond(J J^T) <= kappa_F <= m cond(J J^T)) from the LDL^T
+    factorisation of J J^T, compared squared with cond_max^2, so that the switch does not
+    wait for its square root; a NaN (an exactly singular J J^T) damps and is recorded as
+    inf. The solve then
+    factorises J J^T + lambda^2 I (lambda^2 = 0 or damping^2), its pivots' reciprocals
+    once each, every other use a product (:func:`~derive.sx.ldl_factor`).
+    """
     m = JJT.shape[0]
     if m == 2:
-        tr, det = JJT[0, 0] + JJT[1, 1], JJT[0, 0] * JJT[1, 1] - JJT[0, 1] ** 2
-        disc = ca.sqrt(ca.fmax(tr**2 / 4 - det, 0))
-        return (tr / 2 + disc) / ca.fmax(tr / 2 - disc, 1e-300)
-    tr = sum(JJT[i, i] for i in range(m))
-    inv_tr = 1 / tr
-    factor = ldl_factor(JJT + 1e-15 * tr * ca.SX.eye(m))
-    x = y = ca.SX.ones(m)
-    for _ in range(COND_ITERATIONS):
-        x = ca.mtimes(JJT, x) * inv_tr
-        y = ldl_apply(factor, y) * tr
-    lam_max = ca.mtimes([x.T, JJT, x]) / ca.dot(x, x)
-    lam_min = ca.mtimes([y.T, JJT, y]) / ca.dot(y, y)
-    return lam_max / ca.fmax(lam_min, 1e-300 * lam_max)
+        cond = condition_number(JJT)
+        lam2 = ca.if_else(cond > cond_max, damping ** 2, 0)
+        inv = _inv2(JJT + lam2 * ca.SX.eye(2))
+        return (lambda b: ca.mtimes(J.T, ca.mtimes(inv, b))), cond
+    kappa2 = frobenius_cond_sq(JJT, ldl_factor(JJT, products=True))
+    lam2 = ca.if_else(kappa2 <= cond_max ** 2, 0, damping ** 2)
+    factor = ldl_factor(JJT + lam2 * ca.SX.eye(m), products=True)
+    # recorded: kappa_F, and inf for a NaN or inf kappa_F^2 (a singularity.action = "stop"
+    # compares it with cond_max in the loop, where a NaN would never stop)
+    cond = ca.if_else(kappa2 <= DBL_MAX, ca.sqrt(kappa2), ca.inf)
+    return (lambda b: ca.mtimes(J.T, ldl_apply(factor, b))), cond
 
 
 def resolve(J, JJT, lam2):
@@ -174,11 +221,10 @@ def add_controller(gen, kind: str, task: str) -> None:
     xdd_dis_hat = C["wso_on"] * (X["eta_W"] - C["g_W"] * xd)
     u_x = xdd_ref + xdd_dis_hat
     eta_next = X["eta_W"] + Ts * C["g_W"] * (u_x + C["g_W"] * xd - X["eta_W"])
-    # 6. resolution (8), (12): damped J^T (J J^T + lambda^2 I)^-1 once cond(J J^T) > cond_max
-    JJT = ca.mtimes(J, J.T)
-    cond = condition_number(JJT)
-    lam2 = ca.if_else(cond > C["cond_max"], C["damping"] ** 2, 0)
-    solve = resolve(J, JJT, lam2)
+    # 6. resolution (8), (12): damped J^T (J J^T + lambda^2 I)^-1 once the estimate of
+    # cond(J J^T) exceeds cond_max
+    JJT = gram(J) if m > 2 else ca.mtimes(J, J.T)  # the planar laws as they were
+    solve, cond = resolution(J, JJT, C["cond_max"], C["damping"])
     # 7. null space, with the limit term N dU_L/dq (+0.0 outside the margins, derive/limits.py)
     # resolved with the work-space acceleration in one solve: qdd_ref = Jp u_x + (... - N
     # dU_L/dq) = Jp (u_x + J dU_L/dq) + (... - dU_L/dq), so Jp J dU_L/dq is in qdd_ref_work

@@ -17,17 +17,30 @@ def horner(z, coeffs):
     return out
 
 
-def ldl_factor(A):
+def reciprocal(d):
+    """1/d as a node whose products stay products.
+
+    CasADi rewrites ``x * (1/d)`` into ``x / d``, one division per use, and a division
+    costs several multiplications. ``0.5 / (0.5 d)`` is the same number (scaling by a
+    power of two is exact, barring underflow), which CasADi leaves as it is.
+    """
+    return 0.5 / (0.5 * d)
+
+
+def ldl_factor(A, products: bool = False):
     """Symbolic LDL^T factorisation of a symmetric positive definite A: (L, 1/D).
 
-    No square roots (unlike Cholesky); the divisions are by the n pivots D only.
+    No square roots (unlike Cholesky); the divisions are by the n pivots D only. With
+    ``products``, 1/D is a :func:`reciprocal`: n divisions in all, every other use of 1/D
+    (here and in :func:`ldl_apply`, :func:`ldl_inverse`) a multiplication; without it,
+    CasADi divides by D at each use.
     """
     n = A.shape[0]
     L = [[None] * n for _ in range(n)]
     d, inv_d = [None] * n, [None] * n
     for j in range(n):
         d[j] = A[j, j] - sum((L[j][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))
-        inv_d[j] = 1 / d[j]
+        inv_d[j] = reciprocal(d[j]) if products else 1 / d[j]
         for i in range(j + 1, n):
             L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))) * inv_d[j]
     return L, inv_d
@@ -44,6 +57,27 @@ def ldl_apply(factor, b):
     for i in reversed(range(n)):
         x[i] = y[i] * inv_d[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
     return ca.vertcat(*x)
+
+
+def ldl_inverse(factor):
+    """A^-1 = L^-T D^-1 L^-1 from :func:`ldl_factor` of A, as nested lists (symmetric).
+
+    W = L^-1 (unit lower triangular) column by column, W[i][j] = -(L[i][j] + sum_k L[i][k]
+    W[k][j]), then (A^-1)[i][j] = sum_{k >= max(i, j)} W[k][i] (1/D[k]) W[k][j]: each
+    entry a short sum of independent products, no chain of dependent divisions.
+    """
+    L, inv_d = factor
+    n = len(inv_d)
+    W = [[ca.SX(1) if i == j else None for j in range(n)] for i in range(n)]
+    for j in range(n):
+        for i in range(j + 1, n):
+            W[i][j] = -(L[i][j] + sum((L[i][k] * W[k][j] for k in range(j + 1, i)), ca.SX(0)))
+    inv = [[None] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i, n):
+            inv[i][j] = inv[j][i] = sum((W[k][i] * inv_d[k] * W[k][j] for k in range(j, n)),
+                                        ca.SX(0))
+    return inv
 
 
 def ldl_solve(A, b):

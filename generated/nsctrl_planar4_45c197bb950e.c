@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c149977c62354f306e93e94b2f810d32fd8a2a9ef2782edde4d0d5217d027a87
+ * derive sources sha256: b455df5a47f3c19996c3146ae5263d26fcf94e2359253f46a2458c072d1edb38
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

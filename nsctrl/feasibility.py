@@ -23,6 +23,22 @@ def cond_JJT(robot: Robot, q, task: str = "position") -> float:
     return float(np.linalg.cond(J @ J.T))
 
 
+def cond_estimate(robot: Robot, q, task: str = "position") -> float:
+    """The laws' estimate of cond(J J^T) at q, what they record as ``cond_JJT`` and compare
+    with ``singularity.cond_max`` (docs/controller.md, step 6): cond(J J^T) itself for a
+    2 x 2 J J^T (planar arm), else kappa_F = ||J J^T||_F ||(J J^T)^-1||_F, with
+    cond(J J^T) <= kappa_F <= m cond(J J^T) (infinite at a singular configuration).
+    """
+    J = robot.task_jacobian(q, task)
+    A = J @ J.T
+    if len(A) == 2:
+        return float(np.linalg.cond(A))
+    try:
+        return float(np.linalg.norm(A) * np.linalg.norm(np.linalg.inv(A)))
+    except np.linalg.LinAlgError:
+        return float("inf")
+
+
 def likely_cause(ctrl: Controller, q_last) -> str:
     """The likely cause of a divergence that ended at ``q_last`` (rad), as one clause.
 
@@ -57,7 +73,7 @@ def check_feasible(scenario: Scenario, robot: Robot) -> None:
     command lies outside the reach (planar: the annulus; spatial: the ball about the
     first joint whose radius is the length of the chain of joint origins at q(0)),
     when q(0) is outside a joint's position limits, or when J J^T is singular at q(0)
-    (condition number above ``singularity.cond_max``).
+    (the laws' condition estimate, :func:`cond_estimate`, above ``singularity.cond_max``).
     A moving command (nsctrl/trajectory/) is checked point by point as well
     (:func:`~nsctrl.trajectory.command.check_paths`, after making a relative path absolute).
     """
@@ -73,7 +89,7 @@ def check_feasible(scenario: Scenario, robot: Robot) -> None:
         if not lo <= v <= hi:
             raise ConfigError(file, f"initial.q[{i}]", v, f"outside the position limits "
                               f"[{lo:g}, {hi:g}] of {robot.joint_names[i]}")
-    cond = cond_JJT(robot, scenario.q0, scenario.work.task)
+    cond = cond_estimate(robot, scenario.q0, scenario.work.task)
     if not cond <= scenario.singularity.cond_max:
         raise ConfigError(file, "initial.q", scenario.q0,
                           f"J J^T is singular there (condition number {cond:.3g} > "

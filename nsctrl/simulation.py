@@ -22,7 +22,7 @@ import numpy as np
 
 from .spec import Scenario
 from .controller import Controller, loop_vectors
-from .feasibility import check_feasible, cond_JJT, likely_cause
+from .feasibility import check_feasible, cond_estimate, likely_cause
 from .construction import perturbed
 from .model import Robot
 from .trajectory.command import resolve
@@ -282,7 +282,7 @@ def _stop_error(scenario, ctrl, plant, stop, q, q_last, dq_limit, result) -> Sim
             f"{plant.joint_names[i]} left its position limits [{lim.lower[i]:g}, {lim.upper[i]:g}] "
             f"(q = {q[i]:.4g}) (set limits.action = \"report\" to go on)", result)
     if status == 3:
-        cond = cond_JJT(ctrl.model, q, scenario.work.task)
+        cond = cond_estimate(ctrl.model, q, scenario.work.task)  # what the law compared
         return SimulationError(
             f"{where}: stopped at t = {k * scenario.Ts:.4f} s: near-singular configuration, "
             f"cond(J J^T) = {cond:.6g} > singularity.cond_max = {scenario.singularity.cond_max:g} "

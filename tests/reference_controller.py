@@ -22,10 +22,18 @@ def task(robot, w, q):
     return e, J
 
 
+def cond_estimate(JJT):
+    """Step 6's estimate: cond(J J^T) for m = 2, else ||J J^T||_F ||(J J^T)^-1||_F."""
+    if len(JJT) == 2:
+        return np.linalg.cond(JJT)
+    return np.linalg.norm(JJT, "fro") * np.linalg.norm(np.linalg.inv(JJT), "fro")
+
+
 def pinv(J, sc):
-    """J^T (J J^T + lambda^2 I)^-1, damped once cond(J J^T) > cond_max (step 6)."""
+    """J^T (J J^T + lambda^2 I)^-1, damped once the estimate of cond(J J^T) > cond_max
+    (step 6)."""
     JJT = J @ J.T
-    lam2 = sc.singularity.damping ** 2 if np.linalg.cond(JJT) > sc.singularity.cond_max else 0.0
+    lam2 = sc.singularity.damping ** 2 if not cond_estimate(JJT) <= sc.singularity.cond_max else 0.0
     return J.T @ np.linalg.inv(JJT + lam2 * np.eye(len(JJT)))
 
 

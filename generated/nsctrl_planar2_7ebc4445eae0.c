@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 2c5cecd74fc7170e3aabbe80ce3cd1cb7e6437bd5110c038a6684b0eb1691e31
+ * derive sources sha256: c9d5b36fe97e7c2ce67e67b73e29006184d3fffa2d0b13938a64efd2e4884ec7
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -1,6 +1,6 @@
 """Compile time of a model's generated C, function by function, at several -O levels.
 
-``python -m benchmarks.compile_breakdown [MODEL_ID ...] [--opt -O1 -O2 -O3] [--whole]``
+``python -m benchmarks.compile_breakdown [MODEL_ID ...] [--opt=-O1 --opt=-O3 ...] [--whole]``
 
 Each exported function's block (with its dependencies, :func:`derive.cparts.split_blocks`)
 is compiled alone (``-c``, the build's flags but the -O level) and the compiler's CPU
@@ -60,8 +60,7 @@ def reach(callees: dict[str, set[str]], name: str) -> set[str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.compile_breakdown")
     ap.add_argument("models", nargs="*", default=[build.shipped_models()[-1]])
-    ap.add_argument("--opt", nargs="*",
-                    help="levels, e.g. --opt=-O1 --opt=-O3 (argparse takes no bare -O1)", action="extend")
+    ap.add_argument("--opt", action="append", help="a level, e.g. --opt=-O1 (repeat; default -O1 -O2 -O3)")
     ap.add_argument("--whole", action="store_true")
     args = ap.parse_args(argv)
     args.opt = args.opt or ["-O1", "-O2", "-O3"]

@@ -1,6 +1,6 @@
 """Run time of the generated hot functions against the -O level they are compiled at.
 
-``python -m benchmarks.opt_levels [--opt -O1 -O2 -O3] [--rounds 5] [--periods 20000]
+``python -m benchmarks.opt_levels [--opt=-O1 --opt=-O3 ...] [--rounds 5] [--periods 20000]
 [--scenario panda-pose:pid ...]``
 
 For each scenario the C harness (benchmarks/harness.c) is built once per -O level
@@ -52,12 +52,13 @@ def executable(sc, opt: str, work: Path, tag: str) -> Path:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.opt_levels")
-    ap.add_argument("--opt", nargs="*", default=["-O1", "-O2", "-O3"])
+    ap.add_argument("--opt", action="append", help="a level, e.g. --opt=-O1 (repeat; default -O1 -O2 -O3)")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--periods", type=int, default=20000)
     ap.add_argument("--scenario", nargs="*", default=["panda-pose:pid", "panda-pose:nso",
                                                       "panda-position:pid", "panda-position:nso"])
     args = ap.parse_args(argv)
+    args.opt = args.opt or ["-O1", "-O2", "-O3"]
     with tempfile.TemporaryDirectory(prefix="nsctrl-opt-") as tmp:
         exes = {}
         for case in args.scenario:

@@ -7,9 +7,13 @@ environment, e.g. ``/work/main`` and ``/work/main/.venv/bin/python``), a child p
 in that checkout compiles its benchmarks/harness.c (the section (f) harness of
 ``make bench``) for the four
 Panda scenarios (panda-pose, panda-position x pid, nso) against that tree's generated C;
-the eight executables then run in interleaved rounds. Prints, per scenario, the medians
+with ``--planar``, the null-space PID of the planar arms of 4 (the chapter's) and 7 links
+(``benchmarks.common.arm_scenario``) as well; with ``--rk4``, the Panda's RK4 step and its
+forward dynamics alone (benchmarks/rk4_timing.c, ``bench_rk4_c``: zero torque from the
+ready pose). The executables then run in interleaved rounds. Prints, per case, the medians
 over the rounds of the controller alone, the plant's RK4 step (per period) and the
-closed-loop period in C (ns), and the ratio of this tree's to the other's.
+closed-loop period in C (ns) (``rk4``: the step and ``qdd``), and the ratio of this
+tree's to the other's.
 """
 
 from __future__ import annotations
@@ -28,23 +32,34 @@ from benchmarks.harness import Harness
 REPO = Path(__file__).resolve().parent.parent
 CASES = [(name, kind) for name in ("panda-pose", "panda-position") for kind in ("pid", "nso")]
 KEYS = ("controller_ns", "plant_ns", "loop_ns")
+RK4_KEYS = ("rk4_ns", "qdd_ns")
 CHILD = r"""
 import json, sys
 from pathlib import Path
-from benchmarks.harness import Harness
+from benchmarks.common import arm_scenario
+from benchmarks.harness import Harness, bench_rk4_c
 from nsctrl import load_scenario
+from nsctrl.model import Robot
 h, out = Harness(Path(sys.argv[1])), {}
 for case in json.loads(sys.argv[2]):
-    out["/".join(case)] = str(h.executable(load_scenario(case[0], controller=case[1]), "-".join(case)))
+    if case[0] == "rk4":
+        work = Path(sys.argv[1]) / "rk4"
+        work.mkdir()
+        bench_rk4_c(Robot.panda(), work, 1000, 1)
+        out["panda/rk4"] = str(work / "rk4_timing")
+        continue
+    sc = (arm_scenario(int(case[0].removeprefix("planar")), 1.0) if case[0].startswith("planar")
+          else load_scenario(case[0], controller=case[1]))
+    out["/".join(case)] = str(h.executable(sc, "-".join(case)))
 print(json.dumps(out))
 """
 
 
-def executables(python: str, tree: Path, workdir: Path) -> dict[str, str]:
-    """The harness executables of CASES built in the checkout ``tree`` by its ``python``."""
+def executables(python: str, tree: Path, workdir: Path, cases) -> dict[str, str]:
+    """The harness executables of ``cases`` built in the checkout ``tree`` by its ``python``."""
     workdir.mkdir(parents=True)
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    res = subprocess.run([python, "-c", CHILD, str(workdir), json.dumps(CASES)], cwd=tree,
+    res = subprocess.run([python, "-c", CHILD, str(workdir), json.dumps(cases)], cwd=tree,
                          capture_output=True, text=True, env=env, timeout=3600)
     if res.returncode:
         raise RuntimeError(res.stderr[-1500:])
@@ -57,20 +72,25 @@ def main(argv=None) -> int:
     ap.add_argument("--base-python", required=True)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--periods", type=int, default=20000)
+    ap.add_argument("--planar", action="store_true", help="the planar arms of 4 and 7 links too")
+    ap.add_argument("--rk4", action="store_true", help="the Panda's RK4 step and forward dynamics too")
     args = ap.parse_args(argv)
+    cases = [*CASES, *([("planar4", "nso"), ("planar7", "nso")] if args.planar else []),
+             *([("rk4", "")] if args.rk4 else [])]
     with tempfile.TemporaryDirectory(prefix="nsctrl-c-ab-") as tmp:
-        trees = {"this tree": executables(sys.executable, REPO, Path(tmp) / "this"),
-                 "base": executables(args.base_python, args.base, Path(tmp) / "base")}
-        runs = {(t, c): [] for t in trees for c in trees[t]}
+        trees = {"this tree": executables(sys.executable, REPO, Path(tmp) / "this", cases),
+                 "base": executables(args.base_python, args.base, Path(tmp) / "base", cases)}
+        runs = {(t, c): [] for c in trees["this tree"] for t in trees}  # case by case, the trees in turn
         for _ in range(args.rounds):
             for (tree, case), rs in runs.items():
                 rs.append(Harness.run(Path(trees[tree][case]), args.periods, 3))
     print(f"ns, medians of {args.rounds} interleaved rounds ({args.periods} periods x 3 each)")
     for case in trees["this tree"]:
-        med = {t: {k: statistics.median(r[k] for r in runs[t, case]) for k in KEYS} for t in trees}
+        keys = RK4_KEYS if case.endswith("/rk4") else KEYS
+        med = {t: {k: statistics.median(r[k] for r in runs[t, case]) for k in keys} for t in trees}
         print(f"{case:22s} " + "  ".join(
             f"{k.removesuffix('_ns')} {med['base'][k]:7.1f} -> {med['this tree'][k]:7.1f} "
-            f"({med['this tree'][k] / med['base'][k]:.2f}x)" for k in KEYS), flush=True)
+            f"({med['this tree'][k] / med['base'][k]:.2f}x)" for k in keys), flush=True)
     return 0
 
 

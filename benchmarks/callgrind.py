@@ -59,7 +59,10 @@ def parse_callgrind(text: str) -> dict:
 
 def op_counts(c_source: str, prefix: str) -> dict:
     """Static operation counts per exported generated function (inclusive of the generated
-    functions it calls): mul, add (add/sub), div, neg, sin, cos, sqrt, minmax, select/compare."""
+    functions it calls): mul, add (add/sub), div, neg, sin, cos, sqrt, minmax, select/compare.
+    A conditional dispatch (``casadi_to_int`` of a selector, then one call per branch, as the
+    RK4 step's choice between its rigid and its friction form) counts the branch it takes
+    for a selector of 0 (the last call: the rigid arm's)."""
     bodies, exported = {}, {}
     for m in re.finditer(r"static int casadi_f(\d+)\(const casadi_real\*\* arg.*?\{\n(.*?)\n\}\n",
                          c_source, re.S):
@@ -73,7 +76,12 @@ def op_counts(c_source: str, prefix: str) -> dict:
         if fid in memo:
             return memo[fid]
         ops = dict.fromkeys(("mul", "add", "div", "neg", "sin", "cos", "sqrt", "minmax", "cmp"), 0)
-        for raw in bodies.get(fid, []):
+        body = bodies.get(fid, [])
+        if any("casadi_to_int" in line for line in body):
+            branch = [int(m[1]) for line in body if (m := re.search(r"casadi_f(\d+)\(arg\+1", line))]
+            memo[fid] = dict(count(branch[-1])) if branch else ops
+            return memo[fid]
+        for raw in body:
             line = raw.strip()
             mult = 1
             m = re.match(r"for \(i=0,[^;]*; i<(\d+); \+\+i\) (.*)$", line)

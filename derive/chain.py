@@ -20,7 +20,7 @@ from sympy.simplify.fu import TR8
 from nsctrl.spec.ident import planar_structure
 from nsctrl.spec.planar import MAX_JOINTS as N_MAX, MIN_JOINTS as N_MIN
 
-from .rnea import inverse_dynamics
+from .rnea import inertia_matrix, inverse_dynamics
 
 
 
@@ -87,6 +87,10 @@ class PlanarChain:
     def bias_torque(self) -> sp.Matrix:
         """h(q, dq) = C dq + g by recursion (inverse dynamics at qdd = 0), N m."""
         return inverse_dynamics(self, [sp.Integer(0)] * self.n)
+
+    def inertia_matrix_crba(self) -> sp.Matrix:
+        """R(q) of (1) by composite rigid bodies (:func:`derive.rnea.inertia_matrix`), kg m^2."""
+        return inertia_matrix(self)
 
     def sample_params(self, rng) -> list[float]:
         """Physically valid random parameters (for the numeric checks of ``make derive``)."""

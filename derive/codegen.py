@@ -60,9 +60,9 @@ class SympyToSX:
         hit = self.memo.get(key)
         if hit is not None:
             return hit
-        if isinstance(arg, sp.Add):
-            sa, ca_ = self.sincos(arg.args[0])
-            sb, cb = self.sincos(sp.Add(*arg.args[1:]))
+        if isinstance(arg, sp.Add):  # the last angle split off: q1 + ... + qi shares q1 + ... + q(i-1)
+            sa, ca_ = self.sincos(arg.args[-1])
+            sb, cb = self.sincos(sp.Add(*arg.args[:-1]))
             out = (sa * cb + ca_ * sb, ca_ * cb - sa * sb)
         elif isinstance(arg, sp.Mul) and arg.args[0] == -1:
             s, c = self.sincos(sp.Mul(*arg.args[1:]))
@@ -213,7 +213,14 @@ class Generator:
         Revolute joint angles enter only through their sin and cos (every angle of R and
         of the recursion is a joint angle or a sum of them, expanded by the angle-sum
         identity), so the RK4 stages can supply them without evaluating sin and cos
-        again; prismatic joint positions enter as q itself.
+        again; prismatic joint positions enter as q itself. R is the chain's recursive one
+        (composite rigid bodies: the URDF arms' model R, the planar arms' proven equal to
+        their Lagrangian R).
+
+        Also made for :meth:`add_rk4`: ``qdd_rigid`` (the same without the friction term,
+        so without its n tanh calls), ``friction_fn`` (tau - friction tanh(dq /
+        FRICTION_VELOCITY)) and ``qdd_parts`` (:meth:`parametric_split` of the forward
+        dynamics of a torque tau_f that already has the friction subtracted).
         """
         n = self.n
         sq, cq = ca.SX.sym("sq", n), ca.SX.sym("cq", n)
@@ -224,12 +231,31 @@ class Generator:
             table[s_] = self.q[i]
         sx = SympyToSX(table)
         D = split(self.p[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])
-        R = sx(self.model.R) + ca.diag(D["armature"])
-        rhs = (self.tau - sx(self.chain.bias_torque()) - D["damping"] * self.dq
-               - D["friction"] * ca.tanh(self.dq / FRICTION_VELOCITY))
-        qdd = ldl_solve(R, rhs)
-        return ca.Function(f"{self.prefix}_qdd_stage", [sq, cq, self.q, self.dq, self.tau, self.p],
-                           ca.cse([qdd]))
+        R = sx(self.chain.inertia_matrix_crba()) + ca.diag(D["armature"])
+        h = sx(self.chain.bias_torque())
+        tau_f = ca.SX.sym("tau_f", n)  # tau less the friction torque
+        friction = D["friction"] * ca.tanh(self.dq / FRICTION_VELOCITY)
+        inputs = [sq, cq, self.q, self.dq, self.tau, self.p]
+        self.qdd_parts = self.parametric_split([sq, cq, self.q, self.dq, tau_f, self.p],
+                                               ldl_solve(R, tau_f - h - D["damping"] * self.dq))
+        self.qdd_rigid = ca.Function(f"{self.prefix}_qdd_rigid", inputs,
+                                     ca.cse([ldl_solve(R, self.tau - h - D["damping"] * self.dq)]))
+        self.friction_fn = ca.Function(f"{self.prefix}_friction", [self.dq, self.tau, self.p],
+                                       [self.tau - friction])
+        qdd = ldl_solve(R, self.tau - h - D["damping"] * self.dq - friction)
+        return ca.Function(f"{self.prefix}_qdd_sincos", inputs, ca.cse([qdd]))
+
+    def parametric_split(self, inputs, qdd):
+        """(k(p), qdd_stage(sq, cq, q, dq, tau, p, k)): the forward dynamics' subexpressions
+        of the parameters p alone (composite inertias, first moments, ...) as a vector k,
+        and the rest of it taking k as an input; composed, the same operations as ``qdd``
+        (:func:`casadi.extract_parametric`), so an RK4 step that computes k once and calls
+        the stage four times gives the same result bit for bit."""
+        ex, syms, par = ca.extract_parametric(qdd, self.p)
+        k = ca.vertcat(*syms)
+        pre = ca.Function(f"{self.prefix}_qdd_param", [self.p], ca.cse([ca.vertcat(*par)]))
+        stage = ca.Function(f"{self.prefix}_qdd_stage", [*inputs, k], ca.cse([ex]))
+        return pre, stage
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.
@@ -238,15 +264,36 @@ class Generator:
         the angle-sum identity, with sin d and cos d by their Taylor series to d^12
         (truncation below 2e-23 for |d| <= 0.1 rad, i.e. |dq| <= 1000 rad/s at
         dt = 1e-4 s: the result equals four direct evaluations to rounding). The
-        forward dynamics of each stage is the same LDL^T / Newton-Euler form as ``qdd``.
+        forward dynamics of each stage is the same LDL^T / recursive form as ``qdd``.
+
+        The step picks, once, between two forms (:meth:`rk4_step`): all friction
+        coefficients 0 (the rigid arm and most plants), the stages without the friction
+        term, so without 4 n tanh calls (about 20 ns each: more than the rest of a small
+        arm's step); otherwise with it. For a zero friction both give the same numbers.
 
         Code shape: a forward dynamics of more than INLINE_MAX operations (the 7-joint
         spatial arms) is called four times as one generated function instead of being
         inlined four times: the inlined step would be larger than the processor's
-        instruction cache (the Panda's: 95 KB against 64 KB) and run slower.
+        instruction cache (the Panda's: 95 KB against 64 KB) and run slower. Its
+        subexpressions of p alone are then computed once a step (:meth:`parametric_split`).
         """
-        qdd_sc = self.qdd_sc
-        big = qdd_sc.n_instructions() > INLINE_MAX
+        big = self.qdd_sc.n_instructions() > INLINE_MAX
+        steps = [self.rk4_step(big, False), self.rk4_step(big, True)]
+        Q, DQ, TAU, P, dt = (ca.MX.sym(name, *shape) for name, shape in (
+            ("q", self.q.shape), ("dq", self.dq.shape), ("tau", self.tau.shape),
+            ("p", self.p.shape), ("dt", (1, 1))))
+        F = split(P[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])["friction"]
+        pick = ca.Function.conditional(f"{self.prefix}_rk4_pick", [steps[0]], steps[1])
+        out = pick(ca.sum1(F != 0), Q, DQ, TAU, dt, P)
+        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], out,
+                        ["q", "dq", "tau", "dt", "p"], ["q_next", "dq_next"])
+        self.functions.append(f)
+        self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "
+                            "sin/cos once per step (angle-sum identity for the stages)")
+
+    def rk4_step(self, big: bool, friction: bool) -> ca.Function:
+        """The RK4 step of :meth:`add_rk4` for a plant without Coulomb friction (all its
+        coefficients 0: no tanh is evaluated) or with it (``friction``)."""
         sym = ca.MX.sym if big else ca.SX.sym
         Q, DQ, TAU, P, dt = (sym(name, *shape) for name, shape in (
             ("q", self.q.shape), ("dq", self.dq.shape), ("tau", self.tau.shape),
@@ -259,9 +306,18 @@ class Generator:
             cd = horner(z, [(-1) ** k / math.factorial(2 * k) for k in range(7)])
             return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
+        if big:  # the parameters' part of the forward dynamics once, not in each stage
+            pre, stage = self.qdd_parts
+            K = pre(P)
+            fd = lambda s_, c_, q_, v_: stage(s_, c_, q_, v_, tau_of(v_), P, K)  # noqa: E731
+        else:
+            qdd = self.qdd_sc if friction else self.qdd_rigid
+            fd = lambda s_, c_, q_, v_: qdd(s_, c_, q_, v_, TAU, P)  # noqa: E731
+        tau_of = (lambda v_: self.friction_fn(v_, TAU, P)) if friction else (lambda v_: TAU)
+
         def rhs(d, vv):
             s_, c_ = (s0, c0) if d is None else sc(d)
-            return vv, qdd_sc(s_, c_, Q if d is None else Q + d, vv, TAU, P)
+            return vv, fd(s_, c_, Q if d is None else Q + d, vv)
 
         k1q, k1v = rhs(None, DQ)
         k2q, k2v = rhs(dt / 2 * k1q, DQ + dt / 2 * k1v)
@@ -270,11 +326,8 @@ class Generator:
         q1 = Q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
         dq1 = DQ + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
         out = [q1, dq1] if big else ca.cse([q1, dq1])
-        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], out,
-                        ["q", "dq", "tau", "dt", "p"], ["q_next", "dq_next"])
-        self.functions.append(f)
-        self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "
-                            "sin/cos once per step (angle-sum identity for the stages)")
+        kind = "friction" if friction else "rigid"
+        return ca.Function(f"{self.prefix}_rk4_{kind}", [Q, DQ, TAU, dt, P], out)
 
     # controllers ---------------------------------------------------------------
     def controller_functions(self):

@@ -42,7 +42,8 @@ class View:
     q_i; ``d(e, x)`` is the partial derivative of e in the SymPy symbol x (a q_i or a z_i),
     the chain rule through every sine and cosine included; ``sym(x)`` represents a further
     SymPy symbol; ``is_zero(e)`` is the exact zero test; ``rnea(qdd)`` is the tau of (1)
-    by recursive Newton-Euler for the symbols qdd (None where there is none).
+    by recursive Newton-Euler for the symbols qdd and ``crba`` the rows of R by composite
+    rigid bodies (None where there is none).
     """
 
     n: int
@@ -61,6 +62,7 @@ class View:
     is_zero: Callable
     half: object
     rnea: Callable | None = None
+    crba: list | None = None
 
 
 def _mv(A: list, v: list) -> list:
@@ -174,6 +176,11 @@ def rnea_residual(V: View) -> list:
     return [t - rq - h for t, rq, h in zip(V.rnea(qdd_s), _mv(V.R, qdd), V.h)]
 
 
+def crba_residual(V: View) -> list:
+    """R by composite rigid bodies (derive.rnea.inertia_matrix) minus the Lagrangian R, entrywise."""
+    return [a - b for ra, rb in zip(V.crba, V.R) for a, b in zip(ra, rb)]
+
+
 CHECKS = {
     "S + S^T = 0 (skew-symmetry)": skew_residual,
     "(1) equals the Euler-Lagrange equations": eq_lagrange_residual,
@@ -181,6 +188,7 @@ CHECKS = {
     "(3) dq^T S dq = 0": eq3_residual,
     "(28) dS/dt along (23)": eq28_residual,
     "(1) by recursive Newton-Euler equals (1) by the Lagrangian": rnea_residual,
+    "R by composite rigid bodies equals R by the Lagrangian": crba_residual,
 }
 
 
@@ -212,9 +220,10 @@ def ring_view(M: SymbolicModel, params=(), functions=()) -> View:
         def rnea(qdd_s):
             return [conv(t) for t in chain.inverse_dynamics(qdd_s)]
 
+    crba = mat(chain.inertia_matrix_crba()) if hasattr(chain, "inertia_matrix_crba") else None
     return View(chain.n, list(chain.q), [conv(x) for x in chain.q], [conv(x) for x in chain.dq],
                 mat(M.R), mat(M.S), mat(M.Rdot), [conv(x) for x in M.g], conv(M.T), conv(M.U),
-                [conv(x) for x in M.h], ring.d, conv, ring.is_zero, ring.ring.one / 2, rnea)
+                [conv(x) for x in M.h], ring.d, conv, ring.is_zero, ring.ring.one / 2, rnea, crba)
 
 
 def planar_view(M: SymbolicModel) -> View:

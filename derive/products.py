@@ -15,6 +15,11 @@ products ``A[i, k] * B[k, j]`` of the nonzero entries, k ascending, added by one
 ``Add``), so its result is the very expression SymPy's ``A * B`` gives for finite
 entries; it does not decide finiteness and must not be used where an entry may be
 infinite. :func:`times` does the same for one product of two expressions.
+
+:func:`plus` adds the next term of a recursion to its running sum as one addition:
+SymPy's ``a + b`` merges the terms of the sum b into a new, longer sum, so a recursion
+over n bodies would add its first terms again at every step (O(n^2) additions where
+it needs n); the value is the same.
 """
 
 from __future__ import annotations
@@ -46,6 +51,23 @@ def times(x: sp.Expr, y: sp.Expr) -> sp.Expr:
     return sp.S.Zero if x is sp.S.Zero or y is sp.S.Zero else x * y
 
 
+def plus(a: sp.Expr, b: sp.Expr) -> sp.Expr:
+    """``a + b`` as one addition of the two, b's sum kept as it is (an unevaluated Add);
+    a alone if b is the exact 0, b alone if a is."""
+    if b is sp.S.Zero or b == 0:
+        return a
+    if a is sp.S.Zero or a == 0:
+        return b
+    return sp.Add(a, b, evaluate=False)
+
+
+def mplus(A: sp.MatrixBase, B: sp.MatrixBase) -> sp.Matrix:
+    """A + B entrywise by :func:`plus` (B the running sum)."""
+    if A.shape != B.shape:
+        raise sp.ShapeError(f"matrix size mismatch: {A.shape} + {B.shape}")
+    return sp.Matrix(A.rows, A.cols, [plus(a, b) for a, b in zip(A, B)])
+
+
 def matmul(*factors: sp.MatrixBase) -> sp.Matrix:
     """The product ``factors[0] * factors[1] * ...`` (left to right) of matrices with finite
     entries, the same expression as SymPy's (module docstring).
@@ -58,4 +80,4 @@ def matmul(*factors: sp.MatrixBase) -> sp.Matrix:
     return out
 
 
-__all__ = ["matmul", "times"]
+__all__ = ["matmul", "mplus", "plus", "times"]

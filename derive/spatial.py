@@ -39,7 +39,7 @@ from sympy.core.parameters import distribute
 
 from nsctrl.spec.ident import urdf_structure
 
-from .products import matmul, times
+from .products import matmul, mplus, plus, times
 
 SNAP = 1e-14
 INERTIA_KEYS = ("xx", "xy", "xz", "yy", "yz", "zz")
@@ -300,14 +300,14 @@ class SpatialChain:
             Rt = self.rel_R[i].T               # frame i-1 -> frame i
             r = self.rel_p[i]
             ax = self.axes[i]
-            a = matmul(Rt, a + cross(dw, r) + cross(w, cross(w, r)))
+            a = matmul(Rt, mplus(cross(dw, r) + cross(w, cross(w, r)), a))
             w_in, dw_in = matmul(Rt, w), matmul(Rt, dw)
             if self.is_prismatic(i):
                 w, dw = w_in, dw_in
-                a = a + 2 * cross(w, ax * self.dq[i]) + ax * ddq[i]
+                a = mplus(2 * cross(w, ax * self.dq[i]) + ax * ddq[i], a)
             else:
-                w = w_in + ax * self.dq[i]
-                dw = dw_in + ax * ddq[i] + cross(w_in, ax * self.dq[i])
+                w = mplus(ax * self.dq[i], w_in)
+                dw = mplus(ax * ddq[i] + cross(w_in, ax * self.dq[i]), dw_in)
             ws.append(w)
             dws.append(dw)
             acc.append(a)
@@ -316,13 +316,13 @@ class SpatialChain:
         for i in reversed(range(n)):
             m, h, I = self.composite_body(i)
             w, dw, a = ws[i], dws[i], acc[i]
-            f = m * a + cross(dw, h) + cross(w, cross(w, h)) + f_child
-            mom = matmul(I, dw) + cross(w, matmul(I, w)) + cross(h, a) + n_child
+            f = mplus(m * a + cross(dw, h) + cross(w, cross(w, h)), f_child)
+            mom = mplus(matmul(I, dw) + cross(w, matmul(I, w)) + cross(h, a), n_child)
             ax = self.axes[i]
             tau[i] = dot(ax, f) if self.is_prismatic(i) else dot(ax, mom)
             Rr, r = self.rel_R[i], self.rel_p[i]   # to the parent's frame
             f_child = matmul(Rr, f)
-            n_child = matmul(Rr, mom) + cross(r, f_child)
+            n_child = mplus(cross(r, f_child), matmul(Rr, mom))
         return sp.Matrix(tau)
 
     def bias_torque(self) -> sp.Matrix:
@@ -342,9 +342,9 @@ class SpatialChain:
             Q, r = self.rel_R[i], self.rel_p[i]
             Qh = matmul(Q, h)
             mp, hp, Ip = comp[i - 1]
-            comp[i - 1] = [mp + m, hp + Qh + m * r,
-                           Ip + matmul(Q, I, Q.T) - matmul(skew(r), skew(Qh)) - matmul(skew(Qh), skew(r))
-                           - matmul(m * skew(r), skew(r))]
+            comp[i - 1] = [plus(mp, m), mplus(hp, mplus(m * r, Qh)),
+                           mplus(Ip, mplus(-matmul(skew(r), skew(Qh)) - matmul(skew(Qh), skew(r))
+                                           - matmul(m * skew(r), skew(r)), matmul(Q, I, Q.T)))]
         R = sp.zeros(n, n)
         for i in range(n):
             m, h, I = comp[i]
@@ -359,5 +359,5 @@ class SpatialChain:
                 if j:
                     Q, r = self.rel_R[j], self.rel_p[j]
                     f = matmul(Q, f)
-                    mom = matmul(Q, mom) + cross(r, f)
+                    mom = mplus(cross(r, f), matmul(Q, mom))
         return R

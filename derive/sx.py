@@ -46,9 +46,39 @@ def ldl_apply(factor, b):
     return ca.vertcat(*x)
 
 
+def reciprocal(d):
+    """1/d as a product the later multiplications keep: CasADi rewrites x * (1/d) into
+    x / d, a division each; (2/d) * 0.5 is the same number (scaling by 2 is exact) and
+    stays a multiplication."""
+    return (2 / d) * 0.5
+
+
 def ldl_solve(A, b):
-    """Solve A x = b for symmetric positive definite A by a symbolic LDL^T factorisation."""
-    return ldl_apply(ldl_factor(A), b)
+    """Solve A x = b for symmetric positive definite A by a symbolic LDL^T factorisation.
+
+    Shaped for a short dependency chain (the forward dynamics, solved four times an RK4
+    step): the n pivots are the only divisions (:func:`reciprocal`), the products
+    L_ik d_k are kept (u_ik, the entries before the division by the pivot) so that a
+    term of the update costs one multiplication, and every sum adds its most recently
+    computed term last, so the work that does not wait for it is done before it.
+    """
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    u = [[None] * n for _ in range(n)]  # u[i][k] = L[i][k] d[k]
+    inv_d = [None] * n
+    for j in range(n):
+        d = A[j, j] - sum((L[j][k] * u[j][k] for k in range(j)), ca.SX(0))
+        inv_d[j] = reciprocal(d)
+        for i in range(j + 1, n):
+            u[i][j] = A[i, j] - sum((L[i][k] * u[j][k] for k in range(j)), ca.SX(0))
+            L[i][j] = u[i][j] * inv_d[j]
+    y = [None] * n
+    for i in range(n):
+        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
+    x = [None] * n
+    for i in reversed(range(n)):
+        x[i] = y[i] * inv_d[i] - sum((L[k][i] * x[k] for k in reversed(range(i + 1, n))), ca.SX(0))
+    return ca.vertcat(*x)
 
 
 def split(v, layout):

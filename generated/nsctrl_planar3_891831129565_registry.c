@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c149977c62354f306e93e94b2f810d32fd8a2a9ef2782edde4d0d5217d027a87
+ * derive sources sha256: 83f8403e98e0e0669a12b5b9d6c9cb85e87e816437060ae0ebcb381ce49aea1a
  */
 #include "nsctrl_planar3_891831129565.h"
 #include "nsctrl_registry.h"

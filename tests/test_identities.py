@@ -60,6 +60,25 @@ def test_a_broken_planar_model_is_caught(planar3, name, delta, fails):
         I.check_all(_broken(planar3, name, delta))
 
 
+class _BrokenCRBA(PlanarChain):
+    """The planar chain with its recursive R off by 1e-30 m_3 l_1 l_2 cos(q_3) in R_12 = R_21."""
+
+    def inertia_matrix_crba(self):
+        R = super().inertia_matrix_crba().copy()
+        d = self.m[2] * self.l[0] * self.l[1] * sp.cos(self.q[2]) / 10**30
+        R[0, 1] += d
+        R[1, 0] += d
+        return R
+
+
+def test_a_broken_recursive_inertia_matrix_is_caught(planar3):
+    """The R of the generated forward dynamics (composite rigid bodies, derive/rnea.py) must
+    be the Lagrangian R: a change of 1e-30 in one entry pair fails that identity alone."""
+    M = dataclasses.replace(planar3, chain=_BrokenCRBA(3))
+    with pytest.raises(I.IdentityError, match=r"^n=3: identity R by composite rigid bodies .* does not hold$"):
+        I.check_all(M)
+
+
 def test_a_perturbation_that_is_zero_as_a_function_is_not_a_failure(planar3):
     """sin^2 + cos^2 - 1 of a joint angle added to S: the same function, every proof holds."""
     q, dq = planar3.chain.q, planar3.chain.dq

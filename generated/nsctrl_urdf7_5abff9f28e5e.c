@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 83f8403e98e0e0669a12b5b9d6c9cb85e87e816437060ae0ebcb381ce49aea1a
+ * derive sources sha256: 11cb3691023877b86fa2637bf549a617d14baaa3b6bd051acb2c980b44f92283
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -23,7 +23,7 @@ from . import limits
 from .controllers import KINDS, add_controller, tasks
 from .lagrangian import SymbolicModel, jacobian
 from .products import matmul
-from .sx import horner, ldl_solve, layout_size, split
+from .sx import horner, ldl_solve, layout_size, parametric_split, split
 
 ROOT = Path(__file__).resolve().parent.parent
 INLINE_MAX = 1000  # operations of a forward dynamics that the RK4 step inlines (more: called)
@@ -219,7 +219,7 @@ class Generator:
 
         Also made for :meth:`add_rk4`: ``qdd_rigid`` (the same without the friction term,
         so without its n tanh calls), ``friction_fn`` (tau - friction tanh(dq /
-        FRICTION_VELOCITY)) and ``qdd_parts`` (:meth:`parametric_split` of the forward
+        FRICTION_VELOCITY)) and ``qdd_parts`` (:func:`derive.sx.parametric_split` of the forward
         dynamics of a torque tau_f that already has the friction subtracted).
         """
         n = self.n
@@ -236,26 +236,14 @@ class Generator:
         tau_f = ca.SX.sym("tau_f", n)  # tau less the friction torque
         friction = D["friction"] * ca.tanh(self.dq / FRICTION_VELOCITY)
         inputs = [sq, cq, self.q, self.dq, self.tau, self.p]
-        self.qdd_parts = self.parametric_split([sq, cq, self.q, self.dq, tau_f, self.p],
-                                               ldl_solve(R, tau_f - h - D["damping"] * self.dq))
+        self.qdd_parts = parametric_split(f"{self.prefix}_qdd", self.p, [sq, cq, self.q, self.dq, tau_f, self.p],
+                                          ldl_solve(R, tau_f - h - D["damping"] * self.dq))
         self.qdd_rigid = ca.Function(f"{self.prefix}_qdd_rigid", inputs,
                                      ca.cse([ldl_solve(R, self.tau - h - D["damping"] * self.dq)]))
         self.friction_fn = ca.Function(f"{self.prefix}_friction", [self.dq, self.tau, self.p],
                                        [self.tau - friction])
         qdd = ldl_solve(R, self.tau - h - D["damping"] * self.dq - friction)
         return ca.Function(f"{self.prefix}_qdd_sincos", inputs, ca.cse([qdd]))
-
-    def parametric_split(self, inputs, qdd):
-        """(k(p), qdd_stage(sq, cq, q, dq, tau, p, k)): the forward dynamics' subexpressions
-        of the parameters p alone (composite inertias, first moments, ...) as a vector k,
-        and the rest of it taking k as an input; composed, the same operations as ``qdd``
-        (:func:`casadi.extract_parametric`), so an RK4 step that computes k once and calls
-        the stage four times gives the same result bit for bit."""
-        ex, syms, par = ca.extract_parametric(qdd, self.p)
-        k = ca.vertcat(*syms)
-        pre = ca.Function(f"{self.prefix}_qdd_param", [self.p], ca.cse([ca.vertcat(*par)]))
-        stage = ca.Function(f"{self.prefix}_qdd_stage", [*inputs, k], ca.cse([ex]))
-        return pre, stage
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.
@@ -275,13 +263,11 @@ class Generator:
         spatial arms) is called four times as one generated function instead of being
         inlined four times: the inlined step would be larger than the processor's
         instruction cache (the Panda's: 95 KB against 64 KB) and run slower. Its
-        subexpressions of p alone are then computed once a step (:meth:`parametric_split`).
+        subexpressions of p alone are then computed once a step (:func:`derive.sx.parametric_split`).
         """
         big = self.qdd_sc.n_instructions() > INLINE_MAX
         steps = [self.rk4_step(big, False), self.rk4_step(big, True)]
-        Q, DQ, TAU, P, dt = (ca.MX.sym(name, *shape) for name, shape in (
-            ("q", self.q.shape), ("dq", self.dq.shape), ("tau", self.tau.shape),
-            ("p", self.p.shape), ("dt", (1, 1))))
+        Q, DQ, TAU, P, dt = self.step_symbols(ca.MX.sym)
         F = split(P[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])["friction"]
         pick = ca.Function.conditional(f"{self.prefix}_rk4_pick", [steps[0]], steps[1])
         out = pick(ca.sum1(F != 0), Q, DQ, TAU, dt, P)
@@ -291,13 +277,15 @@ class Generator:
         self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "
                             "sin/cos once per step (angle-sum identity for the stages)")
 
+    def step_symbols(self, sym):
+        """The inputs (q, dq, tau, p, dt) of an RK4 step, SX or MX (``sym``)."""
+        return (sym(name, *v.shape) for name, v in (("q", self.q), ("dq", self.dq), ("tau", self.tau),
+                                                    ("p", self.p), ("dt", ca.SX(1, 1))))
+
     def rk4_step(self, big: bool, friction: bool) -> ca.Function:
         """The RK4 step of :meth:`add_rk4` for a plant without Coulomb friction (all its
         coefficients 0: no tanh is evaluated) or with it (``friction``)."""
-        sym = ca.MX.sym if big else ca.SX.sym
-        Q, DQ, TAU, P, dt = (sym(name, *shape) for name, shape in (
-            ("q", self.q.shape), ("dq", self.dq.shape), ("tau", self.tau.shape),
-            ("p", self.p.shape), ("dt", (1, 1))))
+        Q, DQ, TAU, P, dt = self.step_symbols(ca.MX.sym if big else ca.SX.sym)
         s0, c0 = ca.sin(Q), ca.cos(Q)
 
         def sc(d):  # sin, cos of Q + d from those of Q (d = O(dt dq) is small)

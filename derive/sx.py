@@ -81,6 +81,19 @@ def ldl_solve(A, b):
     return ca.vertcat(*x)
 
 
+def parametric_split(name: str, p, inputs, expr):
+    """(k(p), stage(*inputs, k)): the subexpressions of ``expr`` in the parameters p alone
+    (for the forward dynamics: composite inertias, first moments, ...) as a vector k, and
+    the rest of ``expr`` taking k as a further input (:func:`casadi.extract_parametric`).
+    Composed, they are the same operations as ``expr``, so a step that computes k once
+    and calls the stage four times gives the result of four whole evaluations bit for bit.
+    """
+    ex, syms, par = ca.extract_parametric(expr, p)
+    k = ca.vertcat(*syms)
+    pre = ca.Function(f"{name}_param", [p], ca.cse([ca.vertcat(*par)]))
+    return pre, ca.Function(f"{name}_stage", [*inputs, k], ca.cse([ex]))
+
+
 def split(v, layout):
     """Split an SX vector into named blocks by a layout."""
     out, k = {}, 0

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 11cb3691023877b86fa2637bf549a617d14baaa3b6bd051acb2c980b44f92283
+ * derive sources sha256: e6f7456f6ddd2de0b6723bbe6e7853bc3288378b35bbe5a911f2d7ab0af5659e
  */
 #include "nsctrl_planar3_891831129565.h"
 #include "nsctrl_registry.h"

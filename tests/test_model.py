@@ -31,6 +31,8 @@ import pytest
 import nsctrl
 from nsctrl import build
 from nsctrl.build import BuildError
+
+from conftest import random_arm_data
 from ci_policy import require
 
 REPO = Path(__file__).resolve().parents[1]
@@ -532,3 +534,43 @@ def test_rk4_step_equals_rk4_of_forward_dynamics(random_arm):
         for a, b in zip(got, ref):
             worst = max(worst, np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
     assert worst < 1e-12
+
+
+@pytest.mark.parametrize("which", ["planar4", "panda"])
+@pytest.mark.parametrize("friction_on", [(), (0,), (0, 1, 2, 3)])
+def test_rk4_step_with_drive_terms_equals_rk4_of_forward_dynamics(which, friction_on):
+    """The RK4 step takes a form without the friction term (no tanh) when every friction
+    coefficient is 0 and one with it otherwise; the Panda's computes the forward dynamics'
+    terms of p alone once a step. Each must equal four forward-dynamics evaluations (which
+    always carry the friction term) to rounding, with armature and damping on every joint
+    and friction on none, one or four joints. 1e-12: rounding of the two evaluation orders
+    over a step (as test_rk4_step_equals_rk4_of_forward_dynamics)."""
+    from types import SimpleNamespace
+
+    base = nsctrl.Robot.panda() if which == "panda" else nsctrl.Robot.planar(**random_arm_data(4, seed=1004))
+    n = base.n
+    rng = np.random.default_rng(4242 + n + len(friction_on))
+    friction = np.zeros(n)
+    friction[list(friction_on)] = rng.uniform(0.5, 2.0, len(friction_on))
+    drive = SimpleNamespace(armature=rng.uniform(0.01, 0.1, n), damping=rng.uniform(0.1, 1.0, n),
+                            friction=friction)
+    robot = nsctrl.Robot(base.spec, joint_dynamics=drive)
+    dt, worst = 1e-4, 0.0
+    for _ in range(10):
+        q = rng.uniform(-np.pi, np.pi, n)
+        dq = rng.uniform(-1, 1, n) * 10 ** rng.uniform(-3, 1)  # through tanh's knee at 0.01 rad/s
+        tau = rng.normal(size=n) * 5
+        f = lambda q_, v_: (v_, robot.forward_dynamics(q_, v_, tau))  # noqa: E731
+        k1 = f(q, dq)
+        k2 = f(q + dt / 2 * k1[0], dq + dt / 2 * k1[1])
+        k3 = f(q + dt / 2 * k2[0], dq + dt / 2 * k2[1])
+        k4 = f(q + dt * k3[0], dq + dt * k3[1])
+        ref = (q + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+               dq + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
+        for a, b in zip(robot.rk4_step(q, dq, tau, dt), ref):
+            worst = max(worst, np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
+    assert worst < 1e-12
+    if friction_on:  # the friction term acts: the step differs from the frictionless plant's
+        rigid = nsctrl.Robot(base.spec, joint_dynamics=SimpleNamespace(
+            armature=drive.armature, damping=drive.damping, friction=np.zeros(n)))
+        assert np.max(np.abs(robot.rk4_step(q, dq, tau, dt)[1] - rigid.rk4_step(q, dq, tau, dt)[1])) > 1e-8

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: e6f7456f6ddd2de0b6723bbe6e7853bc3288378b35bbe5a911f2d7ab0af5659e
+ * derive sources sha256: c0445901ab9ea5ce644da81ca71c0c0147b29b7bd11db96758cc2aefbf682eb5
  */
 #include "nsctrl_urdf7_5abff9f28e5e.h"
 #include "nsctrl_registry.h"

@@ -19,17 +19,15 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from . import limits
 from .controllers import KINDS, add_controller, tasks
 from .lagrangian import SymbolicModel, jacobian
 from .products import matmul
-from .sx import horner, ldl_solve, layout_size, split
+from .sx import horner, ldl_solve, layout_size, parametric_split, split
+from .torque_loop import add_torque_pid
 
 ROOT = Path(__file__).resolve().parent.parent
 INLINE_MAX = 1000  # operations of a forward dynamics that the RK4 step inlines (more: called)
 # the plant's drive terms per joint, appended to p after the chain's parameters (docs/franka.md)
-TPID_DOCS = {"tpid_f": "vector field of the closed loop (23) with (19), state (z, q, dq)",
-             "tpid_out": "tau (20), S (27), dS/dt by AD, (28), (29), (30), cross term, U_L, its term of (28)"}
 JOINT_DYNAMICS = ("armature", "damping", "friction")
 FRICTION_VELOCITY = 0.01  # rad/s: Coulomb friction F tanh(dq / FRICTION_VELOCITY)
 
@@ -62,9 +60,9 @@ class SympyToSX:
         hit = self.memo.get(key)
         if hit is not None:
             return hit
-        if isinstance(arg, sp.Add):
-            sa, ca_ = self.sincos(arg.args[0])
-            sb, cb = self.sincos(sp.Add(*arg.args[1:]))
+        if isinstance(arg, sp.Add):  # the last angle split off: q1 + ... + qi shares q1 + ... + q(i-1)
+            sa, ca_ = self.sincos(arg.args[-1])
+            sb, cb = self.sincos(sp.Add(*arg.args[:-1]))
             out = (sa * cb + ca_ * sb, ca_ * cb - sa * sb)
         elif isinstance(arg, sp.Mul) and arg.args[0] == -1:
             s, c = self.sincos(sp.Mul(*arg.args[1:]))
@@ -215,7 +213,14 @@ class Generator:
         Revolute joint angles enter only through their sin and cos (every angle of R and
         of the recursion is a joint angle or a sum of them, expanded by the angle-sum
         identity), so the RK4 stages can supply them without evaluating sin and cos
-        again; prismatic joint positions enter as q itself.
+        again; prismatic joint positions enter as q itself. R is the chain's recursive one
+        (composite rigid bodies: the URDF arms' model R, the planar arms' proven equal to
+        their Lagrangian R).
+
+        Also made for :meth:`add_rk4`: ``qdd_rigid`` (the same without the friction term,
+        so without its n tanh calls), ``friction_fn`` (tau - friction tanh(dq /
+        FRICTION_VELOCITY)) and ``qdd_parts`` (:func:`derive.sx.parametric_split` of the forward
+        dynamics of a torque tau_f that already has the friction subtracted).
         """
         n = self.n
         sq, cq = ca.SX.sym("sq", n), ca.SX.sym("cq", n)
@@ -226,12 +231,19 @@ class Generator:
             table[s_] = self.q[i]
         sx = SympyToSX(table)
         D = split(self.p[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])
-        R = sx(self.model.R) + ca.diag(D["armature"])
-        rhs = (self.tau - sx(self.chain.bias_torque()) - D["damping"] * self.dq
-               - D["friction"] * ca.tanh(self.dq / FRICTION_VELOCITY))
-        qdd = ldl_solve(R, rhs)
-        return ca.Function(f"{self.prefix}_qdd_stage", [sq, cq, self.q, self.dq, self.tau, self.p],
-                           ca.cse([qdd]))
+        R = sx(self.chain.inertia_matrix_crba()) + ca.diag(D["armature"])
+        h = sx(self.chain.bias_torque())
+        tau_f = ca.SX.sym("tau_f", n)  # tau less the friction torque
+        friction = D["friction"] * ca.tanh(self.dq / FRICTION_VELOCITY)
+        inputs = [sq, cq, self.q, self.dq, self.tau, self.p]
+        self.qdd_parts = parametric_split(f"{self.prefix}_qdd", self.p, [sq, cq, self.q, self.dq, tau_f, self.p],
+                                          ldl_solve(R, tau_f - h - D["damping"] * self.dq))
+        self.qdd_rigid = ca.Function(f"{self.prefix}_qdd_rigid", inputs,
+                                     ca.cse([ldl_solve(R, self.tau - h - D["damping"] * self.dq)]))
+        self.friction_fn = ca.Function(f"{self.prefix}_friction", [self.dq, self.tau, self.p],
+                                       [self.tau - friction])
+        qdd = ldl_solve(R, self.tau - h - D["damping"] * self.dq - friction)
+        return ca.Function(f"{self.prefix}_qdd_sincos", inputs, ca.cse([qdd]))
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.
@@ -240,19 +252,40 @@ class Generator:
         the angle-sum identity, with sin d and cos d by their Taylor series to d^12
         (truncation below 2e-23 for |d| <= 0.1 rad, i.e. |dq| <= 1000 rad/s at
         dt = 1e-4 s: the result equals four direct evaluations to rounding). The
-        forward dynamics of each stage is the same LDL^T / Newton-Euler form as ``qdd``.
+        forward dynamics of each stage is the same LDL^T / recursive form as ``qdd``.
+
+        The step picks, once, between two forms (:meth:`rk4_step`): all friction
+        coefficients 0 (the rigid arm and most plants), the stages without the friction
+        term, so without 4 n tanh calls (about 20 ns each: more than the rest of a small
+        arm's step); otherwise with it. For a zero friction both give the same numbers.
 
         Code shape: a forward dynamics of more than INLINE_MAX operations (the 7-joint
         spatial arms) is called four times as one generated function instead of being
         inlined four times: the inlined step would be larger than the processor's
-        instruction cache (the Panda's: 95 KB against 64 KB) and run slower.
+        instruction cache (the Panda's: 95 KB against 64 KB) and run slower. Its
+        subexpressions of p alone are then computed once a step (:func:`derive.sx.parametric_split`).
         """
-        qdd_sc = self.qdd_sc
-        big = qdd_sc.n_instructions() > INLINE_MAX
-        sym = ca.MX.sym if big else ca.SX.sym
-        Q, DQ, TAU, P, dt = (sym(name, *shape) for name, shape in (
-            ("q", self.q.shape), ("dq", self.dq.shape), ("tau", self.tau.shape),
-            ("p", self.p.shape), ("dt", (1, 1))))
+        big = self.qdd_sc.n_instructions() > INLINE_MAX
+        steps = [self.rk4_step(big, False), self.rk4_step(big, True)]
+        Q, DQ, TAU, P, dt = self.step_symbols(ca.MX.sym)
+        F = split(P[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])["friction"]
+        pick = ca.Function.conditional(f"{self.prefix}_rk4_pick", [steps[0]], steps[1])
+        out = pick(ca.sum1(F != 0), Q, DQ, TAU, dt, P)
+        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], out,
+                        ["q", "dq", "tau", "dt", "p"], ["q_next", "dq_next"])
+        self.functions.append(f)
+        self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "
+                            "sin/cos once per step (angle-sum identity for the stages)")
+
+    def step_symbols(self, sym):
+        """The inputs (q, dq, tau, p, dt) of an RK4 step, SX or MX (``sym``)."""
+        return (sym(name, *v.shape) for name, v in (("q", self.q), ("dq", self.dq), ("tau", self.tau),
+                                                    ("p", self.p), ("dt", ca.SX(1, 1))))
+
+    def rk4_step(self, big: bool, friction: bool) -> ca.Function:
+        """The RK4 step of :meth:`add_rk4` for a plant without Coulomb friction (all its
+        coefficients 0: no tanh is evaluated) or with it (``friction``)."""
+        Q, DQ, TAU, P, dt = self.step_symbols(ca.MX.sym if big else ca.SX.sym)
         s0, c0 = ca.sin(Q), ca.cos(Q)
 
         def sc(d):  # sin, cos of Q + d from those of Q (d = O(dt dq) is small)
@@ -261,9 +294,18 @@ class Generator:
             cd = horner(z, [(-1) ** k / math.factorial(2 * k) for k in range(7)])
             return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
+        if big:  # the parameters' part of the forward dynamics once, not in each stage
+            pre, stage = self.qdd_parts
+            K = pre(P)
+            fd = lambda s_, c_, q_, v_: stage(s_, c_, q_, v_, tau_of(v_), P, K)  # noqa: E731
+        else:
+            qdd = self.qdd_sc if friction else self.qdd_rigid
+            fd = lambda s_, c_, q_, v_: qdd(s_, c_, q_, v_, TAU, P)  # noqa: E731
+        tau_of = (lambda v_: self.friction_fn(v_, TAU, P)) if friction else (lambda v_: TAU)
+
         def rhs(d, vv):
             s_, c_ = (s0, c0) if d is None else sc(d)
-            return vv, qdd_sc(s_, c_, Q if d is None else Q + d, vv, TAU, P)
+            return vv, fd(s_, c_, Q if d is None else Q + d, vv)
 
         k1q, k1v = rhs(None, DQ)
         k2q, k2v = rhs(dt / 2 * k1q, DQ + dt / 2 * k1v)
@@ -272,11 +314,8 @@ class Generator:
         q1 = Q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
         dq1 = DQ + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
         out = [q1, dq1] if big else ca.cse([q1, dq1])
-        f = ca.Function(f"{self.prefix}_rk4", [Q, DQ, TAU, dt, P], out,
-                        ["q", "dq", "tau", "dt", "p"], ["q_next", "dq_next"])
-        self.functions.append(f)
-        self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "
-                            "sin/cos once per step (angle-sum identity for the stages)")
+        kind = "friction" if friction else "rigid"
+        return ca.Function(f"{self.prefix}_rk4_{kind}", [Q, DQ, TAU, dt, P], out)
 
     # controllers ---------------------------------------------------------------
     def controller_functions(self):
@@ -285,94 +324,12 @@ class Generator:
         for task in tasks(self.chain):
             for kind in KINDS:
                 add_controller(self, kind, task)
-        self.add_torque_pid()
+        add_torque_pid(self)
 
-    def add_torque_pid(self):
-        """The closed loop (23): robot (1) under the torque-level PID (20), and (27)-(30).
-
-        State x = (z, q, dq) with zd = e = q_cmd - q (19). ``tpid_out`` gives tau (20),
-        the candidate S (27), its derivative along (23) by automatic differentiation,
-        the right-hand side of (28), the bounds (29) and (30) and the cross term
-        alpha e^T (-Rdot/2 + S) dq that (30) drops. With the limit potential U_L
-        (derive/limits.py): tau (20) minus dU_L/dq, U_L added to (27) and
-        alpha e^T dU_L/dq to (28) (docs/interpretation.md section 7); U_L and that
-        term are outputs too. Outside the margins all of it is bit for bit without U_L.
-        """
-        n, M, sx, p = self.n, self.model, self.sx, self.p
-        layout = [("q_cmd", n), ("K_P", n), ("K_I", n), ("K_D", n), ("alpha", 1), *limits.limit_layout(n)]
-        c = ca.SX.sym("c", layout_size(layout))
-        C = split(c, layout)
-        x = ca.SX.sym("x", 3 * n)
-        z, q, dq = x[:n], x[n:2 * n], x[2 * n:]
-        sub = lambda e: ca.substitute(e, ca.vertcat(self.q, self.dq), ca.vertcat(q, dq))  # noqa: E731
-        R, Rdot, S, g, U = (sub(sx(m)) for m in (M.R, M.Rdot, M.S, M.g, M.U))
-        e = C["q_cmd"] - q
-        KP, KI, KD = (ca.diag(C[k]) for k in ("K_P", "K_I", "K_D"))
-        alpha = C["alpha"]
-        grad_L = limits.gradient(q, C)
-        tau = ca.mtimes(KP, e) + ca.mtimes(KI, z) - ca.mtimes(KD, dq) - grad_L  # (20) - dU_L/dq
-        qdd = self.qdd_fn(q, dq, tau, p)
-        f = ca.vertcat(e, dq, qdd)  # (19), (23)
-        quad = lambda a, W, b: ca.mtimes([a.T, W, b])  # noqa: E731
-        S27 = (alpha * quad(z, KI, z) / 2 + alpha * quad(e, KD, e) / 2 + quad(z, KI, e)
-               + quad(dq, R, dq) / 2 + U + quad(e, KP, e) / 2 - alpha * quad(e, R, dq))
-        U_L = limits.potential(q, C)
-        S27 = S27 + U_L
-        dS_ad = ca.jtimes(S27, x, f)
-        cross = alpha * quad(e, -Rdot / 2 + S, dq)
-        dS28 = (-quad(e, alpha * KP - KI, e) - quad(dq, KD - alpha * R, dq) + cross
-                + alpha * ca.mtimes(e.T, g))
-        dS_L = alpha * ca.mtimes(e.T, grad_L)
-        dS28 = dS28 + dS_L
-        bound30 = -alpha / 16 * quad(e, KP, e) - quad(dq, KD, dq) / 4
-        bound29 = bound30 + cross
-        out = ca.vertcat(tau, S27, dS_ad, dS28, bound29, bound30, cross, U_L, dS_L)
-        if self.qdd_sc.n_instructions() > INLINE_MAX:
-            tpid_f = self.tpid_f_called((x, p, c), tau, f)
-        else:
-            tpid_f = self.add("tpid_f", [("x", x), ("p", p), ("c", c)], [("xdot", f)], TPID_DOCS["tpid_f"])
-        self.add_tpid_rk4(tpid_f, (x, p, c), f)
-        self.add("tpid_out", [("x", x), ("p", p), ("c", c)], [("y", out)], TPID_DOCS["tpid_out"])
-        self.layouts["tpid"] = {"c": layout, "x": [("z", n), ("q", n), ("dq", n)],
-                                "y": [("tau", n), ("S27", 1), ("dS_ad", 1), ("dS28", 1),
-                                      ("bound29", 1), ("bound30", 1), ("cross", 1),
-                                      ("U_L", 1), ("dS_L", 1)]}
-
-    def tpid_f_called(self, xpc, tau, f) -> ca.Function:
-        """``tpid_f`` of (23) calling the forward dynamics ``qdd`` (one generated function)
-        instead of inlining it: tau (20) and the stacked (19), (23) as in the SX ``f`` of
-        :meth:`add_torque_pid`, the same operations. ``tpid_out`` keeps its forward
-        dynamics inlined: it shares the kinematics with R, S and Rdot there (called, it
-        cost the 7-joint torque loop about 10 % a step)."""
-        (x, p, c), n, pre = xpc, self.n, self.prefix
-        X, P, C = (ca.MX.sym(k, *v.shape) for k, v in zip("xpc", xpc))
-        a = ca.SX.sym("qdd", n)
-        tau_fn = ca.Function(f"{pre}_tpid_tau", [x, c], ca.cse([tau]))
-        xdot_fn = ca.Function(f"{pre}_tpid_xdot", [x, c, a], ca.cse([ca.vertcat(f[:2 * n], a)]))
-        xdot = xdot_fn(X, C, self.qdd_fn(X[n:2 * n], X[2 * n:], tau_fn(X, C), P))
-        tpid_f = ca.Function(f"{pre}_tpid_f", [X, P, C], [xdot], ["x", "p", "c"], ["xdot"])
-        self.functions.append(tpid_f)
-        self.docs["tpid_f"] = TPID_DOCS["tpid_f"]
-        return tpid_f
-
-    def add_tpid_rk4(self, tpid_f, xpc, f):
-        """One RK4 step of (23) by the vector field ``f`` (``tpid_f``); as in :meth:`add_rk4`,
-        a forward dynamics of more than INLINE_MAX operations makes the step call ``tpid_f``
-        four times, not inline it (a quarter of the C to compile at the first use)."""
-        big = self.qdd_sc.n_instructions() > INLINE_MAX
-        x, p, c = (ca.MX.sym(k, *v.shape) for k, v in zip("xpc", xpc)) if big else xpc
-        dt = (ca.MX if big else ca.SX).sym("dt")
-        F, k1 = (tpid_f, tpid_f(x, p, c)) if big else (ca.Function("f", [x, p, c], [f]), f)
-        k2 = F(x + dt / 2 * k1, p, c)
-        k3 = F(x + dt / 2 * k2, p, c)
-        k4 = F(x + dt * k3, p, c)
-        x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not big:
-            return self.add("tpid_rk4", [("x", x), ("dt", dt), ("p", p), ("c", c)],
-                            [("x_next", x_next)], "one RK4 step of (23)")
-        self.functions.append(ca.Function(f"{self.prefix}_tpid_rk4", [x, dt, p, c], [x_next],
-                                          ["x", "dt", "p", "c"], ["x_next"]))
-        self.docs["tpid_rk4"] = "one RK4 step of (23)"
+    def fd_called(self) -> bool:
+        """Whether the forward dynamics is called as one generated function (more than
+        INLINE_MAX operations: the 7-joint spatial arms) rather than inlined."""
+        return self.qdd_sc.n_instructions() > INLINE_MAX
 
 
 __all__ = ["Generator", "SympyToSX", "ldl_solve"]

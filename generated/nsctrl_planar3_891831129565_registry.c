@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: c9d5b36fe97e7c2ce67e67b73e29006184d3fffa2d0b13938a64efd2e4884ec7
+ * derive sources sha256: f8295f144cde18802c3a040d956450c97f81871562ac7576d965a5bc3f3090e0
  */
 #include "nsctrl_planar3_891831129565.h"
 #include "nsctrl_registry.h"

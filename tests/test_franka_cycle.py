@@ -161,24 +161,3 @@ def test_bad_fields_and_rows():
         law.lib.cycle(**{**fields, "rec_q": rec.q[:4]})
     with pytest.raises(ValueError, match="observer block"):
         law.lib.cycle(**{**fields, "xi": 100})
-
-
-def test_warm_changes_nothing_the_loop_reads():
-    # cycle.warm() (the law once more, outputs discarded: caches warm while the state is
-    # awaited) between calls leaves every record, the state, the sent torque and the next
-    # calls' results bit for bit as without it; before the first call it does nothing
-    runs = []
-    for warm in (False, True):
-        cyc, q0, lim, g, rec, law = cycle_for()
-        s = cyc.warm() if warm else None
-        assert s is None
-        for r in range(8):
-            q = q0 + 0.01 * r
-            assert cyc(r, r, q, np.full(7, 0.1 * r)) == 0
-            if warm:
-                before = (rec.y.copy(), rec.s.copy(), lim.sent.copy())
-                cyc.warm()
-                assert all(np.array_equal(a, b) for a, b in zip(before, (rec.y, rec.s, lim.sent)))
-        runs.append({name: getattr(rec, name).copy() for name in rec.NAMES} | {"sent": lim.sent.copy()})
-    for name, v in runs[0].items():
-        assert np.array_equal(runs[1][name], v), name

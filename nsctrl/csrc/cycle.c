@@ -18,14 +18,11 @@ typedef struct {
   int ai_t, ai_q, ai_dq, ai_s, ai_r, ai_p, ai_c, o_tau, o_s, o_y;
   casadi_int np;
   double prev[64], s_next[256];
-  double *scratch;        /* n + ny: where warm() puts the law's torque and diagnostics */
-  long long r_last, k_last; /* the last call's rows (-1: none yet) */
   PyObject *keep; /* the dict of fields: owns every array bound above */
 } CycleObject;
 
 static void Cycle_dealloc(CycleObject *self) {
   call_close(&self->law);
-  PyMem_Free(self->scratch);
   Py_XDECREF(self->keep);
   Py_TYPE(self)->tp_free((PyObject *)self);
 }
@@ -102,38 +99,14 @@ static PyObject *Cycle_call(CycleObject *c, PyObject *args, PyObject *kw) {
   memcpy(c->rs + r * c->ns, c->s, c->ns * sizeof(double));
   int code = guard(c, q, dq);
   if (!code && isnan(bite)) code = (int)n + 1;
-  c->r_last = r, c->k_last = k;
   return PyLong_FromLong(code);
 }
-
-/* warm(): the law evaluated once more on the last call's inputs (row r_last of the records,
- * rows k_last of the tables, the state s), its outputs into scratch: nothing the loop reads
- * changes (s_next is overwritten by every call before it is used). Called after the torque
- * is written, it brings the law's code and data back into the caches during the wait for
- * the next state, which otherwise evicts them (docs/franka.md, "Timing"). */
-static PyObject *Cycle_warm(CycleObject *c, PyObject *noargs) {
-  if (c->r_last < 0) Py_RETURN_NONE;
-  casadi_int n = c->n;
-  double *tau = c->law.res[c->o_tau], *y = c->law.res[c->o_y];
-  c->law.arg[c->ai_q] = c->rq + c->r_last * n, c->law.arg[c->ai_dq] = c->rdq + c->r_last * n;
-  c->law.arg[c->ai_r] = c->Rt + c->k_last * c->nr, c->law.arg[c->ai_c] = c->C + c->k_last * c->nc;
-  c->law.res[c->o_tau] = c->scratch, c->law.res[c->o_y] = c->scratch + n;
-  call_eval(&c->law);
-  c->law.res[c->o_tau] = tau, c->law.res[c->o_y] = y;
-  Py_RETURN_NONE;
-}
-
-static PyMethodDef Cycle_methods[] = {
-    {"warm", (PyCFunction)Cycle_warm, METH_NOARGS,
-     "warm(): the law once more on the last inputs, outputs discarded (caches warm for the next cycle)"},
-    {NULL, NULL, 0, NULL}};
 
 static PyTypeObject CycleType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "nsctrl.Cycle",
     .tp_basicsize = sizeof(CycleObject),
     .tp_dealloc = (destructor)Cycle_dealloc,
     .tp_call = (ternaryfunc)Cycle_call,
-    .tp_methods = Cycle_methods,
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_doc = "cycle(r, k, q, dq) -> code: one Franka torque-loop cycle (csrc/cycle.c)",
 };
@@ -187,16 +160,10 @@ PyObject *nsctrl_cycle(PyObject *mod, PyObject *args, PyObject *kw) {
   if (!c) return NULL;
   memset((char *)c + sizeof(PyObject), 0, sizeof(CycleObject) - sizeof(PyObject));
   c->Ts = Ts, c->rate_step = rate_step, c->gain = gain, c->clip_effort = clip, c->xi = xi;
-  c->r_last = c->k_last = -1;
   Py_INCREF(kw);
   c->keep = kw;
   if (call_open(&c->law, name) || cycle_bind(c)) goto fail;
   casadi_int n = c->n, ns = c->ns;
-  c->scratch = PyMem_Malloc((n + c->ny + 1) * sizeof(double));
-  if (!c->scratch) {
-    PyErr_NoMemory();
-    goto fail;
-  }
   npy_intp R = PyArray_Check(o[9]) ? PyArray_SIZE((PyArrayObject *)o[9]) : -1;
   npy_intp T = PyArray_Check(o[1]) && c->nc ? PyArray_SIZE((PyArrayObject *)o[1]) / c->nc : -1;
   c->rows = R, c->table_rows = T;

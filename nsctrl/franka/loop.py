@@ -105,9 +105,7 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
     periods, as libfranka's examples do); the law runs at t = k Ts with row k of the
     parameter table. The law, the limits, the guards and the recording of a cycle are one
     compiled call (:func:`bind_cycle`); a non-finite law torque holds the previous command
-    and ends the motion like a guard. After the write, the cycle's ``warm()`` evaluates the
-    law once more with its outputs discarded, so that the next cycle's law does not start
-    from cold caches (the wait for the state evicts them; docs/franka.md, "Timing"). Exceptions of ``io`` (a reflex, the network)
+    and ends the motion like a guard. Exceptions of ``io`` (a reflex, the network)
     propagate; the rows recorded until then stay complete.
     """
     N, R, n = law.C.shape[0] - 1, len(rec.t), len(limiter.sent)
@@ -130,7 +128,6 @@ def run(io, law, limiter, guards, rec: Recorder, stop: Stop) -> Outcome:
             rec.k = r = r + 1
             if finished:
                 break
-            cycle.warm()  # the law's code and data back in the caches while the state is awaited
     finally:
         if enabled:
             gc.enable()

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: f8295f144cde18802c3a040d956450c97f81871562ac7576d965a5bc3f3090e0
+ * derive sources sha256: b4144dbde8b0e2adb5ec63ecf1c901cfc05ca6e9f7b80100e3cdc6d3dcac3bbe
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

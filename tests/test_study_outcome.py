@@ -171,4 +171,9 @@ def test_the_shipped_maps_unstable_cells_are_unstable():
                      if all(np.isclose(design.run(i).params[k], v, rtol=1e-5) for k, v in want.items()))
         row = run_one(prepared.base, index, prepared.scenarios[index])
         assert row["outcome"] not in ("settled", "converging"), (want, row["outcome"], row["reason"])
-        assert row["outcome"] == "unstable" and row["rule"] in ("lost", "torque", "oscillation")
+        # unstable by one of its rules, or diverged: K_D 1.78 / g_dis 600 lies beyond the
+        # whole-loop DOB limit (258 rad/s) with torques 1e3 times the nominal run's, a chaotic
+        # run that a rounding-level change of the plant's forward dynamics moved from bounded
+        # to the end (unstable, 1.9e5 N m) to a divergence at 7.48 s
+        assert (row["outcome"] == "unstable" and row["rule"] in ("lost", "torque", "oscillation")
+                or row["outcome"] == "diverged"), (want, row["outcome"], row["rule"])

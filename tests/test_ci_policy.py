@@ -235,3 +235,24 @@ def test_consecutive_exclusive_tests_hold_the_machine_between_them(tmp_path, mon
     protocol(n, None, during=True)  # a shared lock leaves the machine to other shared ones
     protocol(x1, None, during=False)
     assert _machine_is_free(machine)
+
+
+class _Marked:
+    def __init__(self, name, *marks):
+        self.name, self.marks = name, marks
+
+    def get_closest_marker(self, name):
+        return object() if name in self.marks else None
+
+
+def test_the_order_under_xdist():
+    """Exclusive tests first, then SHORT_FIRST short tests of no group (the other worker's
+    first units), then the slow ones, then the rest, each in collection order."""
+    import xdist_machine
+
+    items = [_Marked("a"), _Marked("s1", "slow"), _Marked("g", "xdist_group"), _Marked("b"),
+             _Marked("x1", "exclusive"), _Marked("c"), _Marked("s2", "slow"), _Marked("d"),
+             _Marked("e"), _Marked("f"), _Marked("x2", "exclusive")]
+    assert xdist_machine.SHORT_FIRST == 4
+    xdist_machine.order(items)
+    assert [i.name for i in items] == ["x1", "x2", "a", "b", "c", "d", "s1", "s2", "g", "e", "f"]

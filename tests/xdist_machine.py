@@ -14,11 +14,11 @@ each other or the real-time tests.
   Consecutive exclusive tests on a worker (an ``xdist_group`` of them) hold the lock as one
   block: between two of them the other worker would otherwise run one test alone each
   time, and the next waits for it. Without xdist nothing is locked.
-* :func:`order`: under xdist the exclusive tests come first, then the ``slow`` ones, then the
-  rest (each in its collection order), and xdist's reordering of groups by size is off: the
-  exclusive block starts while the other worker runs its first, short test (not within a
-  long one it would have to wait for), and the long tests start early instead of being the
-  last a worker takes while the other has nothing left.
+* :func:`order`: under xdist the exclusive tests come first, then a few short ones, then the
+  ``slow`` ones, then the rest (each in its collection order), and xdist's reordering of
+  groups by size is off: the exclusive block starts while the other worker runs its first,
+  short tests (not within a long one it would have to wait for), and the long tests start
+  early instead of being the last a worker takes while the other has nothing left.
 """
 
 from __future__ import annotations
@@ -104,9 +104,25 @@ class Exclusive:
             self.block = None
 
 
+#: Tests that are neither exclusive nor slow nor of a group put right after the exclusive ones: the other
+#: worker's first units (xdist hands each worker two at the start), short, so that the
+#: exclusive block does not wait for a long one.
+SHORT_FIRST = 4
+
+
 def order(items) -> None:
-    """Exclusive tests first, then ``slow`` ones, then the rest, each in collection order."""
-    items.sort(key=lambda item: 0 if _exclusive(item) else 1 if item.get_closest_marker("slow") else 2)
+    """Exclusive tests first, then :data:`SHORT_FIRST` short ones, then the ``slow`` ones, then
+    the rest, each in collection order."""
+    def rank(item):
+        return 0 if _exclusive(item) else 2 if item.get_closest_marker("slow") else 3
+
+    items.sort(key=rank)
+    short = [i for i, item in enumerate(items)  # not of a group: a group is one unit, run whole
+             if rank(item) == 3 and item.get_closest_marker("xdist_group") is None][:SHORT_FIRST]
+    first = [items[i] for i in short]
+    rest = [item for i, item in enumerate(items) if i not in set(short)]
+    block = sum(rank(item) == 0 for item in rest)
+    items[:] = rest[:block] + first + rest[block:]
 
 
 class Controller:

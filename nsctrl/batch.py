@@ -221,21 +221,16 @@ def _run_pool(scenarios: list[Scenario], workers: int, models: tuple, tally: _Ta
             frozen = ctx.get_start_method() == "fork"
             if frozen:
                 gc.freeze()
-            held = HeldSignals()  # a Ctrl-C raised inside the pool's submit() or wait() can hang it
-            held.hold()
             try:
-                pending = {pool.submit(_run, i, sc, outdir) for i, sc in enumerate(scenarios)}
+                with HeldSignals():  # a Ctrl-C raised inside the pool's submit() or wait() can hang it
+                    pending = {pool.submit(_run, i, sc, outdir) for i, sc in enumerate(scenarios)}
             finally:
                 if frozen:
                     gc.unfreeze()
-                held.release()
             try:
                 while pending:
-                    held.hold()
-                    try:
+                    with HeldSignals():
                         finished, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
-                    finally:
-                        held.release()
                     for fut in finished:
                         index, path = fut.result()
                         tally.finish(index, _collect(path))

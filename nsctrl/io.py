@@ -9,13 +9,14 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import tempfile
 import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+from .workers import HeldSignals
 
 
 def _file_mode() -> int:
@@ -37,12 +38,9 @@ def atomic_path(path: str | os.PathLike):
     try:
         # Ctrl-C / SIGTERM held back while the file is made and its name kept: between the
         # two, its handler's KeyboardInterrupt would leave the file behind unnamed
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-        try:
+        with HeldSignals():
             fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
             os.close(fd)
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         yield Path(tmp)
         os.chmod(tmp, _file_mode())
         os.replace(tmp, path)

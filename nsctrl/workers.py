@@ -1,5 +1,5 @@
-"""How worker processes are started, and how a Ctrl-C reaches the loop that waits for them
-(nsctrl.simulate_batch, nsctrl.study's process pool)."""
+"""How worker processes are started, and how a Ctrl-C is held back where raising it would
+leave things broken (nsctrl.simulate_batch, nsctrl.study's process pool, nsctrl.io)."""
 
 from __future__ import annotations
 
@@ -34,15 +34,25 @@ class HeldSignals:
     A handler's exception (KeyboardInterrupt) raised inside ``concurrent.futures.wait`` or
     ``submit`` can leave a future's lock held; the pool's manager thread then waits for that
     lock forever, and so do ``shutdown`` and the interpreter's exit (a Ctrl-C hung a study
-    in CI this way: tests/test_study_run.py shows it). Between :meth:`hold` and
+    in CI this way: tests/test_study_run.py shows it). Raised between ``mkstemp`` and the
+    assignment of its name, it would leave a temporary file behind
+    (:func:`nsctrl.io.atomic_path`). Between :meth:`hold` and
     :meth:`release` a signal is only recorded; :meth:`release` puts the handlers back and
     calls the recorded signal's own handler, so it raises where no lock is held. Signals
     with no Python handler (ignored, or the default action) are left as they are, and so
-    is everything off the main thread, where handlers cannot be set."""
+    is everything off the main thread, where handlers cannot be set. Used as ``with
+    HeldSignals():`` (or :meth:`hold` / :meth:`release` around the block)."""
 
     def __init__(self):
         self.handlers: dict = {}
         self.caught: list[int] = []
+
+    def __enter__(self) -> "HeldSignals":
+        self.hold()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
 
     def _record(self, signum, frame):
         self.caught.append(signum)

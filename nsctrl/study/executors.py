@@ -128,17 +128,13 @@ class LocalExecutor:
         todo = iter(tasks)
         retry: deque = deque()  # tasks of a broken pool, sent again first
         pending: dict = {}
-        held = HeldSignals()
         while True:
             try:
-                held.hold()
-                try:
+                with HeldSignals():  # a Ctrl-C recorded meanwhile raises on leaving
                     self._fill(pending, retry, todo, base, robots)
                     if not pending:
                         return
                     done, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
-                finally:
-                    held.release()  # a Ctrl-C recorded meanwhile raises here
                 for fut in done:
                     try:
                         result = fut.result()
@@ -182,16 +178,12 @@ class LocalExecutor:
         pool, self.pool = self.pool, None
         if pool is None:
             return
-        held = HeldSignals()  # a second Ctrl-C waits until the pool is shut: see nsctrl.workers.HeldSignals
-        held.hold()
-        try:
+        with HeldSignals():  # a second Ctrl-C waits until the pool is shut
             if now:
                 for proc in dict(pool._processes or {}).values():  # no public way before Python 3.14
                     if proc.is_alive():
                         proc.terminate()
             pool.shutdown(wait=True, cancel_futures=True)
-        finally:
-            held.release()
 
 
 class DaskExecutor:

@@ -104,25 +104,21 @@ class Exclusive:
             self.block = None
 
 
-#: Tests that are neither exclusive nor slow nor of a group put right after the exclusive ones: the other
-#: worker's first units (xdist hands each worker two at the start), short, so that the
-#: exclusive block does not wait for a long one.
+#: Short tests (neither exclusive nor slow nor of a group: a group is one unit, run whole) put
+#: right after the exclusive ones: the other worker's first units (xdist hands each worker two
+#: at the start), so that the exclusive block does not wait for a long one.
 SHORT_FIRST = 4
 
 
 def order(items) -> None:
     """Exclusive tests first, then :data:`SHORT_FIRST` short ones, then the ``slow`` ones, then
-    the rest, each in collection order."""
+    the rest, each in collection order (the sort is stable)."""
     def rank(item):
         return 0 if _exclusive(item) else 2 if item.get_closest_marker("slow") else 3
 
-    items.sort(key=rank)
-    short = [i for i, item in enumerate(items)  # not of a group: a group is one unit, run whole
-             if rank(item) == 3 and item.get_closest_marker("xdist_group") is None][:SHORT_FIRST]
-    first = [items[i] for i in short]
-    rest = [item for i, item in enumerate(items) if i not in set(short)]
-    block = sum(rank(item) == 0 for item in rest)
-    items[:] = rest[:block] + first + rest[block:]
+    short = [item for item in items if rank(item) == 3 and item.get_closest_marker("xdist_group") is None]
+    first = {id(item) for item in short[:SHORT_FIRST]}
+    items.sort(key=lambda item: 1 if id(item) in first else rank(item))
 
 
 class Controller:

@@ -3,7 +3,6 @@ leave things broken (nsctrl.simulate_batch, nsctrl.study's process pool, nsctrl.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import signal
 import threading
@@ -18,6 +17,8 @@ def start_method() -> str:
     """``fork`` where the platform has it and no other Python thread runs (forking a
     threaded process can deadlock the child), else ``forkserver`` or ``spawn``;
     ``NSCTRL_BATCH_START`` overrides it."""
+    import multiprocessing  # here: nsctrl.io imports this module for HeldSignals alone
+
     env = os.environ.get("NSCTRL_BATCH_START")
     if env:
         return env

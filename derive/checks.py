@@ -27,12 +27,28 @@ POINTS = 6          # random states per check
 RTOL = 1e-9         # relative to the scale of the terms compared
 
 
+def kinetic_energy_sx(gen):
+    """T = sum_i 1/2 m_i |v_i|^2 + 1/2 w_i^T I_i w_i as SX, J: the chain's closed form if it
+    has one (the planar arm), else summed with v_i = d p_c,i/dt by CasADi's forward
+    derivative of the centre of mass p_c,i along dq and w_i = J_w,i dq (the same sum as
+    :func:`derive.lagrangian.kinetic_energy_sum`, whose SymPy Jacobians of the centres of
+    mass took most of the checks' time, docs/performance.md)."""
+    chain, sx, q, dq = gen.chain, gen.sx, gen.q, gen.dq
+    if hasattr(chain, "kinetic_energy"):
+        return sx(kinetic_energy(chain))
+    T = ca.SX(0)
+    for i in range(chain.n_bodies):
+        v = ca.jtimes(sx(chain.com_position(i)), q, dq)
+        w = ca.mtimes(sx(chain.angular_velocity_jacobian(i)), dq)
+        T += sx(chain.mass(i)) * ca.dot(v, v) / 2 + ca.mtimes([w.T, sx(chain.inertia(i)), w]) / 2
+    return T
+
+
 def lagrangian_reference(gen):
     """(R_L, g_L, h_L) as SX: R_L = Hessian of T in dq, g_L = dU/dq, h_L = C_L dq + g_L."""
     chain, q, dq = gen.chain, gen.q, gen.dq
     with distribute(False):
-        T, U = kinetic_energy(chain), potential_energy(chain)
-    T, U = gen.sx(T), gen.sx(U)
+        T, U = kinetic_energy_sx(gen), gen.sx(potential_energy(chain))
     R, _ = ca.hessian(T, dq)
     g = ca.gradient(U, q)
     n = gen.n

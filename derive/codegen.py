@@ -19,8 +19,9 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from .chain import PlanarChain
 from .controllers import KINDS, add_controller, tasks
-from .lagrangian import SymbolicModel, jacobian
+from .lagrangian import SymbolicModel
 from .products import matmul
 from .sx import horner, ldl_solve, layout_size, parametric_split, split
 from .torque_loop import add_torque_pid
@@ -34,20 +35,51 @@ FRICTION_VELOCITY = 0.01  # rad/s: Coulomb friction F tanh(dq / FRICTION_VELOCIT
 
 # -- SymPy -> CasADi ------------------------------------------------------------
 class SympyToSX:
-    """Translate SymPy expressions to CasADi SX, memoising shared subtrees."""
+    """Translate SymPy expressions to CasADi SX, memoising shared subtrees.
+
+    The memo is keyed by structure, as a dict of the expressions themselves would be, but
+    each expression object's key is computed once (:meth:`key`): a dict of SymPy
+    expressions compares two equal but distinct objects by walking both as trees, which
+    for the chains' DAGs (shared subexpressions rebuilt by later steps: the checks'
+    Lagrangian, the derivatives) cost more than the translation itself
+    (docs/performance.md).
+    """
+
+    COMPOUND = (sp.Add, sp.Mul, sp.Pow, sp.sin, sp.cos)  # keyed by their type and arguments' keys
 
     def __init__(self, table: dict):
-        self.memo = dict(table)
+        self.ids: dict[int, tuple] = {}    # id(expression) -> (expression, its key)
+        self.canon: dict = {}              # structural key -> small int
+        self.memo = {self.key(e): v for e, v in table.items()}
+
+    def key(self, e):
+        """A small int, equal for two expressions exactly when they are equal (``==``);
+        ``("sincos", key)`` for the pair of :meth:`sincos`."""
+        if isinstance(e, tuple):
+            return (e[0], self.key(e[1]))
+        hit = self.ids.get(id(e))
+        if hit is not None:
+            return hit[1]
+        if type(e) in self.COMPOUND:  # Basic.__eq__: the same type and equal arguments, in order
+            args = e.args
+            # a number among the arguments must also be of the same type (Basic.__eq__)
+            s = (type(e), tuple((self.key(a), type(a)) if a.is_Number else self.key(a) for a in args))
+        else:
+            s = e  # an atom (symbol, number): compared as itself
+        k = self.canon.setdefault(s, len(self.canon))
+        self.ids[id(e)] = (e, k)  # the expression kept alive: its id is not reused
+        return k
 
     def __call__(self, e):
         if isinstance(e, sp.MatrixBase):
             return ca.vertcat(*[ca.horzcat(*[self(e[i, j]) for j in range(e.cols)])
                                 for i in range(e.rows)])
-        hit = self.memo.get(e)
+        k = self.key(e)
+        hit = self.memo.get(k)
         if hit is not None:
             return hit
         out = self._convert(e)
-        self.memo[e] = out
+        self.memo[k] = out
         return out
 
     def sincos(self, arg):
@@ -56,7 +88,7 @@ class SympyToSX:
         sin(a + b) = sin a cos b + cos a sin b, cos(a + b) = cos a cos b - sin a sin b,
         applied recursively (memoised), so each stage evaluates n sin/cos pairs only.
         """
-        key = ("sincos", arg)
+        key = ("sincos", self.key(arg))
         hit = self.memo.get(key)
         if hit is not None:
             return hit
@@ -169,7 +201,10 @@ class Generator:
         pts = ca.vertcat(*[ca.horzcat(*[sx(c) for c in pt]) for pt in self.chain.joint_positions()])
         self.add("points", [("q", q), ("p", p)], [("points", pts)],
                  f"positions of the joints and the tip, (n+1) x {dim}, m")
-        self.add("dgdq", [("q", q), ("p", p)], [("dgdq", sx(jacobian(M.g, self.chain.q)))],
+        # by CasADi's algorithmic differentiation of the U above (exact; SymPy's derivative
+        # of g took longer than the rest of the model's translation and gave 2.3 times the
+        # operations, docs/performance.md); g = dU/dq is checked (derive/checks.py)
+        self.add("dgdq", [("q", q), ("p", p)], [("dgdq", ca.hessian(sx(M.U), q)[0])],
                  "dg/dq (the Hessian of U), N m/rad")
         self.add_disturbance()
         self.qdd_sc = self.forward_dynamics_sincos()
@@ -231,8 +266,9 @@ class Generator:
             table[s_] = self.q[i]
         sx = SympyToSX(table)
         D = split(self.p[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])
-        R = sx(self.chain.inertia_matrix_crba()) + ca.diag(D["armature"])
-        h = sx(self.chain.bias_torque())
+        R_rec, h_rec = self.recursive_terms()
+        R = sx(R_rec) + ca.diag(D["armature"])
+        h = sx(h_rec)
         tau_f = ca.SX.sym("tau_f", n)  # tau less the friction torque
         friction = D["friction"] * ca.tanh(self.dq / FRICTION_VELOCITY)
         inputs = [sq, cq, self.q, self.dq, self.tau, self.p]
@@ -244,6 +280,14 @@ class Generator:
                                        [self.tau - friction])
         qdd = ldl_solve(R, self.tau - h - D["damping"] * self.dq - friction)
         return ca.Function(f"{self.prefix}_qdd_sincos", inputs, ca.cse([qdd]))
+
+    def recursive_terms(self):
+        """(R by composite rigid bodies, h by Newton-Euler) of the chain, SymPy: a URDF
+        chain's model already holds them (:func:`derive.pipeline.symbolic_model`, not
+        derived twice); a planar arm's model has the Lagrangian ones, so they are derived."""
+        if isinstance(self.chain, PlanarChain):
+            return self.chain.inertia_matrix_crba(), self.chain.bias_torque()
+        return self.model.R, self.model.h
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.

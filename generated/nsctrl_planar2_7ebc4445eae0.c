@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: b4144dbde8b0e2adb5ec63ecf1c901cfc05ca6e9f7b80100e3cdc6d3dcac3bbe
+ * derive sources sha256: d77fc67e9970b94ab9a818cac236d620fd84983fa15fe5e60acfeb7f200782b0
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -187,7 +187,7 @@ static const casadi_int casadi_s12[3] = {17, 1, 1};
 static const casadi_real casadi_zeros[15] = 
   {0.};
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_R:(q[2],p[15])->(R[2x2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
@@ -1234,7 +1234,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_Jdot:(q[2],dq[2],p[15])->(Jdot[2x2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -1469,39 +1469,49 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_points_work_bytes(casadi_in
 #if NSCTRL_IN_PART(4)
 /* nsctrl_planar2_7ebc4445eae0_dgdq:(q[2],p[15])->(dgdq[2x2]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6;
-  a0=arg[1]? arg[1][8] : 0;
-  a1=arg[1]? arg[1][0] : 0;
-  a1=(a0*a1);
-  a2=arg[1]? arg[1][5] : 0;
-  a1=(a1*a2);
-  a3=arg[0]? arg[0][0] : 0;
-  a4=sin(a3);
-  a1=(a1*a4);
-  a5=arg[1]? arg[1][2] : 0;
-  a5=(a0*a5);
-  a6=arg[1]? arg[1][4] : 0;
-  a5=(a5*a6);
-  a5=(a5*a4);
-  a1=(a1+a5);
-  a5=arg[1]? arg[1][3] : 0;
-  a0=(a0*a5);
-  a0=(a0*a2);
-  a2=arg[0]? arg[0][1] : 0;
-  a5=sin(a2);
-  a3=cos(a3);
-  a5=(a5*a3);
-  a2=cos(a2);
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
+  a0=arg[0]? arg[0][1] : 0;
+  a1=cos(a0);
+  a2=arg[1]? arg[1][8] : 0;
+  a3=arg[1]? arg[1][3] : 0;
+  a3=(a2*a3);
+  a4=arg[1]? arg[1][5] : 0;
+  a3=(a3*a4);
+  a5=(a1*a3);
+  a6=arg[1]? arg[1][2] : 0;
+  a6=(a2*a6);
+  a7=arg[1]? arg[1][4] : 0;
+  a6=(a6*a7);
+  a5=(a5+a6);
+  a6=arg[1]? arg[1][0] : 0;
+  a2=(a2*a6);
   a2=(a2*a4);
   a5=(a5+a2);
-  a0=(a0*a5);
-  a1=(a1+a0);
-  a1=(-a1);
-  if (res[0]!=0) res[0][0]=a1;
-  a0=(-a0);
-  if (res[0]!=0) res[0][1]=a0;
-  if (res[0]!=0) res[0][2]=a0;
-  if (res[0]!=0) res[0][3]=a0;
+  a2=arg[0]? arg[0][0] : 0;
+  a4=sin(a2);
+  a5=(a5*a4);
+  a0=sin(a0);
+  a6=(a0*a3);
+  a2=cos(a2);
+  a6=(a6*a2);
+  a5=(a5+a6);
+  a5=(-a5);
+  if (res[0]!=0) res[0][0]=a5;
+  a5=(a3*a0);
+  a5=(a2*a5);
+  a6=(a3*a1);
+  a6=(a4*a6);
+  a5=(a5+a6);
+  a5=(-a5);
+  if (res[0]!=0) res[0][1]=a5;
+  if (res[0]!=0) res[0][2]=a5;
+  a2=(a2*a3);
+  a2=(a2*a0);
+  a4=(a4*a3);
+  a4=(a4*a1);
+  a2=(a2+a4);
+  a2=(-a2);
+  if (res[0]!=0) res[0][3]=a2;
   return 0;
 }
 

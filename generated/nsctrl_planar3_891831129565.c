@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: b4144dbde8b0e2adb5ec63ecf1c901cfc05ca6e9f7b80100e3cdc6d3dcac3bbe
+ * derive sources sha256: d77fc67e9970b94ab9a818cac236d620fd84983fa15fe5e60acfeb7f200782b0
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -189,7 +189,7 @@ static const casadi_int casadi_s13[3] = {25, 1, 1};
 static const casadi_real casadi_zeros[22] = 
   {0.};
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_R:(q[3],p[22])->(R[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -557,7 +557,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_S_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_Rdot:(q[3],dq[3],p[22])->(Rdot[3x3]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1702,7 +1702,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_Jdot:(q[3],dq[3],p[22])->(Jdot[2x3]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1996,69 +1996,116 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_points_work_bytes(casadi_in
 /* nsctrl_planar3_891831129565_dgdq:(q[3],p[22])->(dgdq[3x3]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
   a00=arg[1]? arg[1][12] : 0;
-  a01=arg[1]? arg[1][0] : 0;
+  a01=arg[1]? arg[1][3] : 0;
   a01=(a00*a01);
-  a02=arg[1]? arg[1][7] : 0;
-  a03=(a01*a02);
-  a04=arg[0]? arg[0][0] : 0;
+  a02=arg[1]? arg[1][6] : 0;
+  a01=(a01*a02);
+  a02=arg[0]? arg[0][1] : 0;
+  a03=sin(a02);
+  a04=arg[0]? arg[0][2] : 0;
   a05=sin(a04);
-  a03=(a03*a05);
-  a06=arg[1]? arg[1][8] : 0;
-  a01=(a01*a06);
-  a01=(a01*a05);
-  a03=(a03+a01);
-  a01=arg[1]? arg[1][1] : 0;
-  a01=(a00*a01);
-  a01=(a01*a06);
-  a07=arg[0]? arg[0][1] : 0;
-  a08=sin(a07);
+  a06=arg[1]? arg[1][5] : 0;
+  a06=(a00*a06);
+  a07=arg[1]? arg[1][8] : 0;
+  a06=(a06*a07);
+  a08=(a05*a06);
+  a09=(a03*a08);
+  a01=(a01-a09);
+  a02=cos(a02);
   a04=cos(a04);
-  a09=(a08*a04);
-  a07=cos(a07);
-  a10=(a07*a05);
-  a09=(a09+a10);
-  a01=(a01*a09);
-  a03=(a03+a01);
-  a10=arg[1]? arg[1][3] : 0;
-  a10=(a00*a10);
-  a11=arg[1]? arg[1][6] : 0;
-  a10=(a10*a11);
-  a10=(a10*a05);
-  a03=(a03+a10);
+  a09=(a04*a06);
   a10=arg[1]? arg[1][4] : 0;
   a10=(a00*a10);
-  a10=(a10*a02);
-  a10=(a10*a09);
-  a03=(a03+a10);
-  a02=arg[1]? arg[1][5] : 0;
-  a00=(a00*a02);
-  a00=(a00*a06);
-  a06=arg[0]? arg[0][2] : 0;
-  a02=sin(a06);
-  a07=(a07*a04);
-  a08=(a08*a05);
-  a07=(a07-a08);
-  a02=(a02*a07);
-  a06=cos(a06);
-  a06=(a06*a09);
-  a02=(a02+a06);
-  a00=(a00*a02);
-  a03=(a03+a00);
-  a03=(-a03);
-  if (res[0]!=0) res[0][0]=a03;
+  a11=arg[1]? arg[1][7] : 0;
+  a10=(a10*a11);
+  a09=(a09+a10);
+  a10=arg[1]? arg[1][1] : 0;
+  a10=(a00*a10);
+  a10=(a10*a07);
+  a09=(a09+a10);
+  a10=(a02*a09);
   a01=(a01+a10);
+  a10=arg[1]? arg[1][0] : 0;
+  a00=(a00*a10);
+  a07=(a00*a07);
+  a01=(a01+a07);
+  a00=(a00*a11);
   a01=(a01+a00);
+  a00=arg[0]? arg[0][0] : 0;
+  a11=sin(a00);
+  a01=(a01*a11);
+  a07=(a02*a08);
+  a10=(a03*a09);
+  a07=(a07+a10);
+  a00=cos(a00);
+  a07=(a07*a00);
+  a01=(a01+a07);
+  a01=(-a01);
+  if (res[0]!=0) res[0][0]=a01;
+  a01=(a08*a02);
+  a07=(a09*a03);
+  a01=(a01+a07);
+  a01=(a00*a01);
+  a07=(a09*a02);
+  a10=(a08*a03);
+  a07=(a07-a10);
+  a07=(a11*a07);
+  a01=(a01+a07);
   a01=(-a01);
   if (res[0]!=0) res[0][1]=a01;
-  a00=(-a00);
-  if (res[0]!=0) res[0][2]=a00;
+  a07=(a06*a04);
+  a10=(a03*a07);
+  a12=(a06*a05);
+  a13=(a02*a12);
+  a10=(a10+a13);
+  a10=(a00*a10);
+  a13=(a02*a07);
+  a14=(a03*a12);
+  a13=(a13-a14);
+  a13=(a11*a13);
+  a10=(a10+a13);
+  a10=(-a10);
+  if (res[0]!=0) res[0][2]=a10;
   if (res[0]!=0) res[0][3]=a01;
+  a01=(a00*a09);
+  a13=(a11*a08);
+  a01=(a01-a13);
+  a01=(a01*a03);
+  a08=(a00*a08);
+  a09=(a11*a09);
+  a08=(a08+a09);
+  a08=(a08*a02);
+  a01=(a01+a08);
+  a01=(-a01);
   if (res[0]!=0) res[0][4]=a01;
-  if (res[0]!=0) res[0][5]=a00;
-  if (res[0]!=0) res[0][6]=a00;
-  if (res[0]!=0) res[0][7]=a00;
-  if (res[0]!=0) res[0][8]=a00;
+  a01=(a00*a12);
+  a08=(a11*a07);
+  a01=(a01+a08);
+  a01=(a02*a01);
+  a07=(a00*a07);
+  a12=(a11*a12);
+  a07=(a07-a12);
+  a07=(a03*a07);
+  a01=(a01+a07);
+  a01=(-a01);
+  if (res[0]!=0) res[0][5]=a01;
+  if (res[0]!=0) res[0][6]=a10;
+  if (res[0]!=0) res[0][7]=a01;
+  a01=(a02*a00);
+  a10=(a03*a11);
+  a01=(a01-a10);
+  a01=(a01*a06);
+  a01=(a01*a05);
+  a03=(a03*a00);
+  a02=(a02*a11);
+  a03=(a03+a02);
+  a03=(a03*a06);
+  a03=(a03*a04);
+  a01=(a01+a03);
+  a01=(-a01);
+  if (res[0]!=0) res[0][8]=a01;
   return 0;
 }
 
@@ -2137,7 +2184,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_disturbance:(t,q[3],p[22],d[11])->(tau_ext[3]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

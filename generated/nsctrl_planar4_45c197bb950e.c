@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: b4144dbde8b0e2adb5ec63ecf1c901cfc05ca6e9f7b80100e3cdc6d3dcac3bbe
+ * derive sources sha256: d77fc67e9970b94ab9a818cac236d620fd84983fa15fe5e60acfeb7f200782b0
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -1161,7 +1161,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_Rdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_g:(q[4],p[29])->(g[4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1330,7 +1330,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_g_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_U:(q[4],p[29])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2354,7 +2354,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_fk:(q[4],p[29])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2636,7 +2636,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_Jdot:(q[4],dq[4],p[29])->(Jdot[2x4]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3000,113 +3000,207 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_points_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_dgdq:(q[4],p[29])->(dgdq[4x4]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   a00=arg[1]? arg[1][16] : 0;
-  a01=arg[1]? arg[1][0] : 0;
+  a01=arg[1]? arg[1][4] : 0;
   a01=(a00*a01);
-  a02=arg[1]? arg[1][9] : 0;
-  a03=(a01*a02);
-  a04=arg[0]? arg[0][0] : 0;
-  a05=sin(a04);
-  a03=(a03*a05);
-  a06=arg[1]? arg[1][10] : 0;
-  a07=(a01*a06);
-  a07=(a07*a05);
-  a03=(a03+a07);
-  a07=arg[1]? arg[1][11] : 0;
-  a01=(a01*a07);
-  a01=(a01*a05);
-  a03=(a03+a01);
-  a01=arg[1]? arg[1][1] : 0;
-  a01=(a00*a01);
-  a08=(a01*a06);
-  a09=arg[0]? arg[0][1] : 0;
-  a10=sin(a09);
-  a04=cos(a04);
-  a11=(a10*a04);
-  a09=cos(a09);
-  a12=(a09*a05);
-  a11=(a11+a12);
-  a08=(a08*a11);
-  a03=(a03+a08);
-  a01=(a01*a07);
-  a01=(a01*a11);
-  a03=(a03+a01);
-  a12=arg[1]? arg[1][2] : 0;
-  a12=(a00*a12);
-  a12=(a12*a07);
-  a13=arg[0]? arg[0][2] : 0;
-  a14=sin(a13);
-  a09=(a09*a04);
-  a10=(a10*a05);
-  a09=(a09-a10);
-  a10=(a14*a09);
-  a13=cos(a13);
-  a04=(a13*a11);
-  a10=(a10+a04);
-  a12=(a12*a10);
-  a03=(a03+a12);
-  a04=arg[1]? arg[1][4] : 0;
-  a04=(a00*a04);
-  a15=arg[1]? arg[1][8] : 0;
-  a04=(a04*a15);
-  a04=(a04*a05);
-  a03=(a03+a04);
-  a04=arg[1]? arg[1][5] : 0;
-  a04=(a00*a04);
-  a04=(a04*a02);
-  a04=(a04*a11);
-  a03=(a03+a04);
-  a02=arg[1]? arg[1][6] : 0;
-  a02=(a00*a02);
-  a02=(a02*a06);
-  a02=(a02*a10);
-  a03=(a03+a02);
-  a06=arg[1]? arg[1][7] : 0;
-  a00=(a00*a06);
-  a00=(a00*a07);
-  a07=arg[0]? arg[0][3] : 0;
-  a06=sin(a07);
+  a02=arg[1]? arg[1][8] : 0;
+  a01=(a01*a02);
+  a02=arg[0]? arg[0][1] : 0;
+  a03=sin(a02);
+  a04=arg[0]? arg[0][2] : 0;
+  a05=cos(a04);
+  a06=arg[0]? arg[0][3] : 0;
+  a07=sin(a06);
+  a08=arg[1]? arg[1][7] : 0;
+  a08=(a00*a08);
+  a09=arg[1]? arg[1][11] : 0;
+  a08=(a08*a09);
+  a10=(a07*a08);
+  a11=(a05*a10);
+  a04=sin(a04);
+  a06=cos(a06);
+  a12=(a06*a08);
+  a13=arg[1]? arg[1][6] : 0;
+  a13=(a00*a13);
+  a14=arg[1]? arg[1][10] : 0;
+  a13=(a13*a14);
+  a12=(a12+a13);
+  a13=arg[1]? arg[1][2] : 0;
+  a13=(a00*a13);
   a13=(a13*a09);
-  a14=(a14*a11);
-  a13=(a13-a14);
-  a06=(a06*a13);
-  a07=cos(a07);
-  a07=(a07*a10);
-  a06=(a06+a07);
-  a00=(a00*a06);
-  a03=(a03+a00);
-  a03=(-a03);
-  if (res[0]!=0) res[0][0]=a03;
-  a08=(a08+a01);
-  a08=(a08+a12);
-  a08=(a08+a04);
-  a08=(a08+a02);
-  a08=(a08+a00);
-  a08=(-a08);
-  if (res[0]!=0) res[0][1]=a08;
-  a12=(a12+a02);
-  a12=(a12+a00);
-  a12=(-a12);
-  if (res[0]!=0) res[0][2]=a12;
-  a00=(-a00);
-  if (res[0]!=0) res[0][3]=a00;
-  if (res[0]!=0) res[0][4]=a08;
-  if (res[0]!=0) res[0][5]=a08;
-  if (res[0]!=0) res[0][6]=a12;
-  if (res[0]!=0) res[0][7]=a00;
-  if (res[0]!=0) res[0][8]=a12;
-  if (res[0]!=0) res[0][9]=a12;
-  if (res[0]!=0) res[0][10]=a12;
-  if (res[0]!=0) res[0][11]=a00;
-  if (res[0]!=0) res[0][12]=a00;
-  if (res[0]!=0) res[0][13]=a00;
-  if (res[0]!=0) res[0][14]=a00;
-  if (res[0]!=0) res[0][15]=a00;
+  a12=(a12+a13);
+  a13=(a04*a12);
+  a11=(a11+a13);
+  a13=(a03*a11);
+  a01=(a01-a13);
+  a02=cos(a02);
+  a13=arg[1]? arg[1][5] : 0;
+  a13=(a00*a13);
+  a15=arg[1]? arg[1][9] : 0;
+  a13=(a13*a15);
+  a16=(a04*a10);
+  a13=(a13-a16);
+  a16=(a05*a12);
+  a13=(a13+a16);
+  a16=arg[1]? arg[1][1] : 0;
+  a16=(a00*a16);
+  a17=(a16*a09);
+  a13=(a13+a17);
+  a16=(a16*a14);
+  a13=(a13+a16);
+  a16=(a02*a13);
+  a01=(a01+a16);
+  a16=arg[1]? arg[1][0] : 0;
+  a00=(a00*a16);
+  a09=(a00*a09);
+  a01=(a01+a09);
+  a14=(a00*a14);
+  a01=(a01+a14);
+  a00=(a00*a15);
+  a01=(a01+a00);
+  a00=arg[0]? arg[0][0] : 0;
+  a15=sin(a00);
+  a01=(a01*a15);
+  a14=(a02*a11);
+  a09=(a03*a13);
+  a14=(a14+a09);
+  a00=cos(a00);
+  a14=(a14*a00);
+  a01=(a01+a14);
+  a01=(-a01);
+  if (res[0]!=0) res[0][0]=a01;
+  a01=(a11*a02);
+  a14=(a13*a03);
+  a01=(a01+a14);
+  a01=(a00*a01);
+  a14=(a13*a02);
+  a09=(a11*a03);
+  a14=(a14-a09);
+  a14=(a15*a14);
+  a01=(a01+a14);
+  a01=(-a01);
+  if (res[0]!=0) res[0][1]=a01;
+  a14=(a12*a05);
+  a09=(a10*a04);
+  a14=(a14-a09);
+  a09=(a03*a14);
+  a16=(a10*a05);
+  a17=(a12*a04);
+  a16=(a16+a17);
+  a17=(a02*a16);
+  a09=(a09+a17);
+  a09=(a00*a09);
+  a17=(a02*a14);
+  a18=(a03*a16);
+  a17=(a17-a18);
+  a17=(a15*a17);
+  a09=(a09+a17);
+  a09=(-a09);
+  if (res[0]!=0) res[0][2]=a09;
+  a17=(a08*a06);
+  a18=(a05*a17);
+  a19=(a08*a07);
+  a20=(a04*a19);
+  a18=(a18-a20);
+  a20=(a03*a18);
+  a21=(a04*a17);
+  a22=(a05*a19);
+  a21=(a21+a22);
+  a22=(a02*a21);
+  a20=(a20+a22);
+  a20=(a00*a20);
+  a22=(a02*a18);
+  a23=(a03*a21);
+  a22=(a22-a23);
+  a22=(a15*a22);
+  a20=(a20+a22);
+  a20=(-a20);
+  if (res[0]!=0) res[0][3]=a20;
+  if (res[0]!=0) res[0][4]=a01;
+  a01=(a00*a13);
+  a22=(a15*a11);
+  a01=(a01-a22);
+  a01=(a01*a03);
+  a11=(a00*a11);
+  a13=(a15*a13);
+  a11=(a11+a13);
+  a11=(a11*a02);
+  a01=(a01+a11);
+  a01=(-a01);
+  if (res[0]!=0) res[0][5]=a01;
+  a01=(a00*a16);
+  a11=(a15*a14);
+  a01=(a01+a11);
+  a01=(a02*a01);
+  a14=(a00*a14);
+  a16=(a15*a16);
+  a14=(a14-a16);
+  a14=(a03*a14);
+  a01=(a01+a14);
+  a01=(-a01);
+  if (res[0]!=0) res[0][6]=a01;
+  a14=(a00*a21);
+  a16=(a15*a18);
+  a14=(a14+a16);
+  a14=(a02*a14);
+  a18=(a00*a18);
+  a21=(a15*a21);
+  a18=(a18-a21);
+  a18=(a03*a18);
+  a14=(a14+a18);
+  a14=(-a14);
+  if (res[0]!=0) res[0][7]=a14;
+  if (res[0]!=0) res[0][8]=a09;
+  if (res[0]!=0) res[0][9]=a01;
+  a01=(a02*a00);
+  a09=(a03*a15);
+  a01=(a01-a09);
+  a09=(a01*a12);
+  a03=(a03*a00);
+  a02=(a02*a15);
+  a03=(a03+a02);
+  a02=(a03*a10);
+  a09=(a09-a02);
+  a09=(a09*a04);
+  a10=(a01*a10);
+  a12=(a03*a12);
+  a10=(a10+a12);
+  a10=(a10*a05);
+  a09=(a09+a10);
+  a09=(-a09);
+  if (res[0]!=0) res[0][10]=a09;
+  a09=(a01*a19);
+  a10=(a03*a17);
+  a09=(a09+a10);
+  a09=(a05*a09);
+  a17=(a01*a17);
+  a19=(a03*a19);
+  a17=(a17-a19);
+  a17=(a04*a17);
+  a09=(a09+a17);
+  a09=(-a09);
+  if (res[0]!=0) res[0][11]=a09;
+  if (res[0]!=0) res[0][12]=a20;
+  if (res[0]!=0) res[0][13]=a14;
+  if (res[0]!=0) res[0][14]=a09;
+  a09=(a05*a01);
+  a14=(a04*a03);
+  a09=(a09-a14);
+  a09=(a09*a08);
+  a09=(a09*a07);
+  a04=(a04*a01);
+  a05=(a05*a03);
+  a04=(a04+a05);
+  a04=(a04*a08);
+  a04=(a04*a06);
+  a09=(a09+a04);
+  a09=(-a09);
+  if (res[0]!=0) res[0][15]=a09;
   return 0;
 }
 
@@ -3185,7 +3279,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_disturbance:(t,q[4],p[29],d[12])->(tau_ext[4]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7767,7 +7861,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_pid_position_init:(q[4],dq[4],p[29],c[58])->(s[14]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

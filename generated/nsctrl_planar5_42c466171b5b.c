@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: b4144dbde8b0e2adb5ec63ecf1c901cfc05ca6e9f7b80100e3cdc6d3dcac3bbe
+ * derive sources sha256: d77fc67e9970b94ab9a818cac236d620fd84983fa15fe5e60acfeb7f200782b0
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -4266,7 +4266,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_fk_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_J:(q[5],p[36])->(J[2x5]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4438,7 +4438,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_Jdot:(q[5],dq[5],p[36])->(Jdot[2x5]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4901,157 +4901,311 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_points_work_bytes(casadi_in
 /* nsctrl_planar5_42c466171b5b_dgdq:(q[5],p[36])->(dgdq[5x5]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34;
   a00=arg[1]? arg[1][20] : 0;
-  a01=arg[1]? arg[1][0] : 0;
+  a01=arg[1]? arg[1][5] : 0;
   a01=(a00*a01);
-  a02=arg[1]? arg[1][11] : 0;
-  a03=(a01*a02);
-  a04=arg[0]? arg[0][0] : 0;
-  a05=sin(a04);
-  a03=(a03*a05);
-  a06=arg[1]? arg[1][12] : 0;
-  a07=(a01*a06);
-  a07=(a07*a05);
-  a03=(a03+a07);
-  a07=arg[1]? arg[1][13] : 0;
-  a08=(a01*a07);
-  a08=(a08*a05);
-  a03=(a03+a08);
-  a08=arg[1]? arg[1][14] : 0;
-  a01=(a01*a08);
-  a01=(a01*a05);
-  a03=(a03+a01);
-  a01=arg[1]? arg[1][1] : 0;
-  a01=(a00*a01);
-  a09=(a01*a06);
-  a10=arg[0]? arg[0][1] : 0;
-  a11=sin(a10);
-  a04=cos(a04);
-  a12=(a11*a04);
-  a10=cos(a10);
-  a13=(a10*a05);
-  a12=(a12+a13);
-  a09=(a09*a12);
-  a03=(a03+a09);
-  a13=(a01*a07);
-  a13=(a13*a12);
-  a03=(a03+a13);
-  a01=(a01*a08);
-  a01=(a01*a12);
-  a03=(a03+a01);
-  a14=arg[1]? arg[1][2] : 0;
-  a14=(a00*a14);
-  a15=(a14*a07);
-  a16=arg[0]? arg[0][2] : 0;
-  a17=sin(a16);
-  a10=(a10*a04);
-  a11=(a11*a05);
-  a10=(a10-a11);
-  a11=(a17*a10);
-  a16=cos(a16);
-  a04=(a16*a12);
-  a11=(a11+a04);
-  a15=(a15*a11);
-  a03=(a03+a15);
-  a14=(a14*a08);
-  a14=(a14*a11);
-  a03=(a03+a14);
-  a04=arg[1]? arg[1][3] : 0;
-  a04=(a00*a04);
-  a04=(a04*a08);
-  a18=arg[0]? arg[0][3] : 0;
-  a19=sin(a18);
-  a16=(a16*a10);
-  a17=(a17*a12);
-  a16=(a16-a17);
-  a17=(a19*a16);
-  a18=cos(a18);
-  a10=(a18*a11);
-  a17=(a17+a10);
-  a04=(a04*a17);
-  a03=(a03+a04);
-  a10=arg[1]? arg[1][5] : 0;
-  a10=(a00*a10);
-  a20=arg[1]? arg[1][10] : 0;
-  a10=(a10*a20);
-  a10=(a10*a05);
-  a03=(a03+a10);
-  a10=arg[1]? arg[1][6] : 0;
-  a10=(a00*a10);
-  a10=(a10*a02);
-  a10=(a10*a12);
-  a03=(a03+a10);
-  a12=arg[1]? arg[1][7] : 0;
-  a12=(a00*a12);
-  a12=(a12*a06);
-  a12=(a12*a11);
-  a03=(a03+a12);
-  a06=arg[1]? arg[1][8] : 0;
-  a06=(a00*a06);
-  a06=(a06*a07);
-  a06=(a06*a17);
-  a03=(a03+a06);
-  a07=arg[1]? arg[1][9] : 0;
-  a00=(a00*a07);
-  a00=(a00*a08);
+  a02=arg[1]? arg[1][10] : 0;
+  a01=(a01*a02);
+  a02=arg[0]? arg[0][1] : 0;
+  a03=sin(a02);
+  a04=arg[0]? arg[0][2] : 0;
+  a05=cos(a04);
+  a06=arg[0]? arg[0][3] : 0;
+  a07=cos(a06);
   a08=arg[0]? arg[0][4] : 0;
-  a07=sin(a08);
-  a18=(a18*a16);
-  a19=(a19*a11);
-  a18=(a18-a19);
-  a07=(a07*a18);
+  a09=sin(a08);
+  a10=arg[1]? arg[1][9] : 0;
+  a10=(a00*a10);
+  a11=arg[1]? arg[1][14] : 0;
+  a10=(a10*a11);
+  a12=(a09*a10);
+  a13=(a07*a12);
+  a06=sin(a06);
   a08=cos(a08);
-  a08=(a08*a17);
-  a07=(a07+a08);
-  a00=(a00*a07);
-  a03=(a03+a00);
-  a03=(-a03);
-  if (res[0]!=0) res[0][0]=a03;
-  a09=(a09+a13);
-  a09=(a09+a01);
-  a09=(a09+a15);
-  a09=(a09+a14);
-  a09=(a09+a04);
-  a09=(a09+a10);
-  a09=(a09+a12);
-  a09=(a09+a06);
-  a09=(a09+a00);
-  a09=(-a09);
-  if (res[0]!=0) res[0][1]=a09;
-  a15=(a15+a14);
-  a15=(a15+a04);
-  a15=(a15+a12);
-  a15=(a15+a06);
-  a15=(a15+a00);
-  a15=(-a15);
-  if (res[0]!=0) res[0][2]=a15;
-  a04=(a04+a06);
-  a04=(a04+a00);
-  a04=(-a04);
-  if (res[0]!=0) res[0][3]=a04;
-  a00=(-a00);
-  if (res[0]!=0) res[0][4]=a00;
-  if (res[0]!=0) res[0][5]=a09;
-  if (res[0]!=0) res[0][6]=a09;
-  if (res[0]!=0) res[0][7]=a15;
-  if (res[0]!=0) res[0][8]=a04;
-  if (res[0]!=0) res[0][9]=a00;
-  if (res[0]!=0) res[0][10]=a15;
-  if (res[0]!=0) res[0][11]=a15;
-  if (res[0]!=0) res[0][12]=a15;
-  if (res[0]!=0) res[0][13]=a04;
-  if (res[0]!=0) res[0][14]=a00;
-  if (res[0]!=0) res[0][15]=a04;
-  if (res[0]!=0) res[0][16]=a04;
-  if (res[0]!=0) res[0][17]=a04;
-  if (res[0]!=0) res[0][18]=a04;
-  if (res[0]!=0) res[0][19]=a00;
-  if (res[0]!=0) res[0][20]=a00;
-  if (res[0]!=0) res[0][21]=a00;
-  if (res[0]!=0) res[0][22]=a00;
-  if (res[0]!=0) res[0][23]=a00;
-  if (res[0]!=0) res[0][24]=a00;
+  a14=(a08*a10);
+  a15=arg[1]? arg[1][8] : 0;
+  a15=(a00*a15);
+  a16=arg[1]? arg[1][13] : 0;
+  a15=(a15*a16);
+  a14=(a14+a15);
+  a15=arg[1]? arg[1][3] : 0;
+  a15=(a00*a15);
+  a15=(a15*a11);
+  a14=(a14+a15);
+  a15=(a06*a14);
+  a13=(a13+a15);
+  a15=(a05*a13);
+  a04=sin(a04);
+  a17=arg[1]? arg[1][7] : 0;
+  a17=(a00*a17);
+  a18=arg[1]? arg[1][12] : 0;
+  a17=(a17*a18);
+  a19=(a06*a12);
+  a17=(a17-a19);
+  a19=(a07*a14);
+  a17=(a17+a19);
+  a19=arg[1]? arg[1][2] : 0;
+  a19=(a00*a19);
+  a20=(a19*a11);
+  a17=(a17+a20);
+  a19=(a19*a16);
+  a17=(a17+a19);
+  a19=(a04*a17);
+  a15=(a15+a19);
+  a19=(a03*a15);
+  a01=(a01-a19);
+  a02=cos(a02);
+  a19=arg[1]? arg[1][6] : 0;
+  a19=(a00*a19);
+  a20=arg[1]? arg[1][11] : 0;
+  a19=(a19*a20);
+  a21=(a04*a13);
+  a19=(a19-a21);
+  a21=(a05*a17);
+  a19=(a19+a21);
+  a21=arg[1]? arg[1][1] : 0;
+  a21=(a00*a21);
+  a22=(a21*a11);
+  a19=(a19+a22);
+  a22=(a21*a16);
+  a19=(a19+a22);
+  a21=(a21*a18);
+  a19=(a19+a21);
+  a21=(a02*a19);
+  a01=(a01+a21);
+  a21=arg[1]? arg[1][0] : 0;
+  a00=(a00*a21);
+  a11=(a00*a11);
+  a01=(a01+a11);
+  a16=(a00*a16);
+  a01=(a01+a16);
+  a18=(a00*a18);
+  a01=(a01+a18);
+  a00=(a00*a20);
+  a01=(a01+a00);
+  a00=arg[0]? arg[0][0] : 0;
+  a20=sin(a00);
+  a01=(a01*a20);
+  a18=(a02*a15);
+  a16=(a03*a19);
+  a18=(a18+a16);
+  a00=cos(a00);
+  a18=(a18*a00);
+  a01=(a01+a18);
+  a01=(-a01);
+  if (res[0]!=0) res[0][0]=a01;
+  a01=(a15*a02);
+  a18=(a19*a03);
+  a01=(a01+a18);
+  a01=(a00*a01);
+  a18=(a19*a02);
+  a16=(a15*a03);
+  a18=(a18-a16);
+  a18=(a20*a18);
+  a01=(a01+a18);
+  a01=(-a01);
+  if (res[0]!=0) res[0][1]=a01;
+  a18=(a17*a05);
+  a16=(a13*a04);
+  a18=(a18-a16);
+  a16=(a03*a18);
+  a11=(a13*a05);
+  a21=(a17*a04);
+  a11=(a11+a21);
+  a21=(a02*a11);
+  a16=(a16+a21);
+  a16=(a00*a16);
+  a21=(a02*a18);
+  a22=(a03*a11);
+  a21=(a21-a22);
+  a21=(a20*a21);
+  a16=(a16+a21);
+  a16=(-a16);
+  if (res[0]!=0) res[0][2]=a16;
+  a21=(a14*a07);
+  a22=(a12*a06);
+  a21=(a21-a22);
+  a22=(a05*a21);
+  a23=(a12*a07);
+  a24=(a14*a06);
+  a23=(a23+a24);
+  a24=(a04*a23);
+  a22=(a22-a24);
+  a24=(a03*a22);
+  a25=(a04*a21);
+  a26=(a05*a23);
+  a25=(a25+a26);
+  a26=(a02*a25);
+  a24=(a24+a26);
+  a24=(a00*a24);
+  a26=(a02*a22);
+  a27=(a03*a25);
+  a26=(a26-a27);
+  a26=(a20*a26);
+  a24=(a24+a26);
+  a24=(-a24);
+  if (res[0]!=0) res[0][3]=a24;
+  a26=(a10*a08);
+  a27=(a07*a26);
+  a28=(a10*a09);
+  a29=(a06*a28);
+  a27=(a27-a29);
+  a29=(a05*a27);
+  a30=(a06*a26);
+  a31=(a07*a28);
+  a30=(a30+a31);
+  a31=(a04*a30);
+  a29=(a29-a31);
+  a31=(a03*a29);
+  a32=(a04*a27);
+  a33=(a05*a30);
+  a32=(a32+a33);
+  a33=(a02*a32);
+  a31=(a31+a33);
+  a31=(a00*a31);
+  a33=(a02*a29);
+  a34=(a03*a32);
+  a33=(a33-a34);
+  a33=(a20*a33);
+  a31=(a31+a33);
+  a31=(-a31);
+  if (res[0]!=0) res[0][4]=a31;
+  if (res[0]!=0) res[0][5]=a01;
+  a01=(a00*a19);
+  a33=(a20*a15);
+  a01=(a01-a33);
+  a01=(a01*a03);
+  a15=(a00*a15);
+  a19=(a20*a19);
+  a15=(a15+a19);
+  a15=(a15*a02);
+  a01=(a01+a15);
+  a01=(-a01);
+  if (res[0]!=0) res[0][6]=a01;
+  a01=(a00*a11);
+  a15=(a20*a18);
+  a01=(a01+a15);
+  a01=(a02*a01);
+  a18=(a00*a18);
+  a11=(a20*a11);
+  a18=(a18-a11);
+  a18=(a03*a18);
+  a01=(a01+a18);
+  a01=(-a01);
+  if (res[0]!=0) res[0][7]=a01;
+  a18=(a00*a25);
+  a11=(a20*a22);
+  a18=(a18+a11);
+  a18=(a02*a18);
+  a22=(a00*a22);
+  a25=(a20*a25);
+  a22=(a22-a25);
+  a22=(a03*a22);
+  a18=(a18+a22);
+  a18=(-a18);
+  if (res[0]!=0) res[0][8]=a18;
+  a22=(a00*a32);
+  a25=(a20*a29);
+  a22=(a22+a25);
+  a22=(a02*a22);
+  a29=(a00*a29);
+  a32=(a20*a32);
+  a29=(a29-a32);
+  a29=(a03*a29);
+  a22=(a22+a29);
+  a22=(-a22);
+  if (res[0]!=0) res[0][9]=a22;
+  if (res[0]!=0) res[0][10]=a16;
+  if (res[0]!=0) res[0][11]=a01;
+  a01=(a02*a00);
+  a16=(a03*a20);
+  a01=(a01-a16);
+  a16=(a01*a17);
+  a03=(a03*a00);
+  a02=(a02*a20);
+  a03=(a03+a02);
+  a02=(a03*a13);
+  a16=(a16-a02);
+  a16=(a16*a04);
+  a13=(a01*a13);
+  a17=(a03*a17);
+  a13=(a13+a17);
+  a13=(a13*a05);
+  a16=(a16+a13);
+  a16=(-a16);
+  if (res[0]!=0) res[0][12]=a16;
+  a16=(a01*a23);
+  a13=(a03*a21);
+  a16=(a16+a13);
+  a16=(a05*a16);
+  a21=(a01*a21);
+  a23=(a03*a23);
+  a21=(a21-a23);
+  a21=(a04*a21);
+  a16=(a16+a21);
+  a16=(-a16);
+  if (res[0]!=0) res[0][13]=a16;
+  a21=(a01*a30);
+  a23=(a03*a27);
+  a21=(a21+a23);
+  a21=(a05*a21);
+  a27=(a01*a27);
+  a30=(a03*a30);
+  a27=(a27-a30);
+  a27=(a04*a27);
+  a21=(a21+a27);
+  a21=(-a21);
+  if (res[0]!=0) res[0][14]=a21;
+  if (res[0]!=0) res[0][15]=a24;
+  if (res[0]!=0) res[0][16]=a18;
+  if (res[0]!=0) res[0][17]=a16;
+  a16=(a05*a01);
+  a18=(a04*a03);
+  a16=(a16-a18);
+  a18=(a16*a14);
+  a04=(a04*a01);
+  a05=(a05*a03);
+  a04=(a04+a05);
+  a05=(a04*a12);
+  a18=(a18-a05);
+  a18=(a18*a06);
+  a12=(a16*a12);
+  a14=(a04*a14);
+  a12=(a12+a14);
+  a12=(a12*a07);
+  a18=(a18+a12);
+  a18=(-a18);
+  if (res[0]!=0) res[0][18]=a18;
+  a18=(a16*a28);
+  a12=(a04*a26);
+  a18=(a18+a12);
+  a18=(a07*a18);
+  a26=(a16*a26);
+  a28=(a04*a28);
+  a26=(a26-a28);
+  a26=(a06*a26);
+  a18=(a18+a26);
+  a18=(-a18);
+  if (res[0]!=0) res[0][19]=a18;
+  if (res[0]!=0) res[0][20]=a31;
+  if (res[0]!=0) res[0][21]=a22;
+  if (res[0]!=0) res[0][22]=a21;
+  if (res[0]!=0) res[0][23]=a18;
+  a18=(a07*a16);
+  a21=(a06*a04);
+  a18=(a18-a21);
+  a18=(a18*a10);
+  a18=(a18*a09);
+  a06=(a06*a16);
+  a07=(a07*a04);
+  a06=(a06+a07);
+  a06=(a06*a10);
+  a06=(a06*a08);
+  a18=(a18+a06);
+  a18=(-a18);
+  if (res[0]!=0) res[0][24]=a18;
   return 0;
 }
 
@@ -5130,7 +5284,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_disturbance:(t,q[5],p[36],d[13])->(tau_ext[5]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -11170,7 +11324,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_pid_position_init:(q[5],dq[5],p[36],c[69])->(s[17]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12315,7 +12469,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_nso_position_init:(q[5],dq[5],p[36],c[65])->(s[17]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

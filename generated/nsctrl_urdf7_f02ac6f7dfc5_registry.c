@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: b4144dbde8b0e2adb5ec63ecf1c901cfc05ca6e9f7b80100e3cdc6d3dcac3bbe
+ * derive sources sha256: d77fc67e9970b94ab9a818cac236d620fd84983fa15fe5e60acfeb7f200782b0
  */
 #include "nsctrl_urdf7_f02ac6f7dfc5.h"
 #include "nsctrl_registry.h"

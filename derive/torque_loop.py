@@ -22,7 +22,10 @@ def add_torque_pid(gen) -> None:
     State x = (z, q, dq) with zd = e = q_cmd - q (19). ``tpid_out`` gives tau (20),
     the candidate S (27), its derivative along (23) by automatic differentiation,
     the right-hand side of (28), the bounds (29) and (30) and the cross term
-    alpha e^T (-Rdot/2 + S) dq that (30) drops. With the limit potential U_L
+    alpha e^T (-Rdot/2 + S) dq that (30) drops, evaluated as alpha e^T (h - g - Rdot dq)
+    (S = C - Rdot/2 and C dq = h - g, both checked in derive/checks.py; Rdot dq by
+    forward AD): the same number to rounding without the C of S and Rdot, which made
+    ``tpid_out`` twice as long (docs/performance.md). With the limit potential U_L
     (derive/limits.py): tau (20) minus dU_L/dq, U_L added to (27) and
     alpha e^T dU_L/dq to (28) (docs/interpretation.md section 7); U_L and that
     term are outputs too. Outside the margins all of it is bit for bit without U_L.
@@ -34,7 +37,9 @@ def add_torque_pid(gen) -> None:
     x = ca.SX.sym("x", 3 * n)
     z, q, dq = x[:n], x[n:2 * n], x[2 * n:]
     sub = lambda e: ca.substitute(e, ca.vertcat(gen.q, gen.dq), ca.vertcat(q, dq))  # noqa: E731
-    R, Rdot, S, g, U = (sub(sx(m)) for m in (M.R, M.Rdot, M.S, M.g, M.U))
+    R, g, U, h = (sub(sx(m)) for m in (M.R, M.g, M.U, M.h))
+    # Rdot dq = (d(R dq)/dq) dq, by forward AD with dq held (exact)
+    Rdot_dq = sub(ca.jtimes(ca.mtimes(sx(M.R), gen.dq), gen.q, gen.dq))
     e = C["q_cmd"] - q
     KP, KI, KD = (ca.diag(C[k]) for k in ("K_P", "K_I", "K_D"))
     alpha = C["alpha"]
@@ -48,7 +53,7 @@ def add_torque_pid(gen) -> None:
     U_L = limits.potential(q, C)
     S27 = S27 + U_L
     dS_ad = ca.jtimes(S27, x, f)
-    cross = alpha * quad(e, -Rdot / 2 + S, dq)
+    cross = alpha * ca.mtimes(e.T, h - g - Rdot_dq)  # = alpha e^T (-Rdot/2 + S) dq, see above
     dS28 = (-quad(e, alpha * KP - KI, e) - quad(dq, KD - alpha * R, dq) + cross
             + alpha * ca.mtimes(e.T, g))
     dS_L = alpha * ca.mtimes(e.T, grad_L)
@@ -72,7 +77,7 @@ def tpid_f_called(gen, xpc, tau, f) -> ca.Function:
     """``tpid_f`` of (23) calling the forward dynamics ``qdd`` (one generated function)
     instead of inlining it: tau (20) and the stacked (19), (23) as in the SX ``f`` of
     :func:`add_torque_pid`, the same operations. ``tpid_out`` keeps its forward
-    dynamics inlined: it shares the kinematics with R, S and Rdot there (called, it
+    dynamics inlined: it shares the kinematics with R, h and g there (called, it
     cost the 7-joint torque loop about 10 % a step)."""
     (x, p, c), n, pre = xpc, gen.n, gen.prefix
     X, P, C = (ca.MX.sym(k, *v.shape) for k, v in zip("xpc", xpc))

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: d77fc67e9970b94ab9a818cac236d620fd84983fa15fe5e60acfeb7f200782b0
+ * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -1022,7 +1022,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar2_7ebc4445eae0_fk:(q[2],p[15])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -5452,7 +5452,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
-  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70;
   a00=arg[2]? arg[2][2] : 0;
   a01=arg[2]? arg[2][0] : 0;
   a02=arg[0]? arg[0][2] : 0;
@@ -5611,16 +5611,16 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a68=(a68+a70);
   a68=(a09*a68);
   a25=(a25/a35);
-  a70=casadi_sq(a29);
-  a71=casadi_sq(a28);
-  a70=(a70+a71);
-  a70=(a25*a70);
-  a68=(a68+a70);
+  a35=casadi_sq(a29);
+  a70=casadi_sq(a28);
+  a35=(a35+a70);
+  a35=(a25*a35);
+  a68=(a68+a35);
   a33=(a33+a68);
   if (res[0]!=0) res[0][2]=a33;
   a33=5.0000000000000000e-01;
-  a70=(a04*a01);
-  a05=(a05*a70);
+  a35=(a04*a01);
+  a05=(a05*a35);
   a05=(a05+a37);
   a37=(a20*a17);
   a21=(a21*a37);
@@ -5638,15 +5638,15 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a31*a08);
   a08=(a33*a08);
   a05=(a05-a08);
-  a70=(a01*a70);
+  a35=(a01*a35);
   a32=(a32*a07);
-  a70=(a70-a32);
+  a35=(a35-a32);
   a37=(a17*a37);
   a34=(a34*a23);
   a37=(a37-a34);
-  a70=(a70+a37);
-  a05=(a05+a70);
-  a70=(a48*a47);
+  a35=(a35+a37);
+  a05=(a05+a35);
+  a35=(a48*a47);
   a37=casadi_sq(a07);
   a34=(a48*a37);
   a32=(a34*a60);
@@ -5656,7 +5656,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a50*a08);
   a24=(a08*a64);
   a32=(a32-a24);
-  a24=(a70*a32);
+  a24=(a35*a32);
   a24=(a24*a02);
   a38=(a44*a43);
   a44=(a44*a37);
@@ -5671,9 +5671,9 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a08*a38);
   a34=(a34*a02);
   a08=(a08+a34);
-  a70=(a70*a08);
-  a70=(a70*a60);
-  a24=(a24+a70);
+  a35=(a35*a08);
+  a35=(a35*a60);
+  a24=(a24+a35);
   a43=(a43*a37);
   a43=(a43*a45);
   a43=(a43*a02);
@@ -5739,19 +5739,19 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a53=(a53*a03);
   a49=(a07*a53);
   a40=(a40-a49);
-  a49=(a56*a19);
-  a51=(a51*a03);
-  a32=(a23*a51);
-  a49=(a49-a32);
-  a40=(a40+a49);
+  a32=(a56*a19);
+  a08=(a51*a03);
+  a43=(a23*a08);
+  a32=(a32-a43);
+  a40=(a40+a32);
   a40=(a07*a40);
   a55=(a55*a52);
   a40=(a40+a55);
   a55=(a56*a52);
-  a49=(a07*a51);
-  a55=(a55-a49);
-  a49=(a41*a19);
-  a55=(a55+a49);
+  a32=(a07*a08);
+  a55=(a55-a32);
+  a64=(a41*a19);
+  a55=(a55+a64);
   a55=(a23*a55);
   a58=(a58*a19);
   a55=(a55+a58);
@@ -5764,9 +5764,9 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a55=(a55+a58);
   a58=(a54*a23);
   a58=(a02*a58);
-  a49=(a60*a07);
-  a49=(a18*a49);
-  a58=(a58-a49);
+  a64=(a60*a07);
+  a64=(a18*a64);
+  a58=(a58-a64);
   a54=(a54*a40);
   a60=(a60*a03);
   a54=(a54-a60);
@@ -5783,24 +5783,24 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a66=(a66*a23);
   a61=(a61+a66);
   a55=(a55+a61);
-  a55=(a33*a55);
-  a05=(a05-a55);
+  a33=(a33*a55);
+  a05=(a05-a33);
   a67=(a67*a52);
   a52=(a42*a07);
   a53=(a01*a53);
   a52=(a52+a53);
   a53=(a56*a23);
-  a55=(a17*a51);
-  a53=(a53+a55);
+  a33=(a17*a08);
+  a53=(a53+a33);
   a52=(a52+a53);
   a52=(a07*a52);
   a67=(a67-a52);
   a69=(a69*a19);
   a19=(a56*a07);
-  a51=(a01*a51);
-  a19=(a19+a51);
-  a51=(a41*a23);
-  a19=(a19+a51);
+  a08=(a01*a08);
+  a19=(a19+a08);
+  a08=(a41*a23);
+  a19=(a19+a08);
   a19=(a23*a19);
   a69=(a69-a19);
   a67=(a67+a69);
@@ -5841,45 +5841,33 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a09=(a09+a25);
   a05=(a05+a09);
   if (res[0]!=0) res[0][3]=a05;
-  a05=(a23*a48);
-  a05=(a05*a50);
-  a05=(a05*a47);
-  a05=(a05*a18);
-  a05=(a05/a35);
-  a09=(a07*a48);
-  a09=(a09*a50);
-  a09=(a09*a47);
-  a09=(a09*a18);
-  a33=(a33*a23);
-  a33=(a33*a48);
-  a33=(a33*a50);
-  a33=(a33*a47);
-  a33=(a33*a18);
-  a33=(a09+a33);
-  a33=(a05+a33);
-  a33=(a17*a33);
-  a25=-2.;
-  a25=(a25*a23);
-  a25=(a25*a48);
-  a25=(a25*a50);
-  a25=(a25*a47);
-  a25=(a25*a18);
-  a25=(a25/a35);
-  a25=(a01*a25);
-  a33=(a33-a25);
-  a33=(a33*a07);
-  a25=-5.0000000000000000e-01;
-  a25=(a25*a23);
-  a25=(a25*a48);
-  a25=(a25*a50);
-  a25=(a25*a47);
-  a25=(a25*a18);
-  a25=(a25-a09);
-  a05=(a05+a25);
-  a05=(a01*a05);
-  a05=(a05*a23);
-  a33=(a33+a05);
-  a33=(a31*a33);
+  a59=(a59*a02);
+  a62=(a62*a02);
+  a59=(a59+a62);
+  a63=(a63*a38);
+  a59=(a59+a63);
+  a38=casadi_sq(a23);
+  a38=(a51*a38);
+  a38=(a38*a18);
+  a38=(a59-a38);
+  a62=-2.;
+  a62=(a62*a07);
+  a62=(a62*a23);
+  a62=(a62*a48);
+  a62=(a62*a50);
+  a62=(a62*a47);
+  a62=(a62*a18);
+  a38=(a38+a62);
+  a38=(a38-a59);
+  a49=(a49+a43);
+  a38=(a38+a49);
+  a38=(a01*a38);
+  a51=(a51*a37);
+  a51=(a51*a18);
+  a51=(a51+a32);
+  a51=(a17*a51);
+  a38=(a38+a51);
+  a38=(a31*a38);
   a00=(a31*a00);
   a00=(a00-a04);
   a00=(a01*a00);
@@ -5904,12 +5892,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a41=(a41*a23);
   a42=(a42+a41);
   a00=(a00+a42);
-  a00=(a33-a00);
-  a59=(a59*a02);
-  a62=(a62*a02);
-  a59=(a59+a62);
-  a63=(a63*a38);
-  a59=(a59+a63);
+  a00=(a38-a00);
   a59=(a01*a59);
   a63=(a17*a63);
   a59=(a59+a63);
@@ -5932,11 +5915,11 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a22=4.;
   a06=(a06/a22);
   a31=(a31+a06);
-  a06=(a33-a31);
+  a06=(a38-a31);
   if (res[0]!=0) res[0][5]=a06;
   a31=(-a31);
   if (res[0]!=0) res[0][6]=a31;
-  if (res[0]!=0) res[0][7]=a33;
+  if (res[0]!=0) res[0][7]=a38;
   if (res[0]!=0) res[0][8]=a68;
   if (res[0]!=0) res[0][9]=a01;
   return 0;

@@ -37,7 +37,7 @@ def blocks_and_calls(model_id: str):
 def test_the_panda_torque_loop_calls_one_forward_dynamics():
     """tpid_f calls the generated qdd (no inlined copy), tpid_rk4 calls tpid_f, and the
     parts keep them together; tpid_out keeps its inlined copy (it shares the kinematics
-    with R, S and Rdot there); a planar arm's (small) forward dynamics stays inlined."""
+    with R, h and g there); a planar arm's (small) forward dynamics stays inlined."""
     man, calls = blocks_and_calls(PANDA_ID)
     assert "qdd" in calls["tpid_f"] and "tpid_f" in calls["tpid_rk4"] and calls["tpid_out"] == set()
     (part,) = [p for p in man["parts"] if "tpid_f" in p["functions"]]

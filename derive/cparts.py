@@ -15,8 +15,9 @@ level the manifest gives it (``"parts"``), and links them.
 
 :func:`plan` groups the functions into parts, a block and the blocks it calls always
 together: the functions a simulation calls every period (the RK4 step, the
-controllers' ``*_step``) at ``HOT_OPT``, balanced over ``HOT_PARTS`` parts; all others
-(called once per run or per sample) at ``COLD_OPT``, balanced over ``COLD_PARTS``
+controllers' ``*_step``) at ``HOT_OPT``, balanced over ``HOT_PARTS`` parts; the laws'
+``*_init`` (called once per run) at ``ONCE_OPT`` in ``ONCE_PARTS`` part; all others
+(called per sample or from Python) at ``COLD_OPT``, balanced over ``COLD_PARTS``
 parts, by their estimated compile time (lines ** ``COST_EXPONENT`` per block). :func:`guard` checks that every part defines each
 function it calls.
 """
@@ -26,8 +27,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-HOT_OPT, COLD_OPT = "-O3", "-O1"
-HOT_PARTS, COLD_PARTS = 2, 4
+HOT_OPT, COLD_OPT, ONCE_OPT = "-O3", "-O1", "-O0"
+HOT_PARTS, COLD_PARTS, ONCE_PARTS = 2, 4, 1
 # a function's compile time grows faster than its lines (register allocation over its
 # live values): parts are balanced by lines ** COST_EXPONENT (docs/performance.md)
 COST_EXPONENT = 1.5
@@ -45,6 +46,20 @@ GUARD = """
 def is_hot(name: str) -> bool:
     """Called every control period of a simulation: the plant's RK4 step, a controller's step."""
     return name == "rk4" or name.endswith("_step")
+
+
+def is_once(name: str) -> bool:
+    """Called once per run: a law's initialisation (its -O0 costs microseconds a run and
+    saves about half of its compile time, docs/performance.md)."""
+    return name.endswith("_init")
+
+
+def kind(names: list[str]) -> str:
+    """``"hot"`` if any of ``names`` is (:func:`is_hot`), ``"once"`` if all are
+    (:func:`is_once`), else ``"cold"``: the class of a cluster of blocks."""
+    if any(is_hot(nm) for nm in names):
+        return "hot"
+    return "once" if all(is_once(nm) for nm in names) else "cold"
 
 
 def split_blocks(code: str, prefix: str, names: list[str]) -> tuple[str, str, str, list[tuple[str, str]]]:
@@ -119,12 +134,13 @@ def clusters(blocks: list[tuple[str, str]]) -> list[list[int]]:
 def plan(blocks: list[tuple[str, str]]) -> list[dict]:
     """Parts of the functions: [{"opt": flag, "functions": [names], "lines": lines}], balanced
     by the estimated compile time (each block's lines ** COST_EXPONENT); a cluster
-    (:func:`clusters`) is hot if any of its functions is."""
+    (:func:`clusters`) is of the class :func:`kind` gives its functions."""
     parts = []
     lines = [text.count("\n") for _, text in blocks]
-    for hot, opt, count in ((True, HOT_OPT, HOT_PARTS), (False, COLD_OPT, COLD_PARTS)):
+    for cls, opt, count in (("hot", HOT_OPT, HOT_PARTS), ("cold", COLD_OPT, COLD_PARTS),
+                            ("once", ONCE_OPT, ONCE_PARTS)):
         mine = sorted(((sum(lines[k] ** COST_EXPONENT for k in ks), ks) for ks in clusters(blocks)
-                       if any(is_hot(blocks[k][0]) for k in ks) == hot), reverse=True)
+                       if kind([blocks[k][0] for k in ks]) == cls), reverse=True)
         bins = [[0.0, []] for _ in range(min(count, len(mine)))]
         for cost, ks in mine:  # costliest first into the lightest part
             b = min(bins, key=lambda x: x[0])
@@ -184,5 +200,5 @@ def registry(prefix: str, names: list[str]) -> str:
     return "".join(reg)
 
 
-__all__ = ["calls", "check_parts", "clusters", "guard", "header", "is_hot", "plan", "registry",
+__all__ = ["calls", "check_parts", "clusters", "guard", "header", "is_hot", "is_once", "kind", "plan", "registry",
            "split_blocks"]

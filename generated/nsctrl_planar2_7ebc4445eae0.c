@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
+ * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -1022,7 +1022,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_fk:(q[2],p[15])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -1590,7 +1590,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar2_7ebc4445eae0_disturbance:(t,q[2],p[15],d[10])->(tau_ext[2]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3701,7 +3701,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[15],c[36])->(s[8]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -4318,7 +4318,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar2_7ebc4445eae0_nso_position_init:(q[2],dq[2],p[15],c[35])->(s[8]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

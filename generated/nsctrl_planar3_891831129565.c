@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
+ * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -856,7 +856,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_g_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_U:(q[3],p[22])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -988,7 +988,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_U_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_energy:(q[3],dq[3],p[22])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1220,7 +1220,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_energy_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar3_891831129565_h:(q[3],dq[3],p[22])->(h[3]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1575,7 +1575,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_fk_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar3_891831129565_J:(q[3],p[22])->(J[2x3]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5473,7 +5473,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar3_891831129565_pid_position_init:(q[3],dq[3],p[22],c[47])->(s[11]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6256,7 +6256,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar3_891831129565_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar3_891831129565_nso_position_init:(q[3],dq[3],p[22],c[45])->(s[11]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

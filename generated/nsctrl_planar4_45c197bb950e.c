@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
+ * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -187,7 +187,7 @@ static const casadi_int casadi_s12[3] = {33, 1, 1};
 static const casadi_real casadi_zeros[29] = 
   {0.};
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_R:(q[4],p[29])->(R[4x4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2354,7 +2354,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar4_45c197bb950e_fk:(q[4],p[29])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3000,7 +3000,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_points_work_bytes(casadi_in
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar4_45c197bb950e_dgdq:(q[4],p[29])->(dgdq[4x4]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7861,7 +7861,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar4_45c197bb950e_pid_position_init:(q[4],dq[4],p[29],c[58])->(s[14]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -8819,7 +8819,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar4_45c197bb950e_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar4_45c197bb950e_nso_position_init:(q[4],dq[4],p[29],c[55])->(s[14]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
+ * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -4119,7 +4119,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_fk:(q[5],p[36])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4266,7 +4266,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_fk_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar5_42c466171b5b_J:(q[5],p[36])->(J[2x5]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4739,7 +4739,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_Jdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar5_42c466171b5b_points:(q[5],p[36])->(points[6x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -11324,7 +11324,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar5_42c466171b5b_pid_position_init:(q[5],dq[5],p[36],c[69])->(s[17]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12469,7 +12469,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar5_42c466171b5b_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar5_42c466171b5b_nso_position_init:(q[5],dq[5],p[36],c[65])->(s[17]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
+ * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -3803,7 +3803,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_Rdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar6_f875a12efe42_g:(q[6],p[43])->(g[6]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4059,7 +4059,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_g_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar6_f875a12efe42_U:(q[6],p[43])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7382,7 +7382,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar6_f875a12efe42_fk:(q[6],p[43])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7543,7 +7543,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_fk_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar6_f875a12efe42_J:(q[6],p[43])->(J[2x6]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7740,7 +7740,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar6_f875a12efe42_Jdot:(q[6],dq[6],p[43])->(Jdot[2x6]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -8145,7 +8145,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_Jdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar6_f875a12efe42_points:(q[6],p[43])->(points[7x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -8834,7 +8834,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_dgdq_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar6_f875a12efe42_disturbance:(t,q[6],p[43],d[14])->(tau_ext[6]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -16519,7 +16519,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar6_f875a12efe42_pid_position_init:(q[6],dq[6],p[43],c[80])->(s[20]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -17862,7 +17862,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar6_f875a12efe42_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar6_f875a12efe42_nso_position_init:(q[6],dq[6],p[43],c[75])->(s[20]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

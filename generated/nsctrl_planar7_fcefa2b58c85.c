@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
+ * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -6890,7 +6890,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_Rdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_planar7_fcefa2b58c85_g:(q[7],p[50])->(g[7]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7202,7 +7202,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_g_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar7_fcefa2b58c85_U:(q[7],p[50])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -13095,7 +13095,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_h_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar7_fcefa2b58c85_fk:(q[7],p[50])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -13494,7 +13494,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_J_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_planar7_fcefa2b58c85_Jdot:(q[7],dq[7],p[50])->(Jdot[2x7]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -14032,7 +14032,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_Jdot_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_planar7_fcefa2b58c85_points:(q[7],p[50])->(points[8x2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -24418,7 +24418,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_pid_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar7_fcefa2b58c85_pid_position_init:(q[7],dq[7],p[50],c[91])->(s[23]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -25974,7 +25974,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar7_fcefa2b58c85_nso_position_step_work_byte
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_planar7_fcefa2b58c85_nso_position_init:(q[7],dq[7],p[50],c[85])->(s[23]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
+ * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -213,7 +213,7 @@ static const casadi_int casadi_s18[3] = {15, 1, 1};
 static const casadi_real casadi_zeros[102] = 
   {0.};
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_urdf7_f02ac6f7dfc5_R:(q[7],p[102])->(R[7x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -6826,7 +6826,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_Rdot_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_urdf7_f02ac6f7dfc5_g:(q[7],p[102])->(g[7]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7338,7 +7338,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_g_work_bytes(casadi_int *sz_a
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_f02ac6f7dfc5_U:(q[7],p[102])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -7589,7 +7589,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_U_work_bytes(casadi_int *sz_a
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_urdf7_f02ac6f7dfc5_energy:(q[7],dq[7],p[102])->(E) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -9932,7 +9932,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_h_work_bytes(casadi_int *sz_a
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_urdf7_f02ac6f7dfc5_fk:(q[7],p[102])->(x[3]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12250,7 +12250,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_Jdot_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_urdf7_f02ac6f7dfc5_pose:(q[7],p[102])->(T[4x4]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12517,7 +12517,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_pose_work_bytes(casadi_int *s
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(5)
 /* nsctrl_urdf7_f02ac6f7dfc5_points:(q[7],p[102])->(points[8x3]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -12768,7 +12768,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_points_work_bytes(casadi_int 
 
 #endif
 
-#if NSCTRL_IN_PART(3)
+#if NSCTRL_IN_PART(4)
 /* nsctrl_urdf7_f02ac6f7dfc5_dgdq:(q[7],p[102])->(dgdq[7x7]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -20066,7 +20066,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_pid_position_step_work_bytes(
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_urdf7_f02ac6f7dfc5_pid_position_init:(q[7],dq[7],p[102],c[93])->(s[24]) */
 static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -22364,7 +22364,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_nso_position_step_work_bytes(
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_urdf7_f02ac6f7dfc5_nso_position_init:(q[7],dq[7],p[102],c[87])->(s[24]) */
 static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -25923,7 +25923,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_pid_pose_step_work_bytes(casa
 
 #endif
 
-#if NSCTRL_IN_PART(5)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_urdf7_f02ac6f7dfc5_pid_pose_init:(q[7],dq[7],p[102],c[99])->(s[27]) */
 static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -29715,7 +29715,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_f02ac6f7dfc5_nso_pose_step_work_bytes(casa
 
 #endif
 
-#if NSCTRL_IN_PART(4)
+#if NSCTRL_IN_PART(6)
 /* nsctrl_urdf7_f02ac6f7dfc5_nso_pose_init:(q[7],dq[7],p[102],c[93])->(s[27]) */
 static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;

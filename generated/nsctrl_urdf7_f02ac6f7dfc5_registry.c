@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 784ead1207af55775783ffdca8f3f7c77b674976a487a4362e87099fe19f7cc3
+ * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
  */
 #include "nsctrl_urdf7_f02ac6f7dfc5.h"
 #include "nsctrl_registry.h"

@@ -251,7 +251,7 @@ def compile_jobs(model_id: str, objdir: Path, where: Path | None = None) -> list
     base = [*compiler(), *BASE_CFLAGS, *(f"-I{d}" for d in include_dirs(model_id, where))]
     user = user_flags()
     units = parts(model_id, where)
-    weight = {"-O3": 1.8, "-O2": 1.6}  # compile time per line against -O1's (derive/cparts.py)
+    weight = {"-O3": 1.8, "-O2": 1.6, "-O0": 0.6}  # compile time per line against -O1's (derive/cparts.py)
     order = sorted(range(len(units)), key=lambda k: -units[k]["lines"] * weight.get(units[k]["opt"], 1))
     jobs = []
     for k in order:

@@ -15,7 +15,7 @@ import sympy as sp
 from sympy.core.cache import clear_cache
 
 import nsctrl
-from nsctrl.derive import checks
+from nsctrl.derive import checks, cparts
 from nsctrl.derive.chain import PlanarChain
 from nsctrl.derive.codegen import Generator, SympyToSX
 from nsctrl.derive.lagrangian import kinetic_energy_sum
@@ -102,3 +102,20 @@ def test_the_checks_kinetic_energy_is_the_sympy_sum(tmp_path):
         p = np.concatenate([chain.sample_params(rng), np.zeros(gen.p.shape[0] - len(chain.params))])
         a, b = (float(v) for v in f(rng.uniform(-3, 3, gen.n), rng.normal(size=gen.n) * 2, p))
         assert abs(a - b) <= 1e-12 * (abs(b) + 1)
+
+
+def test_the_laws_inits_are_compiled_at_O0_alone():
+    """A law's ``*_init`` (once a run) goes to the ``ONCE_OPT`` part; a cluster with an init
+    and a function called per sample stays cold, one with a step is hot."""
+    blocks = [("pid_x_init", "static int casadi_f0(void) {\n}\n"),
+              ("nso_x_init", "static int casadi_f1(void) {\n}\n"),
+              ("pid_x_step", "static int casadi_f2(void) {\n}\n"),
+              ("S", "static int casadi_f3(void) {\n}\n"),
+              ("nso_y_init", "static int casadi_f4(void) {\n  if (casadi_f3()) return 1;\n}\n")]
+    parts = cparts.plan(blocks)
+    by_opt = {p["opt"]: sorted(p["functions"]) for p in parts}
+    assert len(parts) == 3 and by_opt == {cparts.HOT_OPT: ["pid_x_step"],
+                                          cparts.COLD_OPT: ["S", "nso_y_init"],
+                                          cparts.ONCE_OPT: ["nso_x_init", "pid_x_init"]}
+    assert cparts.ONCE_OPT == "-O0" and cparts.kind(["pid_x_init", "pid_x_step"]) == "hot"
+    cparts.check_parts(blocks, parts)

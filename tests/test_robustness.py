@@ -625,7 +625,7 @@ def calls_of_every_part(robot: nsctrl.Robot, library, seed: int = 7):
 def test_every_part_of_every_shipped_library_loads_and_runs(model_id):
     robot = shipped_robot(model_id)  # loads the build in parts (the dynamic loader resolves
     man = robot.manifest             # every symbol at import: a part calling into another fails)
-    assert 2 < len(man["parts"]) <= cparts.HOT_PARTS + cparts.COLD_PARTS and sorted(f for p in man["parts"] for f in p["functions"]) == sorted(man["functions"])
+    assert 2 < len(man["parts"]) <= cparts.HOT_PARTS + cparts.COLD_PARTS + cparts.ONCE_PARTS and sorted(f for p in man["parts"] for f in p["functions"]) == sorted(man["functions"])
     for k, name, out in calls_of_every_part(robot, robot.lib):
         sizes = [int(np.prod(shape)) for _, shape in man["functions"][name]["outputs"]]
         assert [np.size(o) for o in out] == sizes, (k, name)

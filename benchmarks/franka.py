@@ -12,7 +12,11 @@ Side by side, against one franka-sim server (both enforce flags on, bound to ``-
   observer), its parameter table held at its last row past the scenario's 20 s, the torque
   limiter, the guards, the recording.
 
-Each runs ``--seconds`` of robot time. Reported per loop: compute time per cycle (readOnce
+The bare loop and nsctrl's run twice, in the order bare, nsctrl, bare, nsctrl: first with the
+loop's core left to idle between the states, then with it kept awake (``[franka]
+keep_core_awake``, nsctrl's default: :func:`nsctrl.franka.loop.core_awake`, a SCHED_IDLE
+spinner on the loop's core), so that each added median compares the two loops under the same
+conditions. Each runs ``--seconds`` of robot time. Reported per loop: compute time per cycle (readOnce
 returning -> writeOnce called; median, p99, p99.9, max, us), libfranka's Durations (cycles
 longer than 1 ms, lost cycles), the command success rate (min) and a reflex that ended a loop
 early (``fault``, e.g. the comm-constraint violation of a loaded machine); and nsctrl's
@@ -86,8 +90,9 @@ def bare_loop(host: str, cycles: int, torques: np.ndarray | None = None) -> dict
             "joint3_travel_rad": float(np.ptp(q3[:m]))}
 
 
-def nsctrl_loop(host: str, cycles: int) -> dict:
-    """nsctrl's loop with the fr3-null-sweep observer controller, ``cycles`` long."""
+def nsctrl_loop(host: str, cycles: int, awake: bool = True) -> dict:
+    """nsctrl's loop with the fr3-null-sweep observer controller, ``cycles`` long, its core
+    kept awake or not (``awake``)."""
     from nsctrl.franka import commands, loop, preflight, robot
     from nsctrl.franka.table import load
     from nsctrl.model import Robot
@@ -104,7 +109,7 @@ def nsctrl_loop(host: str, cycles: int) -> dict:
     law = loop.make_law(model, run.law, C, Rt, tg.q0, run.Ts)
     rec = preflight.recorder_for(run, model, cycles)
     fault = None
-    with loop.realtime_priority():
+    with loop.realtime_priority(), loop.core_awake(law.lib, awake):
         control = arm.start_torque_control()
         try:
             loop.run(robot.RobotIO(control), law, preflight.limiter_for(run, spec, model),
@@ -132,13 +137,19 @@ def main(argv=None) -> int:
     mjcf = simserver.write_mjcf(Path(tempfile.mkdtemp(prefix="nsctrl-bench-")) / "fr3.xml",
                                 plant.armature, plant.damping, plant.friction)
     out = {}
+    from nsctrl.franka.loop import core_awake
+    from nsctrl.model import Robot
+
+    lib = Robot.fr3().lib
     with simserver.FrankaSim(args.host, mjcf):
-        with loop_priority():
-            out["bare"] = bare_loop(args.host, cycles)
-        out["nsctrl"] = nsctrl_loop(args.host, cycles)
+        for awake, tag in ((False, ""), (True, "_awake")):
+            with loop_priority(), core_awake(lib, awake):
+                out["bare" + tag] = bare_loop(args.host, cycles)
+            out["nsctrl" + tag] = nsctrl_loop(args.host, cycles, awake)
+            out["added_median_us" + tag] = (out["nsctrl" + tag]["compute_us"]["median"]
+                                            - out["bare" + tag]["compute_us"]["median"])
         with loop_priority():  # the same plant motion as a controller's, nothing computed
             out["bare_moving"] = bare_loop(args.host, cycles, swing(cycles))
-    out["added_median_us"] = out["nsctrl"]["compute_us"]["median"] - out["bare"]["compute_us"]["median"]
     text = json.dumps(out, indent=2)
     print(text)
     if args.out:

@@ -50,7 +50,7 @@ MODULE_OPT = "-O2"
 # The hand-written C that is the same for every model (no model's names or header: module.c
 # has those) and runs every period or cycle: compiled once per compiler, flags, Python and
 # NumPy into the cache (``shared/<hash>/``) and linked into every model's extension.
-SHARED_C, SHARED_OPT = ("loop.c", "cycle.c", "command.c"), "-O3"
+SHARED_C, SHARED_OPT = ("loop.c", "cycle.c", "awake.c", "command.c"), "-O3"
 
 
 class BuildError(RuntimeError):
@@ -125,7 +125,7 @@ def sources(model_id: str, where: Path | None = None) -> list[Path]:
     prefix = f"nsctrl_{model_id}"
     return [g / f"{prefix}.c", g / f"{prefix}_registry.c", g / f"{prefix}.h",
             c / "module.c", c / "nsctrl_registry.h", c / "loop.c", c / "nsctrl_module.h",
-            c / "cycle.c", c / "nsctrl_call.h", c / "command.c"]
+            c / "cycle.c", c / "nsctrl_call.h", c / "awake.c", c / "command.c"]
 
 
 def check_generated(model_id: str) -> dict:

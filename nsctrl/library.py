@@ -304,6 +304,25 @@ class Library:
         """
         return self._ext.cycle(**fields)
 
+    def awake(self):
+        """Keep the calling thread's core out of idle (``csrc/awake.c``, ``awake``): the thread
+        is pinned to the core it runs on, and a thread spinning there at SCHED_IDLE (which
+        yields the core to anything else at once) keeps it from halting while the thread
+        waits, until ``stop()``. Used around the Franka torque loop (docs/franka.md, "Timing").
+
+        Returns
+        -------
+        Awake
+            With ``cpu`` (the core), ``running`` and ``stop()`` (idempotent; it restores the
+            thread's CPU mask).
+
+        Raises
+        ------
+        OSError
+            Naming the system call the system refused.
+        """
+        return self._ext.awake()
+
     def command(self, **fields) -> None:
         """Rows of a moving command r from its table (``csrc/command.c``, ``command``), as the
         compiled loop evaluates it every period.

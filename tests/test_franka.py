@@ -101,6 +101,7 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
     import json
     info = json.loads((tmp_path / "metrics.json").read_text())[controller]["robot"]
     assert info["outcome"] == "done"
+    assert info["core_awake"].startswith("cpu "), info["core_awake"]  # the default: kept awake
     model = Robot.fr3()
     tg = info["targets"]
     p1 = np.asarray(tg["p_target"])

@@ -4,7 +4,7 @@
  * Hand-written, generic over the model: compiled once per generated library with
  *   -DNSCTRL_REGISTRY=nsctrl_<id>_registry -DNSCTRL_MODINIT=PyInit__nsctrl_<id>
  *   -DNSCTRL_MODNAME=\"_nsctrl_<id>\"
- * together with loop.c, cycle.c, command.c, generated/nsctrl_<id>.c and generated/nsctrl_<id>_registry.c.
+ * together with loop.c, cycle.c, awake.c, command.c, generated/nsctrl_<id>.c and generated/nsctrl_<id>_registry.c.
  */
 #define NSCTRL_IMPORT_ARRAY
 #include "nsctrl_module.h"
@@ -316,6 +316,8 @@ static PyMethodDef methods[] = {
      "continuous closed loop by RK4 in C, fields by keyword (see module.c)"},
     {"cycle", (PyCFunction)(void (*)(void))nsctrl_cycle, METH_VARARGS | METH_KEYWORDS,
      "one Franka torque-loop cycle in C, fields by keyword (see cycle.c)"},
+    {"awake", (PyCFunction)nsctrl_awake, METH_NOARGS,
+     "the calling thread's core kept out of idle until stop() (see awake.c)"},
     {"command", (PyCFunction)(void (*)(void))nsctrl_command_rows, METH_VARARGS | METH_KEYWORDS,
      "rows of the command r from its table, fields by keyword (see command.c)"},
     {"command_table", (PyCFunction)(void (*)(void))nsctrl_command_table,
@@ -329,7 +331,7 @@ static struct PyModuleDef moddef = {PyModuleDef_HEAD_INIT, NSCTRL_MODNAME,
 
 PyMODINIT_FUNC NSCTRL_MODINIT(void) {
   import_array();
-  if (PyType_Ready(&FuncType) < 0 || nsctrl_cycle_ready() < 0 ||
+  if (PyType_Ready(&FuncType) < 0 || nsctrl_cycle_ready() < 0 || nsctrl_awake_ready() < 0 ||
       nsctrl_command_ready() < 0) return NULL;
   PyObject *m = PyModule_Create(&moddef);
   if (!m) return NULL;

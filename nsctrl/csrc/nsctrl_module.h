@@ -1,7 +1,7 @@
 /* Shared by nsctrl's hand-written C files, compiled into one extension per model:
  * module.c (the generated functions as Python callables, the module), loop.c (the
- * closed loops simulate and integrate), cycle.c (the Franka torque-loop cycle) and
- * command.c (the moving command r). */
+ * closed loops simulate and integrate), cycle.c (the Franka torque-loop cycle), awake.c
+ * (its core kept awake) and command.c (the moving command r). */
 #ifndef NSCTRL_MODULE_H
 #define NSCTRL_MODULE_H
 
@@ -50,5 +50,8 @@ int nsctrl_command_ready(void);
 /* The Franka torque-loop cycle (cycle.c): its constructor and its type's set-up. */
 PyObject *nsctrl_cycle(PyObject *mod, PyObject *args, PyObject *kw);
 int nsctrl_cycle_ready(void);
+/* The loop's core kept out of idle while it runs (awake.c): the constructor, the type's set-up. */
+PyObject *nsctrl_awake(PyObject *mod, PyObject *noargs);
+int nsctrl_awake_ready(void);
 
 #endif

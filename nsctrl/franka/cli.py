@@ -117,8 +117,9 @@ def move(ctx, out: Path, plots: bool) -> tuple[int, str]:
     code, line, outcome = 1, "", None
     t0 = time.monotonic()
     try:
-        with _Signals(stop), loop.realtime_priority() as rt:
-            ctx["info"]["sched_fifo"] = rt
+        with _Signals(stop), loop.realtime_priority() as rt, \
+                loop.core_awake(law.lib, spec.keep_core_awake) as awake:
+            ctx["info"]["sched_fifo"], ctx["info"]["core_awake"] = rt, awake
             control = ctx["arm"].start_torque_control()
             outcome = loop.run(robot.RobotIO(control), law, preflight.limiter_for(run, spec, model),
                                preflight.guards_for(spec, model), rec, stop)

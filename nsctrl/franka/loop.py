@@ -156,6 +156,28 @@ def realtime_priority(priority: int = 20):
         os.sched_setscheduler(0, old[0], old[1])
 
 
+@contextmanager
+def core_awake(lib, enabled: bool = True):
+    """The calling thread's core kept out of idle while the loop runs (``csrc/awake.c``
+    through :meth:`nsctrl.library.Library.awake`; docs/franka.md, "Timing"): the thread is
+    pinned to its core and a spinner at SCHED_IDLE fills that core's idle time, so that the
+    state arriving after the ~1 ms wait finds the core running and its caches warm. Yields
+    a line for the run's metrics: ``"cpu N"``, ``"off"`` (``enabled`` false) or why the
+    system refused (best effort, like :func:`realtime_priority`)."""
+    if not enabled:
+        yield "off"
+        return
+    try:
+        awake = lib.awake()
+    except OSError as exc:
+        yield f"not available ({exc})"
+        return
+    try:
+        yield f"cpu {awake.cpu}"
+    finally:
+        awake.stop()
+
+
 @dataclass(frozen=True)
 class Law:
     """The generated controller step (``name`` in the model's library ``lib``) with its robot

@@ -14,6 +14,8 @@ simulates and checks as any other: its ``[initial] q`` is franka-sim's start pos
                              # (up to 2: above 1 the robot's own reflex comes first)
     mass_tolerance = 1e-3    # relative (Frobenius) difference of the robot's mass matrix
     pose_tolerance = 1e-3    # m and rad: of the robot's flange pose (O_T_EE)
+    keep_core_awake = true   # the loop's core kept out of idle while it runs (a spinner
+                             # at SCHED_IDLE on that core: docs/franka.md, "Timing")
     [[franka.waypoint]]      # optional: null-space joint command waypoints (else [null])
     t = 6.0                  # s, increasing
     q = [...]                # rad, like null.q_cmd (relative: offsets from [initial] q)
@@ -35,7 +37,7 @@ from ..spec import ConfigError, Scenario, eval_pi, load_scenario
 
 FCI_TORQUE_RATE = 1000.0  # N m/s, the FCI's limit on the commanded torque's rate
 KEYS = ("targets", "task_blend", "torque_rate", "joint_margin", "velocity_fraction",
-        "mass_tolerance", "pose_tolerance", "waypoint")
+        "mass_tolerance", "pose_tolerance", "keep_core_awake", "waypoint")
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,7 @@ class FrankaSpec:
     velocity_fraction: float = 0.5
     mass_tolerance: float = 1e-3
     pose_tolerance: float = 1e-3
+    keep_core_awake: bool = True
     waypoints: tuple[Waypoint, ...] = ()
 
 
@@ -102,6 +105,9 @@ def franka_from_dict(d: dict, file: str, n: int, duration: float) -> FrankaSpec:
     for k in d:
         if k not in KEYS:
             raise ConfigError(file, f"franka.{k}", d[k], f"unknown key (known: {', '.join(KEYS)})")
+    awake = d.get("keep_core_awake", True)
+    if not isinstance(awake, bool):
+        raise ConfigError(file, "franka.keep_core_awake", awake, "must be true or false")
     targets = d.get("targets", "relative")
     if targets not in ("relative", "absolute"):
         raise ConfigError(file, "franka.targets", targets, 'must be "relative" or "absolute"')
@@ -113,6 +119,7 @@ def franka_from_dict(d: dict, file: str, n: int, duration: float) -> FrankaSpec:
         velocity_fraction=_num(d, "velocity_fraction", file, 0.5, 0.0, 2.0),
         mass_tolerance=_num(d, "mass_tolerance", file, 1e-3, 0.0, 1.0),
         pose_tolerance=_num(d, "pose_tolerance", file, 1e-3, 0.0, 1.0),
+        keep_core_awake=awake,
         waypoints=_waypoints(d.get("waypoint", []), file, n, duration))
 
 

@@ -113,17 +113,15 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
     dp, dr = flange_errors(model, robot["q"][-1], p1, R1)
     assert dp < 1e-4 and dr < 1e-3, (dp, dr)
     assert abs(robot["q"][-1, 2] - q3_target) < 1e-3
-    if scenario == "fr3-null-sweep":  # the pose held during the whole sweep: within 1 mrad (the
-        # issue's figure) and 0.5 mm, not its 0.1 mm. Measured here over 11 runs (mostly quiet
-        # machine): 0.060-0.22 mm and 0.11-0.39 mrad (6 of the 11 within 0.1 mm); nsctrl's
-        # prediction 0.036 mm (PID) and 0.014 mm (observer). The excess is a 10-15 Hz
-        # oscillation of 0.05-0.15 mm that the prediction does not have and that does not follow
-        # the late cycles; the likely cause (not verified) is franka-sim's friction loss, a
-        # MuJoCo constraint (stick-slip of the slowly moving self-motion joints) where nsctrl's
-        # plant has a tanh
+    if scenario == "fr3-null-sweep":  # the pose held during the whole sweep within the
+        # issue's 0.1 mm and 1 mrad. Measured here (2026-12-18, 12 runs on a machine loaded by
+        # two other jobs, with and without the core kept awake): 0.072 mm (PID, every run) and
+        # 0.046-0.061 mm (observer), as an in-process MuJoCo plant of the same MJCF gives
+        # (0.069 / 0.045 mm) and above nsctrl's prediction (0.036 / 0.014 mm): MuJoCo's friction
+        # loss is a soft constraint where nsctrl's plant has a tanh
         pos = np.linalg.norm(robot["e_x"][:, :3], axis=1)
         rot = np.linalg.norm(robot["e_x"][:, 3:], axis=1)
-        assert pos.max() < 5e-4 and rot.max() < 1e-3, (pos.max(), rot.max())
+        assert pos.max() < 1e-4 and rot.max() < 1e-3, (pos.max(), rot.max())
         assert robot["q"][:, 2].max() - robot["q"][0, 2] > 0.39  # it swept joint 3
         assert robot["q"][0, 2] - robot["q"][:, 2].min() > 0.39
     # nsctrl's own simulation (the pre-flight, same [plant]) agrees with the robot run:

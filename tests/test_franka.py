@@ -285,3 +285,26 @@ def test_plant_drive_terms():
         assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
         assert zero.forward_dynamics(q, dq, tau).tobytes() == \
             rigid.forward_dynamics(q, dq, tau).tobytes()
+
+
+def test_the_franka_bench_runs_every_loop(tmp_path):
+    """``python -m benchmarks.franka`` (``make bench``'s Franka section) end to end, 1 s of
+    robot time per loop against its own server on another loopback address: every loop ran
+    its 1,000 cycles without a fault, and the report holds what docs/franka.md quotes (its
+    numbers are judged in the bench, not here)."""
+    import json
+
+    out = tmp_path / "franka.json"
+    r = subprocess.run([sys.executable, "-m", "benchmarks.franka", "--seconds", "1", "--host",
+                        "127.0.0.5", "--out", str(out)], cwd=ROOT, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = json.loads(out.read_text())
+    for loop in ("bare", "nsctrl", "bare_awake", "nsctrl_awake", "bare_moving"):
+        assert d[loop]["cycles"] == 1000 and d[loop]["fault"] is None, (loop, d[loop])
+        c = d[loop]["compute_us"]
+        assert 0 < c["median"] <= c["p99"] <= c["p99.9"] <= c["max"], (loop, c)
+    for tag in ("", "_awake"):
+        added = d["nsctrl" + tag]["compute_us"]["median"] - d["bare" + tag]["compute_us"]["median"]
+        assert d["added_median_us" + tag] == pytest.approx(added, abs=1e-9)
+    assert d["nsctrl"]["joint3_travel_rad"] > 0.0 and d["bare_moving"]["joint3_travel_rad"] > 0.0

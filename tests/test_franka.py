@@ -189,6 +189,37 @@ def test_ctrl_c_finishes_the_motion(sim, tmp_path):
 
 
 @pytest.mark.slow
+def test_sigterm_finishes_the_motion(sim, tmp_path):
+    proc = _started_run(sim, tmp_path)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "SIGTERM: motion finished at t = " in err and err.count("\n") == 1, err
+    wait_for(sim, "Motion finished", timeout=10)
+    rows = complete(load(tmp_path / "pid.npz"))
+    assert rows > 100
+
+
+@pytest.mark.slow
+def test_sigterm_before_the_motion_moves_nothing(sim, tmp_path):
+    """SIGTERM while the checks and the pre-flight run (after the first connection, before
+    the motion): one line, exit 143, no motion started, no output of the motion."""
+    proc = franka("fr3-null-sweep", "--host", HOST, "--out", tmp_path, "--realtime", "ignore",
+                  "--no-plots", popen=True)
+    wait_for(sim, "New connection from", timeout=120)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("python -m nsctrl.franka: "), err
+    assert "SIGTERM: interrupted before the motion (nothing moved)" in lines[0], err
+    time.sleep(0.5)
+    assert "Motion started" not in sim.log_path.read_text()
+    if (tmp_path / "pid.npz").exists():  # the signal came after the checks: 0 cycles written
+        assert complete(load(tmp_path / "pid.npz")) == 0
+
+
+@pytest.mark.slow
 def test_limit_breaking_command(sim, tmp_path):
     """tests/data/fr3-fast.toml turns joint 3 by 1.5 rad in 0.4 s (peak 7 rad/s against the
     FCI's 2.62): the pre-flight refuses it (exit 2, nothing moved); without the pre-flight

@@ -21,6 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+from ..workers import HeldSignals
+
 PROG = "python -m nsctrl.franka"
 
 
@@ -37,6 +39,19 @@ def _parser() -> argparse.ArgumentParser:
                     help="skip the pre-flight simulation (UNSAFE on a real arm)")
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     return ap
+
+
+class _Interrupt(BaseException):
+    """SIGINT or SIGTERM outside the motion: before it (nothing moved) or after it (raised
+    once the outputs are written in full); ``cycles`` the cycles recorded (0 before)."""
+
+    def __init__(self, signum: int, cycles: int = 0):
+        super().__init__(signum)
+        self.signum, self.cycles = signum, cycles
+
+
+def _interrupt(signum, frame):
+    raise _Interrupt(signum)
 
 
 class _Signals:
@@ -108,10 +123,16 @@ def still(ctx, tolerance: float = 1e-3) -> None:
 
 
 def move(ctx, out: Path, plots: bool) -> tuple[int, str]:
-    """The motion: the torque loop on the robot; outputs written on every path."""
+    """The motion: the torque loop on the robot; outputs written on every path.
+
+    SIGINT / SIGTERM during the loop finish the motion (:class:`_Signals`); outside it they
+    are held (:class:`~nsctrl.workers.HeldSignals`) until every output is written, then
+    raised as :class:`_Interrupt`; one held before the loop keeps it from starting."""
     from . import loop, outputs, preflight, robot
 
     run, spec, model, law = ctx["run"], ctx["spec"], ctx["model"], ctx["law"]
+    held = HeldSignals()
+    held.hold()
     rec = preflight.recorder_for(run, model, law.C.shape[0])
     stop = loop.Stop()
     code, line, outcome = 1, "", None
@@ -120,22 +141,33 @@ def move(ctx, out: Path, plots: bool) -> tuple[int, str]:
         with _Signals(stop), loop.realtime_priority() as rt, \
                 loop.core_awake(law.lib, spec.keep_core_awake) as awake:
             ctx["info"]["sched_fifo"], ctx["info"]["core_awake"] = rt, awake
-            control = ctx["arm"].start_torque_control()
-            outcome = loop.run(robot.RobotIO(control), law, preflight.limiter_for(run, spec, model),
-                               preflight.guards_for(spec, model), rec, stop)
+            if held.caught:  # interrupted before the motion: it does not start
+                outcome = loop.Outcome("stopped", 0)
+            else:
+                control = ctx["arm"].start_torque_control()
+                outcome = loop.run(robot.RobotIO(control), law,
+                                   preflight.limiter_for(run, spec, model),
+                                   preflight.guards_for(spec, model), rec, stop)
     except Exception as exc:  # noqa: BLE001 - libfranka's faults: one line, exit 1
         if not robot.is_fault(exc):
             raise
         line = f"stopped at t = {_t(rec):.3f} s by {robot.reflex_of(exc)}"
     finally:
-        arrays = rec.arrays()
-        info = {**{k: v for k, v in ctx["info"].items() if k != "targets"},
-                "targets": outputs.targets_info(ctx["info"]["targets"]),
-                "outcome": outcome.reason if outcome else "fault", "message": line or
-                (outcome.message if outcome else ""), "wall_s": time.monotonic() - t0}
-        outputs.write_run(out, run.gains.kind, run, model, arrays, law.Rt,
-                          info, completed=outcome is not None and outcome.reason == "done",
-                          plots=plots)
+        try:
+            arrays = rec.arrays()
+            info = {**{k: v for k, v in ctx["info"].items() if k != "targets"},
+                    "targets": outputs.targets_info(ctx["info"]["targets"]),
+                    "outcome": outcome.reason if outcome else "fault", "message": line or
+                    (outcome.message if outcome else ""), "wall_s": time.monotonic() - t0}
+            outputs.write_run(out, run.gains.kind, run, model, arrays, law.Rt,
+                              info, completed=outcome is not None and outcome.reason == "done",
+                              plots=plots)
+        finally:
+            try:
+                held.release()  # a signal held since the loop's end (or before it): raised now
+            except _Interrupt as exc:
+                exc.cycles = rec.k
+                raise
     if outcome is None:
         return 1, line
     if outcome.reason == "guard":
@@ -157,13 +189,24 @@ def _prediction_out(ctx, out: Path, plots: bool) -> None:
 
     pred = ctx.get("prediction")
     if pred is not None:
-        outputs.write_run(out, f"preflight_{ctx['run'].gains.kind}", ctx["run"], ctx["model"],
-                          pred.arrays, ctx["law"].Rt, {"outcome": pred.outcome.reason},
-                          completed=pred.outcome.reason == "done", plots=False)
+        with HeldSignals():
+            outputs.write_run(out, f"preflight_{ctx['run'].gains.kind}", ctx["run"], ctx["model"],
+                              pred.arrays, ctx["law"].Rt, {"outcome": pred.outcome.reason},
+                              completed=pred.outcome.reason == "done", plots=False)
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    # SIGINT and SIGTERM raise _Interrupt outside the motion (_Signals takes them during it)
+    old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _main(args)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _main(args) -> int:
     from ..build import BuildError
     from ..spec import ConfigError
     from .preflight import Refused
@@ -180,12 +223,20 @@ def main(argv=None) -> int:
     except Refused as exc:
         print(f"{PROG}: {name}: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted before the motion (nothing moved)", file=sys.stderr)
-        return 130
+    except _Interrupt as exc:
+        print(f"{PROG}: {signal.Signals(exc.signum).name}: interrupted before the motion "
+              "(nothing moved)", file=sys.stderr)
+        return 128 + exc.signum
     label = f"{ctx['run'].name}/{ctx['run'].gains.kind}"
-    _prediction_out(ctx, out, plots=False)
-    code, line = move(ctx, out, plots=not args.no_plots)
+    try:
+        _prediction_out(ctx, out, plots=False)
+        code, line = move(ctx, out, plots=not args.no_plots)
+    except _Interrupt as exc:
+        name = signal.Signals(exc.signum).name
+        what = (f"{name}: interrupted before the motion (nothing moved)" if not exc.cycles else
+                f"{name} after the motion ({exc.cycles} cycles, written in full)")
+        print(f"{PROG}: {label}: {what} -> {out}", file=sys.stderr)
+        return 128 + exc.signum
     print(f"{PROG}: {label}: {line} -> {out}", file=sys.stderr if code else sys.stdout)
     return code
 

@@ -91,7 +91,9 @@ def write_csv(path, columns: dict[str, np.ndarray]) -> None:
     """CSV with one column per scalar signal; a vector signal v of width k gives v1..vk."""
     cols = {name: np.asarray(arr, float) for name, arr in columns.items()}
     names = csv_names({name: arr.shape[1:] for name, arr in cols.items()})
-    write_csv_blocks(path, names, [np.column_stack([a.reshape(len(a), -1) for a in cols.values()])])
+    # the width from the shape, not -1: a run that ended before its first row has size 0
+    write_csv_blocks(path, names, [np.column_stack(
+        [a.reshape(len(a), int(np.prod(a.shape[1:]))) for a in cols.values()])])
 
 
 def write_csv_blocks(path, names: list[str], blocks) -> None:

@@ -65,11 +65,12 @@ class HeldSignals:
             if callable(signal.getsignal(sig)):
                 self.handlers[sig] = signal.signal(sig, self._record)
 
-    def release(self) -> None:
+    def release(self, act: bool = True) -> None:
+        """Put the handlers back and call the recorded signal's (not when ``act`` is false:
+        an exception already ending the block is not replaced by the signal's)."""
         handlers, self.handlers = self.handlers, {}
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
-        if self.caught:
-            signum = self.caught[0]
-            self.caught.clear()
-            handlers[signum](signum, None)
+        caught, self.caught[:] = self.caught[:1], []
+        if caught and act:
+            handlers[caught[0]](caught[0], None)

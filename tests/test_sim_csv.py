@@ -27,3 +27,16 @@ def test_save_result_csv_choice(tmp_path, monkeypatch, capsys):
     cli.save_result(res, tmp_path / "auto", "auto")
     assert not (tmp_path / "auto" / "pid.csv").exists()
     assert "pid.csv not written" in capsys.readouterr().out
+
+
+def test_a_csv_of_no_rows_is_its_header():
+    """A run that ended before its first row (a robot lost at the first cycle) still writes
+    its CSV: the header, no rows (io.write_csv takes each width from the shape)."""
+    import tempfile
+    from pathlib import Path
+
+    from nsctrl.io import write_csv
+
+    path = Path(tempfile.mkdtemp()) / "empty.csv"
+    write_csv(path, {"t": np.zeros(0), "q": np.zeros((0, 3))})
+    assert path.read_text().splitlines() == ["t,q1,q2,q3"]

@@ -163,8 +163,9 @@ def move(ctx, out: Path, plots: bool) -> tuple[int, str]:
                               info, completed=outcome is not None and outcome.reason == "done",
                               plots=plots)
         finally:
-            try:
-                held.release()  # a signal held since the loop's end (or before it): raised now
+            try:  # a signal held since the loop's end (or before it): raised now, unless an
+                # error (which already ends the command) is on its way out
+                held.release(act=sys.exc_info()[1] is None)
             except _Interrupt as exc:
                 exc.cycles = rec.k
                 raise

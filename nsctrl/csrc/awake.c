@@ -16,7 +16,9 @@
 #include <pthread.h>
 #include <sched.h>
 #include <string.h>
+#include <sys/syscall.h>
 #include <time.h>
+#include <unistd.h>
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -29,7 +31,8 @@
 
 typedef struct {
   PyObject_HEAD
-  pthread_t thread, owner;
+  pthread_t thread;
+  pid_t owner; /* the calling thread's id: its mask is set through it (ESRCH once it ended) */
   cpu_set_t old_mask;
   int running, ready, status; /* shared with the spinner: atomic loads and stores */
   int cpu, started;
@@ -53,7 +56,7 @@ static void awake_stop(AwakeObject *a) {
   if (!a->started) return;
   __atomic_store_n(&a->running, 0, __ATOMIC_RELAXED);
   pthread_join(a->thread, NULL);
-  pthread_setaffinity_np(a->owner, sizeof(cpu_set_t), &a->old_mask);
+  sched_setaffinity(a->owner, sizeof(cpu_set_t), &a->old_mask);
   a->started = 0;
 }
 
@@ -111,9 +114,12 @@ PyObject *nsctrl_awake(PyObject *mod, PyObject *noargs) {
     err = errno;
     goto fail;
   }
-  a->cpu = cpu, a->owner = pthread_self(), a->running = 1;
-  step = "pthread_getaffinity_np";
-  if ((err = pthread_getaffinity_np(a->owner, sizeof(cpu_set_t), &a->old_mask))) goto fail;
+  a->cpu = cpu, a->owner = (pid_t)syscall(SYS_gettid), a->running = 1;
+  step = "sched_getaffinity";
+  if (sched_getaffinity(a->owner, sizeof(cpu_set_t), &a->old_mask)) {
+    err = errno;
+    goto fail;
+  }
   CPU_ZERO(&one);
   CPU_SET(cpu, &one);
   step = "pthread_attr";
@@ -135,8 +141,8 @@ PyObject *nsctrl_awake(PyObject *mod, PyObject *noargs) {
   }
   step = "sched_setscheduler(SCHED_IDLE)";
   if (!(err = __atomic_load_n(&a->status, __ATOMIC_RELAXED))) {
-    step = "pthread_setaffinity_np";
-    err = pthread_setaffinity_np(a->owner, sizeof(cpu_set_t), &one);
+    step = "sched_setaffinity";
+    if (sched_setaffinity(a->owner, sizeof(cpu_set_t), &one)) err = errno;
   }
   if (err) {
     __atomic_store_n(&a->running, 0, __ATOMIC_RELAXED);

@@ -18,7 +18,7 @@ import sympy as sp
 
 from nsctrl.spec.ident import source_hash
 
-from . import cparts
+from . import cinline, cparts
 from .codegen import Generator
 
 
@@ -51,7 +51,7 @@ def write_code(gen: Generator, outdir: Path) -> list[dict]:
     cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "verbose": False})
     for f in gen.functions:
         cg.add(f)
-    code = cg.dump()
+    code = cinline.inline_minmax(cg.dump())
     header = cparts.header(cg, outdir, prefix)
     names = [f.name() for f in gen.functions]
     code, parts = cparts.guard(code, prefix, [nm[len(prefix) + 1:] for nm in names])

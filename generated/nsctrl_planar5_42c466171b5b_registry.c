@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: b4144dbde8b0e2adb5ec63ecf1c901cfc05ca6e9f7b80100e3cdc6d3dcac3bbe
+ * derive sources sha256: e527ac8ca66999cc2a27185a68d30ebc1a5b9b75c073bac771382c051546d2dc
  */
 #include "nsctrl_planar5_42c466171b5b.h"
 #include "nsctrl_registry.h"

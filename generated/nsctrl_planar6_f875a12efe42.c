@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: b4144dbde8b0e2adb5ec63ecf1c901cfc05ca6e9f7b80100e3cdc6d3dcac3bbe
+ * derive sources sha256: e527ac8ca66999cc2a27185a68d30ebc1a5b9b75c073bac771382c051546d2dc
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -135,21 +135,11 @@ void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
 }
 
 casadi_real casadi_fmax(casadi_real x, casadi_real y) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>y ? x : y;
-#else
-  return fmax(x, y);
-#endif
+  return x > y || y != y ? x : y; /* fmax(x, y) without a call (derive/cinline.py) */
 }
 
 casadi_real casadi_fmin(casadi_real x, casadi_real y) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x<y ? x : y;
-#else
-  return fmin(x, y);
-#endif
+  return x < y || y != y ? x : y; /* fmin(x, y) without a call (derive/cinline.py) */
 }
 
 

@@ -13,6 +13,7 @@ The controllers (:mod:`derive.controllers`) implement ``docs/controller.md``
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -277,6 +278,16 @@ class Generator:
         self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "
                             "sin/cos once per step (angle-sum identity for the stages)")
 
+    @functools.cached_property
+    def sincos_fn(self) -> ca.Function:
+        """q -> (sin q_1, cos q_1, sin q_2, cos q_2, ...) as one SX function: in its C each
+        joint's sin and cos are neighbours, which the compiler merges into one sincos call
+        (GCC 12: for all the joints but one); MX's sin and cos of a vector are two loops of
+        n libm calls each, never merged (docs/performance.md, "sin and cos in the RK4 step")."""
+        x = ca.SX.sym("x", self.n)
+        return ca.Function(f"{self.prefix}_sincos", [x],
+                           [ca.vertcat(*[v for i in range(self.n) for v in (ca.sin(x[i]), ca.cos(x[i]))])])
+
     def step_symbols(self, sym):
         """The inputs (q, dq, tau, p, dt) of an RK4 step, SX or MX (``sym``)."""
         return (sym(name, *v.shape) for name, v in (("q", self.q), ("dq", self.dq), ("tau", self.tau),
@@ -286,7 +297,11 @@ class Generator:
         """The RK4 step of :meth:`add_rk4` for a plant without Coulomb friction (all its
         coefficients 0: no tanh is evaluated) or with it (``friction``)."""
         Q, DQ, TAU, P, dt = self.step_symbols(ca.MX.sym if big else ca.SX.sym)
-        s0, c0 = ca.sin(Q), ca.cos(Q)
+        if big:  # sin and cos of each joint side by side in C (MX's are two loops of n calls)
+            sc0 = self.sincos_fn(Q)
+            s0, c0 = sc0[0::2], sc0[1::2]
+        else:
+            s0, c0 = ca.sin(Q), ca.cos(Q)
 
         def sc(d):  # sin, cos of Q + d from those of Q (d = O(dt dq) is small)
             z = d * d

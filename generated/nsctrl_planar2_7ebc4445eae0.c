@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: e527ac8ca66999cc2a27185a68d30ebc1a5b9b75c073bac771382c051546d2dc
+ * derive sources sha256: 93f733a5798207ba230cca34f5d58020bfeda14200f53fb0062406ada44e1932
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

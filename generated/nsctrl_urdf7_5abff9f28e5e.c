@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: e527ac8ca66999cc2a27185a68d30ebc1a5b9b75c073bac771382c051546d2dc
+ * derive sources sha256: 93f733a5798207ba230cca34f5d58020bfeda14200f53fb0062406ada44e1932
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -57,6 +57,7 @@
 #define casadi_f32 CASADI_PREFIX(f32)
 #define casadi_f33 CASADI_PREFIX(f33)
 #define casadi_f34 CASADI_PREFIX(f34)
+#define casadi_f35 CASADI_PREFIX(f35)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -16532,9 +16533,50 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_qdd_work_bytes(casadi_int *sz
 
 #endif
 
-#if NSCTRL_IN_PART(1)
-/* nsctrl_urdf7_5abff9f28e5e_qdd_param:(i0[102])->(o0[138]) */
+#if NSCTRL_IN_PART(0)
+/* nsctrl_urdf7_5abff9f28e5e_sincos:(i0[7])->(o0[14]) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1;
+  a0=arg[0]? arg[0][0] : 0;
+  a1=sin(a0);
+  if (res[0]!=0) res[0][0]=a1;
+  a0=cos(a0);
+  if (res[0]!=0) res[0][1]=a0;
+  a0=arg[0]? arg[0][1] : 0;
+  a1=sin(a0);
+  if (res[0]!=0) res[0][2]=a1;
+  a0=cos(a0);
+  if (res[0]!=0) res[0][3]=a0;
+  a0=arg[0]? arg[0][2] : 0;
+  a1=sin(a0);
+  if (res[0]!=0) res[0][4]=a1;
+  a0=cos(a0);
+  if (res[0]!=0) res[0][5]=a0;
+  a0=arg[0]? arg[0][3] : 0;
+  a1=sin(a0);
+  if (res[0]!=0) res[0][6]=a1;
+  a0=cos(a0);
+  if (res[0]!=0) res[0][7]=a0;
+  a0=arg[0]? arg[0][4] : 0;
+  a1=sin(a0);
+  if (res[0]!=0) res[0][8]=a1;
+  a0=cos(a0);
+  if (res[0]!=0) res[0][9]=a0;
+  a0=arg[0]? arg[0][5] : 0;
+  a1=sin(a0);
+  if (res[0]!=0) res[0][10]=a1;
+  a0=cos(a0);
+  if (res[0]!=0) res[0][11]=a0;
+  a0=arg[0]? arg[0][6] : 0;
+  a1=sin(a0);
+  if (res[0]!=0) res[0][12]=a1;
+  a0=cos(a0);
+  if (res[0]!=0) res[0][13]=a0;
+  return 0;
+}
+
+/* nsctrl_urdf7_5abff9f28e5e_qdd_param:(i0[102])->(o0[138]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -16971,7 +17013,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* nsctrl_urdf7_5abff9f28e5e_qdd_stage:(i0[7],i1[7],i2[7],i3[7],i4[7],i5[102],i6[138])->(o0[7]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -18777,10 +18819,10 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 /* nsctrl_urdf7_5abff9f28e5e_rk4_rigid:(i0[7],i1[7],i2[7],i3,i4[102])->(o0[7],o1[7]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w00=w+146, w01, w02, *w03=w+153, w04, *w05=w+160, *w06=w+167, *w07=w+174, *w09=w+181, *w10=w+319;
-  casadi_real *w11=w+326, *w12=w+333, *w13=w+340, w14, *w15=w+347, *w16=w+354, *w17=w+361, *w18=w+368, *w19=w+375, *w20=w+382, *w21=w+389, *w22=w+396;
-  casadi_real *w23=w+403, *w24=w+410;
-  const casadi_real **arg1=arg+5, *cr, *cs, *wr08;
+  casadi_real **res1=res+2, *rr, *w00=w+146, w01, w02, *w03=w+153, w04, *w05=w+160, *w06=w+174, *w07=w+181, *w08=w+188, *w10=w+195;
+  casadi_real *w11=w+333, *w12=w+340, *w13=w+347, *w14=w+354, w15, *w16=w+361, *w17=w+368, *w18=w+375, *w19=w+382, *w20=w+389, *w21=w+396, *w22=w+403;
+  casadi_real *w23=w+410, *w24=w+417, *w25=w+424;
+  const casadi_real **arg1=arg+5, *cr, *cs, *wr09;
   casadi_copy(arg[0], 7, w00);
   w01 = arg[3] ? arg[3][0] : 0;
   w02 = 6.;
@@ -18788,219 +18830,222 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_copy(arg[1], 7, w03);
   w04 = 2.;
   w04  = (w01/w04);
-  for (i=0, rr=w05, cs=w00; i<7; ++i) *rr++ = sin( *cs++ );
-  for (i=0, rr=w06, cs=w00; i<7; ++i) *rr++ = cos( *cs++ );
-  casadi_copy(arg[2], 7, w07);
-  wr08 = arg[4] ? arg[4] : casadi_zeros;
-  arg1[0]=wr08;
-  res1[0]=w09;
+  arg1[0]=w00;
+  res1[0]=w05;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  arg1[0]=w05;
-  arg1[1]=w06;
-  arg1[2]=w00;
-  arg1[3]=w03;
-  arg1[4]=w07;
-  arg1[5]=wr08;
-  arg1[6]=w09;
+  for (rr=w06, cs=w05+0; cs!=w05+14; cs+=2) *rr++ = *cs;
+  for (rr=w07, cs=w05+1; cs!=w05+15; cs+=2) *rr++ = *cs;
+  casadi_copy(arg[2], 7, w08);
+  wr09 = arg[4] ? arg[4] : casadi_zeros;
+  arg1[0]=wr09;
   res1[0]=w10;
   if (casadi_f19(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w11, cs=w10; i<7; ++i) (*rr++)  = (w04*(*cs++));
-  for (i=0, rr=w11, cr=w03, cs=w11; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  for (i=0, rr=w12, cs=w11; i<7; ++i) *rr++ = (2.* *cs++ );
+  arg1[0]=w06;
+  arg1[1]=w07;
+  arg1[2]=w00;
+  arg1[3]=w03;
+  arg1[4]=w08;
+  arg1[5]=wr09;
+  arg1[6]=w10;
+  res1[0]=w11;
+  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w12, cs=w11; i<7; ++i) (*rr++)  = (w04*(*cs++));
   for (i=0, rr=w12, cr=w03, cs=w12; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  for (i=0, rr=w13, cs=w12; i<7; ++i) *rr++ = (2.* *cs++ );
+  for (i=0, rr=w13, cr=w03, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
   w04 = 2.;
   w04  = (w01/w04);
-  casadi_fill(w13, 7, 1.);
-  w14 = 2.;
-  w14  = (w01/w14);
-  for (i=0, rr=w15, cs=w03; i<7; ++i) (*rr++)  = (w14*(*cs++));
-  for (i=0, rr=w16, cs=w15; i<7; ++i) *rr++ = casadi_sq( *cs++ );
-  casadi_fill(w17, 7, -5.0000000000000000e-01);
-  casadi_fill(w18, 7, 4.1666666666666664e-02);
-  casadi_fill(w19, 7, -1.3888888888888889e-03);
-  casadi_fill(w20, 7, 2.4801587301587302e-05);
-  casadi_fill(w21, 7, -2.7557319223985888e-07);
-  w14 = 2.0876756987868100e-09;
-  for (i=0, rr=w22, cs=w16; i<7; ++i) (*rr++)  = (w14*(*cs++));
+  casadi_fill(w14, 7, 1.);
+  w15 = 2.;
+  w15  = (w01/w15);
+  for (i=0, rr=w16, cs=w03; i<7; ++i) (*rr++)  = (w15*(*cs++));
+  for (i=0, rr=w17, cs=w16; i<7; ++i) *rr++ = casadi_sq( *cs++ );
+  casadi_fill(w18, 7, -5.0000000000000000e-01);
+  casadi_fill(w19, 7, 4.1666666666666664e-02);
+  casadi_fill(w20, 7, -1.3888888888888889e-03);
+  casadi_fill(w21, 7, 2.4801587301587302e-05);
+  casadi_fill(w22, 7, -2.7557319223985888e-07);
+  w15 = 2.0876756987868100e-09;
+  for (i=0, rr=w23, cs=w17; i<7; ++i) (*rr++)  = (w15*(*cs++));
+  for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w22, cr=w17, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w21, cr=w16, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w21, cr=w17, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w20, cr=w16, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cr=w17, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w19, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w19, cr=w16, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w19, cr=w17, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w18, cs=w19; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w18, cr=w16, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w17, cs=w18; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w17, cr=w16, cs=w17; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w17; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w17, cr=w05, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  casadi_fill(w18, 7, 1.);
-  casadi_fill(w19, 7, -1.6666666666666666e-01);
-  casadi_fill(w20, 7, 8.3333333333333332e-03);
-  casadi_fill(w21, 7, -1.9841269841269841e-04);
-  casadi_fill(w22, 7, 2.7557319223985893e-06);
-  w14 = -2.5052108385441720e-08;
-  for (i=0, rr=w23, cs=w16; i<7; ++i) (*rr++)  = (w14*(*cs++));
+  for (i=0, rr=w18, cr=w17, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w18; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w18, cr=w06, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  casadi_fill(w19, 7, 1.);
+  casadi_fill(w20, 7, -1.6666666666666666e-01);
+  casadi_fill(w21, 7, 8.3333333333333332e-03);
+  casadi_fill(w22, 7, -1.9841269841269841e-04);
+  casadi_fill(w23, 7, 2.7557319223985893e-06);
+  w15 = -2.5052108385441720e-08;
+  for (i=0, rr=w24, cs=w17; i<7; ++i) (*rr++)  = (w15*(*cs++));
+  for (i=0, rr=w23, cs=w24; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w23, cr=w17, cs=w23; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w22, cr=w17, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w21, cr=w17, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w17, cs=w20; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w19, cs=w17; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w19, cr=w16, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w17, cr=w07, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w18, cs=w17; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w14, cr=w07, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w19, cr=w06, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w19; i<7; ++i) (*rr++) -= (*cs++);
+  for (i=0, rr=w16, cr=w00, cs=w16; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  arg1[0]=w18;
+  arg1[1]=w14;
+  arg1[2]=w16;
+  arg1[3]=w12;
+  arg1[4]=w08;
+  arg1[5]=wr09;
+  arg1[6]=w10;
+  res1[0]=w19;
+  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w18, cs=w19; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w18, cr=w03, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  for (i=0, rr=w14, cs=w18; i<7; ++i) *rr++ = (2.* *cs++ );
+  for (i=0, rr=w13, cs=w14; i<7; ++i) (*rr++) += (*cs++);
+  casadi_fill(w14, 7, 1.);
+  w04 = 2.;
+  w04  = (w01/w04);
+  for (i=0, rr=w12, cs=w12; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w16, cs=w12; i<7; ++i) *rr++ = casadi_sq( *cs++ );
+  casadi_fill(w17, 7, -5.0000000000000000e-01);
+  casadi_fill(w20, 7, 4.1666666666666664e-02);
+  casadi_fill(w21, 7, -1.3888888888888889e-03);
+  casadi_fill(w22, 7, 2.4801587301587302e-05);
+  casadi_fill(w23, 7, -2.7557319223985888e-07);
+  w04 = 2.0876756987868100e-09;
+  for (i=0, rr=w24, cs=w16; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w23, cs=w24; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w23, cr=w16, cs=w23; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w22, cr=w16, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w21, cr=w16, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w20, cr=w16, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w19, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w16, cs=w19; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w18, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w18, cr=w15, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w16, cr=w06, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w17, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w13, cr=w06, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w18, cr=w05, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w18; i<7; ++i) (*rr++) -= (*cs++);
-  for (i=0, rr=w15, cr=w00, cs=w15; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  arg1[0]=w17;
-  arg1[1]=w13;
-  arg1[2]=w15;
-  arg1[3]=w11;
-  arg1[4]=w07;
-  arg1[5]=wr08;
-  arg1[6]=w09;
-  res1[0]=w18;
-  if (casadi_f19(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w17, cs=w18; i<7; ++i) (*rr++)  = (w04*(*cs++));
-  for (i=0, rr=w17, cr=w03, cs=w17; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  for (i=0, rr=w13, cs=w17; i<7; ++i) *rr++ = (2.* *cs++ );
-  for (i=0, rr=w12, cs=w13; i<7; ++i) (*rr++) += (*cs++);
-  casadi_fill(w13, 7, 1.);
-  w04 = 2.;
-  w04  = (w01/w04);
-  for (i=0, rr=w11, cs=w11; i<7; ++i) (*rr++)  = (w04*(*cs++));
-  for (i=0, rr=w15, cs=w11; i<7; ++i) *rr++ = casadi_sq( *cs++ );
-  casadi_fill(w16, 7, -5.0000000000000000e-01);
-  casadi_fill(w19, 7, 4.1666666666666664e-02);
-  casadi_fill(w20, 7, -1.3888888888888889e-03);
-  casadi_fill(w21, 7, 2.4801587301587302e-05);
-  casadi_fill(w22, 7, -2.7557319223985888e-07);
-  w04 = 2.0876756987868100e-09;
-  for (i=0, rr=w23, cs=w15; i<7; ++i) (*rr++)  = (w04*(*cs++));
-  for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w22, cr=w15, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w21, cr=w15, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w20, cr=w15, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w19, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w19, cr=w15, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w16, cs=w19; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w16, cr=w15, cs=w16; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w16, cr=w05, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  casadi_fill(w19, 7, 1.);
-  casadi_fill(w20, 7, -1.6666666666666666e-01);
-  casadi_fill(w21, 7, 8.3333333333333332e-03);
-  casadi_fill(w22, 7, -1.9841269841269841e-04);
-  casadi_fill(w23, 7, 2.7557319223985893e-06);
+  for (i=0, rr=w17, cs=w20; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w17, cr=w16, cs=w17; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w17; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w17, cr=w06, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  casadi_fill(w20, 7, 1.);
+  casadi_fill(w21, 7, -1.6666666666666666e-01);
+  casadi_fill(w22, 7, 8.3333333333333332e-03);
+  casadi_fill(w23, 7, -1.9841269841269841e-04);
+  casadi_fill(w24, 7, 2.7557319223985893e-06);
   w04 = -2.5052108385441720e-08;
-  for (i=0, rr=w24, cs=w15; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w25, cs=w16; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w24, cs=w25; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w24, cr=w16, cs=w24; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w23, cs=w24; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w23, cr=w15, cs=w23; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w23, cr=w16, cs=w23; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w22, cr=w15, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w22, cr=w16, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w21, cr=w15, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w15, cs=w20; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w19, cs=w15; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w19, cr=w11, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w15, cr=w06, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w16, cs=w15; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w13, cr=w06, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w19, cr=w05, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w19; i<7; ++i) (*rr++) -= (*cs++);
-  for (i=0, rr=w11, cr=w00, cs=w11; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  arg1[0]=w16;
-  arg1[1]=w13;
-  arg1[2]=w11;
-  arg1[3]=w17;
-  arg1[4]=w07;
-  arg1[5]=wr08;
-  arg1[6]=w09;
-  res1[0]=w19;
-  if (casadi_f19(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w16, cs=w19; i<7; ++i) (*rr++)  = (w01*(*cs++));
-  for (i=0, rr=w16, cr=w03, cs=w16; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  for (i=0, rr=w12, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w12, cs=w12; i<7; ++i) (*rr++)  = (w02*(*cs++));
+  for (i=0, rr=w16, cs=w21; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w20, cs=w16; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w20, cr=w12, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w16, cr=w07, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w17, cs=w16; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w14, cr=w07, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cr=w06, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w20; i<7; ++i) (*rr++) -= (*cs++);
   for (i=0, rr=w12, cr=w00, cs=w12; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  casadi_copy(w12, 7, res[0]);
+  arg1[0]=w17;
+  arg1[1]=w14;
+  arg1[2]=w12;
+  arg1[3]=w18;
+  arg1[4]=w08;
+  arg1[5]=wr09;
+  arg1[6]=w10;
+  res1[0]=w20;
+  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w17, cs=w20; i<7; ++i) (*rr++)  = (w01*(*cs++));
+  for (i=0, rr=w17, cr=w03, cs=w17; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  for (i=0, rr=w13, cs=w17; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w13, cs=w13; i<7; ++i) (*rr++)  = (w02*(*cs++));
+  for (i=0, rr=w13, cr=w00, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  casadi_copy(w13, 7, res[0]);
   w02 = 6.;
   w02  = (w01/w02);
-  for (i=0, rr=w18, cs=w18; i<7; ++i) *rr++ = (2.* *cs++ );
-  for (i=0, rr=w10, cs=w18; i<7; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w19, cs=w19; i<7; ++i) *rr++ = (2.* *cs++ );
-  for (i=0, rr=w10, cs=w19; i<7; ++i) (*rr++) += (*cs++);
-  casadi_fill(w19, 7, 1.);
-  for (i=0, rr=w17, cs=w17; i<7; ++i) (*rr++)  = (w01*(*cs++));
-  for (i=0, rr=w18, cs=w17; i<7; ++i) *rr++ = casadi_sq( *cs++ );
-  casadi_fill(w12, 7, -5.0000000000000000e-01);
-  casadi_fill(w13, 7, 4.1666666666666664e-02);
-  casadi_fill(w11, 7, -1.3888888888888889e-03);
-  casadi_fill(w15, 7, 2.4801587301587302e-05);
-  casadi_fill(w20, 7, -2.7557319223985888e-07);
+  for (i=0, rr=w11, cs=w19; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w20, cs=w20; i<7; ++i) *rr++ = (2.* *cs++ );
+  for (i=0, rr=w11, cs=w20; i<7; ++i) (*rr++) += (*cs++);
+  casadi_fill(w20, 7, 1.);
+  for (i=0, rr=w18, cs=w18; i<7; ++i) (*rr++)  = (w01*(*cs++));
+  for (i=0, rr=w19, cs=w18; i<7; ++i) *rr++ = casadi_sq( *cs++ );
+  casadi_fill(w13, 7, -5.0000000000000000e-01);
+  casadi_fill(w14, 7, 4.1666666666666664e-02);
+  casadi_fill(w12, 7, -1.3888888888888889e-03);
+  casadi_fill(w16, 7, 2.4801587301587302e-05);
+  casadi_fill(w21, 7, -2.7557319223985888e-07);
   w01 = 2.0876756987868100e-09;
-  for (i=0, rr=w21, cs=w18; i<7; ++i) (*rr++)  = (w01*(*cs++));
-  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w20, cr=w18, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w15, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w15, cr=w18, cs=w15; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w11, cs=w15; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w11, cr=w18, cs=w11; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w11; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w13, cr=w18, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w12, cs=w13; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w12, cr=w18, cs=w12; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w19, cs=w12; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w12, cr=w05, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  casadi_fill(w13, 7, 1.);
-  casadi_fill(w11, 7, -1.6666666666666666e-01);
-  casadi_fill(w15, 7, 8.3333333333333332e-03);
-  casadi_fill(w20, 7, -1.9841269841269841e-04);
-  casadi_fill(w21, 7, 2.7557319223985893e-06);
-  w01 = -2.5052108385441720e-08;
-  for (i=0, rr=w22, cs=w18; i<7; ++i) (*rr++)  = (w01*(*cs++));
+  for (i=0, rr=w22, cs=w19; i<7; ++i) (*rr++)  = (w01*(*cs++));
   for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w21, cr=w18, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w20, cr=w18, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w15, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w15, cr=w18, cs=w15; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w11, cs=w15; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w18, cs=w11; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w13, cs=w18; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w13, cr=w17, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w18, cr=w06, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w12, cs=w18; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w06, cs=w19; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w05, cs=w13; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w06, cs=w05; i<7; ++i) (*rr++) -= (*cs++);
-  for (i=0, rr=w00, cs=w17; i<7; ++i) (*rr++) += (*cs++);
-  arg1[0]=w12;
-  arg1[1]=w06;
+  for (i=0, rr=w21, cr=w19, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w16, cs=w21; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w16, cr=w19, cs=w16; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w12, cs=w16; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w12, cr=w19, cs=w12; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w12; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w14, cr=w19, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w13, cs=w14; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w13, cr=w19, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cs=w13; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w13, cr=w06, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  casadi_fill(w14, 7, 1.);
+  casadi_fill(w12, 7, -1.6666666666666666e-01);
+  casadi_fill(w16, 7, 8.3333333333333332e-03);
+  casadi_fill(w21, 7, -1.9841269841269841e-04);
+  casadi_fill(w22, 7, 2.7557319223985893e-06);
+  w01 = -2.5052108385441720e-08;
+  for (i=0, rr=w23, cs=w19; i<7; ++i) (*rr++)  = (w01*(*cs++));
+  for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w22, cr=w19, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w21, cr=w19, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w16, cs=w21; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w16, cr=w19, cs=w16; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w12, cs=w16; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w19, cs=w12; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w14, cs=w19; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w14, cr=w18, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w19, cr=w07, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w13, cs=w19; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w07, cs=w20; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w06, cs=w14; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w07, cs=w06; i<7; ++i) (*rr++) -= (*cs++);
+  for (i=0, rr=w00, cs=w18; i<7; ++i) (*rr++) += (*cs++);
+  arg1[0]=w13;
+  arg1[1]=w07;
   arg1[2]=w00;
-  arg1[3]=w16;
-  arg1[4]=w07;
-  arg1[5]=wr08;
-  arg1[6]=w09;
-  res1[0]=w17;
-  if (casadi_f19(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w10, cs=w17; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w10, cs=w10; i<7; ++i) (*rr++)  = (w02*(*cs++));
-  for (i=0, rr=w03, cs=w10; i<7; ++i) (*rr++) += (*cs++);
+  arg1[3]=w17;
+  arg1[4]=w08;
+  arg1[5]=wr09;
+  arg1[6]=w10;
+  res1[0]=w18;
+  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w11, cs=w18; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w11, cs=w11; i<7; ++i) (*rr++)  = (w02*(*cs++));
+  for (i=0, rr=w03, cs=w11; i<7; ++i) (*rr++) += (*cs++);
   casadi_copy(w03, 7, res[1]);
   return 0;
 }
 
 /* nsctrl_urdf7_5abff9f28e5e_friction:(i0[7],i1[7],i2[102])->(o0[7]) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[1]? arg[1][0] : 0;
   a1=arg[2]? arg[2][95] : 0;
@@ -19063,12 +19108,12 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* nsctrl_urdf7_5abff9f28e5e_rk4_friction:(i0[7],i1[7],i2[7],i3,i4[102])->(o0[7],o1[7]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w00=w+146, w01, w02, *w03=w+153, w04, *w05=w+160, *w06=w+167, *w07=w+174, *w09=w+181, *w10=w+188;
-  casadi_real *w11=w+326, *w12=w+333, *w13=w+340, w14, *w15=w+347, *w16=w+354, *w17=w+361, *w18=w+368, *w19=w+375, *w20=w+382, *w21=w+389, *w22=w+396;
-  casadi_real *w23=w+403, *w24=w+410;
-  const casadi_real **arg1=arg+5, *cr, *cs, *wr08;
+  casadi_real **res1=res+2, *rr, *w00=w+146, w01, w02, *w03=w+153, w04, *w05=w+160, *w06=w+174, *w07=w+181, *w08=w+188, *w10=w+195;
+  casadi_real *w11=w+202, *w12=w+340, *w13=w+347, *w14=w+354, w15, *w16=w+361, *w17=w+368, *w18=w+375, *w19=w+382, *w20=w+389, *w21=w+396, *w22=w+403;
+  casadi_real *w23=w+410, *w24=w+417, *w25=w+424;
+  const casadi_real **arg1=arg+5, *cr, *cs, *wr09;
   casadi_copy(arg[0], 7, w00);
   w01 = arg[3] ? arg[3][0] : 0;
   w02 = 6.;
@@ -19076,64 +19121,115 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_copy(arg[1], 7, w03);
   w04 = 2.;
   w04  = (w01/w04);
-  for (i=0, rr=w05, cs=w00; i<7; ++i) *rr++ = sin( *cs++ );
-  for (i=0, rr=w06, cs=w00; i<7; ++i) *rr++ = cos( *cs++ );
-  casadi_copy(arg[2], 7, w07);
-  wr08 = arg[4] ? arg[4] : casadi_zeros;
-  arg1[0]=w03;
-  arg1[1]=w07;
-  arg1[2]=wr08;
-  res1[0]=w09;
-  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
-  arg1[0]=wr08;
-  res1[0]=w10;
+  arg1[0]=w00;
+  res1[0]=w05;
   if (casadi_f18(arg1, res1, iw, w, 0)) return 1;
-  arg1[0]=w05;
-  arg1[1]=w06;
-  arg1[2]=w00;
-  arg1[3]=w03;
-  arg1[4]=w09;
-  arg1[5]=wr08;
-  arg1[6]=w10;
+  for (rr=w06, cs=w05+0; cs!=w05+14; cs+=2) *rr++ = *cs;
+  for (rr=w07, cs=w05+1; cs!=w05+15; cs+=2) *rr++ = *cs;
+  casadi_copy(arg[2], 7, w08);
+  wr09 = arg[4] ? arg[4] : casadi_zeros;
+  arg1[0]=w03;
+  arg1[1]=w08;
+  arg1[2]=wr09;
+  res1[0]=w10;
+  if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
+  arg1[0]=wr09;
   res1[0]=w11;
   if (casadi_f19(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w09, cs=w11; i<7; ++i) (*rr++)  = (w04*(*cs++));
-  for (i=0, rr=w09, cr=w03, cs=w09; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  for (i=0, rr=w12, cs=w09; i<7; ++i) *rr++ = (2.* *cs++ );
-  for (i=0, rr=w12, cr=w03, cs=w12; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  arg1[0]=w06;
+  arg1[1]=w07;
+  arg1[2]=w00;
+  arg1[3]=w03;
+  arg1[4]=w10;
+  arg1[5]=wr09;
+  arg1[6]=w11;
+  res1[0]=w12;
+  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w10, cs=w12; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w10, cr=w03, cs=w10; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  for (i=0, rr=w13, cs=w10; i<7; ++i) *rr++ = (2.* *cs++ );
+  for (i=0, rr=w13, cr=w03, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
   w04 = 2.;
   w04  = (w01/w04);
-  casadi_fill(w13, 7, 1.);
-  w14 = 2.;
-  w14  = (w01/w14);
-  for (i=0, rr=w15, cs=w03; i<7; ++i) (*rr++)  = (w14*(*cs++));
-  for (i=0, rr=w16, cs=w15; i<7; ++i) *rr++ = casadi_sq( *cs++ );
-  casadi_fill(w17, 7, -5.0000000000000000e-01);
-  casadi_fill(w18, 7, 4.1666666666666664e-02);
-  casadi_fill(w19, 7, -1.3888888888888889e-03);
-  casadi_fill(w20, 7, 2.4801587301587302e-05);
-  casadi_fill(w21, 7, -2.7557319223985888e-07);
-  w14 = 2.0876756987868100e-09;
-  for (i=0, rr=w22, cs=w16; i<7; ++i) (*rr++)  = (w14*(*cs++));
+  casadi_fill(w14, 7, 1.);
+  w15 = 2.;
+  w15  = (w01/w15);
+  for (i=0, rr=w16, cs=w03; i<7; ++i) (*rr++)  = (w15*(*cs++));
+  for (i=0, rr=w17, cs=w16; i<7; ++i) *rr++ = casadi_sq( *cs++ );
+  casadi_fill(w18, 7, -5.0000000000000000e-01);
+  casadi_fill(w19, 7, 4.1666666666666664e-02);
+  casadi_fill(w20, 7, -1.3888888888888889e-03);
+  casadi_fill(w21, 7, 2.4801587301587302e-05);
+  casadi_fill(w22, 7, -2.7557319223985888e-07);
+  w15 = 2.0876756987868100e-09;
+  for (i=0, rr=w23, cs=w17; i<7; ++i) (*rr++)  = (w15*(*cs++));
+  for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w22, cr=w17, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w21, cr=w16, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w21, cr=w17, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w20, cr=w16, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cr=w17, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w19, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w19, cr=w16, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w19, cr=w17, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w18, cs=w19; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w18, cr=w16, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w17, cs=w18; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w17, cr=w16, cs=w17; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w17; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w17, cr=w05, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  casadi_fill(w18, 7, 1.);
-  casadi_fill(w19, 7, -1.6666666666666666e-01);
-  casadi_fill(w20, 7, 8.3333333333333332e-03);
-  casadi_fill(w21, 7, -1.9841269841269841e-04);
-  casadi_fill(w22, 7, 2.7557319223985893e-06);
-  w14 = -2.5052108385441720e-08;
-  for (i=0, rr=w23, cs=w16; i<7; ++i) (*rr++)  = (w14*(*cs++));
+  for (i=0, rr=w18, cr=w17, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w18; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w18, cr=w06, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  casadi_fill(w19, 7, 1.);
+  casadi_fill(w20, 7, -1.6666666666666666e-01);
+  casadi_fill(w21, 7, 8.3333333333333332e-03);
+  casadi_fill(w22, 7, -1.9841269841269841e-04);
+  casadi_fill(w23, 7, 2.7557319223985893e-06);
+  w15 = -2.5052108385441720e-08;
+  for (i=0, rr=w24, cs=w17; i<7; ++i) (*rr++)  = (w15*(*cs++));
+  for (i=0, rr=w23, cs=w24; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w23, cr=w17, cs=w23; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w22, cr=w17, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w21, cr=w17, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w17, cs=w20; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w19, cs=w17; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w19, cr=w16, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w17, cr=w07, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w18, cs=w17; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w14, cr=w07, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w19, cr=w06, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w19; i<7; ++i) (*rr++) -= (*cs++);
+  for (i=0, rr=w16, cr=w00, cs=w16; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  arg1[0]=w10;
+  arg1[1]=w08;
+  arg1[2]=wr09;
+  res1[0]=w19;
+  if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
+  arg1[0]=w18;
+  arg1[1]=w14;
+  arg1[2]=w16;
+  arg1[3]=w10;
+  arg1[4]=w19;
+  arg1[5]=wr09;
+  arg1[6]=w11;
+  res1[0]=w17;
+  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w18, cs=w17; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w18, cr=w03, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  for (i=0, rr=w14, cs=w18; i<7; ++i) *rr++ = (2.* *cs++ );
+  for (i=0, rr=w13, cs=w14; i<7; ++i) (*rr++) += (*cs++);
+  casadi_fill(w14, 7, 1.);
+  w04 = 2.;
+  w04  = (w01/w04);
+  for (i=0, rr=w10, cs=w10; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w16, cs=w10; i<7; ++i) *rr++ = casadi_sq( *cs++ );
+  casadi_fill(w19, 7, -5.0000000000000000e-01);
+  casadi_fill(w20, 7, 4.1666666666666664e-02);
+  casadi_fill(w21, 7, -1.3888888888888889e-03);
+  casadi_fill(w22, 7, 2.4801587301587302e-05);
+  casadi_fill(w23, 7, -2.7557319223985888e-07);
+  w04 = 2.0876756987868100e-09;
+  for (i=0, rr=w24, cs=w16; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w23, cs=w24; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w23, cr=w16, cs=w23; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w22, cr=w16, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
@@ -19141,168 +19237,120 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w20, cr=w16, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w19, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w16, cs=w19; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w18, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w18, cr=w15, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w16, cr=w06, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w17, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w13, cr=w06, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w18, cr=w05, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w18; i<7; ++i) (*rr++) -= (*cs++);
-  for (i=0, rr=w15, cr=w00, cs=w15; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  arg1[0]=w09;
-  arg1[1]=w07;
-  arg1[2]=wr08;
-  res1[0]=w18;
-  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
-  arg1[0]=w17;
-  arg1[1]=w13;
-  arg1[2]=w15;
-  arg1[3]=w09;
-  arg1[4]=w18;
-  arg1[5]=wr08;
-  arg1[6]=w10;
-  res1[0]=w16;
-  if (casadi_f19(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w17, cs=w16; i<7; ++i) (*rr++)  = (w04*(*cs++));
-  for (i=0, rr=w17, cr=w03, cs=w17; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  for (i=0, rr=w13, cs=w17; i<7; ++i) *rr++ = (2.* *cs++ );
-  for (i=0, rr=w12, cs=w13; i<7; ++i) (*rr++) += (*cs++);
-  casadi_fill(w13, 7, 1.);
-  w04 = 2.;
-  w04  = (w01/w04);
-  for (i=0, rr=w09, cs=w09; i<7; ++i) (*rr++)  = (w04*(*cs++));
-  for (i=0, rr=w15, cs=w09; i<7; ++i) *rr++ = casadi_sq( *cs++ );
-  casadi_fill(w18, 7, -5.0000000000000000e-01);
-  casadi_fill(w19, 7, 4.1666666666666664e-02);
-  casadi_fill(w20, 7, -1.3888888888888889e-03);
-  casadi_fill(w21, 7, 2.4801587301587302e-05);
-  casadi_fill(w22, 7, -2.7557319223985888e-07);
-  w04 = 2.0876756987868100e-09;
-  for (i=0, rr=w23, cs=w15; i<7; ++i) (*rr++)  = (w04*(*cs++));
-  for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w22, cr=w15, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w21, cr=w15, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w20, cr=w15, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w19, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w19, cr=w15, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w18, cs=w19; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w18, cr=w15, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w18; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w18, cr=w05, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  casadi_fill(w19, 7, 1.);
-  casadi_fill(w20, 7, -1.6666666666666666e-01);
-  casadi_fill(w21, 7, 8.3333333333333332e-03);
-  casadi_fill(w22, 7, -1.9841269841269841e-04);
-  casadi_fill(w23, 7, 2.7557319223985893e-06);
+  for (i=0, rr=w19, cr=w16, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w19; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w19, cr=w06, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  casadi_fill(w20, 7, 1.);
+  casadi_fill(w21, 7, -1.6666666666666666e-01);
+  casadi_fill(w22, 7, 8.3333333333333332e-03);
+  casadi_fill(w23, 7, -1.9841269841269841e-04);
+  casadi_fill(w24, 7, 2.7557319223985893e-06);
   w04 = -2.5052108385441720e-08;
-  for (i=0, rr=w24, cs=w15; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w25, cs=w16; i<7; ++i) (*rr++)  = (w04*(*cs++));
+  for (i=0, rr=w24, cs=w25; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w24, cr=w16, cs=w24; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w23, cs=w24; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w23, cr=w15, cs=w23; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w23, cr=w16, cs=w23; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w22, cr=w15, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w22, cr=w16, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w21, cr=w15, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w15, cs=w20; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w19, cs=w15; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w19, cr=w09, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w15, cr=w06, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w18, cs=w15; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w13, cr=w06, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w19, cr=w05, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w19; i<7; ++i) (*rr++) -= (*cs++);
-  for (i=0, rr=w09, cr=w00, cs=w09; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  arg1[0]=w17;
-  arg1[1]=w07;
-  arg1[2]=wr08;
-  res1[0]=w19;
-  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w16, cs=w21; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w20, cs=w16; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w20, cr=w10, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w16, cr=w07, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w19, cs=w16; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w14, cr=w07, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cr=w06, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w20; i<7; ++i) (*rr++) -= (*cs++);
+  for (i=0, rr=w10, cr=w00, cs=w10; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
   arg1[0]=w18;
-  arg1[1]=w13;
-  arg1[2]=w09;
-  arg1[3]=w17;
-  arg1[4]=w19;
-  arg1[5]=wr08;
-  arg1[6]=w10;
-  res1[0]=w15;
-  if (casadi_f19(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w18, cs=w15; i<7; ++i) (*rr++)  = (w01*(*cs++));
-  for (i=0, rr=w18, cr=w03, cs=w18; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  for (i=0, rr=w12, cs=w18; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w12, cs=w12; i<7; ++i) (*rr++)  = (w02*(*cs++));
-  for (i=0, rr=w12, cr=w00, cs=w12; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  casadi_copy(w12, 7, res[0]);
+  arg1[1]=w08;
+  arg1[2]=wr09;
+  res1[0]=w20;
+  if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
+  arg1[0]=w19;
+  arg1[1]=w14;
+  arg1[2]=w10;
+  arg1[3]=w18;
+  arg1[4]=w20;
+  arg1[5]=wr09;
+  arg1[6]=w11;
+  res1[0]=w16;
+  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w19, cs=w16; i<7; ++i) (*rr++)  = (w01*(*cs++));
+  for (i=0, rr=w19, cr=w03, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  for (i=0, rr=w13, cs=w19; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w13, cs=w13; i<7; ++i) (*rr++)  = (w02*(*cs++));
+  for (i=0, rr=w13, cr=w00, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  casadi_copy(w13, 7, res[0]);
   w02 = 6.;
   w02  = (w01/w02);
+  for (i=0, rr=w17, cs=w17; i<7; ++i) *rr++ = (2.* *cs++ );
+  for (i=0, rr=w12, cs=w17; i<7; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w16, cs=w16; i<7; ++i) *rr++ = (2.* *cs++ );
-  for (i=0, rr=w11, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w15, cs=w15; i<7; ++i) *rr++ = (2.* *cs++ );
-  for (i=0, rr=w11, cs=w15; i<7; ++i) (*rr++) += (*cs++);
-  casadi_fill(w15, 7, 1.);
-  for (i=0, rr=w17, cs=w17; i<7; ++i) (*rr++)  = (w01*(*cs++));
-  for (i=0, rr=w16, cs=w17; i<7; ++i) *rr++ = casadi_sq( *cs++ );
-  casadi_fill(w12, 7, -5.0000000000000000e-01);
-  casadi_fill(w13, 7, 4.1666666666666664e-02);
-  casadi_fill(w09, 7, -1.3888888888888889e-03);
-  casadi_fill(w19, 7, 2.4801587301587302e-05);
-  casadi_fill(w20, 7, -2.7557319223985888e-07);
-  w01 = 2.0876756987868100e-09;
-  for (i=0, rr=w21, cs=w16; i<7; ++i) (*rr++)  = (w01*(*cs++));
-  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w20, cr=w16, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w19, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w19, cr=w16, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w09, cs=w19; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w09, cr=w16, cs=w09; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w13, cs=w09; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w13, cr=w16, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w12, cs=w13; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w12, cr=w16, cs=w12; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w15, cs=w12; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w12, cr=w05, cs=w15; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  casadi_fill(w13, 7, 1.);
-  casadi_fill(w09, 7, -1.6666666666666666e-01);
-  casadi_fill(w19, 7, 8.3333333333333332e-03);
-  casadi_fill(w20, 7, -1.9841269841269841e-04);
-  casadi_fill(w21, 7, 2.7557319223985893e-06);
-  w01 = -2.5052108385441720e-08;
-  for (i=0, rr=w22, cs=w16; i<7; ++i) (*rr++)  = (w01*(*cs++));
-  for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w21, cr=w16, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w20, cr=w16, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w19, cs=w20; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w19, cr=w16, cs=w19; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w09, cs=w19; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w16, cs=w09; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w13, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w13, cr=w17, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
-  for (i=0, rr=w16, cr=w06, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
   for (i=0, rr=w12, cs=w16; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w06, cs=w15; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w05, cs=w13; i<7; ++i) (*rr++) *= (*cs++);
-  for (i=0, rr=w06, cs=w05; i<7; ++i) (*rr++) -= (*cs++);
-  for (i=0, rr=w00, cs=w17; i<7; ++i) (*rr++) += (*cs++);
-  arg1[0]=w18;
+  casadi_fill(w16, 7, 1.);
+  for (i=0, rr=w18, cs=w18; i<7; ++i) (*rr++)  = (w01*(*cs++));
+  for (i=0, rr=w17, cs=w18; i<7; ++i) *rr++ = casadi_sq( *cs++ );
+  casadi_fill(w13, 7, -5.0000000000000000e-01);
+  casadi_fill(w14, 7, 4.1666666666666664e-02);
+  casadi_fill(w10, 7, -1.3888888888888889e-03);
+  casadi_fill(w20, 7, 2.4801587301587302e-05);
+  casadi_fill(w21, 7, -2.7557319223985888e-07);
+  w01 = 2.0876756987868100e-09;
+  for (i=0, rr=w22, cs=w17; i<7; ++i) (*rr++)  = (w01*(*cs++));
+  for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w21, cr=w17, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w20, cr=w17, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w10, cs=w20; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w10, cr=w17, cs=w10; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w14, cs=w10; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w14, cr=w17, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w13, cs=w14; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w13, cr=w17, cs=w13; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w16, cs=w13; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w13, cr=w06, cs=w16; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  casadi_fill(w14, 7, 1.);
+  casadi_fill(w10, 7, -1.6666666666666666e-01);
+  casadi_fill(w20, 7, 8.3333333333333332e-03);
+  casadi_fill(w21, 7, -1.9841269841269841e-04);
+  casadi_fill(w22, 7, 2.7557319223985893e-06);
+  w01 = -2.5052108385441720e-08;
+  for (i=0, rr=w23, cs=w17; i<7; ++i) (*rr++)  = (w01*(*cs++));
+  for (i=0, rr=w22, cs=w23; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w22, cr=w17, cs=w22; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w21, cs=w22; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w21, cr=w17, cs=w21; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w20, cs=w21; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w20, cr=w17, cs=w20; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w10, cs=w20; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w17, cs=w10; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w14, cs=w17; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w14, cr=w18, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w17, cr=w07, cs=w14; i<7; ++i) (*rr++)  = ((*cr++)*(*cs++));
+  for (i=0, rr=w13, cs=w17; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w07, cs=w16; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w06, cs=w14; i<7; ++i) (*rr++) *= (*cs++);
+  for (i=0, rr=w07, cs=w06; i<7; ++i) (*rr++) -= (*cs++);
+  for (i=0, rr=w00, cs=w18; i<7; ++i) (*rr++) += (*cs++);
+  arg1[0]=w19;
+  arg1[1]=w08;
+  arg1[2]=wr09;
+  res1[0]=w18;
+  if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
+  arg1[0]=w13;
   arg1[1]=w07;
-  arg1[2]=wr08;
-  res1[0]=w17;
-  if (casadi_f21(arg1, res1, iw, w, 0)) return 1;
-  arg1[0]=w12;
-  arg1[1]=w06;
   arg1[2]=w00;
-  arg1[3]=w18;
-  arg1[4]=w17;
-  arg1[5]=wr08;
-  arg1[6]=w10;
-  res1[0]=w07;
-  if (casadi_f19(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w11, cs=w07; i<7; ++i) (*rr++) += (*cs++);
-  for (i=0, rr=w11, cs=w11; i<7; ++i) (*rr++)  = (w02*(*cs++));
-  for (i=0, rr=w03, cs=w11; i<7; ++i) (*rr++) += (*cs++);
+  arg1[3]=w19;
+  arg1[4]=w18;
+  arg1[5]=wr09;
+  arg1[6]=w11;
+  res1[0]=w08;
+  if (casadi_f20(arg1, res1, iw, w, 0)) return 1;
+  for (i=0, rr=w12, cs=w08; i<7; ++i) (*rr++) += (*cs++);
+  for (i=0, rr=w12, cs=w12; i<7; ++i) (*rr++)  = (w02*(*cs++));
+  for (i=0, rr=w03, cs=w12; i<7; ++i) (*rr++) += (*cs++);
   casadi_copy(w03, 7, res[1]);
   return 0;
 }
@@ -19310,7 +19358,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 /* nsctrl_urdf7_5abff9f28e5e_rk4_pick:(i0,i1[7],i2[7],i3[7],i4,i5[102])->(o0[7],o1[7]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   if (arg[0] ? casadi_to_int(*arg[0]) : 0) {
-    if (casadi_f20(arg+1, res, iw, w, 0)) return 1;
+    if (casadi_f21(arg+1, res, iw, w, 0)) return 1;
   } else {
     if (casadi_f17(arg+1, res, iw, w, 0)) return 1;
   }
@@ -19320,7 +19368,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 /* nsctrl_urdf7_5abff9f28e5e_rk4:(q[7],dq[7],tau[7],dt,p[102])->(q_next[7],dq_next[7]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, w0, *w1=w+523, w2, *w4=w+530, *w5=w+537, *w6=w+544, *w7=w+551;
+  casadi_real **res1=res+2, *rr, w0, *w1=w+537, w2, *w4=w+544, *w5=w+551, *w6=w+558, *w7=w+565;
   const casadi_real **arg1=arg+5, *cs, *wr3, *wr4;
   w0 = 0.;
   casadi_fill(w1, 7, 1.);
@@ -19416,7 +19464,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_rk4_work(casadi_int *sz_arg, 
   if (sz_arg) *sz_arg = 23;
   if (sz_res) *sz_res = 7;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 558;
+  if (sz_w) *sz_w = 572;
   return 0;
 }
 
@@ -19424,7 +19472,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_rk4_work_bytes(casadi_int *sz
   if (sz_arg) *sz_arg = 23*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 7*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 558*sizeof(casadi_real);
+  if (sz_w) *sz_w = 572*sizeof(casadi_real);
   return 0;
 }
 
@@ -19432,7 +19480,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_rk4_work_bytes(casadi_int *sz
 
 #if NSCTRL_IN_PART(0)
 /* nsctrl_urdf7_5abff9f28e5e_pid_position_step:(t,q[7],dq[7],s[24],r[30],p[102],c[93])->(tau[7],s_next[24],y[48]) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -20661,7 +20709,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  return casadi_f23(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_position_step_checkout(void) {
@@ -20751,7 +20799,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_position_step_work_bytes(
 
 #if NSCTRL_IN_PART(4)
 /* nsctrl_urdf7_5abff9f28e5e_pid_position_init:(q[7],dq[7],p[102],c[93])->(s[24]) */
-static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -21508,7 +21556,7 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f23(arg, res, iw, w, mem);
+  return casadi_f24(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_position_init_checkout(void) {
@@ -21588,7 +21636,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_position_init_work_bytes(
 
 #if NSCTRL_IN_PART(0)
 /* nsctrl_urdf7_5abff9f28e5e_nso_position_step:(t,q[7],dq[7],s[24],r[30],p[102],c[87])->(tau[7],s_next[24],y[48]) */
-static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -22959,7 +23007,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f24(arg, res, iw, w, mem);
+  return casadi_f25(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_position_step_checkout(void) {
@@ -23049,7 +23097,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_position_step_work_bytes(
 
 #if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_5abff9f28e5e_nso_position_init:(q[7],dq[7],p[102],c[87])->(s[24]) */
-static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -23957,7 +24005,7 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f25(arg, res, iw, w, mem);
+  return casadi_f26(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_position_init_checkout(void) {
@@ -24037,7 +24085,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_position_init_work_bytes(
 
 #if NSCTRL_IN_PART(1)
 /* nsctrl_urdf7_5abff9f28e5e_pid_pose_step:(t,q[7],dq[7],s[27],r[48],p[102],c[99])->(tau[7],s_next[27],y[57]) */
-static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -26518,7 +26566,7 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_pose_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f26(arg, res, iw, w, mem);
+  return casadi_f27(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_pose_step_checkout(void) {
@@ -26608,7 +26656,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_pose_step_work_bytes(casa
 
 #if NSCTRL_IN_PART(3)
 /* nsctrl_urdf7_5abff9f28e5e_pid_pose_init:(q[7],dq[7],p[102],c[99])->(s[27]) */
-static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -27403,7 +27451,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_pose_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f27(arg, res, iw, w, mem);
+  return casadi_f28(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_pose_init_checkout(void) {
@@ -27481,9 +27529,9 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_pid_pose_init_work_bytes(casa
 
 #endif
 
-#if NSCTRL_IN_PART(0)
+#if NSCTRL_IN_PART(1)
 /* nsctrl_urdf7_5abff9f28e5e_nso_pose_step:(t,q[7],dq[7],s[27],r[48],p[102],c[93])->(tau[7],s_next[27],y[57]) */
-static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -30310,7 +30358,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_pose_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f28(arg, res, iw, w, mem);
+  return casadi_f29(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_pose_step_checkout(void) {
@@ -30400,7 +30448,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_pose_step_work_bytes(casa
 
 #if NSCTRL_IN_PART(4)
 /* nsctrl_urdf7_5abff9f28e5e_nso_pose_init:(q[7],dq[7],p[102],c[93])->(s[27]) */
-static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -31695,7 +31743,7 @@ static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_pose_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f29(arg, res, iw, w, mem);
+  return casadi_f30(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_pose_init_checkout(void) {
@@ -31775,7 +31823,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_nso_pose_init_work_bytes(casa
 
 #if NSCTRL_IN_PART(5)
 /* nsctrl_urdf7_5abff9f28e5e_tpid_tau:(i0[21],i1[57])->(o0[7]) */
-static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
   a0=arg[1]? arg[1][7] : 0;
   a1=arg[1]? arg[1][0] : 0;
@@ -31971,7 +32019,7 @@ static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* nsctrl_urdf7_5abff9f28e5e_tpid_xdot:(i0[21],i1[57],i2[7])->(o0[21]) */
-static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1;
   a0=arg[1]? arg[1][0] : 0;
   a1=arg[0]? arg[0][7] : 0;
@@ -32033,7 +32081,7 @@ static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* nsctrl_urdf7_5abff9f28e5e_tpid_f:(x[21],p[102],c[57])->(xdot[21]) */
-static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+1, *w4=w+177, *w6=w+184, *w7=w+191;
   const casadi_real **arg1=arg+3, *wr0, *wr1, *wr2, *wr3, *wr5;
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -32043,7 +32091,7 @@ static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[0]=wr0;
   arg1[1]=wr1;
   res1[0]=w4;
-  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
   wr5 = arg[1] ? arg[1] : casadi_zeros;
   arg1[0]=wr2;
   arg1[1]=wr3;
@@ -32055,13 +32103,13 @@ static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=wr1;
   arg1[2]=w6;
   res1[0]=w7;
-  if (casadi_f32(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f33(arg1, res1, iw, w, 0)) return 1;
   casadi_copy(w7, 21, res[0]);
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_tpid_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f30(arg, res, iw, w, mem);
+  return casadi_f31(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_tpid_f_checkout(void) {
@@ -32139,7 +32187,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_tpid_f_work_bytes(casadi_int 
 
 #if NSCTRL_IN_PART(5)
 /* nsctrl_urdf7_5abff9f28e5e_tpid_rk4:(x[21],dt,p[102],c[57])->(x_next[21]) */
-static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w0=w+406, w1, w2, *w5=w+427, w6, *w7=w+448, *w8=w+469;
   const casadi_real **arg1=arg+4, *cr, *cs, *wr0, *wr3, *wr4;
@@ -32153,7 +32201,7 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=wr3;
   arg1[2]=wr4;
   res1[0]=w5;
-  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
   w6 = 2.;
   w6  = (w1/w6);
   for (i=0, rr=w7, cs=w5; i<21; ++i) (*rr++)  = (w6*(*cs++));
@@ -32162,7 +32210,7 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=wr3;
   arg1[2]=wr4;
   res1[0]=w8;
-  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w7, cs=w8; i<21; ++i) *rr++ = (2.* *cs++ );
   for (i=0, rr=w5, cs=w7; i<21; ++i) (*rr++) += (*cs++);
   w6 = 2.;
@@ -32173,7 +32221,7 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=wr3;
   arg1[2]=wr4;
   res1[0]=w7;
-  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w8, cs=w7; i<21; ++i) *rr++ = (2.* *cs++ );
   for (i=0, rr=w5, cs=w8; i<21; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w7, cs=w7; i<21; ++i) (*rr++)  = (w1*(*cs++));
@@ -32182,7 +32230,7 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=wr3;
   arg1[2]=wr4;
   res1[0]=w8;
-  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w5, cs=w8; i<21; ++i) (*rr++) += (*cs++);
   for (i=0, rr=w5, cs=w5; i<21; ++i) (*rr++)  = (w2*(*cs++));
   for (i=0, rr=w0, cr=wr0, cs=w5; i<21; ++i) (*rr++)  = ((*cr++)+(*cs++));
@@ -32191,7 +32239,7 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_tpid_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f33(arg, res, iw, w, mem);
+  return casadi_f34(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_tpid_rk4_checkout(void) {
@@ -32271,7 +32319,7 @@ CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_tpid_rk4_work_bytes(casadi_in
 
 #if NSCTRL_IN_PART(2)
 /* nsctrl_urdf7_5abff9f28e5e_tpid_out:(x[21],p[102],c[57])->(y[15]) */
-static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -39834,7 +39882,7 @@ static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_tpid_out(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f34(arg, res, iw, w, mem);
+  return casadi_f35(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_urdf7_5abff9f28e5e_tpid_out_checkout(void) {

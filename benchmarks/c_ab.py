@@ -13,7 +13,10 @@ forward dynamics alone (benchmarks/rk4_timing.c, ``bench_rk4_c``: zero torque fr
 ready pose). The executables then run in interleaved rounds. Prints, per case, the medians
 over the rounds of the controller alone, the plant's RK4 step (per period) and the
 closed-loop period in C (ns) (``rk4``: the step and ``qdd``), and the ratio of this
-tree's to the other's.
+tree's to the other's. With ``--simulate``, the same cases (not ``rk4``) through
+``nsctrl.simulate`` end to end as well (wall time per period of the whole call, as section
+(f)'s ``simulate_us``): a child process per tree and round runs each case once (after one
+warm run), the trees in turn.
 """
 
 from __future__ import annotations
@@ -55,6 +58,33 @@ print(json.dumps(out))
 """
 
 
+SIM_CHILD = r"""
+import dataclasses, json, sys, time
+from benchmarks.common import arm_scenario
+from nsctrl import load_scenario, simulate
+out = {}
+for case in json.loads(sys.argv[1]):
+    sc = (arm_scenario(int(case[0].removeprefix("planar")), 1.0) if case[0].startswith("planar")
+          else load_scenario(case[0], controller=case[1]))
+    sc = dataclasses.replace(sc, duration=float(sys.argv[2]))
+    simulate(sc)  # warm: the library loaded, the caches filled
+    t0 = time.perf_counter()
+    simulate(sc)
+    out["/".join(case)] = 1e9 * (time.perf_counter() - t0) / sc.n_periods
+print(json.dumps(out))
+"""
+
+
+def simulate_round(python: str, tree: Path, cases, duration: float) -> dict[str, float]:
+    """ns per period of nsctrl.simulate for each case, one run each, in the checkout ``tree``."""
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    res = subprocess.run([python, "-c", SIM_CHILD, json.dumps(cases), str(duration)], cwd=tree,
+                         capture_output=True, text=True, env=env, timeout=3600)
+    if res.returncode:
+        raise RuntimeError(res.stderr[-1500:])
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
 def executables(python: str, tree: Path, workdir: Path, cases) -> dict[str, str]:
     """The harness executables of ``cases`` built in the checkout ``tree`` by its ``python``."""
     workdir.mkdir(parents=True)
@@ -74,6 +104,8 @@ def main(argv=None) -> int:
     ap.add_argument("--periods", type=int, default=20000)
     ap.add_argument("--planar", action="store_true", help="the planar arms of 4 and 7 links too")
     ap.add_argument("--rk4", action="store_true", help="the Panda's RK4 step and forward dynamics too")
+    ap.add_argument("--simulate", action="store_true", help="nsctrl.simulate end to end too")
+    ap.add_argument("--duration", type=float, default=2.0, help="seconds simulated a run (--simulate)")
     args = ap.parse_args(argv)
     cases = [*CASES, *([("planar4", "nso"), ("planar7", "nso")] if args.planar else []),
              *([("rk4", "")] if args.rk4 else [])]
@@ -81,9 +113,14 @@ def main(argv=None) -> int:
         trees = {"this tree": executables(sys.executable, REPO, Path(tmp) / "this", cases),
                  "base": executables(args.base_python, args.base, Path(tmp) / "base", cases)}
         runs = {(t, c): [] for c in trees["this tree"] for t in trees}  # case by case, the trees in turn
+        sims = {t: [] for t in trees}
+        pythons = {"this tree": (sys.executable, REPO), "base": (args.base_python, args.base)}
+        sim_cases = [c for c in cases if c[0] != "rk4"]
         for _ in range(args.rounds):
             for (tree, case), rs in runs.items():
                 rs.append(Harness.run(Path(trees[tree][case]), args.periods, 3))
+            for tree in trees if args.simulate else ():
+                sims[tree].append(simulate_round(*pythons[tree], sim_cases, args.duration))
     print(f"ns, medians of {args.rounds} interleaved rounds ({args.periods} periods x 3 each)")
     for case in trees["this tree"]:
         keys = RK4_KEYS if case.endswith("/rk4") else KEYS
@@ -91,6 +128,13 @@ def main(argv=None) -> int:
         print(f"{case:22s} " + "  ".join(
             f"{k.removesuffix('_ns')} {med['base'][k]:7.1f} -> {med['this tree'][k]:7.1f} "
             f"({med['this tree'][k] / med['base'][k]:.2f}x)" for k in keys), flush=True)
+    if args.simulate:
+        print(f"nsctrl.simulate, ns per period (wall, {args.duration:g} s simulated), medians of "
+              f"{args.rounds} interleaved rounds")
+        for case in sims["base"][0]:
+            med = {t: statistics.median(r[case] for r in sims[t]) for t in trees}
+            print(f"{case:22s} simulate {med['base']:7.1f} -> {med['this tree']:7.1f} "
+                  f"({med['this tree'] / med['base']:.2f}x)", flush=True)
     return 0
 
 

@@ -28,7 +28,7 @@ static double gauss(uint64_t seed, long long k, long long j) {
 typedef struct {
   long long k0, k1, n_periods, substeps, record_every, cond_index, row0;
   unsigned long long seed;
-  int limit_stop, noisy, ci_r;
+  int limit_stop, noisy, ci_r, disturbed;
   double Ts, dq_limit, cond_stop, t, h;
   casadi_int n, ns, ny, np, nc, nd, nr, r_stride;
   double *q, *dq, *s, *pp, *pc, *c, *r, *quant, *lo, *hi, *dd, *qs, *dqs;
@@ -92,6 +92,12 @@ static int loop_check(loop_t *L, const loop_arrays *A) {
   memcpy(L->r_now, L->r, L->nr * sizeof(double));
   L->noisy = 0;
   for (casadi_int i = 0; i < n; ++i) L->noisy |= L->qs[i] > 0 || L->dqs[i] > 0;
+  /* d all zero (no [disturbance]: amplitudes, windows and frequencies 0): tau_ext is +0.0 at
+   * every instant (J^T 0 times a window of 0, plus 0; +0.0 whatever the signs of J's entries),
+   * so the disturbance function (the tip Jacobian, n sin/cos) is not called every period */
+  L->disturbed = 0;
+  for (casadi_int i = 0; i < L->nd; ++i) L->disturbed |= L->dd[i] != 0;
+  memset(L->tau_ext, 0, sizeof L->tau_ext);
   L->rqm = L->rdqm = NULL;
   if (L->noisy ? check_vec(A->rqm, R * n, f, "rec_q_meas", 1, &L->rqm) ||
                      check_vec(A->rdqm, R * n, f, "rec_dq_meas", 1, &L->rdqm)
@@ -168,7 +174,7 @@ static void loop_record(loop_t *L, long long k) {
 static int loop_plant(loop_t *L) {
   casadi_int n = L->n;
   int status = 0;
-  call_eval(&L->dist);
+  if (L->disturbed) call_eval(&L->dist);
   for (casadi_int i = 0; i < n; ++i) L->tau_p[i] = L->tau[i] + L->tau_ext[i];
   for (long long j = 0; j < L->substeps; ++j) {
     call_eval(&L->rk4);

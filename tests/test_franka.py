@@ -101,6 +101,7 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
     import json
     info = json.loads((tmp_path / "metrics.json").read_text())[controller]["robot"]
     assert info["outcome"] == "done"
+    assert info["core_awake"].startswith("cpu "), info["core_awake"]  # the default: kept awake
     model = Robot.fr3()
     tg = info["targets"]
     p1 = np.asarray(tg["p_target"])
@@ -112,17 +113,15 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
     dp, dr = flange_errors(model, robot["q"][-1], p1, R1)
     assert dp < 1e-4 and dr < 1e-3, (dp, dr)
     assert abs(robot["q"][-1, 2] - q3_target) < 1e-3
-    if scenario == "fr3-null-sweep":  # the pose held during the whole sweep: within 1 mrad (the
-        # issue's figure) and 0.5 mm, not its 0.1 mm. Measured here over 11 runs (mostly quiet
-        # machine): 0.060-0.22 mm and 0.11-0.39 mrad (6 of the 11 within 0.1 mm); nsctrl's
-        # prediction 0.036 mm (PID) and 0.014 mm (observer). The excess is a 10-15 Hz
-        # oscillation of 0.05-0.15 mm that the prediction does not have and that does not follow
-        # the late cycles; the likely cause (not verified) is franka-sim's friction loss, a
-        # MuJoCo constraint (stick-slip of the slowly moving self-motion joints) where nsctrl's
-        # plant has a tanh
+    if scenario == "fr3-null-sweep":  # the pose held during the whole sweep within the
+        # issue's 0.1 mm and 1 mrad. Measured here (2026-12-18, 12 runs on a machine loaded by
+        # two other jobs, with and without the core kept awake): 0.072 mm (PID, every run) and
+        # 0.046-0.061 mm (observer), as an in-process MuJoCo plant of the same MJCF gives
+        # (0.069 / 0.045 mm) and above nsctrl's prediction (0.036 / 0.014 mm): MuJoCo's friction
+        # loss is a soft constraint where nsctrl's plant has a tanh
         pos = np.linalg.norm(robot["e_x"][:, :3], axis=1)
         rot = np.linalg.norm(robot["e_x"][:, 3:], axis=1)
-        assert pos.max() < 5e-4 and rot.max() < 1e-3, (pos.max(), rot.max())
+        assert pos.max() < 1e-4 and rot.max() < 1e-3, (pos.max(), rot.max())
         assert robot["q"][:, 2].max() - robot["q"][0, 2] > 0.39  # it swept joint 3
         assert robot["q"][0, 2] - robot["q"][:, 2].min() > 0.39
     # nsctrl's own simulation (the pre-flight, same [plant]) agrees with the robot run:
@@ -286,3 +285,26 @@ def test_plant_drive_terms():
         assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
         assert zero.forward_dynamics(q, dq, tau).tobytes() == \
             rigid.forward_dynamics(q, dq, tau).tobytes()
+
+
+def test_the_franka_bench_runs_every_loop(tmp_path):
+    """``python -m benchmarks.franka`` (``make bench``'s Franka section) end to end, 1 s of
+    robot time per loop against its own server on another loopback address: every loop ran
+    its 1,000 cycles without a fault, and the report holds what docs/franka.md quotes (its
+    numbers are judged in the bench, not here)."""
+    import json
+
+    out = tmp_path / "franka.json"
+    r = subprocess.run([sys.executable, "-m", "benchmarks.franka", "--seconds", "1", "--host",
+                        "127.0.0.5", "--out", str(out)], cwd=ROOT, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = json.loads(out.read_text())
+    for loop in ("bare", "nsctrl", "bare_awake", "nsctrl_awake", "bare_moving"):
+        assert d[loop]["cycles"] == 1000 and d[loop]["fault"] is None, (loop, d[loop])
+        c = d[loop]["compute_us"]
+        assert 0 < c["median"] <= c["p99"] <= c["p99.9"] <= c["max"], (loop, c)
+    for tag in ("", "_awake"):
+        added = d["nsctrl" + tag]["compute_us"]["median"] - d["bare" + tag]["compute_us"]["median"]
+        assert d["added_median_us" + tag] == pytest.approx(added, abs=1e-9)
+    assert d["nsctrl"]["joint3_travel_rad"] > 0.0 and d["bare_moving"]["joint3_travel_rad"] > 0.0

@@ -151,3 +151,19 @@ def test_metrics_peak_deviations_after_the_disturbance_start():
         {"disturbance": {"tip_force": {"force": [0.0, 0.0, -5.0], "start": 0.5}}}, 1.0, "panda-pose")))
     assert pose["peak_orientation_deviation_after_disturbance_rad"] > 0
     assert list(pose["peak_joint_deviation_after_disturbance_rad"]) == ["panda_joint3"]
+
+
+@pytest.mark.parametrize("name", ["paper", "panda-pose"])
+def test_no_disturbance_equals_a_zero_one_bit_for_bit(name):
+    """nsctrl/csrc/loop.c skips the disturbance function when d is all zero (no
+    [disturbance]); a disturbance of zero force and torque over an interval (d not all zero:
+    the function is called every period and gives +0.0) must give the same run bit for bit
+    (tolerance 0: the skipped call's tau_ext is +0.0 exactly, as the call's)."""
+    m = 3 if name.startswith("panda") else 2
+    zero = {"disturbance": {"tip_force": {"force": [0.0] * m, "start": 0.1, "stop": 0.3},
+                            "joint_torque": {"kind": "sine", "torque": [0.0] * (7 if m == 3 else 4),
+                                             "start": 0.2, "frequency": 5.0}}}
+    a, b = simulate(scenario({}, 0.5, name)), simulate(scenario(zero, 0.5, name))
+    assert a.completed and b.completed and len(a.t) == len(b.t) == 501
+    for field in ("q", "dq", "tau", "e_x", "tau_dis_hat", "cond_JJT"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))

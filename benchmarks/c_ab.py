@@ -16,7 +16,9 @@ closed-loop period in C (ns) (``rk4``: the step and ``qdd``), and the ratio of t
 tree's to the other's. With ``--simulate``, the same cases (not ``rk4``) through
 ``nsctrl.simulate`` end to end as well (wall time per period of the whole call, as section
 (f)'s ``simulate_us``): a child process per tree and round runs each case once (after one
-warm run), the trees in turn.
+warm run), the trees in turn. With ``--mujoco``, MuJoCo's rollout of the bare Panda
+(section (f)'s reference step, wall clock, 20,000 steps) once a round as well, and each
+tree's RK4 step and nsctrl.simulate period as a ratio to its median (the issue's targets).
 """
 
 from __future__ import annotations
@@ -85,6 +87,14 @@ def simulate_round(python: str, tree: Path, cases, duration: float) -> dict[str,
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
+def mujoco_step(steps: int) -> float:
+    """Seconds per step of MuJoCo's rollout of the bare Panda (section (f)'s reference)."""
+    from benchmarks import mujoco_arm
+    from benchmarks.common import PANDA_Q0
+
+    return mujoco_arm.rollout_model_per_step(mujoco_arm.panda_model(), PANDA_Q0, steps, 1)[0]
+
+
 def executables(python: str, tree: Path, workdir: Path, cases) -> dict[str, str]:
     """The harness executables of ``cases`` built in the checkout ``tree`` by its ``python``."""
     workdir.mkdir(parents=True)
@@ -106,6 +116,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rk4", action="store_true", help="the Panda's RK4 step and forward dynamics too")
     ap.add_argument("--simulate", action="store_true", help="nsctrl.simulate end to end too")
     ap.add_argument("--duration", type=float, default=2.0, help="seconds simulated a run (--simulate)")
+    ap.add_argument("--mujoco", action="store_true", help="MuJoCo's bare Panda step each round, the ratios to it")
     args = ap.parse_args(argv)
     cases = [*CASES, *([("planar4", "nso"), ("planar7", "nso")] if args.planar else []),
              *([("rk4", "")] if args.rk4 else [])]
@@ -113,7 +124,7 @@ def main(argv=None) -> int:
         trees = {"this tree": executables(sys.executable, REPO, Path(tmp) / "this", cases),
                  "base": executables(args.base_python, args.base, Path(tmp) / "base", cases)}
         runs = {(t, c): [] for c in trees["this tree"] for t in trees}  # case by case, the trees in turn
-        sims = {t: [] for t in trees}
+        sims, mj = {t: [] for t in trees}, []
         pythons = {"this tree": (sys.executable, REPO), "base": (args.base_python, args.base)}
         sim_cases = [c for c in cases if c[0] != "rk4"]
         for _ in range(args.rounds):
@@ -121,6 +132,8 @@ def main(argv=None) -> int:
                 rs.append(Harness.run(Path(trees[tree][case]), args.periods, 3))
             for tree in trees if args.simulate else ():
                 sims[tree].append(simulate_round(*pythons[tree], sim_cases, args.duration))
+            if args.mujoco:
+                mj.append(1e9 * mujoco_step(20000))
     print(f"ns, medians of {args.rounds} interleaved rounds ({args.periods} periods x 3 each)")
     for case in trees["this tree"]:
         keys = RK4_KEYS if case.endswith("/rk4") else KEYS
@@ -128,6 +141,15 @@ def main(argv=None) -> int:
         print(f"{case:22s} " + "  ".join(
             f"{k.removesuffix('_ns')} {med['base'][k]:7.1f} -> {med['this tree'][k]:7.1f} "
             f"({med['this tree'][k] / med['base'][k]:.2f}x)" for k in keys), flush=True)
+    if mj:
+        m = statistics.median(mj)
+        print(f"MuJoCo's bare Panda step: {m:.1f} ns (median of {len(mj)} rounds, wall clock)")
+        for case in (c for c in trees["this tree"] if c.endswith("/rk4")):
+            print(f"{case:22s} rk4 / MuJoCo " + "  ".join(
+                f"{t} {statistics.median(r['rk4_ns'] for r in runs[t, case]) / m:.3f}x" for t in trees))
+        for case in sims["base"][0] if sims["base"] else ():
+            print(f"{case:22s} simulate / MuJoCo " + "  ".join(
+                f"{t} {statistics.median(r[case] for r in sims[t]) / m:.3f}x" for t in trees))
     if args.simulate:
         print(f"nsctrl.simulate, ns per period (wall, {args.duration:g} s simulated), medians of "
               f"{args.rounds} interleaved rounds")

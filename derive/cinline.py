@@ -7,7 +7,7 @@ law's long straight-line code every call makes the compiler save and restore all
 live floating-point registers (the System V ABI has no callee-saved ones): the Panda's
 pose laws made 55 such calls a period (the joint-limit term, the torque clip, the
 rotation log, the command's guards), 10-20 % of a law's time (docs/performance.md,
-"The laws' fmin and fmax").
+"Calls in the per-period code").
 
 :func:`inline_minmax` replaces the two bodies by comparisons with libm's result for
 every input: ``x > y || y != y ? x : y`` is ``fmax(x, y)`` for ordered x, y (y on a tie,

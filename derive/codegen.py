@@ -283,7 +283,7 @@ class Generator:
         """q -> (sin q_1, cos q_1, sin q_2, cos q_2, ...) as one SX function: in its C each
         joint's sin and cos are neighbours, which the compiler merges into one sincos call
         (GCC 12: for all the joints but one); MX's sin and cos of a vector are two loops of
-        n libm calls each, never merged (docs/performance.md, "sin and cos in the RK4 step")."""
+        n libm calls each, never merged (docs/performance.md, "Calls in the per-period code")."""
         x = ca.SX.sym("x", self.n)
         return ca.Function(f"{self.prefix}_sincos", [x],
                            [ca.vertcat(*[v for i in range(self.n) for v in (ca.sin(x[i]), ca.cos(x[i]))])])

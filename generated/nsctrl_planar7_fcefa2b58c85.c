@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 93f733a5798207ba230cca34f5d58020bfeda14200f53fb0062406ada44e1932
+ * derive sources sha256: 3a1f3f77d17b347f4bd12a6b56b712126677aa8ed93893b22d97a848d164dfd6
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

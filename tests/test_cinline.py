@@ -1,6 +1,6 @@
 """The generated C's fmin/fmax helpers (derive/cinline.py): inline comparisons that give
 libm's fmin/fmax bit for bit, so that the laws' numbers did not change when they stopped
-calling libm (docs/performance.md, "The laws' fmin and fmax")."""
+calling libm (docs/performance.md, "Calls in the per-period code")."""
 
 from __future__ import annotations
 
@@ -73,3 +73,18 @@ def test_the_helpers_equal_libm_bit_for_bit(tmp_path):
                 assert bits(mine) == bits(y), row  # the tie: y
             else:
                 assert bits(mine) == bits(libm), row
+
+
+def test_the_rk4_steps_sin_and_cos_are_side_by_side():
+    """The 7-joint arms' RK4 step takes sin q and cos q from one SX function whose C has
+    each joint's cos right after its sin of the same variable (derive/codegen.py,
+    ``sincos_fn``), the shape GCC merges into one sincos call; MX's sin and cos of the
+    vector were two loops of 7 calls."""
+    code = PANDA_C.read_text()
+    m = re.search(r"/\* nsctrl_urdf7_5abff9f28e5e_sincos:\(i0\[7\]\)->\(o0\[14\]\) \*/\n.*?\n\}\n", code, re.S)
+    assert m
+    calls = re.findall(r"=(sin|cos)\((a\d+)\);", m.group(0))
+    assert calls == [(f, v) for v in [c[1] for c in calls[::2]] for f in ("sin", "cos")]
+    assert len(calls) == 14
+    rk4 = re.search(r"/\* nsctrl_urdf7_5abff9f28e5e_rk4_rigid:.*?\n\}\n", code, re.S).group(0)
+    assert "sin(" not in rk4 and "cos(" not in rk4

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
+ * derive sources sha256: 50c63007ceb8a1ff931ac8e7028d852423958d303f67fc4c4af21d12f324f014
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -135,21 +135,11 @@ void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
 }
 
 casadi_real casadi_fmax(casadi_real x, casadi_real y) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>y ? x : y;
-#else
-  return fmax(x, y);
-#endif
+  return x > y || y != y ? x : y; /* fmax(x, y) without a call (derive/cinline.py) */
 }
 
 casadi_real casadi_fmin(casadi_real x, casadi_real y) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x<y ? x : y;
-#else
-  return fmin(x, y);
-#endif
+  return x < y || y != y ? x : y; /* fmin(x, y) without a call (derive/cinline.py) */
 }
 
 

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 737d3fc82d976a4c7a41e490b9b078774c3604213c3d09e2fa03fc0ad9af7c63
+ * derive sources sha256: 50c63007ceb8a1ff931ac8e7028d852423958d303f67fc4c4af21d12f324f014
  */
 #include "nsctrl_urdf7_5abff9f28e5e.h"
 #include "nsctrl_registry.h"

@@ -45,7 +45,7 @@ from .spec import ident
 from .toolchain import BASE_CFLAGS, CompileError, compiler, user_flags
 
 # The -O level is per translation unit: the manifest's for each part of the generated C
-# (derive/cparts.py: -O3 for what runs every period, -O1 for the rest), MODULE_OPT here.
+# (derive/cparts.py: -O3 for what runs every period, -O0 for the laws' once-a-run init, -O1 for the rest), MODULE_OPT here.
 MODULE_OPT = "-O2"
 # The hand-written C that is the same for every model (no model's names or header: module.c
 # has those) and runs every period or cycle: compiled once per compiler, flags, Python and

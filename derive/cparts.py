@@ -110,9 +110,9 @@ def calls(blocks: list[tuple[str, str]]) -> dict[str, set[str]]:
     return out
 
 
-def clusters(blocks: list[tuple[str, str]]) -> list[list[int]]:
+def clusters(blocks: list[tuple[str, str]], callees: dict | None = None) -> list[list[int]]:
     """The blocks (indices, in order) joined by calls either way: each cluster goes whole
-    into one part."""
+    into one part. ``callees``: :func:`calls` of ``blocks`` if already known."""
     index = {name: k for k, (name, _) in enumerate(blocks)}
     root = list(range(len(blocks)))
 
@@ -122,8 +122,8 @@ def clusters(blocks: list[tuple[str, str]]) -> list[list[int]]:
             k = root[k]
         return k
 
-    for name, callees in calls(blocks).items():
-        for callee in callees:
+    for name, called in (callees if callees is not None else calls(blocks)).items():
+        for callee in called:
             root[find(index[callee])] = find(index[name])
     groups: dict[int, list[int]] = {}
     for k in range(len(blocks)):
@@ -131,15 +131,18 @@ def clusters(blocks: list[tuple[str, str]]) -> list[list[int]]:
     return list(groups.values())
 
 
-def plan(blocks: list[tuple[str, str]]) -> list[dict]:
+def plan(blocks: list[tuple[str, str]], callees: dict | None = None) -> list[dict]:
     """Parts of the functions: [{"opt": flag, "functions": [names], "lines": lines}], balanced
     by the estimated compile time (each block's lines ** COST_EXPONENT); a cluster
-    (:func:`clusters`) is of the class :func:`kind` gives its functions."""
+    (:func:`clusters`) is of the class :func:`kind` gives its functions. ``callees``:
+    :func:`calls` of ``blocks`` if already known (the regular expressions over the whole
+    C are most of the time of this step)."""
     parts = []
     lines = [text.count("\n") for _, text in blocks]
+    groups = clusters(blocks, callees)
     for cls, opt, count in (("hot", HOT_OPT, HOT_PARTS), ("cold", COLD_OPT, COLD_PARTS),
                             ("once", ONCE_OPT, ONCE_PARTS)):
-        mine = sorted(((sum(lines[k] ** COST_EXPONENT for k in ks), ks) for ks in clusters(blocks)
+        mine = sorted(((sum(lines[k] ** COST_EXPONENT for k in ks), ks) for ks in groups
                        if kind([blocks[k][0] for k in ks]) == cls), reverse=True)
         bins = [[0.0, []] for _ in range(min(count, len(mine)))]
         for cost, ks in mine:  # costliest first into the lightest part
@@ -151,13 +154,14 @@ def plan(blocks: list[tuple[str, str]]) -> list[dict]:
     return parts
 
 
-def check_parts(blocks: list[tuple[str, str]], parts: list[dict]) -> None:
-    """Raise ValueError unless every function is in one part with every block it calls."""
+def check_parts(blocks: list[tuple[str, str]], parts: list[dict], callees: dict | None = None) -> None:
+    """Raise ValueError unless every function is in one part with every block it calls
+    (``callees``: :func:`calls` of ``blocks`` if already known)."""
     part_of = {name: k for k, part in enumerate(parts) for name in part["functions"]}
     if sorted(part_of) != sorted(name for name, _ in blocks) or len(part_of) != len(blocks):
         raise ValueError(f"the parts {parts} do not hold each function once")
-    for name, callees in calls(blocks).items():
-        for callee in callees:
+    for name, called in (callees if callees is not None else calls(blocks)).items():
+        for callee in called:
             if part_of[callee] != part_of[name]:
                 raise ValueError(f"{name} (part {part_of[name]}) calls {callee} "
                                  f"(part {part_of[callee]}): they must be in one part")
@@ -166,8 +170,9 @@ def check_parts(blocks: list[tuple[str, str]], parts: list[dict]) -> None:
 def guard(code: str, prefix: str, names: list[str]) -> tuple[str, list[dict]]:
     """The C with each function block guarded by its part, and the parts."""
     pre, config, sparsity, blocks = split_blocks(code, prefix, names)
-    parts = plan(blocks)
-    check_parts(blocks, parts)
+    callees = calls(blocks)
+    parts = plan(blocks, callees)
+    check_parts(blocks, parts, callees)
     part_of = {name: k for k, part in enumerate(parts) for name in part["functions"]}
     out = [pre, GUARD, "\n#if NSCTRL_IN_PART(0)\n", config, "#endif\n\n", sparsity]
     for name, text in blocks:

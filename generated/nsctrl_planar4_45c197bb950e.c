@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 50c63007ceb8a1ff931ac8e7028d852423958d303f67fc4c4af21d12f324f014
+ * derive sources sha256: 3f09ebd1e33c9ae8d356e7476a6dafcc121aaee80ce990a1fdbaf49bfc176b7a
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

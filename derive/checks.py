@@ -64,7 +64,8 @@ def _residuals(gen) -> dict:
     """name -> (residual SX, scale SX) of every identity, as functions of (q, dq, tau, p, c)."""
     q, dq, tau, p = gen.q, gen.dq, gen.tau, gen.p
     M, sx = gen.model, gen.sx
-    R, S, Rdot, g, U, h = (sx(x) for x in (M.R, M.S, M.Rdot, M.g, M.U, M.h))
+    R, g, U, h = (sx(x) for x in (M.R, M.g, M.U, M.h))
+    S, Rdot = gen.S, gen.Rdot  # the generated ones (Generator.velocity_terms)
     quad = ca.mtimes([dq.T, R, dq])
     qdd = gen.qdd_fn(q, dq, tau, p)
     E = quad / 2 + U

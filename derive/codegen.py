@@ -177,9 +177,10 @@ class Generator:
         self.R, self.g, self.f, self.J = sx(M.R), sx(M.g), sx(M.f), sx(M.J)
         h = sx(M.h)
         self.add("R", [("q", q), ("p", p)], [("R", self.R)], "inertia matrix R(q) of (1), kg m^2")
-        self.add("S", [("q", q), ("dq", dq), ("p", p)], [("S", sx(M.S))],
+        self.S, self.Rdot, Jdot = self.velocity_terms()
+        self.add("S", [("q", q), ("dq", dq), ("p", p)], [("S", self.S)],
                  "skew-symmetric S(q, dq) of (1)-(3), kg m^2/s")
-        self.add("Rdot", [("q", q), ("dq", dq), ("p", p)], [("Rdot", sx(M.Rdot))],
+        self.add("Rdot", [("q", q), ("dq", dq), ("p", p)], [("Rdot", self.Rdot)],
                  "dR/dt, kg m^2/s")
         self.add("g", [("q", q), ("p", p)], [("g", self.g)], "gravity torque g(q) = dU/dq, N m")
         self.add("U", [("q", q), ("p", p)], [("U", sx(M.U))], "potential energy U(q), J")
@@ -194,7 +195,7 @@ class Generator:
         jdoc = ("Jacobian J = df/dq (6), m/rad" if self.J.shape[0] == dim else
                 "geometric Jacobian at the tip origin, base frame, linear rows first (6 x n)")
         self.add("J", [("q", q), ("p", p)], [("J", self.J)], jdoc)
-        self.add("Jdot", [("q", q), ("dq", dq), ("p", p)], [("Jdot", sx(M.Jdot))],
+        self.add("Jdot", [("q", q), ("dq", dq), ("p", p)], [("Jdot", Jdot)],
                  "dJ/dt (Jdot dq is the velocity-product acceleration of (5))")
         if hasattr(self.chain, "pose"):
             self.add("pose", [("q", q), ("p", p)], [("T", sx(self.chain.pose()))],
@@ -281,6 +282,22 @@ class Generator:
                                        [self.tau - friction])
         qdd = ldl_solve(R, self.tau - h - D["damping"] * self.dq - friction)
         return ca.Function(f"{self.prefix}_qdd_sincos", inputs, ca.cse([qdd]))
+
+    def velocity_terms(self):
+        """(S, Rdot, Jdot) as SX: the symbolic model's (the planar arms': their SymPy
+        derivatives, proven in derive/identities.py), or for a URDF chain by CasADi's
+        derivatives of R and J: Rdot = dR/dt and Jdot = dJ/dt along dq (``jtimes``), and
+        S = C - Rdot/2 = (N - N^T)/2 with N = d(R dq)/dq (dq held), since C_kj = (Rdot_kj
+        + N_kj - N_jk)/2 for a symmetric R (the Christoffel sum). Exact; fewer operations
+        than SymPy's (the 7-joint chain: S 8,441 -> 7,681, Rdot 7,310 -> 4,713, Jdot 4,308
+        -> 2,664) and not derived in SymPy first (docs/performance.md)."""
+        M, sx, q, dq = self.model, self.sx, self.q, self.dq
+        if M.S is not None:
+            return sx(M.S), sx(M.Rdot), sx(M.Jdot)
+        N = ca.jacobian(ca.mtimes(self.R, dq), q)
+        Rdot = ca.reshape(ca.jtimes(ca.vec(self.R), q, dq), self.n, self.n)
+        Jdot = ca.reshape(ca.jtimes(ca.vec(self.J), q, dq), *self.J.shape)
+        return (N - N.T) / 2, Rdot, Jdot
 
     def recursive_terms(self):
         """(R by composite rigid bodies, h by Newton-Euler) of the chain, SymPy: a URDF

@@ -140,20 +140,24 @@ def christoffel(dR: list, dq: sp.Matrix, simplify=sp.expand) -> sp.Matrix:
     return C
 
 
-def model_from(chain, T, R, U, h=None) -> SymbolicModel:
+def model_from(chain, T, R, U, h=None, velocity_terms=True) -> SymbolicModel:
     """The model of (1)-(8) from a kinetic energy T, its R and the potential U.
 
     g = dU/dq, C from the Christoffel symbols of R, S = C - Rdot/2; h defaults to
     C dq + g (a recursion may supply its own, proven equal in ``make derive``).
+    ``velocity_terms=False`` (a URDF chain with its recursive h): C, Rdot, S and Jdot are
+    left None, formed by CasADi's derivatives instead (:meth:`derive.codegen.Generator.velocity_terms`).
     """
     q, dq, s = chain.q, chain.dq, chain.simplify
     g = sp.Matrix([[dag_diff(U, qi, {}) for qi in q]]).T.applyfunc(s)  # = (dU/dq)^T
+    f = chain.fk().applyfunc(s)
+    J = chain.jacobian().applyfunc(s)
+    if not velocity_terms:
+        return SymbolicModel(chain, T, R, U, g, None, None, None, f, J, None, h)
     dR = [diff_matrix(R, qi) for qi in q]  # dR/dq_i, shared by C and Rdot
     C = christoffel(dR, dq, s)
     Rdot = sum((d * dqi for d, dqi in zip(dR, dq)), sp.zeros(*R.shape)).applyfunc(s)
     S = (C - Rdot / 2).applyfunc(s)
-    f = chain.fk().applyfunc(s)
-    J = chain.jacobian().applyfunc(s)
     Jdot = time_derivative(J, q, dq, s)
     if h is None:
         h = (C * dq + g).applyfunc(s)

@@ -36,7 +36,8 @@ def symbolic_model(chain):
     with distribute(False):
         R = chain.inertia_matrix_crba()
         T = matmul(chain.dq.T, R, chain.dq)[0] / 2
-        return model_from(chain, T, R, potential_energy(chain), h=chain.bias_torque())
+        return model_from(chain, T, R, potential_energy(chain), h=chain.bias_torque(),
+                          velocity_terms=False)
 
 
 def chain_for(kinematics):

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 3f09ebd1e33c9ae8d356e7476a6dafcc121aaee80ce990a1fdbaf49bfc176b7a
+ * derive sources sha256: 7130912cec0f4a86b5e06cc88a8239c56df5d050d385edd3118a643df2f4260b
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -1,8 +1,9 @@
 """The derivation's cheaper forms for a new URDF's first use (issue 19, docs/performance.md):
 the SymPy -> SX memo keyed by structure, dgdq as CasADi's Hessian of U, the torque loop's
-cross term without S and Rdot, the checks' kinetic energy by forward AD.
+cross term without S and Rdot, the checks' kinetic energy by forward AD, a URDF chain's S, Rdot
+and Jdot by CasADi.
 
-derive/codegen.py (``SympyToSX.key``, ``dgdq``), derive/torque_loop.py (``cross``),
+derive/codegen.py (``SympyToSX.key``, ``dgdq``, ``velocity_terms``), derive/torque_loop.py (``cross``),
 derive/checks.py (``kinetic_energy_sx``).
 """
 
@@ -18,7 +19,7 @@ import nsctrl
 from nsctrl.derive import checks, cparts
 from nsctrl.derive.chain import PlanarChain
 from nsctrl.derive.codegen import Generator, SympyToSX
-from nsctrl.derive.lagrangian import kinetic_energy_sum
+from nsctrl.derive.lagrangian import kinetic_energy_sum, model_from
 from nsctrl.derive.pipeline import chain_for, symbolic_model
 from nsctrl.spec.urdf_robot import urdf_spec
 from urdf_gen import random_chain_urdf
@@ -119,3 +120,27 @@ def test_the_laws_inits_are_compiled_at_O0_alone():
                                           cparts.ONCE_OPT: ["nso_x_init", "pid_x_init"]}
     assert cparts.ONCE_OPT == "-O0" and cparts.kind(["pid_x_init", "pid_x_step"]) == "hot"
     cparts.check_parts(blocks, parts)
+
+
+def test_a_urdf_chains_S_Rdot_Jdot_are_the_sympy_ones(tmp_path):
+    """S = (N - N^T)/2, Rdot and Jdot by CasADi (Generator.velocity_terms) against the SymPy
+    Christoffel S, Rdot and Jdot of derive/lagrangian.py (``velocity_terms=True``) on a
+    seeded random 4-joint chain at seeded states: to 1e-12 of the largest entry + 1 (the
+    same exact derivatives, rounded in two orders)."""
+    rng = np.random.default_rng(12)
+    (tmp_path / "random4.urdf").write_text(random_chain_urdf(rng, 4))
+    chain = chain_for(urdf_spec(tmp_path / "random4.urdf", tip="tip").kinematics())
+    model = symbolic_model(chain)
+    assert model.S is None and model.Rdot is None and model.Jdot is None
+    full = model_from(chain, model.T, model.R, model.U, h=model.h)  # with SymPy's derivatives
+    gen = Generator(model, "t")
+    gen.R, gen.J = gen.sx(model.R), gen.sx(model.J)
+    ours = gen.velocity_terms()
+    theirs = [gen.sx(m) for m in (full.S, full.Rdot, full.Jdot)]
+    f = ca.Function("v", [gen.q, gen.dq, gen.p], [*ours, *theirs])
+    for _ in range(4):
+        p = np.concatenate([chain.sample_params(rng), np.zeros(gen.p.shape[0] - len(chain.params))])
+        out = [np.array(v) for v in f(rng.uniform(-3, 3, gen.n), rng.normal(size=gen.n) * 2, p)]
+        for a, b in zip(out[:3], out[3:]):
+            assert np.max(np.abs(a - b)) <= 1e-12 * (np.max(np.abs(b)) + 1)
+        assert np.max(np.abs(out[0] + out[0].T)) == 0.0  # skew by construction

@@ -36,15 +36,9 @@ FRICTION_VELOCITY = 0.01  # rad/s: Coulomb friction F tanh(dq / FRICTION_VELOCIT
 
 # -- SymPy -> CasADi ------------------------------------------------------------
 class SympyToSX:
-    """Translate SymPy expressions to CasADi SX, memoising shared subtrees.
-
-    The memo is keyed by structure, as a dict of the expressions themselves would be, but
-    each expression object's key is computed once (:meth:`key`): a dict of SymPy
-    expressions compares two equal but distinct objects by walking both as trees, which
-    for the chains' DAGs (shared subexpressions rebuilt by later steps: the checks'
-    Lagrangian, the derivatives) cost more than the translation itself
-    (docs/performance.md).
-    """
+    """Translate SymPy expressions to CasADi SX, memoising shared subtrees by structure, each
+    object's key computed once (:meth:`key`; a dict of SymPy expressions compares equal but
+    distinct objects by walking both DAGs as trees: slower than the translation itself)."""
 
     COMPOUND = (sp.Add, sp.Mul, sp.Pow, sp.sin, sp.cos)  # keyed by their type and arguments' keys
 
@@ -61,10 +55,8 @@ class SympyToSX:
         hit = self.ids.get(id(e))
         if hit is not None:
             return hit[1]
-        if type(e) in self.COMPOUND:  # Basic.__eq__: the same type and equal arguments, in order
-            args = e.args
-            # a number among the arguments must also be of the same type (Basic.__eq__)
-            s = (type(e), tuple((self.key(a), type(a)) if a.is_Number else self.key(a) for a in args))
+        if type(e) in self.COMPOUND:  # Basic.__eq__: the same type, equal arguments, numbers' types
+            s = (type(e), tuple((self.key(a), type(a)) if a.is_Number else self.key(a) for a in e.args))
         else:
             s = e  # an atom (symbol, number): compared as itself
         k = self.canon.setdefault(s, len(self.canon))
@@ -203,9 +195,7 @@ class Generator:
         pts = ca.vertcat(*[ca.horzcat(*[sx(c) for c in pt]) for pt in self.chain.joint_positions()])
         self.add("points", [("q", q), ("p", p)], [("points", pts)],
                  f"positions of the joints and the tip, (n+1) x {dim}, m")
-        # by CasADi's algorithmic differentiation of the U above (exact; SymPy's derivative
-        # of g took longer than the rest of the model's translation and gave 2.3 times the
-        # operations, docs/performance.md); g = dU/dq is checked (derive/checks.py)
+        # by CasADi's exact Hessian of U (SymPy's dg/dq: 2.3 times the operations, slow)
         self.add("dgdq", [("q", q), ("p", p)], [("dgdq", ca.hessian(sx(M.U), q)[0])],
                  "dg/dq (the Hessian of U), N m/rad")
         self.add_disturbance()
@@ -284,13 +274,10 @@ class Generator:
         return ca.Function(f"{self.prefix}_qdd_sincos", inputs, ca.cse([qdd]))
 
     def velocity_terms(self):
-        """(S, Rdot, Jdot) as SX: the symbolic model's (the planar arms': their SymPy
-        derivatives, proven in derive/identities.py), or for a URDF chain by CasADi's
-        derivatives of R and J: Rdot = dR/dt and Jdot = dJ/dt along dq (``jtimes``), and
-        S = C - Rdot/2 = (N - N^T)/2 with N = d(R dq)/dq (dq held), since C_kj = (Rdot_kj
-        + N_kj - N_jk)/2 for a symmetric R (the Christoffel sum). Exact; fewer operations
-        than SymPy's (the 7-joint chain: S 8,441 -> 7,681, Rdot 7,310 -> 4,713, Jdot 4,308
-        -> 2,664) and not derived in SymPy first (docs/performance.md)."""
+        """(S, Rdot, Jdot) as SX: the symbolic model's (planar: SymPy's, proven), or a URDF
+        chain's by CasADi's exact derivatives: Rdot, Jdot along dq (``jtimes``), S = C - Rdot/2
+        = (N - N^T)/2 with N = d(R dq)/dq, dq held (C_kj = (Rdot_kj + N_kj - N_jk)/2 for a
+        symmetric R; fewer operations than SymPy's, docs/performance.md)."""
         M, sx, q, dq = self.model, self.sx, self.q, self.dq
         if M.S is not None:
             return sx(M.S), sx(M.Rdot), sx(M.Jdot)
@@ -300,9 +287,8 @@ class Generator:
         return (N - N.T) / 2, Rdot, Jdot
 
     def recursive_terms(self):
-        """(R by composite rigid bodies, h by Newton-Euler) of the chain, SymPy: a URDF
-        chain's model already holds them (:func:`derive.pipeline.symbolic_model`, not
-        derived twice); a planar arm's model has the Lagrangian ones, so they are derived."""
+        """(R by composite rigid bodies, h by Newton-Euler), SymPy: a URDF chain's model holds
+        them (not derived twice); a planar arm's has the Lagrangian ones, so they are derived."""
         if isinstance(self.chain, PlanarChain):
             return self.chain.inertia_matrix_crba(), self.chain.bias_torque()
         return self.model.R, self.model.h

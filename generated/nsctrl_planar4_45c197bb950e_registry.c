@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 7130912cec0f4a86b5e06cc88a8239c56df5d050d385edd3118a643df2f4260b
+ * derive sources sha256: 267a9f94ce292adb4140947ce073c0a245b56f09edec2fbece850eb194161585
  */
 #include "nsctrl_planar4_45c197bb950e.h"
 #include "nsctrl_registry.h"

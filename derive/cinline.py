@@ -18,6 +18,8 @@ are therefore unchanged bit for bit.
 
 from __future__ import annotations
 
+import re
+
 # CasADi 3.6's helper bodies, exactly as it prints them
 LIBM_BODY = {
     "fmax": "#if __STDC_VERSION__ < 199901L\n  return x>y ? x : y;\n#else\n  return fmax(x, y);\n#endif",
@@ -44,4 +46,62 @@ def inline_minmax(code: str) -> str:
         if code.count(old) != 1:
             raise RuntimeError(f"derive/cinline.py: casadi_{name}'s body in CasADi's C is not the known one")
         code = code.replace(old, sig + INLINE_BODY[name])
+    return code
+
+
+READ = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+
+
+def _defined(code: str, name: str):
+    """(C name casadi_fN, start, end) of the function CasADi printed for ``name``, or None."""
+    m = re.search(rf"/\* {re.escape(name)}:\(.*\n(static int (casadi_f\d+)\(const casadi_real\*\* arg)", code)
+    if m is None:
+        return None
+    end = code.index("\n}\n", m.end())
+    return m.group(2), m.start(1), end
+
+
+def _inputs(code: str, name: str) -> int:
+    return len(re.search(rf"/\* {re.escape(name)}:\((.*?)\)->", code).group(1).split(","))
+
+
+def _check_calls(code: str, cname: str, n_in: int) -> int:
+    """Raise unless every call of ``cname`` passes arg1 with each of its n_in slots last set to
+    a pointer that is not 0 in the calling function; the number of calls."""
+    calls = 0
+    for fn in re.split(r"\nstatic int |\nint |\nCASADI_SYMBOL_EXPORT int ", code):
+        slots: dict[int, str] = {}
+        for line in fn.split("\n"):
+            m = re.match(r"\s*arg1\[(\d+)\]=(.*);$", line)
+            if m:
+                slots[int(m.group(1))] = m.group(2)
+            if f"{cname}(" not in line or line.startswith(cname):
+                continue
+            if f"{cname}(arg1, res1, iw, w, 0)" not in line or any(slots.get(k, "0") == "0" for k in range(n_in)):
+                raise RuntimeError(f"derive/cinline.py: a call of {cname} may pass a null argument: {line.strip()}")
+            calls += 1
+    return calls
+
+
+def trust_args(code: str, names) -> str:
+    """``code`` with the functions ``names`` reading their inputs without CasADi's null test.
+
+    CasADi's C reads an input entry as ``arg[k]? arg[k][i] : 0`` (a null pointer is an input
+    of zeros). In a long straight-line function GCC duplicates the code after those tests
+    (jump threading, tail duplication): the Panda's forward-dynamics stage compiled to 1,089
+    multiplications for its 879 and twice the stack traffic (docs/performance.md, "Null
+    tests in the forward-dynamics stage"). For a function called only inside the generated C
+    with every argument a work array or CasADi's zeros (checked here on every call: the caller
+    set each slot of ``arg1`` to something other than 0), ``arg[k][i]`` reads the same
+    numbers. A name whose function is not in ``code`` is skipped; a function with a caller
+    that might pass 0, or none at all (an exported function), raises RuntimeError.
+    """
+    for name in names:
+        found = _defined(code, name)
+        if found is None:
+            continue
+        cname, start, end = found
+        if _check_calls(code, cname, _inputs(code, name)) == 0:
+            raise RuntimeError(f"derive/cinline.py: {name} is not called inside the generated C")
+        code = code[:start] + READ.sub(r"arg[\1][\2]", code[start:end]) + code[end:]
     return code

@@ -278,6 +278,13 @@ class Generator:
         self.docs["rk4"] = ("one RK4 step of (1), tau held (zero-order hold), dt in s; "
                             "sin/cos once per step (angle-sum identity for the stages)")
 
+    @property
+    def internal_calls(self) -> list[str]:
+        """Functions the generated C calls only from inside, with every argument a work
+        array: their input reads lose CasADi's null test (:func:`derive.cinline.trust_args`,
+        which checks every call). The forward-dynamics stage of the 7-joint arms' RK4 step."""
+        return [self.qdd_parts[1].name()]
+
     @functools.cached_property
     def sincos_fn(self) -> ca.Function:
         """q -> (sin q_1, cos q_1, sin q_2, cos q_2, ...) as one SX function: in its C each

@@ -51,7 +51,7 @@ def write_code(gen: Generator, outdir: Path) -> list[dict]:
     cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "verbose": False})
     for f in gen.functions:
         cg.add(f)
-    code = cinline.inline_minmax(cg.dump())
+    code = cinline.trust_args(cinline.inline_minmax(cg.dump()), gen.internal_calls)
     header = cparts.header(cg, outdir, prefix)
     names = [f.name() for f in gen.functions]
     code, parts = cparts.guard(code, prefix, [nm[len(prefix) + 1:] for nm in names])

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 3a1f3f77d17b347f4bd12a6b56b712126677aa8ed93893b22d97a848d164dfd6
+ * derive sources sha256: 9c7627454d6493d505cab61c707ef4e0140168600639e8aedbfb47f698676696
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

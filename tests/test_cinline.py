@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from derive.cinline import INLINE_BODY, LIBM_BODY, inline_minmax
+from derive.cinline import INLINE_BODY, LIBM_BODY, READ, inline_minmax, trust_args
 from tests.ci_policy import require_program
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,3 +88,86 @@ def test_the_rk4_steps_sin_and_cos_are_side_by_side():
     assert len(calls) == 14
     rk4 = re.search(r"/\* nsctrl_urdf7_5abff9f28e5e_rk4_rigid:.*?\n\}\n", code, re.S).group(0)
     assert "sin(" not in rk4 and "cos(" not in rk4
+
+
+STAGE = "nsctrl_urdf7_5abff9f28e5e_qdd_stage"
+CALLER = ("/* g:(i0[2])->(o0) */\nstatic int casadi_f1(const casadi_real** arg, casadi_real** res, "
+          "casadi_int* iw, casadi_real* w, int mem) {{\n  arg1[0]={a0};\n  arg1[1]={a1};\n"
+          "  if (casadi_f0(arg1, res1, iw, w, 0)) return 1;\n  return 0;\n}}\n")
+CALLEE = ("/* f:(i0,i1)->(o0) */\nstatic int casadi_f0(const casadi_real** arg, casadi_real** res, "
+          "casadi_int* iw, casadi_real* w, int mem) {\n  a0=arg[0]? arg[0][0] : 0;\n"
+          "  a1=arg[1]? arg[1][0] : 0;\n  return 0;\n}\n")
+
+
+def stage_body(code: str) -> str:
+    return re.search(rf"/\* {STAGE}:.*?\n\}}\n", code, re.S).group(0)
+
+
+def test_trust_args_rewrites_only_checked_internal_functions():
+    """A function whose every call passes work arrays reads arg[k][i]; a call with a slot
+    set to 0 (CasADi's null input), or no call at all (an exported function), is refused;
+    the caller's own reads and other functions are left as CasADi printed them."""
+    code = CALLEE + CALLER.format(a0="w0", a1="w1") + CALLEE.replace("f:", "h:").replace("f0", "f9")
+    out = trust_args(code, ["f", "absent"])
+    assert "a0=arg[0][0];\n  a1=arg[1][0];" in out
+    assert out.count("? arg[") == 2 and out.endswith(CALLEE.replace("f:", "h:").replace("f0", "f9"))
+    with pytest.raises(RuntimeError, match="null argument"):
+        trust_args(CALLEE + CALLER.format(a0="w0", a1="0"), ["f"])
+    with pytest.raises(RuntimeError, match="not called"):
+        trust_args(CALLEE, ["f"])
+
+
+def test_the_shipped_stage_reads_without_null_tests():
+    """The Panda's forward-dynamics stage (its 4 calls a step from each RK4 form) has none of
+    CasADi's null tests left; the RK4 step itself, called from outside, keeps them."""
+    code = PANDA_C.read_text()
+    assert "? arg[" not in stage_body(code) and "arg[6][137]" in stage_body(code)
+    rk4 = re.search(r"/\* nsctrl_urdf7_5abff9f28e5e_rk4_rigid:.*?\n\}\n", code, re.S).group(0)
+    assert "w01 = arg[3] ? arg[3][0] : 0;" in rk4  # dt, read as CasADi prints it
+
+
+@pytest.mark.slow
+def test_the_stage_without_null_tests_gives_the_same_bits(tmp_path):
+    """The shipped Panda C and the same C with the stage's reads put back to CasADi's
+    ``arg[k]? arg[k][i] : 0`` give the same RK4 step bit for bit (the reads are the same
+    numbers; the same compiler and flags), over 50 seeded random states, torques and
+    parameter vectors (rigid and with friction, so both forms of the step)."""
+    cc = require_program("cc", "apt-get install gcc")
+    code = PANDA_C.read_text()
+    body = stage_body(code)
+    undone = code.replace(body, re.sub(r"arg\[(\d+)\]\[(\d+)\]", r"arg[\1]? arg[\1][\2] : 0",
+                                       body.replace("const casadi_real** arg", "CONST_ARG")).replace(
+        "CONST_ARG", "const casadi_real** arg"))
+    assert READ.search(stage_body(undone)) and undone != code
+    P = "nsctrl_urdf7_5abff9f28e5e"
+    driver = (f'#include <stdio.h>\n#include <stdlib.h>\n#include "{P}.h"\n'
+              "static double U(double a, double b) { return a + (b - a) * rand() / RAND_MAX; }\n"
+              "int main(void) {\n  casadi_int na, nr, ni, nw;\n"
+              f"  {P}_rk4_work(&na, &nr, &ni, &nw);\n"
+              "  const casadi_real **arg = calloc(na, sizeof *arg); casadi_real **res = calloc(nr, sizeof *res);\n"
+              "  casadi_int *iw = calloc(ni + 1, sizeof *iw); casadi_real *w = calloc(nw, sizeof *w);\n"
+              "  double q[7], dq[7], tau[7], dt = 1e-4, p[102], q1[7], dq1[7];\n  srand(7);\n"
+              "  for (int k = 0; k < 50; ++k) {\n"
+              "    for (int i = 0; i < 7; ++i) { q[i] = U(-3, 3); dq[i] = U(-2, 2); tau[i] = U(-10, 10); }\n"
+              # p: m (7), c (21), I (42, xx xy xz yy yz zz), payload m, c, I (10), g0, armature,
+              # damping, friction (7 each): physically plausible values, friction 0 every other state
+              "    for (int i = 0; i < 102; ++i) p[i] = U(0.0, 1.0);\n"
+              "    for (int i = 7; i < 28; ++i) p[i] = U(-0.1, 0.1);\n"
+              "    for (int i = 28; i < 70; ++i) p[i] = (i - 28) % 6 == 0 || (i - 28) % 6 == 3 || (i - 28) % 6 == 5"
+              " ? U(0.05, 0.15) : U(-0.01, 0.01);\n"
+              "    p[80] = 9.81; if (k % 2) for (int i = 95; i < 102; ++i) p[i] = 0.0;\n"
+              "    arg[0] = q; arg[1] = dq; arg[2] = tau; arg[3] = &dt; arg[4] = p; res[0] = q1; res[1] = dq1;\n"
+              f"    if ({P}_rk4(arg, res, iw, w, 0)) return 1;\n"
+              '    for (int i = 0; i < 7; ++i) printf("%a %a\\n", q1[i], dq1[i]);\n  }\n  return 0;\n}\n')
+    out = {}
+    for name, c in (("shipped", code), ("undone", undone)):
+        d = tmp_path / name
+        d.mkdir()
+        (d / f"{P}.c").write_text(c)
+        (d / f"{P}.h").write_text((PANDA_C.parent / f"{P}.h").read_text())
+        (d / "main.c").write_text(driver)
+        subprocess.run([cc, "-O3", "-fno-math-errno", "-std=c99", f"-I{d}", str(d / "main.c"), str(d / f"{P}.c"),
+                        "-lm", "-o", str(d / "t")], check=True)
+        out[name] = subprocess.run([str(d / "t")], capture_output=True, text=True, check=True).stdout
+    assert len(out["shipped"].split("\n")) == 50 * 7 + 1
+    assert out["shipped"] == out["undone"]

@@ -1,4 +1,6 @@
-"""CasADi's fmin/fmax helpers in the generated C, made inline comparisons.
+"""Rewrites of CasADi's generated C that keep its numbers: the fmin/fmax helpers made inline
+comparisons (:func:`inline_minmax`), and the null tests of the input reads dropped in the
+functions only the generated C itself calls with work arrays (:func:`trust_args`).
 
 CasADi's C calls libm's ``fmax`` and ``fmin`` from its helpers ``casadi_fmax`` and
 ``casadi_fmin`` (under C99), and compilers keep that a call on x86-64 unless

@@ -27,7 +27,7 @@ from .sx import horner, ldl_solve, layout_size, parametric_split, split
 from .torque_loop import add_torque_pid
 
 ROOT = Path(__file__).resolve().parent.parent
-INLINE_MAX = 1000  # operations of a forward dynamics that the RK4 step inlines (more: called)
+INLINE_MAX = 1000  # operations of a forward dynamics that the torque-level loop inlines (more: called)
 # the plant's drive terms per joint, appended to p after the chain's parameters (docs/franka.md)
 JOINT_DYNAMICS = ("armature", "damping", "friction")
 FRICTION_VELOCITY = 0.01  # rad/s: Coulomb friction F tanh(dq / FRICTION_VELOCITY)
@@ -218,8 +218,7 @@ class Generator:
         (composite rigid bodies: the URDF arms' model R, the planar arms' proven equal to
         their Lagrangian R).
 
-        Also made for :meth:`add_rk4`: ``qdd_rigid`` (the same without the friction term,
-        so without its n tanh calls), ``friction_fn`` (tau - friction tanh(dq /
+        Also made for :meth:`add_rk4`: ``friction_fn`` (tau - friction tanh(dq /
         FRICTION_VELOCITY)) and ``qdd_parts`` (:func:`derive.sx.parametric_split` of the forward
         dynamics of a torque tau_f that already has the friction subtracted).
         """
@@ -239,8 +238,6 @@ class Generator:
         inputs = [sq, cq, self.q, self.dq, self.tau, self.p]
         self.qdd_parts = parametric_split(f"{self.prefix}_qdd", self.p, [sq, cq, self.q, self.dq, tau_f, self.p],
                                           ldl_solve(R, tau_f - h - D["damping"] * self.dq))
-        self.qdd_rigid = ca.Function(f"{self.prefix}_qdd_rigid", inputs,
-                                     ca.cse([ldl_solve(R, self.tau - h - D["damping"] * self.dq)]))
         self.friction_fn = ca.Function(f"{self.prefix}_friction", [self.dq, self.tau, self.p],
                                        [self.tau - friction])
         qdd = ldl_solve(R, self.tau - h - D["damping"] * self.dq - friction)
@@ -260,14 +257,16 @@ class Generator:
         term, so without 4 n tanh calls (about 20 ns each: more than the rest of a small
         arm's step); otherwise with it. For a zero friction both give the same numbers.
 
-        Code shape: a forward dynamics of more than INLINE_MAX operations (the 7-joint
-        spatial arms) is called four times as one generated function instead of being
-        inlined four times: the inlined step would be larger than the processor's
-        instruction cache (the Panda's: 95 KB against 64 KB) and run slower. Its
-        subexpressions of p alone are then computed once a step (:func:`derive.sx.parametric_split`).
+        Code shape, for every arm: the forward dynamics is one generated function called
+        four times (its subexpressions of p alone computed once a step,
+        :func:`derive.sx.parametric_split`, and its reads without CasADi's null tests,
+        :attr:`internal_calls`), not inlined four times: the Panda's inlined step would be
+        larger than the processor's instruction cache (95 KB against 64 KB), and the
+        planar arms' inlined step spilled more (planar 7: 0.72x the time called, planar 4
+        0.94x, the same numbers bit for bit; docs/performance.md, "Null tests in the
+        forward-dynamics stage").
         """
-        big = self.qdd_sc.n_instructions() > INLINE_MAX
-        steps = [self.rk4_step(big, False), self.rk4_step(big, True)]
+        steps = [self.rk4_step(False), self.rk4_step(True)]
         Q, DQ, TAU, P, dt = self.step_symbols(ca.MX.sym)
         F = split(P[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])["friction"]
         pick = ca.Function.conditional(f"{self.prefix}_rk4_pick", [steps[0]], steps[1])
@@ -300,15 +299,12 @@ class Generator:
         return (sym(name, *v.shape) for name, v in (("q", self.q), ("dq", self.dq), ("tau", self.tau),
                                                     ("p", self.p), ("dt", ca.SX(1, 1))))
 
-    def rk4_step(self, big: bool, friction: bool) -> ca.Function:
+    def rk4_step(self, friction: bool) -> ca.Function:
         """The RK4 step of :meth:`add_rk4` for a plant without Coulomb friction (all its
         coefficients 0: no tanh is evaluated) or with it (``friction``)."""
-        Q, DQ, TAU, P, dt = self.step_symbols(ca.MX.sym if big else ca.SX.sym)
-        if big:  # sin and cos of each joint side by side in C (MX's are two loops of n calls)
-            sc0 = self.sincos_fn(Q)
-            s0, c0 = sc0[0::2], sc0[1::2]
-        else:
-            s0, c0 = ca.sin(Q), ca.cos(Q)
+        Q, DQ, TAU, P, dt = self.step_symbols(ca.MX.sym)
+        sc0 = self.sincos_fn(Q)  # sin and cos of each joint side by side in C (MX's are two loops of n calls)
+        s0, c0 = sc0[0::2], sc0[1::2]
 
         def sc(d):  # sin, cos of Q + d from those of Q (d = O(dt dq) is small)
             z = d * d
@@ -316,13 +312,9 @@ class Generator:
             cd = horner(z, [(-1) ** k / math.factorial(2 * k) for k in range(7)])
             return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
-        if big:  # the parameters' part of the forward dynamics once, not in each stage
-            pre, stage = self.qdd_parts
-            K = pre(P)
-            fd = lambda s_, c_, q_, v_: stage(s_, c_, q_, v_, tau_of(v_), P, K)  # noqa: E731
-        else:
-            qdd = self.qdd_sc if friction else self.qdd_rigid
-            fd = lambda s_, c_, q_, v_: qdd(s_, c_, q_, v_, TAU, P)  # noqa: E731
+        pre, stage = self.qdd_parts  # the parameters' part of the forward dynamics once, not in each stage
+        K = pre(P)
+        fd = lambda s_, c_, q_, v_: stage(s_, c_, q_, v_, tau_of(v_), P, K)  # noqa: E731
         tau_of = (lambda v_: self.friction_fn(v_, TAU, P)) if friction else (lambda v_: TAU)
 
         def rhs(d, vv):
@@ -335,9 +327,8 @@ class Generator:
         k4q, k4v = rhs(dt * k3q, DQ + dt * k3v)
         q1 = Q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
         dq1 = DQ + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        out = [q1, dq1] if big else ca.cse([q1, dq1])
         kind = "friction" if friction else "rigid"
-        return ca.Function(f"{self.prefix}_rk4_{kind}", [Q, DQ, TAU, dt, P], out)
+        return ca.Function(f"{self.prefix}_rk4_{kind}", [Q, DQ, TAU, dt, P], [q1, dq1])
 
     # controllers ---------------------------------------------------------------
     def controller_functions(self):

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 9c7627454d6493d505cab61c707ef4e0140168600639e8aedbfb47f698676696
+ * derive sources sha256: 6b1efd257b384301527cc6bdd5dc41650438a13fbd2f79ebb5f853b7cc6312f4
  */
 #include "nsctrl_planar6_f875a12efe42.h"
 #include "nsctrl_registry.h"

@@ -117,13 +117,21 @@ def test_trust_args_rewrites_only_checked_internal_functions():
         trust_args(CALLEE, ["f"])
 
 
-def test_the_shipped_stage_reads_without_null_tests():
-    """The Panda's forward-dynamics stage (its 4 calls a step from each RK4 form) has none of
+SHIPPED_C = sorted(p for p in (ROOT / "generated").glob("nsctrl_*.c") if not p.name.endswith("_registry.c"))
+
+
+@pytest.mark.parametrize("path", SHIPPED_C, ids=lambda p: p.stem)
+def test_every_shipped_rk4_calls_its_stage_without_null_tests(path):
+    """Every shipped arm's RK4 step (both forms, rigid and with friction) calls its
+    forward-dynamics stage 4 times (derive/codegen.py, ``add_rk4``), and the stage has none of
     CasADi's null tests left; the RK4 step itself, called from outside, keeps them."""
-    code = PANDA_C.read_text()
-    assert "? arg[" not in stage_body(code) and "arg[6][137]" in stage_body(code)
-    rk4 = re.search(r"/\* nsctrl_urdf7_5abff9f28e5e_rk4_rigid:.*?\n\}\n", code, re.S).group(0)
-    assert "w01 = arg[3] ? arg[3][0] : 0;" in rk4  # dt, read as CasADi prints it
+    code, prefix = path.read_text(), path.stem
+    m = re.search(rf"/\* {prefix}_qdd_stage:.*?\n(static int (casadi_f\d+)\(.*?\n\}}\n)", code, re.S)
+    assert m and "? arg[" not in m.group(1) and "=arg[6][0];" in m.group(1)
+    for kind in ("rigid", "friction"):
+        rk4 = re.search(rf"/\* {prefix}_rk4_{kind}:.*?\n\}}\n", code, re.S).group(0)
+        assert rk4.count(f"if ({m.group(2)}(arg1, res1, iw, w, 0)) return 1;") == 4
+        assert "w01 = arg[3] ? arg[3][0] : 0;" in rk4  # dt, read as CasADi prints it
 
 
 @pytest.mark.slow

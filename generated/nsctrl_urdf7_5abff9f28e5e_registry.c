@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 6b1efd257b384301527cc6bdd5dc41650438a13fbd2f79ebb5f853b7cc6312f4
+ * derive sources sha256: 501ce975dd830ba0e6b607fb28e232b6cfa94f4ec67170f7ba5e6961b56e5c15
  */
 #include "nsctrl_urdf7_5abff9f28e5e.h"
 #include "nsctrl_registry.h"

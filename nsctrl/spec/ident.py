@@ -25,7 +25,7 @@ SPEC_DIR = Path(__file__).resolve().parent
 # its rotations)
 DERIVE_SOURCES = ("chain.py", "spatial.py", "lagrangian.py", "rnea.py", "identities.py", "checks.py",
                   "codegen.py", "emit.py", "cparts.py", "controllers.py", "command.py", "limits.py",
-                  "sx.py", "pipeline.py", "trigpoly.py", "products.py", "torque_loop.py")
+                  "sx.py", "pipeline.py", "trigpoly.py", "products.py", "torque_loop.py", "cinline.py")
 SPEC_SOURCES = ("ident.py", "urdf.py", "rotations.py")
 
 

@@ -16,7 +16,10 @@ The bare loop and nsctrl's run twice, in the order bare, nsctrl, bare, nsctrl: f
 loop's core left to idle between the states, then with it kept awake (``[franka]
 keep_core_awake``, nsctrl's default: :func:`nsctrl.franka.loop.core_awake`, a SCHED_IDLE
 spinner on the loop's core), so that each added median compares the two loops under the same
-conditions. Each runs ``--seconds`` of robot time. Reported per loop: compute time per cycle (readOnce
+conditions. Each runs ``--seconds`` of robot time. On a machine of two or more cores the
+loops run on the last core and franka-sim on the others (:func:`split_cores`): on the robot
+the FCI runs on its own computer, and here the simulator's physics between two states
+would otherwise run on the loop's core and evict its caches, for both loops alike. Reported per loop: compute time per cycle (readOnce
 returning -> writeOnce called; median, p99, p99.9, max, us), libfranka's Durations (cycles
 longer than 1 ms, lost cycles), the command success rate (min) and a reflex that ended a loop
 early (``fault``, e.g. the comm-constraint violation of a loaded machine); and nsctrl's
@@ -29,6 +32,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import os
 import sys
 import tempfile
 import time
@@ -141,7 +145,11 @@ def main(argv=None) -> int:
     from nsctrl.model import Robot
 
     lib = Robot.fr3().lib
-    with simserver.FrankaSim(args.host, mjcf):
+    loop_core, server_cores = split_cores()
+    if loop_core is not None:  # the loops on one core, franka-sim on the others
+        os.sched_setaffinity(0, {loop_core})
+    out["cores"] = {"loop": loop_core, "franka_sim": sorted(server_cores) if server_cores else None}
+    with simserver.FrankaSim(args.host, mjcf, cpus=server_cores):
         for awake, tag in ((False, ""), (True, "_awake")):
             with loop_priority(), core_awake(lib, awake):
                 out["bare" + tag] = bare_loop(args.host, cycles)
@@ -155,6 +163,18 @@ def main(argv=None) -> int:
     if args.out:
         Path(args.out).write_text(text + "\n")
     return 0
+
+
+def split_cores() -> tuple[int | None, set[int] | None]:
+    """The loop's core and franka-sim's: the last core this process may use for the loops
+    (each loop's thread, and the spinner of a core kept awake), the others for the server,
+    so that the simulator's physics and network threads do not run on the loop's core
+    between two states, as on the robot, whose FCI runs on its own computer. (None, None)
+    with a single core."""
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) < 2:
+        return None, None
+    return cores[-1], set(cores[:-1])
 
 
 def loop_priority():

@@ -37,6 +37,8 @@ _SERVER = r"""
 import logging, os, signal, sys
 logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
 host, mjcf = sys.argv[1], sys.argv[2]
+if len(sys.argv) > 3:  # the cores it may use, set before any thread starts (all inherit it)
+    os.sched_setaffinity(0, {int(c) for c in sys.argv[3].split(",")})
 os.environ["FR3_MJCF"] = mjcf
 from franka_sim import FrankaSimServer
 server = FrankaSimServer(host=host, enable_gripper=False, enforce_comm_constraints=True,
@@ -162,20 +164,26 @@ class FrankaSim:
 
     Use as a context manager (started on entry, stopped on exit) or call :meth:`start`
     and :meth:`stop`. :meth:`kill` ends it abruptly (the fault tests). Its log is
-    ``self.log_path``.
+    ``self.log_path``. ``cpus``: the cores the server may run on (default: any), e.g. to
+    keep it off the core of the loop under test, as a real FCI runs on its own computer.
     """
 
-    def __init__(self, host: str, mjcf: Path, *, timeout: float = 60.0):
+    def __init__(self, host: str, mjcf: Path, *, timeout: float = 60.0,
+                 cpus: set[int] | None = None):
         if not (host.startswith("127.") or host == "localhost"):
             raise ValueError(f"host {host!r}: the simulator is bound to a loopback address only")
+        if cpus is not None and not cpus:
+            raise ValueError("cpus: an empty set of cores")
         self.host, self.mjcf, self.timeout = host, Path(mjcf), timeout
+        self.cpus = sorted(cpus) if cpus else None
         self.proc: subprocess.Popen | None = None
         self.log_path = Path(tempfile.mkstemp(prefix="franka-sim-", suffix=".log")[1])
 
     def start(self) -> "FrankaSim":
         python = ensure_env()
         self._log = open(self.log_path, "w")
-        self.proc = subprocess.Popen([str(python), "-c", _SERVER, self.host, str(self.mjcf)],
+        cpus = [",".join(map(str, self.cpus))] if self.cpus else []
+        self.proc = subprocess.Popen([str(python), "-c", _SERVER, self.host, str(self.mjcf), *cpus],
                                      stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True)
         t0 = time.monotonic()

@@ -36,8 +36,8 @@
 #define N_CHUNKS (NSCTRL_N_PERIODS / CHUNK + 1)
 
 /* Work arrays shared by the generated functions (they are called one at a time). */
-#define MAX_ARG 16
-#define MAX_RES 8
+#define MAX_ARG 64 /* a function calling another needs room for its callee's pointers too */
+#define MAX_RES 32
 #define MAX_IW 64
 #define MAX_W 1024
 static casadi_int iw[MAX_IW];

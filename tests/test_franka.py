@@ -173,12 +173,14 @@ def test_server_killed_mid_run(sim, tmp_path):
 
 
 @pytest.mark.slow
-def test_ctrl_c_finishes_the_motion(sim, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_a_signal_finishes_the_motion(sim, tmp_path, sig):
     proc = _started_run(sim, tmp_path)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert "SIGINT: motion finished at t = " in err
+    assert proc.returncode == 128 + sig, err
+    assert f"{signal.Signals(sig).name}: motion finished at t = " in err, err
+    assert err.count("\n") == 1, err
     wait_for(sim, "Motion finished", timeout=10)  # motion_finished reached the robot
     run = load(tmp_path / "pid.npz")
     rows = complete(run)
@@ -186,18 +188,6 @@ def test_ctrl_c_finishes_the_motion(sim, tmp_path):
     import json
     info = json.loads((tmp_path / "metrics.json").read_text())["pid"]["robot"]
     assert info["outcome"] == "stopped" and info["timing"]["cycles"] == rows
-
-
-@pytest.mark.slow
-def test_sigterm_finishes_the_motion(sim, tmp_path):
-    proc = _started_run(sim, tmp_path)
-    proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
-    assert "SIGTERM: motion finished at t = " in err and err.count("\n") == 1, err
-    wait_for(sim, "Motion finished", timeout=10)
-    rows = complete(load(tmp_path / "pid.npz"))
-    assert rows > 100
 
 
 @pytest.mark.slow

@@ -21,9 +21,8 @@ import pytest
 
 pytest.importorskip("pylibfranka", reason="pylibfranka (nsctrl[franka], in the test extra)")
 
-from nsctrl.franka import cli, commands, loop, outputs, preflight  # noqa: E402
-from nsctrl.franka.table import load  # noqa: E402
-from nsctrl.model import Robot  # noqa: E402
+from nsctrl.franka import cli, outputs, preflight  # noqa: E402
+from test_franka_cycle import setup  # noqa: E402
 
 
 class _Duration:
@@ -61,14 +60,8 @@ class _Arm:
 
 @pytest.fixture
 def ctx():
-    run, spec = load("fr3-pose", controller="pid")
-    model = Robot(run.robot).with_gravity(0.0)
-    tg = commands.targets(run, spec, model, np.array(run.q0, float))
-    run = commands.check_targets(run, spec, model, tg)
-    C = commands.parameter_table(run, spec, model, tg)
-    law = loop.make_law(model, run.law, C, commands.command_table(run, spec, model, tg), tg.q0,
-                        run.Ts)
-    return dict(scenario=run, spec=spec, model=model, run=run, C=C, law=law, targets=tg,
+    run, spec, model, tg, law = setup("fr3-pose", "pid")  # as tests/test_franka_cycle.py
+    return dict(scenario=run, spec=spec, model=model, run=run, C=law.C, law=law, targets=tg,
                 args=None, arm=_Arm(tg.q0), info={"model_check": {}, "targets": tg, "host": "-"})
 
 

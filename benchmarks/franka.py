@@ -21,10 +21,11 @@ loops run on the last core and franka-sim on the others (:func:`split_cores`): o
 the FCI runs on its own computer, and here the simulator's physics between two states
 would otherwise run on the loop's core and evict its caches, for both loops alike.
 Reported per loop: compute time per cycle (readOnce returning -> writeOnce called; median,
-p99, p99.9, max, us), libfranka's Durations (cycles longer than 1 ms, lost cycles), the command success rate (min) and a reflex that ended a loop
-early (``fault``, e.g. the comm-constraint violation of a loaded machine); and nsctrl's
-added median. Timings on a shared machine are noisy: the two loops run back to back in one
-process, and the figures to compare are the ratios of one run.
+p99, p99.9, max, us), libfranka's Durations (cycles longer than 1 ms, lost cycles), the
+command success rate (min) and a reflex that ended a loop early (``fault``, e.g. the
+comm-constraint violation of a loaded machine); and nsctrl's added median. Timings on a shared
+machine are noisy: the two loops run back to back in one process, and the figures to compare
+are the ratios of one run.
 """
 
 from __future__ import annotations

@@ -23,9 +23,11 @@ would otherwise run on the loop's core and evict its caches, for both loops alik
 Reported per loop: compute time per cycle (readOnce returning -> writeOnce called; median,
 p99, p99.9, max, us), libfranka's Durations (cycles longer than 1 ms, lost cycles), the
 command success rate (min) and a reflex that ended a loop early (``fault``, e.g. the
-comm-constraint violation of a loaded machine); and nsctrl's added median. Timings on a shared
-machine are noisy: the two loops run back to back in one process, and the figures to compare
-are the ratios of one run.
+comm-constraint violation of a loaded machine); and nsctrl's added median. ``cycles`` are
+the states a loop answered: a bare loop answers ``--seconds`` x 1000 however many cycles it
+lost, nsctrl's loop follows the robot's time, so each lost cycle is one state fewer. Timings
+on a shared machine are noisy: the two loops run back to back in one process, and the
+figures to compare are the ratios of one run.
 """
 
 from __future__ import annotations

@@ -311,8 +311,11 @@ def test_plant_drive_terms():
 def test_the_franka_bench_runs_every_loop(tmp_path):
     """``python -m benchmarks.franka`` (``make bench``'s Franka section) end to end, 1 s of
     robot time per loop against its own server on another loopback address: every loop ran
-    its 1,000 cycles without a fault, and the report holds what docs/franka.md quotes (its
-    numbers are judged in the bench, not here)."""
+    its 1,000 ms of robot time without a fault, and the report holds what docs/franka.md
+    quotes (its numbers are judged in the bench, not here). Lost cycles are the machine's
+    (CI's run at 57357cc lost 25 in nsctrl's loop with no other test running) and counted,
+    not judged: a bare loop answers 1,000 states, however many cycles it lost between them;
+    nsctrl's loop follows the robot's time, so a lost cycle is one state fewer."""
     import json
 
     out = tmp_path / "franka.json"
@@ -322,7 +325,10 @@ def test_the_franka_bench_runs_every_loop(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     d = json.loads(out.read_text())
     for loop in ("bare", "nsctrl", "bare_awake", "nsctrl_awake", "bare_moving"):
-        assert d[loop]["cycles"] == 1000 and d[loop]["fault"] is None, (loop, d[loop])
+        answered = d[loop]["cycles"] + (d[loop]["lost_cycles"] if loop.startswith("nsctrl") else 0)
+        assert answered == 1000 and d[loop]["fault"] is None, (loop, d[loop])
+        assert 0 <= d[loop]["lost_cycles"] < 1000, (loop, d[loop])
+        assert 0 <= d[loop]["success_min"] <= 1, (loop, d[loop])
         c = d[loop]["compute_us"]
         assert 0 < c["median"] <= c["p99"] <= c["p99.9"] <= c["max"], (loop, c)
     for tag in ("", "_awake"):

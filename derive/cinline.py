@@ -1,6 +1,8 @@
 """Rewrites of CasADi's generated C that keep its numbers: the fmin/fmax helpers made inline
-comparisons (:func:`inline_minmax`), and the null tests of the input reads dropped in the
-functions only the generated C itself calls with work arrays (:func:`trust_args`).
+comparisons (:func:`inline_minmax`), the null tests of the input reads dropped in the
+functions only the generated C itself calls with work arrays (:func:`trust_args`), and an
+exported function's null arguments resolved once at its entry instead of at every read and
+write (:func:`nulls_at_entry`).
 
 CasADi's C calls libm's ``fmax`` and ``fmin`` from its helpers ``casadi_fmax`` and
 ``casadi_fmin`` (under C99), and compilers keep that a call on x86-64 unless
@@ -106,4 +108,61 @@ def trust_args(code: str, names) -> str:
         if _check_calls(code, cname, _inputs(code, name)) == 0:
             raise RuntimeError(f"derive/cinline.py: {name} is not called inside the generated C")
         code = code[:start] + READ.sub(r"arg[\1][\2]", code[start:end]) + code[end:]
+    return code
+
+
+WRITE = re.compile(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)")
+
+
+def _exported(code: str, name: str, cname: str) -> tuple[int, int]:
+    """(start, end) of the exported wrapper CasADi printed for ``name``, which calls ``cname``."""
+    head = (f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, "
+            "casadi_int* iw, casadi_real* w, int mem){\n")
+    start = code.find(head)
+    body = f"  return {cname}(arg, res, iw, w, mem);\n}}\n"
+    if start < 0 or not code.startswith(body, start + len(head)):
+        raise RuntimeError(f"derive/cinline.py: {name}'s exported wrapper is not CasADi's known one")
+    return start, start + len(head) + len(body)
+
+
+def nulls_at_entry(code: str, sizes: dict) -> str:
+    """``code`` with each exported SX function of ``sizes`` (name -> (nnz of each input, nnz of
+    each output)) resolving CasADi's null arguments once, at its entry.
+
+    CasADi's C tests every input read (``arg[k]? arg[k][i] : 0``: a null input is zeros) and
+    every output write (``if (res[k]!=0) res[k][i]=...``: a null output is not wanted). In a
+    law's long straight-line step that is a branch for each of a few hundred reads and
+    writes, and GCC duplicates the code between them (as in the forward-dynamics stage,
+    :func:`trust_args`). Here the body reads and writes without the tests, and the exported
+    function, the one entry, first points each null input at zeros (``static const``) and
+    each null output at a scratch array on its stack: the same numbers reach every caller's
+    outputs, and a null output is still left alone. A name whose function is not in ``code``,
+    or that the generated C calls from inside as well (its caller may pass 0), is left as it
+    is; a body that calls another function or reads or writes in another form raises
+    RuntimeError.
+    """
+    for name, (nnz_in, nnz_out) in sizes.items():
+        found = _defined(code, name)
+        if found is None:
+            continue
+        cname, start, end = found
+        body = WRITE.sub(r"\2", READ.sub(r"arg[\1][\2]", code[start:end]))
+        if re.search(r"arg\[\d+\]\?|res\[\d+\]!=0|casadi_f\d+\(", body.split("{", 1)[1]):
+            raise RuntimeError(f"derive/cinline.py: {name} is not a straight-line SX function")
+        if code.count(f"{cname}(") != 2:  # called inside as well: the caller may pass 0
+            continue
+        code = code[:start] + body + code[end:]
+        w0, w1 = _exported(code, name, cname)
+        entry = (f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, "
+                 "casadi_int* iw, casadi_real* w, int mem){\n"
+                 f"  /* null inputs read as zeros, null outputs written to a scratch array, here once */\n"
+                 f"  static const casadi_real zero[{max(nnz_in, default=0) or 1}] = {{0}};\n"
+                 f"  casadi_real unused[{max(nnz_out, default=0) or 1}];\n"
+                 f"  const casadi_real* a[{len(nnz_in) or 1}];\n"
+                 f"  casadi_real* r[{len(nnz_out) or 1}];\n"
+                 "  int k;\n"
+                 f"  for (k = 0; k < {len(nnz_in)}; ++k) a[k] = arg[k] ? arg[k] : zero;\n"
+                 f"  for (k = 0; k < {len(nnz_out)}; ++k) r[k] = res[k] ? res[k] : unused;\n"
+                 f"  return {cname}(a, r, iw, w, mem);\n}}\n")
+        code = code[:w0] + entry + code[w1:]
     return code

@@ -52,6 +52,9 @@ def write_code(gen: Generator, outdir: Path) -> list[dict]:
     for f in gen.functions:
         cg.add(f)
     code = cinline.trust_args(cinline.inline_minmax(cg.dump()), gen.internal_calls)
+    code = cinline.nulls_at_entry(code, {f.name(): ([f.nnz_in(i) for i in range(f.n_in())],
+                                                    [f.nnz_out(i) for i in range(f.n_out())])
+                                         for f in gen.functions if f.is_a("SXFunction")})
     header = cparts.header(cg, outdir, prefix)
     names = [f.name() for f in gen.functions]
     code, parts = cparts.guard(code, prefix, [nm[len(prefix) + 1:] for nm in names])

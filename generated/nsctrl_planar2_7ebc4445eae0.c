@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4017d9a7e9e05f78c9c40ddb46a42f1da6252e57bfbc170b4db6afb60e8c2220
+ * derive sources sha256: 285e7cdc7258e5931a523a2076932083357b4e6423180611fa31ec5c0b1cc657
  */
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
@@ -185,44 +185,52 @@ static const casadi_real casadi_zeros[15] =
 /* nsctrl_planar2_7ebc4445eae0_R:(q[2],p[15])->(R[2x2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
-  a0=arg[1]? arg[1][6] : 0;
-  a1=arg[1]? arg[1][7] : 0;
+  a0=arg[1][6];
+  a1=arg[1][7];
   a0=(a0+a1);
-  a2=arg[1]? arg[1][4] : 0;
-  a3=arg[1]? arg[1][2] : 0;
+  a2=arg[1][4];
+  a3=arg[1][2];
   a3=casadi_sq(a3);
   a2=(a2*a3);
   a0=(a0+a2);
-  a2=arg[1]? arg[1][5] : 0;
-  a3=arg[1]? arg[1][0] : 0;
+  a2=arg[1][5];
+  a3=arg[1][0];
   a4=casadi_sq(a3);
   a4=(a2*a4);
   a0=(a0+a4);
-  a4=arg[1]? arg[1][3] : 0;
+  a4=arg[1][3];
   a5=casadi_sq(a4);
   a5=(a2*a5);
   a0=(a0+a5);
   a6=(2.*a3);
   a6=(a6*a4);
   a6=(a6*a2);
-  a7=arg[0]? arg[0][1] : 0;
+  a7=arg[0][1];
   a7=cos(a7);
   a6=(a6*a7);
   a0=(a0+a6);
-  if (res[0]!=0) res[0][0]=a0;
+  res[0][0]=a0;
   a1=(a1+a5);
   a3=(a3*a4);
   a3=(a3*a2);
   a3=(a3*a7);
   a3=(a1+a3);
-  if (res[0]!=0) res[0][1]=a3;
-  if (res[0]!=0) res[0][2]=a3;
-  if (res[0]!=0) res[0][3]=a1;
+  res[0][1]=a3;
+  res[0][2]=a3;
+  res[0][3]=a1;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_R(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f0(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[4];
+  const casadi_real* a[2];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 2; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f0(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_R_checkout(void) {
@@ -301,26 +309,26 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_R_work_bytes(casadi_int *sz
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=0.;
-  if (res[0]!=0) res[0][0]=a0;
-  a1=arg[1]? arg[1][0] : 0;
-  a2=arg[2]? arg[2][0] : 0;
+  res[0][0]=a0;
+  a1=arg[1][0];
+  a2=arg[2][0];
   a1=(a1*a2);
-  a3=arg[2]? arg[2][3] : 0;
+  a3=arg[2][3];
   a1=(a1*a3);
-  a4=arg[2]? arg[2][5] : 0;
+  a4=arg[2][5];
   a1=(a1*a4);
-  a5=arg[0]? arg[0][1] : 0;
+  a5=arg[0][1];
   a5=sin(a5);
   a1=(a1*a5);
   a6=5.0000000000000000e-01;
-  a7=arg[1]? arg[1][1] : 0;
+  a7=arg[1][1];
   a6=(a6*a7);
   a6=(a6*a2);
   a6=(a6*a3);
   a6=(a6*a4);
   a6=(a6*a5);
   a6=(a1+a6);
-  if (res[0]!=0) res[0][1]=a6;
+  res[0][1]=a6;
   a6=-5.0000000000000000e-01;
   a6=(a6*a7);
   a6=(a6*a2);
@@ -328,13 +336,21 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a6=(a6*a4);
   a6=(a6*a5);
   a6=(a6-a1);
-  if (res[0]!=0) res[0][2]=a6;
-  if (res[0]!=0) res[0][3]=a0;
+  res[0][2]=a6;
+  res[0][3]=a0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_S(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[4];
+  const casadi_real* a[3];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 3; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f1(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_S_checkout(void) {
@@ -415,32 +431,40 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_S_work_bytes(casadi_int *sz
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=-2.;
-  a1=arg[1]? arg[1][1] : 0;
+  a1=arg[1][1];
   a0=(a0*a1);
-  a2=arg[2]? arg[2][0] : 0;
+  a2=arg[2][0];
   a0=(a0*a2);
-  a3=arg[2]? arg[2][3] : 0;
+  a3=arg[2][3];
   a0=(a0*a3);
-  a4=arg[2]? arg[2][5] : 0;
+  a4=arg[2][5];
   a0=(a0*a4);
-  a5=arg[0]? arg[0][1] : 0;
+  a5=arg[0][1];
   a5=sin(a5);
   a0=(a0*a5);
-  if (res[0]!=0) res[0][0]=a0;
+  res[0][0]=a0;
   a1=(a1*a2);
   a1=(a1*a3);
   a1=(a1*a4);
   a1=(a1*a5);
   a1=(-a1);
-  if (res[0]!=0) res[0][1]=a1;
-  if (res[0]!=0) res[0][2]=a1;
+  res[0][1]=a1;
+  res[0][2]=a1;
   a1=0.;
-  if (res[0]!=0) res[0][3]=a1;
+  res[0][3]=a1;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Rdot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f2(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[4];
+  const casadi_real* a[3];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 3; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f2(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Rdot_checkout(void) {
@@ -520,24 +544,24 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Rdot_work_bytes(casadi_int 
 /* nsctrl_planar2_7ebc4445eae0_g:(q[2],p[15])->(g[2]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
-  a0=arg[1]? arg[1][8] : 0;
-  a1=arg[1]? arg[1][0] : 0;
+  a0=arg[1][8];
+  a1=arg[1][0];
   a1=(a0*a1);
-  a2=arg[1]? arg[1][5] : 0;
+  a2=arg[1][5];
   a1=(a1*a2);
-  a3=arg[0]? arg[0][0] : 0;
+  a3=arg[0][0];
   a4=cos(a3);
   a1=(a1*a4);
-  a5=arg[1]? arg[1][2] : 0;
+  a5=arg[1][2];
   a5=(a0*a5);
-  a6=arg[1]? arg[1][4] : 0;
+  a6=arg[1][4];
   a5=(a5*a6);
   a5=(a5*a4);
   a1=(a1+a5);
-  a5=arg[1]? arg[1][3] : 0;
+  a5=arg[1][3];
   a0=(a0*a5);
   a0=(a0*a2);
-  a2=arg[0]? arg[0][1] : 0;
+  a2=arg[0][1];
   a5=cos(a2);
   a5=(a5*a4);
   a2=sin(a2);
@@ -546,13 +570,21 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a5=(a5-a2);
   a0=(a0*a5);
   a1=(a1+a0);
-  if (res[0]!=0) res[0][0]=a1;
-  if (res[0]!=0) res[0][1]=a0;
+  res[0][0]=a1;
+  res[0][1]=a0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_g(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f3(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[2];
+  const casadi_real* a[2];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 2; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f3(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_g_checkout(void) {
@@ -630,24 +662,24 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_g_work_bytes(casadi_int *sz
 /* nsctrl_planar2_7ebc4445eae0_U:(q[2],p[15])->(U) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
-  a0=arg[1]? arg[1][8] : 0;
-  a1=arg[1]? arg[1][0] : 0;
+  a0=arg[1][8];
+  a1=arg[1][0];
   a1=(a0*a1);
-  a2=arg[1]? arg[1][5] : 0;
+  a2=arg[1][5];
   a1=(a1*a2);
-  a3=arg[0]? arg[0][0] : 0;
+  a3=arg[0][0];
   a4=sin(a3);
   a1=(a1*a4);
-  a5=arg[1]? arg[1][2] : 0;
+  a5=arg[1][2];
   a5=(a0*a5);
-  a6=arg[1]? arg[1][4] : 0;
+  a6=arg[1][4];
   a5=(a5*a6);
   a5=(a5*a4);
   a1=(a1+a5);
-  a5=arg[1]? arg[1][3] : 0;
+  a5=arg[1][3];
   a0=(a0*a5);
   a0=(a0*a2);
-  a2=arg[0]? arg[0][1] : 0;
+  a2=arg[0][1];
   a5=sin(a2);
   a3=cos(a3);
   a5=(a5*a3);
@@ -656,12 +688,20 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a5=(a5+a2);
   a0=(a0*a5);
   a1=(a1+a0);
-  if (res[0]!=0) res[0][0]=a1;
+  res[0][0]=a1;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_U(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f4(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[1];
+  const casadi_real* a[2];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 2; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f4(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_U_checkout(void) {
@@ -741,34 +781,34 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14;
   a00=5.0000000000000000e-01;
-  a01=arg[1]? arg[1][0] : 0;
+  a01=arg[1][0];
   a02=(a00*a01);
-  a03=arg[2]? arg[2][6] : 0;
-  a04=arg[2]? arg[2][7] : 0;
+  a03=arg[2][6];
+  a04=arg[2][7];
   a03=(a03+a04);
-  a05=arg[2]? arg[2][4] : 0;
-  a06=arg[2]? arg[2][2] : 0;
+  a05=arg[2][4];
+  a06=arg[2][2];
   a07=casadi_sq(a06);
   a07=(a05*a07);
   a03=(a03+a07);
-  a07=arg[2]? arg[2][5] : 0;
-  a08=arg[2]? arg[2][0] : 0;
+  a07=arg[2][5];
+  a08=arg[2][0];
   a09=casadi_sq(a08);
   a09=(a07*a09);
   a03=(a03+a09);
-  a09=arg[2]? arg[2][3] : 0;
+  a09=arg[2][3];
   a10=casadi_sq(a09);
   a10=(a07*a10);
   a03=(a03+a10);
   a11=(2.*a08);
   a11=(a11*a09);
   a11=(a11*a07);
-  a12=arg[0]? arg[0][1] : 0;
+  a12=arg[0][1];
   a13=cos(a12);
   a11=(a11*a13);
   a03=(a03+a11);
   a03=(a01*a03);
-  a11=arg[1]? arg[1][1] : 0;
+  a11=arg[1][1];
   a04=(a04+a10);
   a10=(a08*a09);
   a10=(a10*a07);
@@ -783,10 +823,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01+a11);
   a00=(a00*a01);
   a02=(a02+a00);
-  a00=arg[2]? arg[2][8] : 0;
+  a00=arg[2][8];
   a08=(a00*a08);
   a08=(a08*a07);
-  a01=arg[0]? arg[0][0] : 0;
+  a01=arg[0][0];
   a11=sin(a01);
   a08=(a08*a11);
   a02=(a02+a08);
@@ -803,12 +843,20 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a12+a13);
   a00=(a00*a12);
   a02=(a02+a00);
-  if (res[0]!=0) res[0][0]=a02;
+  res[0][0]=a02;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f5(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[1];
+  const casadi_real* a[3];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 3; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f5(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_energy_checkout(void) {
@@ -888,24 +936,24 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_energy_work_bytes(casadi_in
 /* nsctrl_planar2_7ebc4445eae0_h:(q[2],dq[2],p[15])->(h[2]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
-  a0=arg[2]? arg[2][8] : 0;
-  a1=arg[2]? arg[2][0] : 0;
+  a0=arg[2][8];
+  a1=arg[2][0];
   a2=(a0*a1);
-  a3=arg[2]? arg[2][5] : 0;
+  a3=arg[2][5];
   a2=(a2*a3);
-  a4=arg[0]? arg[0][0] : 0;
+  a4=arg[0][0];
   a5=cos(a4);
   a2=(a2*a5);
-  a6=arg[2]? arg[2][2] : 0;
+  a6=arg[2][2];
   a6=(a0*a6);
-  a7=arg[2]? arg[2][4] : 0;
+  a7=arg[2][4];
   a6=(a6*a7);
   a6=(a6*a5);
   a2=(a2+a6);
-  a6=arg[2]? arg[2][3] : 0;
+  a6=arg[2][3];
   a0=(a0*a6);
   a0=(a0*a3);
-  a7=arg[0]? arg[0][1] : 0;
+  a7=arg[0][1];
   a8=cos(a7);
   a8=(a8*a5);
   a7=sin(a7);
@@ -916,13 +964,13 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a2=(a2+a0);
   a8=(a1*a6);
   a8=(a8*a3);
-  a4=arg[1]? arg[1][1] : 0;
+  a4=arg[1][1];
   a5=casadi_sq(a4);
   a5=(a8*a5);
   a5=(a5*a7);
   a2=(a2-a5);
   a5=-2.;
-  a9=arg[1]? arg[1][0] : 0;
+  a9=arg[1][0];
   a5=(a5*a9);
   a5=(a5*a4);
   a5=(a5*a1);
@@ -930,17 +978,25 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a5=(a5*a3);
   a5=(a5*a7);
   a2=(a2+a5);
-  if (res[0]!=0) res[0][0]=a2;
+  res[0][0]=a2;
   a9=casadi_sq(a9);
   a8=(a8*a9);
   a8=(a8*a7);
   a0=(a0+a8);
-  if (res[0]!=0) res[0][1]=a0;
+  res[0][1]=a0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_h(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[2];
+  const casadi_real* a[3];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 3; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f6(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_h_checkout(void) {
@@ -1020,12 +1076,12 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_h_work_bytes(casadi_int *sz
 /* nsctrl_planar2_7ebc4445eae0_fk:(q[2],p[15])->(x[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=arg[1]? arg[1][0] : 0;
-  a1=arg[0]? arg[0][0] : 0;
+  a0=arg[1][0];
+  a1=arg[0][0];
   a2=cos(a1);
   a3=(a0*a2);
-  a4=arg[1]? arg[1][1] : 0;
-  a5=arg[0]? arg[0][1] : 0;
+  a4=arg[1][1];
+  a5=arg[0][1];
   a6=cos(a5);
   a7=(a6*a2);
   a5=sin(a5);
@@ -1034,19 +1090,27 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a7=(a7-a8);
   a7=(a4*a7);
   a3=(a3+a7);
-  if (res[0]!=0) res[0][0]=a3;
+  res[0][0]=a3;
   a0=(a0*a1);
   a5=(a5*a2);
   a6=(a6*a1);
   a5=(a5+a6);
   a4=(a4*a5);
   a0=(a0+a4);
-  if (res[0]!=0) res[0][1]=a0;
+  res[0][1]=a0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[2];
+  const casadi_real* a[2];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 2; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f7(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_fk_checkout(void) {
@@ -1124,12 +1188,12 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_fk_work_bytes(casadi_int *s
 /* nsctrl_planar2_7ebc4445eae0_J:(q[2],p[15])->(J[2x2]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=arg[1]? arg[1][0] : 0;
-  a1=arg[0]? arg[0][0] : 0;
+  a0=arg[1][0];
+  a1=arg[0][0];
   a2=sin(a1);
   a3=(a0*a2);
-  a4=arg[1]? arg[1][1] : 0;
-  a5=arg[0]? arg[0][1] : 0;
+  a4=arg[1][1];
+  a5=arg[0][1];
   a6=sin(a5);
   a1=cos(a1);
   a7=(a6*a1);
@@ -1139,22 +1203,30 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a7=(a4*a7);
   a3=(a3+a7);
   a3=(-a3);
-  if (res[0]!=0) res[0][0]=a3;
+  res[0][0]=a3;
   a0=(a0*a1);
   a5=(a5*a1);
   a6=(a6*a2);
   a5=(a5-a6);
   a4=(a4*a5);
   a0=(a0+a4);
-  if (res[0]!=0) res[0][1]=a0;
+  res[0][1]=a0;
   a7=(-a7);
-  if (res[0]!=0) res[0][2]=a7;
-  if (res[0]!=0) res[0][3]=a4;
+  res[0][2]=a7;
+  res[0][3]=a4;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_J(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f8(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[4];
+  const casadi_real* a[2];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 2; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f8(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_J_checkout(void) {
@@ -1232,15 +1304,15 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_J_work_bytes(casadi_int *sz
 /* nsctrl_planar2_7ebc4445eae0_Jdot:(q[2],dq[2],p[15])->(Jdot[2x2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
-  a00=arg[1]? arg[1][0] : 0;
-  a01=arg[2]? arg[2][0] : 0;
+  a00=arg[1][0];
+  a01=arg[2][0];
   a01=(a00*a01);
-  a02=arg[0]? arg[0][0] : 0;
+  a02=arg[0][0];
   a03=cos(a02);
   a04=(a01*a03);
-  a05=arg[2]? arg[2][1] : 0;
+  a05=arg[2][1];
   a00=(a00*a05);
-  a06=arg[0]? arg[0][1] : 0;
+  a06=arg[0][1];
   a07=cos(a06);
   a08=(a07*a03);
   a06=sin(a06);
@@ -1249,12 +1321,12 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a08-a09);
   a09=(a00*a08);
   a04=(a04+a09);
-  a10=arg[1]? arg[1][1] : 0;
+  a10=arg[1][1];
   a10=(a10*a05);
   a08=(a10*a08);
   a04=(a04+a08);
   a04=(-a04);
-  if (res[0]!=0) res[0][0]=a04;
+  res[0][0]=a04;
   a01=(a01*a02);
   a06=(a06*a03);
   a07=(a07*a02);
@@ -1264,18 +1336,26 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a10*a06);
   a01=(a01+a10);
   a01=(-a01);
-  if (res[0]!=0) res[0][1]=a01;
+  res[0][1]=a01;
   a09=(a09+a08);
   a09=(-a09);
-  if (res[0]!=0) res[0][2]=a09;
+  res[0][2]=a09;
   a00=(a00+a10);
   a00=(-a00);
-  if (res[0]!=0) res[0][3]=a00;
+  res[0][3]=a00;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Jdot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[4];
+  const casadi_real* a[3];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 3; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f9(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Jdot_checkout(void) {
@@ -1356,14 +1436,14 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_Jdot_work_bytes(casadi_int 
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=0.;
-  if (res[0]!=0) res[0][0]=a0;
-  a1=arg[1]? arg[1][0] : 0;
-  a2=arg[0]? arg[0][0] : 0;
+  res[0][0]=a0;
+  a1=arg[1][0];
+  a2=arg[0][0];
   a3=cos(a2);
   a4=(a1*a3);
-  if (res[0]!=0) res[0][1]=a4;
-  a5=arg[1]? arg[1][1] : 0;
-  a6=arg[0]? arg[0][1] : 0;
+  res[0][1]=a4;
+  a5=arg[1][1];
+  a6=arg[0][1];
   a7=cos(a6);
   a8=(a7*a3);
   a6=sin(a6);
@@ -1372,21 +1452,29 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a8=(a8-a9);
   a8=(a5*a8);
   a4=(a4+a8);
-  if (res[0]!=0) res[0][2]=a4;
-  if (res[0]!=0) res[0][3]=a0;
+  res[0][2]=a4;
+  res[0][3]=a0;
   a1=(a1*a2);
-  if (res[0]!=0) res[0][4]=a1;
+  res[0][4]=a1;
   a6=(a6*a3);
   a7=(a7*a2);
   a6=(a6+a7);
   a5=(a5*a6);
   a1=(a1+a5);
-  if (res[0]!=0) res[0][5]=a1;
+  res[0][5]=a1;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_points(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[6];
+  const casadi_real* a[2];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 2; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f10(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_points_checkout(void) {
@@ -1464,24 +1552,24 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_points_work_bytes(casadi_in
 /* nsctrl_planar2_7ebc4445eae0_dgdq:(q[2],p[15])->(dgdq[2x2]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
-  a0=arg[0]? arg[0][1] : 0;
+  a0=arg[0][1];
   a1=cos(a0);
-  a2=arg[1]? arg[1][8] : 0;
-  a3=arg[1]? arg[1][3] : 0;
+  a2=arg[1][8];
+  a3=arg[1][3];
   a3=(a2*a3);
-  a4=arg[1]? arg[1][5] : 0;
+  a4=arg[1][5];
   a3=(a3*a4);
   a5=(a1*a3);
-  a6=arg[1]? arg[1][2] : 0;
+  a6=arg[1][2];
   a6=(a2*a6);
-  a7=arg[1]? arg[1][4] : 0;
+  a7=arg[1][4];
   a6=(a6*a7);
   a5=(a5+a6);
-  a6=arg[1]? arg[1][0] : 0;
+  a6=arg[1][0];
   a2=(a2*a6);
   a2=(a2*a4);
   a5=(a5+a2);
-  a2=arg[0]? arg[0][0] : 0;
+  a2=arg[0][0];
   a4=sin(a2);
   a5=(a5*a4);
   a0=sin(a0);
@@ -1490,27 +1578,35 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a6=(a6*a2);
   a5=(a5+a6);
   a5=(-a5);
-  if (res[0]!=0) res[0][0]=a5;
+  res[0][0]=a5;
   a5=(a3*a0);
   a5=(a2*a5);
   a6=(a3*a1);
   a6=(a4*a6);
   a5=(a5+a6);
   a5=(-a5);
-  if (res[0]!=0) res[0][1]=a5;
-  if (res[0]!=0) res[0][2]=a5;
+  res[0][1]=a5;
+  res[0][2]=a5;
   a2=(a2*a3);
   a2=(a2*a0);
   a4=(a4*a3);
   a4=(a4*a1);
   a2=(a2+a4);
   a2=(-a2);
-  if (res[0]!=0) res[0][3]=a2;
+  res[0][3]=a2;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_dgdq(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[4];
+  const casadi_real* a[2];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 2; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f11(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_dgdq_checkout(void) {
@@ -1589,18 +1685,18 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_dgdq_work_bytes(casadi_int 
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14;
-  a00=arg[3]? arg[3][2] : 0;
-  a01=arg[0]? arg[0][0] : 0;
+  a00=arg[3][2];
+  a01=arg[0][0];
   a02=(a00<=a01);
-  a03=arg[3]? arg[3][3] : 0;
+  a03=arg[3][3];
   a03=(a01<a03);
   a02=(a02&&a03);
-  a03=arg[2]? arg[2][0] : 0;
-  a04=arg[1]? arg[1][0] : 0;
+  a03=arg[2][0];
+  a04=arg[1][0];
   a05=cos(a04);
   a06=(a03*a05);
-  a07=arg[2]? arg[2][1] : 0;
-  a08=arg[1]? arg[1][1] : 0;
+  a07=arg[2][1];
+  a08=arg[1][1];
   a09=cos(a08);
   a10=(a09*a05);
   a08=sin(a08);
@@ -1609,7 +1705,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a10-a11);
   a10=(a07*a10);
   a06=(a06+a10);
-  a11=arg[3]? arg[3][1] : 0;
+  a11=arg[3][1];
   a06=(a06*a11);
   a03=(a03*a04);
   a08=(a08*a05);
@@ -1617,11 +1713,11 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a08+a09);
   a07=(a07*a08);
   a03=(a03+a07);
-  a08=arg[3]? arg[3][0] : 0;
+  a08=arg[3][0];
   a03=(a03*a08);
   a06=(a06-a03);
   a03=0.;
-  a09=arg[3]? arg[3][4] : 0;
+  a09=arg[3][4];
   a04=(a03<a09);
   a05=6.2831853071795862e+00;
   a09=(a05*a09);
@@ -1635,13 +1731,13 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a09=(a09+a04);
   a06=(a06*a09);
   a06=(a02?a06:0);
-  a04=arg[3]? arg[3][7] : 0;
+  a04=arg[3][7];
   a12=(a04<=a01);
-  a13=arg[3]? arg[3][8] : 0;
+  a13=arg[3][8];
   a13=(a01<a13);
   a12=(a12&&a13);
-  a13=arg[3]? arg[3][5] : 0;
-  a14=arg[3]? arg[3][9] : 0;
+  a13=arg[3][5];
+  a14=arg[3][9];
   a03=(a03<a14);
   a05=(a05*a14);
   a01=(a01-a04);
@@ -1654,22 +1750,30 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a13=(a13*a05);
   a13=(a12?a13:0);
   a06=(a06+a13);
-  if (res[0]!=0) res[0][0]=a06;
+  res[0][0]=a06;
   a10=(a10*a11);
   a07=(a07*a08);
   a10=(a10-a07);
   a10=(a10*a09);
   a02=(a02?a10:0);
-  a10=arg[3]? arg[3][6] : 0;
+  a10=arg[3][6];
   a10=(a10*a05);
   a12=(a12?a10:0);
   a02=(a02+a12);
-  if (res[0]!=0) res[0][1]=a02;
+  res[0][1]=a02;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[2];
+  const casadi_real* a[4];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 4; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f12(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance_checkout(void) {
@@ -1752,24 +1856,24 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_disturbance_work_bytes(casa
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
-  a00=arg[2]? arg[2][0] : 0;
-  a01=arg[3]? arg[3][0] : 0;
-  a02=arg[3]? arg[3][5] : 0;
+  a00=arg[2][0];
+  a01=arg[3][0];
+  a02=arg[3][5];
   a03=(a01*a02);
-  a04=arg[3]? arg[3][8] : 0;
-  a05=arg[1]? arg[1][0] : 0;
+  a04=arg[3][8];
+  a05=arg[1][0];
   a06=casadi_sq(a05);
   a07=(a01*a06);
-  a08=arg[0]? arg[0][0] : 0;
+  a08=arg[0][0];
   a09=sin(a08);
   a10=(a07*a09);
   a10=(a04-a10);
-  a11=arg[3]? arg[3][3] : 0;
-  a12=arg[1]? arg[1][1] : 0;
+  a11=arg[3][3];
+  a12=arg[1][1];
   a13=(a12+a05);
   a13=casadi_sq(a13);
   a13=(a11*a13);
-  a14=arg[0]? arg[0][1] : 0;
+  a14=arg[0][1];
   a15=sin(a14);
   a08=cos(a08);
   a16=(a15*a08);
@@ -1780,8 +1884,8 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a10-a17);
   a17=(a03*a10);
   a17=(a17*a08);
-  a18=arg[3]? arg[3][2] : 0;
-  a19=arg[3]? arg[3][4] : 0;
+  a18=arg[3][2];
+  a19=arg[3][4];
   a20=(a18*a19);
   a21=(a18*a06);
   a21=(a21*a09);
@@ -1812,17 +1916,17 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a10+a13);
   a17=(a17+a10);
   a00=(a00-a17);
-  a17=arg[3]? arg[3][11] : 0;
+  a17=arg[3][11];
   a17=(a17*a05);
   a00=(a00-a17);
-  a17=arg[3]? arg[3][13] : 0;
+  a17=arg[3][13];
   a13=1.0000000000000000e-02;
   a05=(a05/a13);
   a05=tanh(a05);
   a17=(a17*a05);
   a00=(a00-a17);
   a17=5.0000000000000000e-01;
-  a05=arg[3]? arg[3][6] : 0;
+  a05=arg[3][6];
   a19=(a19*a18);
   a05=(a05+a19);
   a19=casadi_sq(a01);
@@ -1836,12 +1940,12 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a08+a06);
   a19=(a19*a08);
   a05=(a05+a19);
-  a19=arg[3]? arg[3][7] : 0;
+  a19=arg[3][7];
   a11=casadi_sq(a11);
   a02=(a02*a11);
   a19=(a19+a02);
   a05=(a05+a19);
-  a02=arg[3]? arg[3][9] : 0;
+  a02=arg[3][9];
   a05=(a05+a02);
   a05=(a17*a05);
   a05=(a17/a05);
@@ -1849,19 +1953,19 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a01=(a01*a08);
   a01=(a01+a19);
   a05=(a01*a05);
-  a08=arg[2]? arg[2][1] : 0;
+  a08=arg[2][1];
   a08=(a08-a10);
-  a10=arg[3]? arg[3][12] : 0;
+  a10=arg[3][12];
   a10=(a10*a12);
   a08=(a08-a10);
-  a10=arg[3]? arg[3][14] : 0;
+  a10=arg[3][14];
   a12=(a12/a13);
   a12=tanh(a12);
   a10=(a10*a12);
   a08=(a08-a10);
   a00=(a05*a00);
   a08=(a08-a00);
-  a00=arg[3]? arg[3][10] : 0;
+  a00=arg[3][10];
   a19=(a19+a00);
   a01=(a05*a01);
   a19=(a19-a01);
@@ -1870,13 +1974,21 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a08*a17);
   a05=(a05*a08);
   a02=(a02-a05);
-  if (res[0]!=0) res[0][0]=a02;
-  if (res[0]!=0) res[0][1]=a08;
+  res[0][0]=a02;
+  res[0][1]=a08;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_qdd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[15] = {0};
+  casadi_real unused[2];
+  const casadi_real* a[4];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 4; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f13(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_qdd_checkout(void) {
@@ -2749,13 +2861,13 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48;
-  a00=arg[6]? arg[6][7] : 0;
-  a01=arg[5]? arg[5][0] : 0;
-  a02=arg[1]? arg[1][0] : 0;
+  a00=arg[6][7];
+  a01=arg[5][0];
+  a02=arg[1][0];
   a03=cos(a02);
   a04=(a01*a03);
-  a05=arg[5]? arg[5][1] : 0;
-  a06=arg[1]? arg[1][1] : 0;
+  a05=arg[5][1];
+  a06=arg[1][1];
   a07=cos(a06);
   a08=(a07*a03);
   a09=sin(a06);
@@ -2776,7 +2888,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a07=casadi_sq(a01);
   a10=casadi_sq(a05);
   a07=(a07+a10);
-  a10=arg[6]? arg[6][20] : 0;
+  a10=arg[6][20];
   a03=casadi_sq(a04);
   a11=casadi_sq(a08);
   a03=(a03+a11);
@@ -2802,7 +2914,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=casadi_fmax(a12,a11);
   a15=(a15/a12);
   a10=(a10<a15);
-  a12=arg[6]? arg[6][21] : 0;
+  a12=arg[6][21];
   a12=casadi_sq(a12);
   a10=(a10?a12:0);
   a07=(a07+a10);
@@ -2811,30 +2923,30 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a14*a09);
   a10=(a10-a12);
   a09=(a09/a10);
-  a12=arg[6]? arg[6][0] : 0;
-  a16=arg[4]? arg[4][0] : 0;
+  a12=arg[6][0];
+  a16=arg[4][0];
   a16=(a16-a04);
   a12=(a12*a16);
-  a17=arg[6]? arg[6][2] : 0;
-  a18=arg[4]? arg[4][2] : 0;
+  a17=arg[6][2];
+  a18=arg[4][2];
   a19=5.0000000000000000e-01;
-  a20=arg[6]? arg[6][15] : 0;
+  a20=arg[6][15];
   a20=(a19<a20);
-  a21=arg[6]? arg[6][16] : 0;
-  a22=arg[3]? arg[3][0] : 0;
+  a21=arg[6][16];
+  a22=arg[3][0];
   a23=(a02-a22);
   a24=(a21*a23);
   a24=(a20?a24:0);
   a25=(!a20);
-  a26=arg[2]? arg[2][0] : 0;
+  a26=arg[2][0];
   a26=(a25?a26:0);
   a24=(a24+a26);
   a26=(a01*a24);
-  a27=arg[3]? arg[3][1] : 0;
+  a27=arg[3][1];
   a28=(a06-a27);
   a29=(a21*a28);
   a20=(a20?a29:0);
-  a29=arg[2]? arg[2][1] : 0;
+  a29=arg[2][1];
   a25=(a25?a29:0);
   a20=(a20+a25);
   a25=(a05*a20);
@@ -2842,35 +2954,35 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a18=(a18+a26);
   a17=(a17*a18);
   a12=(a12+a17);
-  a17=arg[4]? arg[4][4] : 0;
+  a17=arg[4][4];
   a12=(a12+a17);
-  a17=arg[6]? arg[6][5] : 0;
-  a18=arg[3]? arg[3][2] : 0;
-  a25=arg[6]? arg[6][4] : 0;
+  a17=arg[6][5];
+  a18=arg[3][2];
+  a25=arg[6][4];
   a29=(a25*a26);
   a30=(a18+a29);
   a30=(a17*a30);
   a12=(a12+a30);
-  a31=arg[6]? arg[6][34] : 0;
-  a32=arg[6]? arg[6][32] : 0;
-  a33=arg[6]? arg[6][30] : 0;
+  a31=arg[6][34];
+  a32=arg[6][32];
+  a33=arg[6][30];
   a33=(a33-a02);
   a33=(a32-a33);
   a33=casadi_fmax(a33,a13);
-  a34=arg[6]? arg[6][28] : 0;
+  a34=arg[6][28];
   a34=(a02-a34);
   a32=(a32-a34);
   a32=casadi_fmax(a32,a13);
   a34=(a33-a32);
   a31=(a31*a34);
   a34=(a01*a31);
-  a35=arg[6]? arg[6][35] : 0;
-  a36=arg[6]? arg[6][33] : 0;
-  a37=arg[6]? arg[6][31] : 0;
+  a35=arg[6][35];
+  a36=arg[6][33];
+  a37=arg[6][31];
   a37=(a37-a06);
   a37=(a36-a37);
   a37=casadi_fmax(a37,a13);
-  a38=arg[6]? arg[6][29] : 0;
+  a38=arg[6][29];
   a38=(a06-a38);
   a36=(a36-a38);
   a36=casadi_fmax(a36,a13);
@@ -2881,21 +2993,21 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a34=(a12-a34);
   a09=(a09*a34);
   a07=(a07/a10);
-  a38=arg[6]? arg[6][1] : 0;
-  a39=arg[4]? arg[4][1] : 0;
+  a38=arg[6][1];
+  a39=arg[4][1];
   a39=(a39-a01);
   a38=(a38*a39);
-  a40=arg[6]? arg[6][3] : 0;
-  a41=arg[4]? arg[4][3] : 0;
+  a40=arg[6][3];
+  a41=arg[4][3];
   a42=(a04*a24);
   a43=(a08*a20);
   a42=(a42+a43);
   a41=(a41-a42);
   a40=(a40*a41);
   a38=(a38+a40);
-  a40=arg[4]? arg[4][5] : 0;
+  a40=arg[4][5];
   a38=(a38+a40);
-  a40=arg[3]? arg[3][3] : 0;
+  a40=arg[3][3];
   a41=(a25*a42);
   a43=(a40-a41);
   a17=(a17*a43);
@@ -2914,19 +3026,19 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a03=(a03+a14);
   a14=(a01*a03);
   a07=(a07-a14);
-  a14=arg[6]? arg[6][22] : 0;
-  a43=arg[6]? arg[6][14] : 0;
+  a14=arg[6][22];
+  a43=arg[6][14];
   a19=(a19<a43);
-  a43=arg[4]? arg[4][6] : 0;
+  a43=arg[4][6];
   a43=(a19?a43:0);
   a10=(!a19);
-  a34=arg[6]? arg[6][9] : 0;
-  a44=arg[6]? arg[6][11] : 0;
+  a34=arg[6][9];
+  a44=arg[6][11];
   a44=(a44-a34);
   a45=10.;
-  a46=arg[6]? arg[6][13] : 0;
+  a46=arg[6][13];
   a47=(a13<a46);
-  a48=arg[0]? arg[0][0] : 0;
+  a48=arg[0][0];
   a46=casadi_fmax(a46,a11);
   a48=(a48/a46);
   a48=(a47?a48:0);
@@ -2953,40 +3065,40 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a43=(a43+a34);
   a02=(a43-a02);
   a14=(a14*a02);
-  a34=arg[6]? arg[6][24] : 0;
-  a44=arg[3]? arg[3][6] : 0;
+  a34=arg[6][24];
+  a44=arg[3][6];
   a34=(a34*a44);
   a14=(a14+a34);
-  a34=arg[6]? arg[6][26] : 0;
-  a11=arg[4]? arg[4][8] : 0;
+  a34=arg[6][26];
+  a11=arg[4][8];
   a11=(a11-a24);
   a34=(a34*a11);
   a14=(a14+a34);
-  a34=arg[4]? arg[4][10] : 0;
+  a34=arg[4][10];
   a14=(a14+a34);
   a14=(a14-a31);
   a31=(a07+a14);
   a31=(a00*a31);
-  a34=arg[3]? arg[3][4] : 0;
-  a11=arg[6]? arg[6][6] : 0;
+  a34=arg[3][4];
+  a11=arg[6][6];
   a00=(a00*a24);
   a00=(a11*a00);
   a24=(a34-a00);
   a31=(a31+a24);
-  a48=arg[6]? arg[6][17] : 0;
+  a48=arg[6][17];
   a47=(-a48);
   a31=casadi_fmax(a31,a47);
   a31=casadi_fmin(a31,a48);
-  if (res[0]!=0) res[0][0]=a31;
-  a48=arg[6]? arg[6][8] : 0;
+  res[0][0]=a31;
+  a48=arg[6][8];
   a08=(a08*a09);
   a05=(a05*a03);
   a08=(a08-a05);
-  a05=arg[6]? arg[6][23] : 0;
-  a03=arg[4]? arg[4][7] : 0;
+  a05=arg[6][23];
+  a03=arg[4][7];
   a19=(a19?a03:0);
-  a03=arg[6]? arg[6][10] : 0;
-  a09=arg[6]? arg[6][12] : 0;
+  a03=arg[6][10];
+  a09=arg[6][12];
   a09=(a09-a03);
   a09=(a09*a45);
   a03=(a03+a09);
@@ -2994,60 +3106,60 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a19=(a19+a10);
   a06=(a19-a06);
   a05=(a05*a06);
-  a10=arg[6]? arg[6][25] : 0;
-  a03=arg[3]? arg[3][7] : 0;
+  a10=arg[6][25];
+  a03=arg[3][7];
   a10=(a10*a03);
   a05=(a05+a10);
-  a10=arg[6]? arg[6][27] : 0;
-  a09=arg[4]? arg[4][9] : 0;
+  a10=arg[6][27];
+  a09=arg[4][9];
   a09=(a09-a20);
   a10=(a10*a09);
   a05=(a05+a10);
-  a10=arg[4]? arg[4][11] : 0;
+  a10=arg[4][11];
   a05=(a05+a10);
   a05=(a05-a35);
   a35=(a08+a05);
   a35=(a48*a35);
-  a10=arg[3]? arg[3][5] : 0;
+  a10=arg[3][5];
   a48=(a48*a20);
   a48=(a11*a48);
   a20=(a10-a48);
   a35=(a35+a20);
-  a09=arg[6]? arg[6][18] : 0;
+  a09=arg[6][18];
   a45=(-a09);
   a35=casadi_fmax(a35,a45);
   a35=casadi_fmin(a35,a09);
-  if (res[0]!=0) res[0][1]=a35;
-  a09=arg[6]? arg[6][19] : 0;
+  res[0][1]=a35;
+  a09=arg[6][19];
   a21=(a09*a21);
   a23=(a21*a23);
   a22=(a22+a23);
-  if (res[1]!=0) res[1][0]=a22;
+  res[1][0]=a22;
   a21=(a21*a28);
   a27=(a27+a21);
-  if (res[1]!=0) res[1][1]=a27;
+  res[1][1]=a27;
   a25=(a09*a25);
   a12=(a12-a29);
   a12=(a12-a18);
   a12=(a25*a12);
   a18=(a18+a12);
-  if (res[1]!=0) res[1][2]=a18;
+  res[1][2]=a18;
   a38=(a38+a41);
   a38=(a38-a40);
   a25=(a25*a38);
   a40=(a40+a25);
-  if (res[1]!=0) res[1][3]=a40;
+  res[1][3]=a40;
   a11=(a09*a11);
   a31=(a31+a00);
   a31=(a31-a34);
   a31=(a11*a31);
   a34=(a34+a31);
-  if (res[1]!=0) res[1][4]=a34;
+  res[1][4]=a34;
   a35=(a35+a48);
   a35=(a35-a10);
   a11=(a11*a35);
   a10=(a10+a11);
-  if (res[1]!=0) res[1][5]=a10;
+  res[1][5]=a10;
   a32=(a32+a33);
   a36=(a36+a37);
   a32=(a32+a36);
@@ -3056,36 +3168,44 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a02=(a02*a46);
   a02=(a09*a02);
   a44=(a44+a02);
-  if (res[1]!=0) res[1][6]=a44;
+  res[1][6]=a44;
   a06=(a06*a46);
   a09=(a09*a06);
   a03=(a03+a09);
-  if (res[1]!=0) res[1][7]=a03;
-  if (res[2]!=0) res[2][0]=a04;
-  if (res[2]!=0) res[2][1]=a01;
-  if (res[2]!=0) res[2][2]=a16;
-  if (res[2]!=0) res[2][3]=a39;
+  res[1][7]=a03;
+  res[2][0]=a04;
+  res[2][1]=a01;
+  res[2][2]=a16;
+  res[2][3]=a39;
   a26=(-a26);
-  if (res[2]!=0) res[2][4]=a26;
-  if (res[2]!=0) res[2][5]=a42;
-  if (res[2]!=0) res[2][6]=a43;
-  if (res[2]!=0) res[2][7]=a19;
-  if (res[2]!=0) res[2][8]=a30;
-  if (res[2]!=0) res[2][9]=a17;
-  if (res[2]!=0) res[2][10]=a24;
-  if (res[2]!=0) res[2][11]=a20;
-  if (res[2]!=0) res[2][12]=a07;
-  if (res[2]!=0) res[2][13]=a08;
-  if (res[2]!=0) res[2][14]=a14;
-  if (res[2]!=0) res[2][15]=a05;
-  if (res[2]!=0) res[2][16]=a13;
-  if (res[2]!=0) res[2][17]=a13;
-  if (res[2]!=0) res[2][18]=a15;
+  res[2][4]=a26;
+  res[2][5]=a42;
+  res[2][6]=a43;
+  res[2][7]=a19;
+  res[2][8]=a30;
+  res[2][9]=a17;
+  res[2][10]=a24;
+  res[2][11]=a20;
+  res[2][12]=a07;
+  res[2][13]=a08;
+  res[2][14]=a14;
+  res[2][15]=a05;
+  res[2][16]=a13;
+  res[2][17]=a13;
+  res[2][18]=a15;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[36] = {0};
+  casadi_real unused[19];
+  const casadi_real* a[7];
+  casadi_real* r[3];
+  int k;
+  for (k = 0; k < 7; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 3; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f22(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_checkout(void) {
@@ -3177,15 +3297,15 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_step_work_byte
 /* nsctrl_planar2_7ebc4445eae0_pid_position_init:(q[2],dq[2],p[15],c[36])->(s[8]) */
 static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
-  a00=arg[0]? arg[0][0] : 0;
-  if (res[0]!=0) res[0][0]=a00;
-  a01=arg[0]? arg[0][1] : 0;
-  if (res[0]!=0) res[0][1]=a01;
-  a02=arg[3]? arg[3][4] : 0;
-  a03=arg[2]? arg[2][0] : 0;
+  a00=arg[0][0];
+  res[0][0]=a00;
+  a01=arg[0][1];
+  res[0][1]=a01;
+  a02=arg[3][4];
+  a03=arg[2][0];
   a04=sin(a00);
   a05=(a03*a04);
-  a06=arg[2]? arg[2][1] : 0;
+  a06=arg[2][1];
   a07=sin(a01);
   a00=cos(a00);
   a08=(a07*a00);
@@ -3194,14 +3314,14 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a08+a09);
   a08=(a06*a08);
   a05=(a05+a08);
-  a09=arg[1]? arg[1][0] : 0;
+  a09=arg[1][0];
   a05=(a05*a09);
-  a10=arg[1]? arg[1][1] : 0;
+  a10=arg[1][1];
   a08=(a08*a10);
   a05=(a05+a08);
   a05=(a02*a05);
   a05=(-a05);
-  if (res[0]!=0) res[0][2]=a05;
+  res[0][2]=a05;
   a05=(a03*a00);
   a01=(a01*a00);
   a07=(a07*a04);
@@ -3212,42 +3332,50 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a06=(a06*a10);
   a05=(a05+a06);
   a02=(a02*a05);
-  if (res[0]!=0) res[0][3]=a02;
-  a02=arg[3]? arg[3][6] : 0;
-  a05=arg[3]? arg[3][7] : 0;
+  res[0][3]=a02;
+  a02=arg[3][6];
+  a05=arg[3][7];
   a05=(a02*a05);
   a05=(a05*a09);
-  a09=arg[2]? arg[2][8] : 0;
+  a09=arg[2][8];
   a03=(a09*a03);
-  a06=arg[2]? arg[2][5] : 0;
+  a06=arg[2][5];
   a03=(a03*a06);
   a03=(a03*a00);
-  a07=arg[2]? arg[2][2] : 0;
+  a07=arg[2][2];
   a07=(a09*a07);
-  a04=arg[2]? arg[2][4] : 0;
+  a04=arg[2][4];
   a07=(a07*a04);
   a07=(a07*a00);
   a03=(a03+a07);
-  a07=arg[2]? arg[2][3] : 0;
+  a07=arg[2][3];
   a09=(a09*a07);
   a09=(a09*a06);
   a09=(a09*a01);
   a03=(a03+a09);
   a05=(a05+a03);
-  if (res[0]!=0) res[0][4]=a05;
-  a05=arg[3]? arg[3][8] : 0;
+  res[0][4]=a05;
+  a05=arg[3][8];
   a02=(a02*a05);
   a02=(a02*a10);
   a02=(a02+a09);
-  if (res[0]!=0) res[0][5]=a02;
+  res[0][5]=a02;
   a02=0.;
-  if (res[0]!=0) res[0][6]=a02;
-  if (res[0]!=0) res[0][7]=a02;
+  res[0][6]=a02;
+  res[0][7]=a02;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f23(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[36] = {0};
+  casadi_real unused[8];
+  const casadi_real* a[4];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 4; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f23(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_pid_position_init_checkout(void) {
@@ -3333,13 +3461,13 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51;
-  a00=arg[6]? arg[6][7] : 0;
-  a01=arg[5]? arg[5][0] : 0;
-  a02=arg[1]? arg[1][0] : 0;
+  a00=arg[6][7];
+  a01=arg[5][0];
+  a02=arg[1][0];
   a03=cos(a02);
   a04=(a01*a03);
-  a05=arg[5]? arg[5][1] : 0;
-  a06=arg[1]? arg[1][1] : 0;
+  a05=arg[5][1];
+  a06=arg[1][1];
   a07=cos(a06);
   a08=(a07*a03);
   a09=sin(a06);
@@ -3360,7 +3488,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a07=casadi_sq(a01);
   a10=casadi_sq(a05);
   a07=(a07+a10);
-  a10=arg[6]? arg[6][20] : 0;
+  a10=arg[6][20];
   a03=casadi_sq(a04);
   a11=casadi_sq(a08);
   a03=(a03+a11);
@@ -3386,7 +3514,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=casadi_fmax(a12,a11);
   a15=(a15/a12);
   a10=(a10<a15);
-  a12=arg[6]? arg[6][21] : 0;
+  a12=arg[6][21];
   a12=casadi_sq(a12);
   a10=(a10?a12:0);
   a07=(a07+a10);
@@ -3395,30 +3523,30 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a14*a09);
   a10=(a10-a12);
   a09=(a09/a10);
-  a12=arg[6]? arg[6][0] : 0;
-  a16=arg[4]? arg[4][0] : 0;
+  a12=arg[6][0];
+  a16=arg[4][0];
   a16=(a16-a04);
   a12=(a12*a16);
-  a17=arg[6]? arg[6][2] : 0;
-  a18=arg[4]? arg[4][2] : 0;
+  a17=arg[6][2];
+  a18=arg[4][2];
   a19=5.0000000000000000e-01;
-  a20=arg[6]? arg[6][15] : 0;
+  a20=arg[6][15];
   a20=(a19<a20);
-  a21=arg[6]? arg[6][16] : 0;
-  a22=arg[3]? arg[3][0] : 0;
+  a21=arg[6][16];
+  a22=arg[3][0];
   a23=(a02-a22);
   a24=(a21*a23);
   a24=(a20?a24:0);
   a25=(!a20);
-  a26=arg[2]? arg[2][0] : 0;
+  a26=arg[2][0];
   a26=(a25?a26:0);
   a24=(a24+a26);
   a26=(a01*a24);
-  a27=arg[3]? arg[3][1] : 0;
+  a27=arg[3][1];
   a28=(a06-a27);
   a29=(a21*a28);
   a20=(a20?a29:0);
-  a29=arg[2]? arg[2][1] : 0;
+  a29=arg[2][1];
   a25=(a25?a29:0);
   a20=(a20+a25);
   a25=(a05*a20);
@@ -3426,35 +3554,35 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a18=(a18+a26);
   a17=(a17*a18);
   a12=(a12+a17);
-  a17=arg[4]? arg[4][4] : 0;
+  a17=arg[4][4];
   a12=(a12+a17);
-  a17=arg[6]? arg[6][5] : 0;
-  a18=arg[3]? arg[3][2] : 0;
-  a25=arg[6]? arg[6][4] : 0;
+  a17=arg[6][5];
+  a18=arg[3][2];
+  a25=arg[6][4];
   a29=(a25*a26);
   a30=(a18+a29);
   a30=(a17*a30);
   a12=(a12+a30);
-  a31=arg[6]? arg[6][33] : 0;
-  a32=arg[6]? arg[6][31] : 0;
-  a33=arg[6]? arg[6][29] : 0;
+  a31=arg[6][33];
+  a32=arg[6][31];
+  a33=arg[6][29];
   a33=(a33-a02);
   a33=(a32-a33);
   a33=casadi_fmax(a33,a13);
-  a34=arg[6]? arg[6][27] : 0;
+  a34=arg[6][27];
   a34=(a02-a34);
   a32=(a32-a34);
   a32=casadi_fmax(a32,a13);
   a33=(a33-a32);
   a31=(a31*a33);
   a33=(a01*a31);
-  a32=arg[6]? arg[6][34] : 0;
-  a34=arg[6]? arg[6][32] : 0;
-  a35=arg[6]? arg[6][30] : 0;
+  a32=arg[6][34];
+  a34=arg[6][32];
+  a35=arg[6][30];
   a35=(a35-a06);
   a35=(a34-a35);
   a35=casadi_fmax(a35,a13);
-  a36=arg[6]? arg[6][28] : 0;
+  a36=arg[6][28];
   a36=(a06-a36);
   a34=(a34-a36);
   a34=casadi_fmax(a34,a13);
@@ -3465,21 +3593,21 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a33=(a12-a33);
   a35=(a09*a33);
   a07=(a07/a10);
-  a34=arg[6]? arg[6][1] : 0;
-  a36=arg[4]? arg[4][1] : 0;
+  a34=arg[6][1];
+  a36=arg[4][1];
   a36=(a36-a01);
   a34=(a34*a36);
-  a37=arg[6]? arg[6][3] : 0;
-  a38=arg[4]? arg[4][3] : 0;
+  a37=arg[6][3];
+  a38=arg[4][3];
   a39=(a04*a24);
   a40=(a08*a20);
   a39=(a39+a40);
   a38=(a38-a39);
   a37=(a37*a38);
   a34=(a34+a37);
-  a37=arg[4]? arg[4][5] : 0;
+  a37=arg[4][5];
   a34=(a34+a37);
-  a37=arg[3]? arg[3][3] : 0;
+  a37=arg[3][3];
   a38=(a25*a39);
   a40=(a37-a38);
   a17=(a17*a40);
@@ -3498,19 +3626,19 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a33=(a33+a40);
   a40=(a01*a33);
   a41=(a41-a40);
-  a40=arg[6]? arg[6][22] : 0;
-  a10=arg[6]? arg[6][14] : 0;
+  a40=arg[6][22];
+  a10=arg[6][14];
   a19=(a19<a10);
-  a10=arg[4]? arg[4][6] : 0;
+  a10=arg[4][6];
   a10=(a19?a10:0);
   a42=(!a19);
-  a43=arg[6]? arg[6][9] : 0;
-  a44=arg[6]? arg[6][11] : 0;
+  a43=arg[6][9];
+  a44=arg[6][11];
   a44=(a44-a43);
   a45=10.;
-  a46=arg[6]? arg[6][13] : 0;
+  a46=arg[6][13];
   a47=(a13<a46);
-  a48=arg[0]? arg[0][0] : 0;
+  a48=arg[0][0];
   a46=casadi_fmax(a46,a11);
   a48=(a48/a46);
   a48=(a47?a48:0);
@@ -3537,13 +3665,13 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a10+a43);
   a02=(a10-a02);
   a40=(a40*a02);
-  a02=arg[6]? arg[6][24] : 0;
-  a43=arg[4]? arg[4][8] : 0;
+  a02=arg[6][24];
+  a43=arg[4][8];
   a43=(a43-a24);
   a02=(a02*a43);
   a40=(a40+a02);
-  a02=arg[3]? arg[3][6] : 0;
-  a43=arg[6]? arg[6][26] : 0;
+  a02=arg[3][6];
+  a43=arg[6][26];
   a44=(a07*a39);
   a13=(a09*a26);
   a44=(a44-a13);
@@ -3557,31 +3685,31 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a13=(a43*a13);
   a46=(a02-a13);
   a40=(a40+a46);
-  a47=arg[4]? arg[4][10] : 0;
+  a47=arg[4][10];
   a40=(a40+a47);
   a40=(a40-a31);
   a31=(a41+a40);
   a31=(a00*a31);
-  a47=arg[3]? arg[3][4] : 0;
-  a11=arg[6]? arg[6][6] : 0;
+  a47=arg[3][4];
+  a11=arg[6][6];
   a00=(a00*a24);
   a00=(a11*a00);
   a24=(a47-a00);
   a31=(a31+a24);
-  a49=arg[6]? arg[6][17] : 0;
+  a49=arg[6][17];
   a50=(-a49);
   a31=casadi_fmax(a31,a50);
   a31=casadi_fmin(a31,a49);
-  if (res[0]!=0) res[0][0]=a31;
-  a49=arg[6]? arg[6][8] : 0;
+  res[0][0]=a31;
+  a49=arg[6][8];
   a35=(a08*a35);
   a33=(a05*a33);
   a35=(a35-a33);
-  a33=arg[6]? arg[6][23] : 0;
-  a50=arg[4]? arg[4][7] : 0;
+  a33=arg[6][23];
+  a50=arg[4][7];
   a19=(a19?a50:0);
-  a50=arg[6]? arg[6][10] : 0;
-  a51=arg[6]? arg[6][12] : 0;
+  a50=arg[6][10];
+  a51=arg[6][12];
   a51=(a51-a50);
   a51=(a51*a45);
   a50=(a50+a51);
@@ -3589,12 +3717,12 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a19=(a19+a42);
   a06=(a19-a06);
   a33=(a33*a06);
-  a06=arg[6]? arg[6][25] : 0;
-  a42=arg[4]? arg[4][9] : 0;
+  a06=arg[6][25];
+  a42=arg[4][9];
   a42=(a42-a20);
   a06=(a06*a42);
   a33=(a33+a06);
-  a06=arg[3]? arg[3][7] : 0;
+  a06=arg[3][7];
   a44=(a08*a44);
   a48=(a05*a48);
   a44=(a44-a48);
@@ -3602,51 +3730,51 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a44=(a43*a44);
   a48=(a06-a44);
   a33=(a33+a48);
-  a42=arg[4]? arg[4][11] : 0;
+  a42=arg[4][11];
   a33=(a33+a42);
   a33=(a33-a32);
   a32=(a35+a33);
   a32=(a49*a32);
-  a42=arg[3]? arg[3][5] : 0;
+  a42=arg[3][5];
   a49=(a49*a20);
   a49=(a11*a49);
   a20=(a42-a49);
   a32=(a32+a20);
-  a50=arg[6]? arg[6][18] : 0;
+  a50=arg[6][18];
   a51=(-a50);
   a32=casadi_fmax(a32,a51);
   a32=casadi_fmin(a32,a50);
-  if (res[0]!=0) res[0][1]=a32;
-  a50=arg[6]? arg[6][19] : 0;
+  res[0][1]=a32;
+  a50=arg[6][19];
   a21=(a50*a21);
   a23=(a21*a23);
   a22=(a22+a23);
-  if (res[1]!=0) res[1][0]=a22;
+  res[1][0]=a22;
   a21=(a21*a28);
   a27=(a27+a21);
-  if (res[1]!=0) res[1][1]=a27;
+  res[1][1]=a27;
   a25=(a50*a25);
   a12=(a12-a29);
   a12=(a12-a18);
   a12=(a25*a12);
   a18=(a18+a12);
-  if (res[1]!=0) res[1][2]=a18;
+  res[1][2]=a18;
   a34=(a34+a38);
   a34=(a34-a37);
   a25=(a25*a34);
   a37=(a37+a25);
-  if (res[1]!=0) res[1][3]=a37;
+  res[1][3]=a37;
   a11=(a50*a11);
   a31=(a31+a00);
   a31=(a31-a47);
   a31=(a11*a31);
   a47=(a47+a31);
-  if (res[1]!=0) res[1][4]=a47;
+  res[1][4]=a47;
   a32=(a32+a49);
   a32=(a32-a42);
   a11=(a11*a32);
   a42=(a42+a11);
-  if (res[1]!=0) res[1][5]=a42;
+  res[1][5]=a42;
   a50=(a50*a43);
   a43=(a04*a40);
   a42=(a08*a33);
@@ -3668,7 +3796,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a09=(a09-a02);
   a09=(a50*a09);
   a02=(a02+a09);
-  if (res[1]!=0) res[1][6]=a02;
+  res[1][6]=a02;
   a08=(a08*a07);
   a05=(a05*a14);
   a08=(a08-a05);
@@ -3677,32 +3805,40 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a08-a06);
   a50=(a50*a08);
   a06=(a06+a50);
-  if (res[1]!=0) res[1][7]=a06;
-  if (res[2]!=0) res[2][0]=a04;
-  if (res[2]!=0) res[2][1]=a01;
-  if (res[2]!=0) res[2][2]=a16;
-  if (res[2]!=0) res[2][3]=a36;
+  res[1][7]=a06;
+  res[2][0]=a04;
+  res[2][1]=a01;
+  res[2][2]=a16;
+  res[2][3]=a36;
   a26=(-a26);
-  if (res[2]!=0) res[2][4]=a26;
-  if (res[2]!=0) res[2][5]=a39;
-  if (res[2]!=0) res[2][6]=a10;
-  if (res[2]!=0) res[2][7]=a19;
-  if (res[2]!=0) res[2][8]=a30;
-  if (res[2]!=0) res[2][9]=a17;
-  if (res[2]!=0) res[2][10]=a24;
-  if (res[2]!=0) res[2][11]=a20;
-  if (res[2]!=0) res[2][12]=a41;
-  if (res[2]!=0) res[2][13]=a35;
-  if (res[2]!=0) res[2][14]=a40;
-  if (res[2]!=0) res[2][15]=a33;
-  if (res[2]!=0) res[2][16]=a46;
-  if (res[2]!=0) res[2][17]=a48;
-  if (res[2]!=0) res[2][18]=a15;
+  res[2][4]=a26;
+  res[2][5]=a39;
+  res[2][6]=a10;
+  res[2][7]=a19;
+  res[2][8]=a30;
+  res[2][9]=a17;
+  res[2][10]=a24;
+  res[2][11]=a20;
+  res[2][12]=a41;
+  res[2][13]=a35;
+  res[2][14]=a40;
+  res[2][15]=a33;
+  res[2][16]=a46;
+  res[2][17]=a48;
+  res[2][18]=a15;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f24(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[35] = {0};
+  casadi_real unused[19];
+  const casadi_real* a[7];
+  casadi_real* r[3];
+  int k;
+  for (k = 0; k < 7; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 3; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f24(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_checkout(void) {
@@ -3795,15 +3931,15 @@ CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_step_work_byte
 static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
-  a00=arg[0]? arg[0][0] : 0;
-  if (res[0]!=0) res[0][0]=a00;
-  a01=arg[0]? arg[0][1] : 0;
-  if (res[0]!=0) res[0][1]=a01;
-  a02=arg[3]? arg[3][4] : 0;
-  a03=arg[2]? arg[2][0] : 0;
+  a00=arg[0][0];
+  res[0][0]=a00;
+  a01=arg[0][1];
+  res[0][1]=a01;
+  a02=arg[3][4];
+  a03=arg[2][0];
   a04=sin(a00);
   a05=(a03*a04);
-  a06=arg[2]? arg[2][1] : 0;
+  a06=arg[2][1];
   a07=sin(a01);
   a00=cos(a00);
   a08=(a07*a00);
@@ -3812,14 +3948,14 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a08+a09);
   a08=(a06*a08);
   a05=(a05+a08);
-  a09=arg[1]? arg[1][0] : 0;
+  a09=arg[1][0];
   a10=(a05*a09);
-  a11=arg[1]? arg[1][1] : 0;
+  a11=arg[1][1];
   a12=(a08*a11);
   a10=(a10+a12);
   a12=(a02*a10);
   a12=(-a12);
-  if (res[0]!=0) res[0][2]=a12;
+  res[0][2]=a12;
   a12=(a03*a00);
   a01=(a01*a00);
   a07=(a07*a04);
@@ -3830,35 +3966,35 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a04=(a06*a11);
   a07=(a07+a04);
   a02=(a02*a07);
-  if (res[0]!=0) res[0][3]=a02;
-  a02=arg[3]? arg[3][6] : 0;
-  a04=arg[3]? arg[3][7] : 0;
+  res[0][3]=a02;
+  a02=arg[3][6];
+  a04=arg[3][7];
   a04=(a02*a04);
   a04=(a04*a09);
-  a13=arg[2]? arg[2][8] : 0;
+  a13=arg[2][8];
   a03=(a13*a03);
-  a14=arg[2]? arg[2][5] : 0;
+  a14=arg[2][5];
   a03=(a03*a14);
   a03=(a03*a00);
-  a15=arg[2]? arg[2][2] : 0;
+  a15=arg[2][2];
   a15=(a13*a15);
-  a16=arg[2]? arg[2][4] : 0;
+  a16=arg[2][4];
   a15=(a15*a16);
   a15=(a15*a00);
   a03=(a03+a15);
-  a15=arg[2]? arg[2][3] : 0;
+  a15=arg[2][3];
   a13=(a13*a15);
   a13=(a13*a14);
   a13=(a13*a01);
   a03=(a03+a13);
   a04=(a04+a03);
-  if (res[0]!=0) res[0][4]=a04;
-  a04=arg[3]? arg[3][8] : 0;
+  res[0][4]=a04;
+  a04=arg[3][8];
   a02=(a02*a04);
   a02=(a02*a11);
   a02=(a02+a13);
-  if (res[0]!=0) res[0][5]=a02;
-  a02=arg[3]? arg[3][26] : 0;
+  res[0][5]=a02;
+  a02=arg[3][26];
   a13=casadi_sq(a05);
   a04=casadi_sq(a08);
   a13=(a13+a04);
@@ -3889,18 +4025,26 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a12-a05);
   a09=(a09-a12);
   a09=(a02*a09);
-  if (res[0]!=0) res[0][6]=a09;
+  res[0][6]=a09;
   a06=(a06*a13);
   a08=(a08*a01);
   a06=(a06-a08);
   a11=(a11-a06);
   a02=(a02*a11);
-  if (res[0]!=0) res[0][7]=a02;
+  res[0][7]=a02;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f25(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[35] = {0};
+  casadi_real unused[8];
+  const casadi_real* a[4];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 4; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f25(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_nso_position_init_checkout(void) {
@@ -3984,51 +4128,51 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24;
-  a00=arg[2]? arg[2][0] : 0;
-  a01=arg[0]? arg[0][2] : 0;
+  a00=arg[2][0];
+  a01=arg[0][2];
   a00=(a00-a01);
-  if (res[0]!=0) res[0][0]=a00;
-  a02=arg[2]? arg[2][1] : 0;
-  a03=arg[0]? arg[0][3] : 0;
+  res[0][0]=a00;
+  a02=arg[2][1];
+  a03=arg[0][3];
   a02=(a02-a03);
-  if (res[0]!=0) res[0][1]=a02;
-  a04=arg[0]? arg[0][4] : 0;
-  if (res[0]!=0) res[0][2]=a04;
-  a05=arg[0]? arg[0][5] : 0;
-  if (res[0]!=0) res[0][3]=a05;
-  a06=arg[2]? arg[2][2] : 0;
+  res[0][1]=a02;
+  a04=arg[0][4];
+  res[0][2]=a04;
+  a05=arg[0][5];
+  res[0][3]=a05;
+  a06=arg[2][2];
   a06=(a06*a00);
-  a00=arg[2]? arg[2][4] : 0;
-  a07=arg[0]? arg[0][0] : 0;
+  a00=arg[2][4];
+  a07=arg[0][0];
   a00=(a00*a07);
   a06=(a06+a00);
-  a00=arg[2]? arg[2][6] : 0;
+  a00=arg[2][6];
   a00=(a00*a04);
   a06=(a06-a00);
-  a00=arg[2]? arg[2][15] : 0;
-  a07=arg[2]? arg[2][13] : 0;
-  a08=arg[2]? arg[2][11] : 0;
+  a00=arg[2][15];
+  a07=arg[2][13];
+  a08=arg[2][11];
   a08=(a08-a01);
   a08=(a07-a08);
   a09=0.;
   a08=casadi_fmax(a08,a09);
-  a10=arg[2]? arg[2][9] : 0;
+  a10=arg[2][9];
   a10=(a01-a10);
   a07=(a07-a10);
   a07=casadi_fmax(a07,a09);
   a08=(a08-a07);
   a00=(a00*a08);
   a06=(a06-a00);
-  a00=arg[1]? arg[1][0] : 0;
-  a08=arg[1]? arg[1][5] : 0;
+  a00=arg[1][0];
+  a08=arg[1][5];
   a07=(a00*a08);
-  a10=arg[1]? arg[1][8] : 0;
+  a10=arg[1][8];
   a11=casadi_sq(a04);
   a12=(a00*a11);
   a13=sin(a01);
   a14=(a12*a13);
   a14=(a10-a14);
-  a15=arg[1]? arg[1][3] : 0;
+  a15=arg[1][3];
   a16=(a05+a04);
   a16=casadi_sq(a16);
   a16=(a15*a16);
@@ -4042,8 +4186,8 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a14=(a14-a20);
   a20=(a07*a14);
   a20=(a20*a01);
-  a21=arg[1]? arg[1][2] : 0;
-  a22=arg[1]? arg[1][4] : 0;
+  a21=arg[1][2];
+  a22=arg[1][4];
   a23=(a21*a22);
   a24=(a21*a11);
   a24=(a24*a13);
@@ -4074,17 +4218,17 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a14=(a14+a16);
   a20=(a20+a14);
   a06=(a06-a20);
-  a20=arg[1]? arg[1][11] : 0;
+  a20=arg[1][11];
   a20=(a20*a04);
   a06=(a06-a20);
-  a20=arg[1]? arg[1][13] : 0;
+  a20=arg[1][13];
   a16=1.0000000000000000e-02;
   a04=(a04/a16);
   a04=tanh(a04);
   a20=(a20*a04);
   a06=(a06-a20);
   a20=5.0000000000000000e-01;
-  a04=arg[1]? arg[1][6] : 0;
+  a04=arg[1][6];
   a22=(a22*a21);
   a04=(a04+a22);
   a22=casadi_sq(a00);
@@ -4098,12 +4242,12 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a01=(a01+a11);
   a22=(a22*a01);
   a04=(a04+a22);
-  a22=arg[1]? arg[1][7] : 0;
+  a22=arg[1][7];
   a15=casadi_sq(a15);
   a08=(a08*a15);
   a22=(a22+a08);
   a04=(a04+a22);
-  a08=arg[1]? arg[1][9] : 0;
+  a08=arg[1][9];
   a04=(a04+a08);
   a04=(a20*a04);
   a04=(a20/a04);
@@ -4111,22 +4255,22 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a00=(a00*a01);
   a00=(a00+a22);
   a04=(a00*a04);
-  a01=arg[2]? arg[2][3] : 0;
+  a01=arg[2][3];
   a01=(a01*a02);
-  a02=arg[2]? arg[2][5] : 0;
-  a15=arg[0]? arg[0][1] : 0;
+  a02=arg[2][5];
+  a15=arg[0][1];
   a02=(a02*a15);
   a01=(a01+a02);
-  a02=arg[2]? arg[2][7] : 0;
+  a02=arg[2][7];
   a02=(a02*a05);
   a01=(a01-a02);
-  a02=arg[2]? arg[2][16] : 0;
-  a15=arg[2]? arg[2][14] : 0;
-  a11=arg[2]? arg[2][12] : 0;
+  a02=arg[2][16];
+  a15=arg[2][14];
+  a11=arg[2][12];
   a11=(a11-a03);
   a11=(a15-a11);
   a11=casadi_fmax(a11,a09);
-  a18=arg[2]? arg[2][10] : 0;
+  a18=arg[2][10];
   a03=(a03-a18);
   a15=(a15-a03);
   a15=casadi_fmax(a15,a09);
@@ -4134,17 +4278,17 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a02=(a02*a11);
   a01=(a01-a02);
   a01=(a01-a14);
-  a14=arg[1]? arg[1][12] : 0;
+  a14=arg[1][12];
   a14=(a14*a05);
   a01=(a01-a14);
-  a14=arg[1]? arg[1][14] : 0;
+  a14=arg[1][14];
   a05=(a05/a16);
   a05=tanh(a05);
   a14=(a14*a05);
   a01=(a01-a14);
   a06=(a04*a06);
   a01=(a01-a06);
-  a06=arg[1]? arg[1][10] : 0;
+  a06=arg[1][10];
   a22=(a22+a06);
   a00=(a04*a00);
   a22=(a22-a00);
@@ -4153,13 +4297,21 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a01=(a01*a20);
   a04=(a04*a01);
   a08=(a08-a04);
-  if (res[0]!=0) res[0][4]=a08;
-  if (res[0]!=0) res[0][5]=a01;
+  res[0][4]=a08;
+  res[0][5]=a01;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f26(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[17] = {0};
+  casadi_real unused[6];
+  const casadi_real* a[3];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 3; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f26(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_f_checkout(void) {
@@ -4244,58 +4396,58 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
-  a00=arg[0]? arg[0][0] : 0;
-  a01=arg[1]? arg[1][0] : 0;
+  a00=arg[0][0];
+  a01=arg[1][0];
   a02=6.;
   a02=(a01/a02);
-  a03=arg[3]? arg[3][0] : 0;
-  a04=arg[0]? arg[0][2] : 0;
+  a03=arg[3][0];
+  a04=arg[0][2];
   a05=(a03-a04);
   a06=2.;
   a06=(a01/a06);
-  a07=arg[0]? arg[0][4] : 0;
+  a07=arg[0][4];
   a08=(a06*a07);
   a08=(a04+a08);
   a09=(a03-a08);
   a10=(2.*a09);
   a10=(a05+a10);
-  a11=arg[3]? arg[3][2] : 0;
+  a11=arg[3][2];
   a12=(a11*a05);
-  a13=arg[3]? arg[3][4] : 0;
+  a13=arg[3][4];
   a14=(a13*a00);
   a12=(a12+a14);
-  a14=arg[3]? arg[3][6] : 0;
+  a14=arg[3][6];
   a15=(a14*a07);
   a12=(a12-a15);
-  a15=arg[3]? arg[3][15] : 0;
-  a16=arg[3]? arg[3][13] : 0;
-  a17=arg[3]? arg[3][11] : 0;
+  a15=arg[3][15];
+  a16=arg[3][13];
+  a17=arg[3][11];
   a18=(a17-a04);
   a18=(a16-a18);
   a19=0.;
   a18=casadi_fmax(a18,a19);
-  a20=arg[3]? arg[3][9] : 0;
+  a20=arg[3][9];
   a21=(a04-a20);
   a21=(a16-a21);
   a21=casadi_fmax(a21,a19);
   a18=(a18-a21);
   a18=(a15*a18);
   a12=(a12-a18);
-  a18=arg[2]? arg[2][0] : 0;
-  a21=arg[2]? arg[2][5] : 0;
+  a18=arg[2][0];
+  a21=arg[2][5];
   a22=(a18*a21);
-  a23=arg[2]? arg[2][8] : 0;
+  a23=arg[2][8];
   a24=casadi_sq(a07);
   a25=(a18*a24);
   a26=sin(a04);
   a27=(a25*a26);
   a27=(a23-a27);
-  a28=arg[2]? arg[2][3] : 0;
-  a29=arg[0]? arg[0][5] : 0;
+  a28=arg[2][3];
+  a29=arg[0][5];
   a30=(a29+a07);
   a30=casadi_sq(a30);
   a30=(a28*a30);
-  a31=arg[0]? arg[0][3] : 0;
+  a31=arg[0][3];
   a32=sin(a31);
   a33=cos(a04);
   a34=(a32*a33);
@@ -4306,8 +4458,8 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a27=(a27-a36);
   a36=(a22*a27);
   a36=(a36*a33);
-  a37=arg[2]? arg[2][2] : 0;
-  a38=arg[2]? arg[2][4] : 0;
+  a37=arg[2][2];
+  a38=arg[2][4];
   a39=(a37*a38);
   a40=(a37*a24);
   a40=(a40*a26);
@@ -4338,17 +4490,17 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a27=(a27+a30);
   a36=(a36+a27);
   a12=(a12-a36);
-  a36=arg[2]? arg[2][11] : 0;
+  a36=arg[2][11];
   a30=(a36*a07);
   a12=(a12-a30);
-  a30=arg[2]? arg[2][13] : 0;
+  a30=arg[2][13];
   a32=1.0000000000000000e-02;
   a40=(a07/a32);
   a40=tanh(a40);
   a40=(a30*a40);
   a12=(a12-a40);
   a40=5.0000000000000000e-01;
-  a41=arg[2]? arg[2][6] : 0;
+  a41=arg[2][6];
   a42=(a38*a25);
   a41=(a41+a42);
   a42=casadi_sq(a18);
@@ -4362,12 +4514,12 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a33=(a33+a26);
   a26=(a42*a33);
   a26=(a41+a26);
-  a34=arg[2]? arg[2][7] : 0;
+  a34=arg[2][7];
   a35=casadi_sq(a28);
   a21=(a21*a35);
   a34=(a34+a21);
   a26=(a26+a34);
-  a21=arg[2]? arg[2][9] : 0;
+  a21=arg[2][9];
   a26=(a26+a21);
   a26=(a40*a26);
   a26=(a40/a26);
@@ -4375,24 +4527,24 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a33=(a18*a33);
   a33=(a33+a34);
   a26=(a33*a26);
-  a43=arg[3]? arg[3][3] : 0;
-  a44=arg[3]? arg[3][1] : 0;
+  a43=arg[3][3];
+  a44=arg[3][1];
   a45=(a44-a31);
   a46=(a43*a45);
-  a47=arg[3]? arg[3][5] : 0;
-  a48=arg[0]? arg[0][1] : 0;
+  a47=arg[3][5];
+  a48=arg[0][1];
   a49=(a47*a48);
   a46=(a46+a49);
-  a49=arg[3]? arg[3][7] : 0;
+  a49=arg[3][7];
   a50=(a49*a29);
   a46=(a46-a50);
-  a50=arg[3]? arg[3][16] : 0;
-  a51=arg[3]? arg[3][14] : 0;
-  a52=arg[3]? arg[3][12] : 0;
+  a50=arg[3][16];
+  a51=arg[3][14];
+  a52=arg[3][12];
   a53=(a52-a31);
   a53=(a51-a53);
   a53=casadi_fmax(a53,a19);
-  a54=arg[3]? arg[3][10] : 0;
+  a54=arg[3][10];
   a55=(a31-a54);
   a55=(a51-a55);
   a55=casadi_fmax(a55,a19);
@@ -4400,17 +4552,17 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a53=(a50*a53);
   a46=(a46-a53);
   a46=(a46-a27);
-  a27=arg[2]? arg[2][12] : 0;
+  a27=arg[2][12];
   a53=(a27*a29);
   a46=(a46-a53);
-  a53=arg[2]? arg[2][14] : 0;
+  a53=arg[2][14];
   a55=(a29/a32);
   a55=tanh(a55);
   a55=(a53*a55);
   a46=(a46-a55);
   a12=(a26*a12);
   a46=(a46-a12);
-  a12=arg[2]? arg[2][10] : 0;
+  a12=arg[2][10];
   a12=(a34+a12);
   a33=(a26*a33);
   a33=(a12-a33);
@@ -4553,7 +4705,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a10+a03);
   a10=(a02*a10);
   a10=(a00+a10);
-  if (res[0]!=0) res[0][0]=a10;
+  res[0][0]=a10;
   a10=(2.*a65);
   a45=(a45+a10);
   a10=(a06*a60);
@@ -4569,7 +4721,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a45=(a45+a44);
   a45=(a02*a45);
   a45=(a48+a45);
-  if (res[0]!=0) res[0][1]=a45;
+  res[0][1]=a45;
   a26=(2.*a26);
   a26=(a07+a26);
   a45=(2.*a58);
@@ -4693,7 +4845,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a26=(a26+a05);
   a26=(a02*a26);
   a04=(a04+a26);
-  if (res[0]!=0) res[0][2]=a04;
+  res[0][2]=a04;
   a60=(2.*a60);
   a60=(a29+a60);
   a59=(2.*a59);
@@ -4703,7 +4855,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a60=(a60+a59);
   a60=(a02*a60);
   a31=(a31+a60);
-  if (res[0]!=0) res[0][3]=a31;
+  res[0][3]=a31;
   a64=(2.*a64);
   a35=(a35+a64);
   a68=(2.*a68);
@@ -4825,7 +4977,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a35=(a35+a21);
   a35=(a02*a35);
   a07=(a07+a35);
-  if (res[0]!=0) res[0][4]=a07;
+  res[0][4]=a07;
   a66=(2.*a66);
   a46=(a46+a66);
   a69=(2.*a69);
@@ -4833,12 +4985,20 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a46=(a46+a43);
   a02=(a02*a46);
   a29=(a29+a02);
-  if (res[0]!=0) res[0][5]=a29;
+  res[0][5]=a29;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f27(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[17] = {0};
+  casadi_real unused[6];
+  const casadi_real* a[4];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 4; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f27(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_rk4_checkout(void) {
@@ -4925,62 +5085,62 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70;
-  a00=arg[2]? arg[2][2] : 0;
-  a01=arg[2]? arg[2][0] : 0;
-  a02=arg[0]? arg[0][2] : 0;
+  a00=arg[2][2];
+  a01=arg[2][0];
+  a02=arg[0][2];
   a01=(a01-a02);
   a03=(a00*a01);
-  a04=arg[2]? arg[2][4] : 0;
-  a05=arg[0]? arg[0][0] : 0;
+  a04=arg[2][4];
+  a05=arg[0][0];
   a06=(a04*a05);
   a03=(a03+a06);
-  a06=arg[2]? arg[2][6] : 0;
-  a07=arg[0]? arg[0][4] : 0;
+  a06=arg[2][6];
+  a07=arg[0][4];
   a08=(a06*a07);
   a03=(a03-a08);
-  a09=arg[2]? arg[2][15] : 0;
-  a10=arg[2]? arg[2][13] : 0;
-  a11=arg[2]? arg[2][11] : 0;
+  a09=arg[2][15];
+  a10=arg[2][13];
+  a11=arg[2][11];
   a11=(a11-a02);
   a11=(a10-a11);
   a12=0.;
   a13=casadi_fmax(a11,a12);
-  a14=arg[2]? arg[2][9] : 0;
+  a14=arg[2][9];
   a14=(a02-a14);
   a10=(a10-a14);
   a14=casadi_fmax(a10,a12);
   a15=(a13-a14);
   a15=(a09*a15);
   a03=(a03-a15);
-  if (res[0]!=0) res[0][0]=a03;
-  a16=arg[2]? arg[2][3] : 0;
-  a17=arg[2]? arg[2][1] : 0;
-  a18=arg[0]? arg[0][3] : 0;
+  res[0][0]=a03;
+  a16=arg[2][3];
+  a17=arg[2][1];
+  a18=arg[0][3];
   a17=(a17-a18);
   a19=(a16*a17);
-  a20=arg[2]? arg[2][5] : 0;
-  a21=arg[0]? arg[0][1] : 0;
+  a20=arg[2][5];
+  a21=arg[0][1];
   a22=(a20*a21);
   a19=(a19+a22);
-  a22=arg[2]? arg[2][7] : 0;
-  a23=arg[0]? arg[0][5] : 0;
+  a22=arg[2][7];
+  a23=arg[0][5];
   a24=(a22*a23);
   a19=(a19-a24);
-  a25=arg[2]? arg[2][16] : 0;
-  a26=arg[2]? arg[2][14] : 0;
-  a27=arg[2]? arg[2][12] : 0;
+  a25=arg[2][16];
+  a26=arg[2][14];
+  a27=arg[2][12];
   a27=(a27-a18);
   a27=(a26-a27);
   a28=casadi_fmax(a27,a12);
-  a29=arg[2]? arg[2][10] : 0;
+  a29=arg[2][10];
   a29=(a18-a29);
   a26=(a26-a29);
   a29=casadi_fmax(a26,a12);
   a30=(a28-a29);
   a30=(a25*a30);
   a19=(a19-a30);
-  if (res[0]!=0) res[0][1]=a19;
-  a31=arg[2]? arg[2][8] : 0;
+  res[0][1]=a19;
+  a31=arg[2][8];
   a32=(a05*a04);
   a33=(a32*a05);
   a34=(a21*a20);
@@ -5001,20 +5161,20 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a39=(a34*a17);
   a40=(a37+a39);
   a33=(a33+a40);
-  a40=arg[1]? arg[1][6] : 0;
-  a41=arg[1]? arg[1][7] : 0;
+  a40=arg[1][6];
+  a41=arg[1][7];
   a42=(a40+a41);
-  a43=arg[1]? arg[1][4] : 0;
-  a44=arg[1]? arg[1][2] : 0;
+  a43=arg[1][4];
+  a44=arg[1][2];
   a45=casadi_sq(a44);
   a46=(a43*a45);
   a42=(a42+a46);
-  a47=arg[1]? arg[1][5] : 0;
-  a48=arg[1]? arg[1][0] : 0;
+  a47=arg[1][5];
+  a48=arg[1][0];
   a49=casadi_sq(a48);
   a49=(a47*a49);
   a42=(a42+a49);
-  a50=arg[1]? arg[1][3] : 0;
+  a50=arg[1][3];
   a51=casadi_sq(a50);
   a51=(a47*a51);
   a42=(a42+a51);
@@ -5040,7 +5200,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a57=(a57+a59);
   a57=(a57/a35);
   a33=(a33+a57);
-  a57=arg[1]? arg[1][8] : 0;
+  a57=arg[1][8];
   a59=(a57*a48);
   a59=(a59*a47);
   a60=sin(a02);
@@ -5089,7 +5249,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a35=(a25*a35);
   a68=(a68+a35);
   a33=(a33+a68);
-  if (res[0]!=0) res[0][2]=a33;
+  res[0][2]=a33;
   a33=5.0000000000000000e-01;
   a35=(a04*a01);
   a05=(a05*a35);
@@ -5159,10 +5319,10 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a32=(a32+a08);
   a24=(a24+a32);
   a03=(a03-a24);
-  a24=arg[1]? arg[1][11] : 0;
+  a24=arg[1][11];
   a24=(a24*a07);
   a03=(a03-a24);
-  a24=arg[1]? arg[1][13] : 0;
+  a24=arg[1][13];
   a08=1.0000000000000000e-02;
   a45=(a07/a08);
   a45=tanh(a45);
@@ -5178,7 +5338,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a52=(a52*a49);
   a40=(a40+a52);
   a40=(a40+a41);
-  a52=arg[1]? arg[1][9] : 0;
+  a52=arg[1][9];
   a40=(a40+a52);
   a40=(a33*a40);
   a40=(a33/a40);
@@ -5187,17 +5347,17 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a49=(a49+a41);
   a40=(a49*a40);
   a19=(a19-a32);
-  a32=arg[1]? arg[1][12] : 0;
+  a32=arg[1][12];
   a32=(a32*a23);
   a19=(a19-a32);
-  a32=arg[1]? arg[1][14] : 0;
+  a32=arg[1][14];
   a08=(a23/a08);
   a08=tanh(a08);
   a32=(a32*a08);
   a19=(a19-a32);
   a03=(a40*a03);
   a19=(a19-a03);
-  a03=arg[1]? arg[1][10] : 0;
+  a03=arg[1][10];
   a03=(a41+a03);
   a49=(a40*a49);
   a03=(a03-a49);
@@ -5312,7 +5472,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a25=(a25*a28);
   a09=(a09+a25);
   a05=(a05+a09);
-  if (res[0]!=0) res[0][3]=a05;
+  res[0][3]=a05;
   a59=(a59*a02);
   a62=(a62*a02);
   a59=(a59+a62);
@@ -5375,7 +5535,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a01=(a01+a17);
   a01=(a31*a01);
   a00=(a00+a01);
-  if (res[0]!=0) res[0][4]=a00;
+  res[0][4]=a00;
   a00=16.;
   a31=(a31/a00);
   a31=(a31*a65);
@@ -5388,17 +5548,25 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a06=(a06/a22);
   a31=(a31+a06);
   a06=(a38-a31);
-  if (res[0]!=0) res[0][5]=a06;
+  res[0][5]=a06;
   a31=(-a31);
-  if (res[0]!=0) res[0][6]=a31;
-  if (res[0]!=0) res[0][7]=a38;
-  if (res[0]!=0) res[0][8]=a68;
-  if (res[0]!=0) res[0][9]=a01;
+  res[0][6]=a31;
+  res[0][7]=a38;
+  res[0][8]=a68;
+  res[0][9]=a01;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_out(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f28(arg, res, iw, w, mem);
+  /* null inputs read as zeros, null outputs written to a scratch array, here once */
+  static const casadi_real zero[17] = {0};
+  casadi_real unused[10];
+  const casadi_real* a[3];
+  casadi_real* r[1];
+  int k;
+  for (k = 0; k < 3; ++k) a[k] = arg[k] ? arg[k] : zero;
+  for (k = 0; k < 1; ++k) r[k] = res[k] ? res[k] : unused;
+  return casadi_f28(a, r, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int nsctrl_planar2_7ebc4445eae0_tpid_out_checkout(void) {

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4017d9a7e9e05f78c9c40ddb46a42f1da6252e57bfbc170b4db6afb60e8c2220
+ * derive sources sha256: 285e7cdc7258e5931a523a2076932083357b4e6423180611fa31ec5c0b1cc657
  */
 #include "nsctrl_planar5_42c466171b5b.h"
 #include "nsctrl_registry.h"

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from derive.cinline import INLINE_BODY, LIBM_BODY, READ, inline_minmax, trust_args
+from derive.cinline import INLINE_BODY, LIBM_BODY, READ, inline_minmax, nulls_at_entry, trust_args
 from tests.ci_policy import require_program
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -179,3 +179,105 @@ def test_the_stage_without_null_tests_gives_the_same_bits(tmp_path):
         out[name] = subprocess.run([str(d / "t")], capture_output=True, text=True, check=True).stdout
     assert len(out["shipped"].split("\n")) == 50 * 7 + 1
     assert out["shipped"] == out["undone"]
+
+
+EXPORTED = ("/* f:(i0[2],i1)->(o0[2]) */\nstatic int casadi_f0(const casadi_real** arg, casadi_real** res, "
+            "casadi_int* iw, casadi_real* w, int mem) {\n  casadi_real a0, a1;\n"
+            "  a0=arg[0]? arg[0][1] : 0;\n  a1=arg[1]? arg[1][0] : 0;\n  a0=(a0*a1);\n"
+            "  if (res[0]!=0) res[0][0]=a0;\n  if (res[0]!=0) res[0][1]=a1;\n  return 0;\n}\n\n"
+            "CASADI_SYMBOL_EXPORT int f(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+            "casadi_real* w, int mem){\n  return casadi_f0(arg, res, iw, w, mem);\n}\n")
+
+
+def test_nulls_at_entry_moves_the_tests_to_the_entry():
+    """The body reads arg[k][i] and writes res[k][i] unconditionally; the exported entry points
+    null inputs at zeros and null outputs at its scratch array; a function not in the code, or
+    one the C calls from inside as well, is left alone; a body with a call is refused."""
+    out = nulls_at_entry(EXPORTED, {"f": ([2, 1], [2]), "absent": ([1], [1])})
+    assert "a0=arg[0][1];\n  a1=arg[1][0];" in out and "  res[0][0]=a0;\n  res[0][1]=a1;" in out
+    assert "? arg[" not in out.split("CASADI_SYMBOL_EXPORT")[0] and "!=0" not in out
+    assert "static const casadi_real zero[2] = {0};" in out and "casadi_real unused[2];" in out
+    assert "a[k] = arg[k] ? arg[k] : zero;" in out and "r[k] = res[k] ? res[k] : unused;" in out
+    assert out.endswith("  return casadi_f0(a, r, iw, w, mem);\n}\n")
+    with pytest.raises(RuntimeError, match="straight-line"):
+        nulls_at_entry(EXPORTED.replace("  a0=(a0*a1);", "  casadi_f3(arg1, res1, iw, w, 0);"), {"f": ([2, 1], [2])})
+    inside = EXPORTED + "int g(void) { return casadi_f0(0, 0, 0, 0, 0); }\n"
+    assert nulls_at_entry(inside, {"f": ([2, 1], [2])}) == inside  # its caller may pass 0
+    with pytest.raises(RuntimeError, match="exported wrapper"):
+        nulls_at_entry(EXPORTED.replace("w, mem);\n}", "w, 1);\n}"), {"f": ([2, 1], [2])})
+
+
+def null_tests_put_back(code: str, name: str) -> str:
+    """``code`` with ``name``'s body reading and writing as CasADi printed it and its plain
+    exported wrapper (what :func:`nulls_at_entry` changed, undone)."""
+    m = re.search(rf"/\* {name}:.*?\nstatic int (casadi_f\d+)\(.*?\n\}}\n", code, re.S)
+    body = m.group(0).split("{", 1)
+    body[1] = re.sub(r"(res\[(\d+)\]\[\d+\]=)", r"if (res[\2]!=0) \1",
+                     re.sub(r"arg\[(\d+)\]\[(\d+)\]", r"arg[\1]? arg[\1][\2] : 0", body[1]))
+    code = code.replace(m.group(0), "{".join(body))
+    head = (f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, "
+            "casadi_int* iw, casadi_real* w, int mem){\n")
+    entry = re.search(re.escape(head) + r".*?\n\}\n", code, re.S).group(0)
+    return code.replace(entry, head + f"  return {m.group(1)}(arg, res, iw, w, mem);\n}}\n")
+
+
+@pytest.mark.slow
+def test_the_laws_with_nulls_at_entry_give_casadis_bits(tmp_path):
+    """The Panda's pose PID step as shipped and with CasADi's null tests put back, compiled
+    alike: the same outputs bit for bit over 30 seeded random inputs; with a null state s the
+    outputs of an s of zeros; with a null y, tau and s_next of the full call and nothing
+    written through the null pointer."""
+    cc = require_program("cc", "apt-get install gcc")
+    P = "nsctrl_urdf7_5abff9f28e5e"
+    name = f"{P}_pid_pose_step"
+    code = PANDA_C.read_text()
+    undone = null_tests_put_back(code, name)
+    assert undone != code and READ.search(undone.split(f"/* {name}:")[1].split("\n}\n")[0])
+    driver = (f'#include <stdio.h>\n#include <stdlib.h>\n#include <string.h>\n#include "{P}.h"\n'
+              "static double U(double a, double b) { return a + (b - a) * rand() / RAND_MAX; }\n"
+              "static void show(const double *v, int n) { for (int i = 0; i < n; ++i) printf(\"%a \", v[i]); printf(\"\\n\"); }\n"
+              "int main(void) {\n  casadi_int na, nr, ni, nw;\n"
+              f"  {P}_pid_pose_step_work(&na, &nr, &ni, &nw);\n"
+              "  const casadi_real **arg = calloc(na, sizeof *arg); casadi_real **res = calloc(nr, sizeof *res);\n"
+              "  casadi_int *iw = calloc(ni + 1, sizeof *iw); casadi_real *w = calloc(nw + 1, sizeof *w);\n"
+              "  double t, q[7], dq[7], s[27], z[27] = {0}, r[48], p[102], c[99], tau[7], sn[27], y[57];\n"
+              "  srand(19);\n"
+              "  for (int k = 0; k < 30; ++k) {\n"
+              "    t = U(0, 10);\n"
+              "    for (int i = 0; i < 7; ++i) { q[i] = U(-2, 2); dq[i] = U(-1, 1); }\n"
+              "    for (int i = 0; i < 27; ++i) s[i] = U(-0.1, 0.1);\n"
+              "    for (int i = 0; i < 48; ++i) r[i] = U(-1, 1);\n"
+              "    for (int i = 0; i < 102; ++i) p[i] = U(0.01, 1);\n"
+              "    for (int i = 0; i < 99; ++i) c[i] = U(0.5, 50);\n"
+              "    const double *in[7] = {&t, q, dq, s, r, p, c};\n"
+              "    for (int i = 0; i < 7; ++i) arg[i] = in[i];\n"
+              "    res[0] = tau; res[1] = sn; res[2] = y;\n"
+              f"    if ({name}(arg, res, iw, w, 0)) return 1;\n"
+              "    show(tau, 7); show(sn, 27); show(y, 57);\n"
+              "    arg[3] = 0;\n"
+              f"    if ({name}(arg, res, iw, w, 0)) return 1;\n"
+              "    show(tau, 7); show(sn, 27); show(y, 57);\n"
+              "    arg[3] = z;\n"
+              f"    if ({name}(arg, res, iw, w, 0)) return 1;\n"
+              "    show(tau, 7); show(sn, 27); show(y, 57);\n"
+              "    arg[3] = s; res[2] = 0; memset(tau, 0, sizeof tau); memset(sn, 0, sizeof sn);\n"
+              f"    if ({name}(arg, res, iw, w, 0)) return 1;\n"
+              "    show(tau, 7); show(sn, 27);\n"
+              "  }\n  return 0;\n}\n")
+    out = {}
+    for label, c in (("shipped", code), ("undone", undone)):
+        d = tmp_path / label
+        d.mkdir()
+        (d / f"{P}.c").write_text(c)
+        (d / f"{P}.h").write_text((PANDA_C.parent / f"{P}.h").read_text())
+        (d / "main.c").write_text(driver)
+        subprocess.run([cc, "-O3", "-fno-math-errno", "-std=c99", f"-I{d}",
+                        str(d / "main.c"), str(d / f"{P}.c"), "-lm", "-o", str(d / "t")], check=True)
+        out[label] = subprocess.run([str(d / "t")], capture_output=True, text=True, check=True).stdout
+    rows = out["shipped"].split("\n")
+    assert len(rows) == 30 * 11 + 1 and out["shipped"] == out["undone"]
+    for k in range(30):
+        full, null_s, zero_s, null_y = rows[11 * k:11 * k + 3], rows[11 * k + 3:11 * k + 6], \
+            rows[11 * k + 6:11 * k + 9], rows[11 * k + 9:11 * k + 11]
+        assert null_s == zero_s and null_y == full[:2]
+        assert full != zero_s  # the state matters: the comparison above is not vacuous

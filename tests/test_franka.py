@@ -111,7 +111,7 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
     q3_target = tg["waypoints"][-1][1][2]
     # settled at the end: 0.1 mm, 1 mrad, joint 3 within 1 mrad (the figures)
     dp, dr = flange_errors(model, robot["q"][-1], p1, R1)
-    assert dp < 1e-4 and dr < 1e-3, (dp, dr)
+    assert dp < 1e-4 and dr < 1e-3, (dp, dr, info["timing"])
     assert abs(robot["q"][-1, 2] - q3_target) < 1e-3
     if scenario == "fr3-null-sweep":  # the pose held during the whole sweep within the
         # issue's 0.1 mm and 1 mrad. Measured here (2026-12-18, 12 runs on a machine loaded by
@@ -121,7 +121,7 @@ def test_scenario_on_the_robot(sim, tmp_path, scenario, controller):
         # loss is a soft constraint where nsctrl's plant has a tanh
         pos = np.linalg.norm(robot["e_x"][:, :3], axis=1)
         rot = np.linalg.norm(robot["e_x"][:, 3:], axis=1)
-        assert pos.max() < 1e-4 and rot.max() < 1e-3, (pos.max(), rot.max())
+        assert pos.max() < 1e-4 and rot.max() < 1e-3, (pos.max(), rot.max(), info["timing"])
         assert robot["q"][:, 2].max() - robot["q"][0, 2] > 0.39  # it swept joint 3
         assert robot["q"][0, 2] - robot["q"][:, 2].min() > 0.39
     # nsctrl's own simulation (the pre-flight, same [plant]) agrees with the robot run:

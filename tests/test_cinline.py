@@ -99,6 +99,23 @@ CALLEE = ("/* f:(i0,i1)->(o0) */\nstatic int casadi_f0(const casadi_real** arg, 
           "  a1=arg[1]? arg[1][0] : 0;\n  return 0;\n}\n")
 
 
+def run_driver(tmp_path, cc: str, driver: str, versions: dict) -> dict:
+    """label -> what ``driver`` (a main.c) printed, compiled with each version of the Panda's C
+    (label -> its text) at -O3 as the harness is, each in its own directory."""
+    P = PANDA_C.stem
+    out = {}
+    for label, code in versions.items():
+        d = tmp_path / label
+        d.mkdir()
+        (d / f"{P}.c").write_text(code)
+        (d / f"{P}.h").write_text(PANDA_C.with_suffix(".h").read_text())
+        (d / "main.c").write_text(driver)
+        subprocess.run([cc, "-O3", "-fno-math-errno", "-std=c99", f"-I{d}", str(d / "main.c"),
+                        str(d / f"{P}.c"), "-lm", "-o", str(d / "t")], check=True)
+        out[label] = subprocess.run([str(d / "t")], capture_output=True, text=True, check=True).stdout
+    return out
+
+
 def stage_body(code: str) -> str:
     return re.search(rf"/\* {STAGE}:.*?\n\}}\n", code, re.S).group(0)
 
@@ -167,16 +184,7 @@ def test_the_stage_without_null_tests_gives_the_same_bits(tmp_path):
               "    arg[0] = q; arg[1] = dq; arg[2] = tau; arg[3] = &dt; arg[4] = p; res[0] = q1; res[1] = dq1;\n"
               f"    if ({P}_rk4(arg, res, iw, w, 0)) return 1;\n"
               '    for (int i = 0; i < 7; ++i) printf("%a %a\\n", q1[i], dq1[i]);\n  }\n  return 0;\n}\n')
-    out = {}
-    for name, c in (("shipped", code), ("undone", undone)):
-        d = tmp_path / name
-        d.mkdir()
-        (d / f"{P}.c").write_text(c)
-        (d / f"{P}.h").write_text((PANDA_C.parent / f"{P}.h").read_text())
-        (d / "main.c").write_text(driver)
-        subprocess.run([cc, "-O3", "-fno-math-errno", "-std=c99", f"-I{d}", str(d / "main.c"), str(d / f"{P}.c"),
-                        "-lm", "-o", str(d / "t")], check=True)
-        out[name] = subprocess.run([str(d / "t")], capture_output=True, text=True, check=True).stdout
+    out = run_driver(tmp_path, cc, driver, {"shipped": code, "undone": undone})
     assert len(out["shipped"].split("\n")) == 50 * 7 + 1
     assert out["shipped"] == out["undone"]
 
@@ -264,16 +272,7 @@ def test_the_laws_with_nulls_at_entry_give_casadis_bits(tmp_path):
               f"    if ({name}(arg, res, iw, w, 0)) return 1;\n"
               "    show(tau, 7); show(sn, 27);\n"
               "  }\n  return 0;\n}\n")
-    out = {}
-    for label, c in (("shipped", code), ("undone", undone)):
-        d = tmp_path / label
-        d.mkdir()
-        (d / f"{P}.c").write_text(c)
-        (d / f"{P}.h").write_text((PANDA_C.parent / f"{P}.h").read_text())
-        (d / "main.c").write_text(driver)
-        subprocess.run([cc, "-O3", "-fno-math-errno", "-std=c99", f"-I{d}",
-                        str(d / "main.c"), str(d / f"{P}.c"), "-lm", "-o", str(d / "t")], check=True)
-        out[label] = subprocess.run([str(d / "t")], capture_output=True, text=True, check=True).stdout
+    out = run_driver(tmp_path, cc, driver, {"shipped": code, "undone": undone})
     rows = out["shipped"].split("\n")
     assert len(rows) == 30 * 11 + 1 and out["shipped"] == out["undone"]
     for k in range(30):

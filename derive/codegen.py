@@ -20,7 +20,6 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from .chain import PlanarChain
 from .controllers import KINDS, add_controller, tasks
 from .lagrangian import SymbolicModel
 from .products import matmul
@@ -284,10 +283,8 @@ class Generator:
         return (N - N.T) / 2, Rdot, Jdot
 
     def recursive_terms(self):
-        """(R by composite rigid bodies, h by Newton-Euler), SymPy: a URDF chain's model holds
-        them (not derived twice); a planar arm's has the Lagrangian ones, so they are derived."""
-        if isinstance(self.chain, PlanarChain):
-            return self.chain.inertia_matrix_crba(), self.chain.bias_torque()
+        """(R by composite rigid bodies, h by Newton-Euler), SymPy: the model's, for every chain
+        (a planar arm's as :func:`derive.pipeline.generated_form` gives it, not derived twice)."""
         return self.model.R, self.model.h
 
     def add_rk4(self):

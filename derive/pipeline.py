@@ -8,7 +8,8 @@
    :mod:`derive.identities`); for a URDF chain the recursions of
    :mod:`derive.spatial` (R by composite rigid bodies, h by Newton-Euler, g = dU/dq,
    C from the Christoffel symbols of R) kept as DAGs;
-2. the CasADi functions of :class:`derive.codegen.Generator`;
+2. the CasADi functions of :class:`derive.codegen.Generator`, of :func:`generated_form`'s
+   model (a planar arm's R and h by its recursions, once proven equal);
 3. the numeric checks of :mod:`derive.checks` on those functions, including the
    agreement with the Lagrangian formulation; any failure stops;
 4. the C, header, registry and manifest, named by the model id (:mod:`nsctrl.spec.ident`).
@@ -16,6 +17,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -38,6 +40,19 @@ def symbolic_model(chain):
         T = matmul(chain.dq.T, R, chain.dq)[0] / 2
         return model_from(chain, T, R, potential_energy(chain), h=chain.bias_torque(),
                           velocity_terms=False)
+
+
+def generated_form(model):
+    """The model whose R and h become the C: a URDF chain's as :func:`symbolic_model` gives it
+    (its R and h are the recursions already); a planar arm's with its Lagrangian R and h
+    replaced by the recursions, composite rigid bodies and Newton-Euler (:mod:`derive.rnea`),
+    which :mod:`derive.identities` proves equal to them (``crba_residual``,
+    ``rnea_residual``) before this is called. The same functions in fewer operations (planar
+    7: R 1,121 -> 356 and h 4,097 -> 277 CasADi instructions); the plant's forward dynamics
+    used them already. S, Rdot, C and Jdot stay the Lagrangian ones, proven."""
+    if not isinstance(model.chain, PlanarChain):
+        return model
+    return dataclasses.replace(model, R=model.chain.inertia_matrix_crba(), h=model.chain.bias_torque())
 
 
 def chain_for(kinematics):
@@ -66,7 +81,7 @@ def generate_robot(chain, outdir: Path, *, log=None, on_code=None) -> dict:
     t2 = time.perf_counter()
     if proven:
         say(f"{len(proven)} identities proven symbolically in {t2 - t1:.1f} s")
-    gen = codegen.Generator(model, model_id(chain.structure()))
+    gen = codegen.Generator(generated_form(model), model_id(chain.structure()))
     gen.model_functions()
     gen.controller_functions()
     t3 = time.perf_counter()
@@ -88,4 +103,4 @@ def generate_robot(chain, outdir: Path, *, log=None, on_code=None) -> dict:
     return emit.write_manifest(gen, Path(outdir), parts, proven + checked)
 
 
-__all__ = ["chain_for", "generate_robot", "symbolic_model"]
+__all__ = ["chain_for", "generate_robot", "generated_form", "symbolic_model"]

@@ -2,13 +2,14 @@
 
 tau = R(q) qdd + h(q, dq) computed link by link in O(n) operations: velocities
 and accelerations outwards from the base, forces and moments inwards from the
-tip. The generated forward dynamics uses this h because it costs a fraction of
-the expanded Lagrangian one; :mod:`derive.identities` proves that the two are
-the same function (``(1) by recursion equals (1) by the Lagrangian``). The inertia
-matrix R(q) of (1) by composite rigid bodies (:func:`inertia_matrix`) is what the
-generated forward dynamics solves with, in O(n^2) operations against the expanded
+tip. The generated C uses this h (the function h and the forward dynamics) because it
+costs a fraction of the expanded Lagrangian one; :mod:`derive.identities` proves that the
+two are the same function (``(1) by recursion equals (1) by the Lagrangian``). The inertia
+matrix R(q) of (1) by composite rigid bodies (:func:`inertia_matrix`) is the generated R
+and what the forward dynamics solves with, in O(n^2) operations against the expanded
 Lagrangian R's many trigonometric terms; it is proven equal to that R the same way
-(``R by composite rigid bodies equals R by the Lagrangian``).
+(``R by composite rigid bodies equals R by the Lagrangian``). The swap is
+:func:`derive.pipeline.generated_form`, after the proofs.
 
 Gravity enters as an upward acceleration g0 of the base. Vectors are 2-D in
 the world frame; the planar cross product is a x b = a_x b_y - a_y b_x.

@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 285e7cdc7258e5931a523a2076932083357b4e6423180611fa31ec5c0b1cc657
+ * derive sources sha256: 4b545ddf61a73dcf70d1c0383c12c86f0c46b3aa159d5176b52ea416d3bae7c9
  */
 #include "nsctrl_planar4_45c197bb950e.h"
 #include "nsctrl_registry.h"

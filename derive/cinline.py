@@ -146,11 +146,11 @@ def nulls_at_entry(code: str, sizes: dict) -> str:
         if found is None:
             continue
         cname, start, end = found
+        if code.count(f"{cname}(") != 2:  # called inside as well: the caller may pass 0
+            continue
         body = WRITE.sub(r"\2", READ.sub(r"arg[\1][\2]", code[start:end]))
         if re.search(r"arg\[\d+\]\?|res\[\d+\]!=0|casadi_f\d+\(", body.split("{", 1)[1]):
             raise RuntimeError(f"derive/cinline.py: {name} is not a straight-line SX function")
-        if code.count(f"{cname}(") != 2:  # called inside as well: the caller may pass 0
-            continue
         code = code[:start] + body + code[end:]
         w0, w1 = _exported(code, name, cname)
         entry = (f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, "

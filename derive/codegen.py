@@ -256,9 +256,9 @@ class Generator:
             table[s_] = self.q[i]
         sx = SympyToSX(table)
         D = split(self.p[len(self.chain.params):], self.param_layout[-len(JOINT_DYNAMICS):])
-        R_rec, h_rec = self.recursive_terms()
-        R = sx(R_rec) + ca.diag(D["armature"])
-        h = sx(h_rec)
+        M = self.model  # R and h are the recursions for every chain (derive.pipeline.generated_form)
+        R = sx(M.R) + ca.diag(D["armature"])
+        h = sx(M.h)
         tau_f = ca.SX.sym("tau_f", n)  # tau less the friction torque
         friction = D["friction"] * ca.tanh(self.dq / FRICTION_VELOCITY)
         inputs = [sq, cq, self.q, self.dq, self.tau, self.p]
@@ -281,11 +281,6 @@ class Generator:
         Rdot = ca.reshape(ca.jtimes(ca.vec(self.R), q, dq), self.n, self.n)
         Jdot = ca.reshape(ca.jtimes(ca.vec(self.J), q, dq), *self.J.shape)
         return (N - N.T) / 2, Rdot, Jdot
-
-    def recursive_terms(self):
-        """(R by composite rigid bodies, h by Newton-Euler), SymPy: the model's, for every chain
-        (a planar arm's as :func:`derive.pipeline.generated_form` gives it, not derived twice)."""
-        return self.model.R, self.model.h
 
     def add_rk4(self):
         """One RK4 step of the plant (1) with tau held: (q, dq) -> (q, dq) after time step dt.

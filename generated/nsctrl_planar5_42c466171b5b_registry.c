@@ -5,7 +5,7 @@
  * docs/controller.md, docs/spatial.md).
  * Regenerate with `make derive` (shipped robots) or nsctrl.Robot.from_urdf (others);
  * check with `make check-generated`.
- * derive sources sha256: 4b545ddf61a73dcf70d1c0383c12c86f0c46b3aa159d5176b52ea416d3bae7c9
+ * derive sources sha256: f3b437913334a1618d7719ee0765399a79502d0375dbfe2ebe37b8da48cf66ff
  */
 #include "nsctrl_planar5_42c466171b5b.h"
 #include "nsctrl_registry.h"
